@@ -1,0 +1,505 @@
+/* morph.h - sketch-based image morphing and deformation with guaranteed feature correspondence.
+ *
+ * morph turns two sets of matching features (outlines, holes, loops, circles, strokes, points)
+ * drawn on a source and a target shape into a dense, fold-free, bijective map in which every
+ * feature sample lands exactly on its counterpart; then it renders morph frames and sketched
+ * deformations with it, or exports the mesh for a GPU.
+ *
+ * Embedding: copy morph.h and morph.cpp into your project and compile morph.cpp as C++17; it
+ * needs nothing but the C++ standard library. Or `make install PREFIX=...`.
+ *
+ * Conventions
+ *   - Every name starts with morph_ (functions, types) or MORPH_ (macros, enum values).
+ *   - Functions return a morph_status. MORPH_OK is 0, errors are negative, and
+ *     morph_status_string() gives a fixed text for each. Where a call can say more (which
+ *     constraint, segment, triangle, where), it fills an optional morph_diagnostic.
+ *   - Option structs: an all-zero struct (or a NULL pointer) means "all defaults"; each field
+ *     says what its zero means.
+ *   - Stateful objects are opaque handles created and destroyed by the library. Outputs of a
+ *     size the caller can learn first are written into caller-owned buffers: ask for the counts
+ *     (a _info call), allocate, then copy.
+ *   - Coordinates are doubles, in pixels for maps and images: x to the right, y down, pixel
+ *     (i, j) covers the square [i, i+1] x [j, j+1] and its centre is (i + 0.5, j + 0.5).
+ *   - Indices are 0-based int32.
+ *
+ * Memory: every allocation of a call goes through the optional morph_allocator it is given
+ * (or, for calls on a handle, the one the handle was created with); NULL means malloc/free.
+ * An allocation failure is reported as MORPH_ERR_OUT_OF_MEMORY and leaves no handle behind.
+ *
+ * Threads: the library has no global mutable state. Distinct handles may be used on distinct
+ * threads at once. A built morph_cdt or morph_map is immutable: any number of threads may
+ * query it and render from it at the same time. A morph_shape is not thread-safe while it is
+ * being filled. Results are deterministic: the same input gives bit-identical output, whatever
+ * the thread count or row split.
+ *
+ * License: MIT (see the end of this file).
+ */
+#ifndef MORPH_H
+#define MORPH_H
+
+#include <stddef.h>
+#include <stdint.h>
+
+#define MORPH_VERSION_MAJOR 0
+#define MORPH_VERSION_MINOR 1
+#define MORPH_VERSION_PATCH 0
+#define MORPH_VERSION (MORPH_VERSION_MAJOR * 10000 + MORPH_VERSION_MINOR * 100 + MORPH_VERSION_PATCH)
+
+#ifndef MORPH_API
+#define MORPH_API
+#endif
+
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+/* ============================================================================================
+ * Status, diagnostics, allocation
+ * ========================================================================================== */
+
+typedef enum morph_status {
+    MORPH_OK = 0,
+    MORPH_PARTIAL = 1,                      /* done, but refinement stopped at a budget (counts in the info) */
+    MORPH_ERR_INVALID_ARGUMENT = -1,        /* null pointer, negative count, bad enum value, bad index */
+    MORPH_ERR_OUT_OF_MEMORY = -2,
+    MORPH_ERR_NON_FINITE = -3,              /* NaN or infinity in the input */
+    MORPH_ERR_DEGENERATE_INPUT = -4,        /* fewer than 3 distinct points, all collinear, zero length or area */
+    MORPH_ERR_TOO_FEW_POINTS = -5,          /* a constraint has fewer points than its kind needs */
+    MORPH_ERR_INTERSECTING_CONSTRAINTS = -6,/* two constraint segments cross or overlap */
+    MORPH_ERR_SELF_INTERSECTION = -7,       /* a closed or open constraint crosses itself */
+    MORPH_ERR_NO_INTERIOR = -8,             /* nothing is enclosed: no triangle is inside a boundary */
+    MORPH_ERR_OUTSIDE_SHAPE = -9,           /* a feature (or a queried point) lies outside every boundary or inside a hole */
+    MORPH_ERR_HOLE_OUTSIDE = -10,           /* a hole is not inside a boundary */
+    MORPH_ERR_MISMATCH = -11,               /* source and target constraints differ in kind, count or attributes */
+    MORPH_ERR_TOPOLOGY = -12,               /* the two sides differ in topology: no feature-preserving bijection exists */
+    MORPH_ERR_FOLDOVER = -13,               /* triangles invert in the target and could not be repaired */
+    MORPH_ERR_SOLVER = -14,                 /* an iterative solve did not converge */
+    MORPH_ERR_LIMIT = -15,                  /* over a documented size limit (vertices, image size, file size) */
+    MORPH_ERR_PARSE = -16,                  /* a .morph text is malformed (line and column in the diagnostic) */
+    MORPH_ERR_IO = -17,                     /* a file could not be read */
+    MORPH_ERR_BUFFER_TOO_SMALL = -18,       /* a caller buffer's capacity is less than the count asked for */
+    MORPH_ERR_IMAGE = -19,                  /* an image view is unusable: null data, zero size, short stride, bad channel count */
+    MORPH_ERR_INTERNAL = -100,              /* a safety cap was hit; please report the input */
+    MORPH_STATUS_FORCE_32 = 0x7FFFFFFF
+} morph_status;
+
+/* A fixed English text for a status ("ok", "invalid argument", ...). Never NULL. */
+MORPH_API const char *morph_status_string(morph_status status);
+
+/* Which side of a map a constraint, vertex or point belongs to. */
+typedef enum morph_side {
+    MORPH_SRC = 0,
+    MORPH_DST = 1,
+    MORPH_SIDE_FORCE_32 = 0x7FFFFFFF
+} morph_side;
+
+#define MORPH_DIAG_MAX_TRIANGLES 16
+
+/* What went wrong and where. Every field that does not apply is -1 (indices) or 0 (positions).
+ * inverted[] lists up to MORPH_DIAG_MAX_TRIANGLES inverted target triangles of a fold-over
+ * (the coarse triangle index, its three sample indices, and their target positions), with the
+ * total in inverted_count: what a sketching UI shows the user. */
+typedef struct morph_diagnostic {
+    morph_status status;
+    char message[320];
+    int constraint;        /* index of the (first) offending constraint, in the order added */
+    int other_constraint;  /* the second one, for crossings and mismatches */
+    int side;              /* MORPH_SRC, MORPH_DST, or -1 */
+    int segment;           /* segment index within `constraint` (segment k joins point k and k+1) */
+    int other_segment;     /* segment index within `other_constraint` */
+    int index;             /* a point, vertex or triangle index, as the message says */
+    double x, y;           /* a location: an intersection, a stray point */
+    int line, column;      /* 1-based position in a .morph text, or 0 */
+    int inverted_count;
+    struct {
+        int triangle;
+        int samples[3];
+        double xy[6];
+    } inverted[MORPH_DIAG_MAX_TRIANGLES];
+} morph_diagnostic;
+
+/* An allocator hook. alloc returns NULL on failure; free accepts NULL. Either field NULL means
+ * both are malloc/free. user is passed back unchanged. */
+typedef struct morph_allocator {
+    void *(*alloc)(void *user, size_t size);
+    void (*free)(void *user, void *ptr);
+    void *user;
+} morph_allocator;
+
+/* The library's version as MORPH_VERSION computes it; lets a program check the header it was
+ * compiled with against the library it runs with. */
+MORPH_API int morph_version(void);
+
+/* ============================================================================================
+ * Constrained Delaunay triangulation (usable on its own: polygon triangulation, meshing)
+ * ========================================================================================== */
+
+/* Input of morph_triangulate. points holds num_points (x, y) pairs; segments holds num_segments
+ * pairs of point indices (constraint edges); holes holds num_holes (x, y) seed points: the
+ * region around each seed, bounded by constraints, is removed. */
+typedef struct morph_cdt_input {
+    const double *points;
+    int num_points;
+    const int *segments;
+    int num_segments;
+    const double *holes;
+    int num_holes;
+} morph_cdt_input;
+
+/* What triangles morph_triangulate keeps. */
+typedef enum morph_region_mode {
+    MORPH_REGION_ENCLOSED = 0,  /* default: keep triangles enclosed an odd number of times by constraint
+                                   loops (outside boundaries and inside holes removed, islands in holes kept),
+                                   minus the hole seeds' regions. If constraints enclose nothing, MORPH_ERR_NO_INTERIOR */
+    MORPH_REGION_HULL = 1,      /* keep the whole convex hull, minus the hole seeds' regions */
+    MORPH_REGION_FORCE_32 = 0x7FFFFFFF
+} morph_region_mode;
+
+/* Options of morph_triangulate; all zero means: no refinement, enclosed region, crossings and
+ * duplicates handled as below. */
+typedef struct morph_cdt_options {
+    int refine;                /* non-zero: Delaunay refinement with the bounds below */
+    double min_angle_deg;      /* refinement angle bound; 0 = 20 degrees; clamped to [0, 34] */
+    double max_area;           /* refinement area bound in input units squared; 0 = none */
+    int max_steiner;           /* refinement budget of added vertices; 0 = 16 * (points + segments) + 100000 */
+    double min_edge_rel;       /* edges shorter than this fraction of the input's extent are not split; 0 = 1e-9 */
+    morph_region_mode region;
+    int split_crossings;       /* non-zero: properly crossing segments are split at a new vertex at the
+                                  crossing; zero (default): MORPH_ERR_INTERSECTING_CONSTRAINTS naming both */
+    int reject_duplicates;     /* non-zero: exact duplicate points are an error; zero: merged and counted */
+    const morph_allocator *allocator;
+} morph_cdt_options;
+
+typedef struct morph_cdt morph_cdt;
+
+/* Counts of a built triangulation. */
+typedef struct morph_cdt_info {
+    int num_vertices;          /* input points (duplicates included, see vertex_of_point) plus added ones */
+    int num_triangles;
+    int num_constrained_edges; /* output edges lying on input segments */
+    int num_duplicates;        /* input points merged into an earlier identical point */
+    int num_steiner;           /* vertices added (crossings, segment splits, refinement) */
+    int num_unrefined_small_angle;  /* bad triangles left alone beside small input angles */
+    int num_unrefined_budget;       /* bad triangles left when a budget or the minimum edge length stopped refinement */
+    double min_angle_deg;      /* smallest angle in the output */
+    double max_area;           /* largest triangle area in the output */
+} morph_cdt_info;
+
+/* Builds the constrained Delaunay triangulation of the input (Bowyer-Watson insertion in
+ * spatially coherent order, exact predicates, a vertex at infinity instead of a super triangle),
+ * inserts the segments, removes the regions as options->region says, and, if asked, refines it
+ * to the quality bounds. A segment running exactly through other points is split there; exact
+ * duplicate points are merged. Non-finite coordinates: MORPH_ERR_NON_FINITE with the point's
+ * index in diag->index. Segment indices out of range: MORPH_ERR_INVALID_ARGUMENT. Returns
+ * MORPH_PARTIAL (with a usable *out) when refinement stopped at a budget. */
+MORPH_API morph_status morph_triangulate(const morph_cdt_input *input, const morph_cdt_options *options,
+                                         morph_cdt **out, morph_diagnostic *diag);
+
+/* Frees a triangulation; NULL is ignored. */
+MORPH_API void morph_cdt_destroy(morph_cdt *cdt);
+
+/* Fills *info. */
+MORPH_API morph_status morph_cdt_get_info(const morph_cdt *cdt, morph_cdt_info *info);
+
+/* Copies the output into caller buffers of the sizes the info gives; any pointer may be NULL.
+ *   xy:           2 * num_vertices doubles. The first num_points vertices are the input points in
+ *                 input order (a merged duplicate repeats its twin's position), added ones follow.
+ *   triangles:    3 * num_triangles vertex indices, counter-clockwise (y up; clockwise on screen)
+ *   neighbors:    3 * num_triangles triangle indices, neighbour k across edge (v_k, v_k+1), -1 at the border
+ *   constrained:  3 * num_triangles flags, 1 where edge (v_k, v_k+1) lies on an input segment
+ * Vertex indices in triangles never name a merged duplicate: they use its twin. */
+MORPH_API morph_status morph_cdt_copy(const morph_cdt *cdt, double *xy, int *triangles, int *neighbors,
+                                      unsigned char *constrained);
+
+/* For each vertex, where it came from: segment[i] is the input segment an added vertex lies on
+ * (-1 for input points and refinement vertices off the segments) and t[i] its parameter along
+ * that segment from its first point (0..1). vertex_of_point (num_points ints) gives for each input
+ * point the vertex that represents it (itself, or its earlier duplicate). Any pointer may be NULL. */
+MORPH_API morph_status morph_cdt_copy_origins(const morph_cdt *cdt, int *segment, double *t, int *vertex_of_point);
+
+/* Exact predicates, exposed for tests and callers: the sign of the orientation of (a, b, c)
+ * (positive when counter-clockwise with y up) and of the in-circle test of d against the circle
+ * through a, b, c (positive when d is inside and a, b, c counter-clockwise). Exact for all
+ * finite doubles whose products do not overflow. */
+MORPH_API int morph_orient2d(const double a[2], const double b[2], const double c[2]);
+MORPH_API int morph_incircle(const double a[2], const double b[2], const double c[2], const double d[2]);
+
+/* ============================================================================================
+ * Shapes: one side's features
+ * ========================================================================================== */
+
+typedef enum morph_kind {
+    MORPH_BOUNDARY = 0,  /* closed outer outline; its inside is part of the shape */
+    MORPH_HOLE = 1,      /* closed outline inside a boundary; its inside is not part of the shape */
+    MORPH_LOOP = 2,      /* closed feature curve inside the shape; its inside is mapped as one patch */
+    MORPH_CIRCLE = 3,    /* a loop given as centre, radius and start angle */
+    MORPH_STROKE = 4,    /* open feature polyline inside the shape */
+    MORPH_POINT = 5,     /* a single feature point inside the shape */
+    MORPH_KIND_FORCE_32 = 0x7FFFFFFF
+} morph_kind;
+
+/* Per-constraint attributes; all zero means "sample by the map's spacing". */
+typedef struct morph_constraint_options {
+    int samples;   /* exact number of samples on both sides (>= 2 stroke, >= 3 closed); 0 = from spacing */
+    int exact;     /* non-zero: the given points are the samples (both sides need equal counts) */
+    int tag;       /* the caller's label, e.g. the line of a .morph block; copied into diagnostics as `line` */
+} morph_constraint_options;
+
+typedef struct morph_shape morph_shape;
+
+/* Creates an empty shape; allocator may be NULL. */
+MORPH_API morph_status morph_shape_create(const morph_allocator *allocator, morph_shape **out);
+
+/* Frees a shape; NULL is ignored. */
+MORPH_API void morph_shape_destroy(morph_shape *shape);
+
+/* Appends a constraint of the given kind (not MORPH_CIRCLE) from num_points (x, y) pairs. A closed
+ * kind is given without repeating its first point (an equal last point is dropped); its first
+ * point is where sampling starts. options may be NULL. Checks only the count and finiteness;
+ * geometry is validated when a map is built. Returns the constraint's index through *index
+ * (may be NULL). */
+MORPH_API morph_status morph_shape_add(morph_shape *shape, morph_kind kind, const double *xy, int num_points,
+                                       const morph_constraint_options *options, int *index);
+
+/* Appends a circle of centre (cx, cy) and radius r whose first sample sits at angle_deg
+ * (0 = +x, 90 = +y). */
+MORPH_API morph_status morph_shape_add_circle(morph_shape *shape, double cx, double cy, double r, double angle_deg,
+                                              const morph_constraint_options *options, int *index);
+
+/* Number of constraints in the shape (0 for NULL). */
+MORPH_API int morph_shape_count(const morph_shape *shape);
+
+/* Reads back constraint i: its kind, its point count (a circle reports 0 points and its
+ * parameters through circle[4] = cx, cy, r, angle), and copies its points into xy if xy is
+ * non-NULL and capacity (in points) is enough. Any output pointer may be NULL. */
+MORPH_API morph_status morph_shape_get(const morph_shape *shape, int i, morph_kind *kind, int *num_points,
+                                       double *xy, int capacity, double circle[4],
+                                       morph_constraint_options *options);
+
+/* ============================================================================================
+ * Maps: the dense bijective correspondence between two shapes
+ * ========================================================================================== */
+
+typedef enum morph_map_mode {
+    MORPH_MAP_DIRECT = 0,  /* default: each patch mapped by one harmonic map straight onto its target
+                              (affine on triangular patches: exact for any affine target); polygon patches
+                              (loop interiors, repaired regions) through the disk */
+    MORPH_MAP_DISK = 1,    /* the paper's composite: source and target patch each mapped to the unit disk,
+                              corners matched by a disk-to-disk map, composed */
+    MORPH_MAP_MODE_FORCE_32 = 0x7FFFFFFF
+} morph_map_mode;
+
+/* Options of morph_map_build; all zero means defaults. */
+typedef struct morph_map_options {
+    double spacing;        /* sample spacing in pixels along the longer side of each constraint; 0 = 8 */
+    double max_area;       /* dense triangle area bound in px^2; 0 = 4 * spacing^2 */
+    double min_angle_deg;  /* dense mesh angle bound; 0 = 25 */
+    morph_map_mode mode;
+    double tolerance;      /* CG relative residual; 0 = 1e-10 */
+    int no_repair;         /* non-zero: fail with MORPH_ERR_FOLDOVER instead of repairing fold-overs */
+    int max_vertices;      /* limit on dense vertices per side; 0 = 4,000,000 */
+    const morph_allocator *allocator;
+} morph_map_options;
+
+typedef struct morph_map morph_map;
+
+/* Figures of a built map. */
+typedef struct morph_map_info {
+    int num_constraints;
+    int num_samples;             /* coarse vertices: samples of all constraints, shared junctions once */
+    int num_coarse_triangles;
+    int num_patches;             /* coarse triangles plus polygon patches */
+    int num_polygon_patches;     /* loop interiors and repaired regions mapped as one polygon */
+    int num_mean_value_patches;  /* patches solved with mean-value weights (not Delaunay) */
+    int inverted_coarse;         /* coarse target triangles inverted or degenerate before repair */
+    int repaired_by_layer[5];    /* inverted coarse triangles fixed by repair layers L0..L4 */
+    int num_dense_vertices[2];   /* per side */
+    int num_dense_triangles[2];
+    int inverted_dense;          /* inverted dense triangles after everything, both directions (0 on success) */
+    double max_feature_error;    /* px, largest |map(sample) - counterpart| either way */
+    double conformal_mean;       /* area-weighted mean of sigma1/sigma2 over the dense source triangles */
+    double conformal_max;
+    double area_distortion_max;  /* max of sigma1*sigma2 / (global area ratio) or its inverse */
+    int cg_iterations;           /* total over all solves */
+    double cg_max_residual;      /* largest relative residual reached */
+    double ms_sampling, ms_coarse, ms_dense, ms_solve, ms_compose, ms_total;
+    size_t bytes;                /* memory held by the map */
+} morph_map_info;
+
+/* Builds the map from a source and a target shape whose constraints match one to one in kind,
+ * order and attributes. Validates both shapes first (each failure names the constraint, side,
+ * segment and location in diag), samples each constraint equally on both sides, triangulates the
+ * source samples, copies the connectivity to the target, repairs fold-overs (unless
+ * options->no_repair), refines every patch into a dense conforming mesh, and solves the harmonic
+ * maps. The result is immutable and may be shared between threads. */
+MORPH_API morph_status morph_map_build(const morph_shape *src, const morph_shape *dst, const morph_map_options *options,
+                                       morph_map **out, morph_diagnostic *diag);
+
+/* Frees a map; NULL is ignored. */
+MORPH_API void morph_map_destroy(morph_map *map);
+
+/* Fills *info. */
+MORPH_API morph_status morph_map_get_info(const morph_map *map, morph_map_info *info);
+
+/* Copies the coarse mesh: src_xy and dst_xy (2 * num_samples doubles each), triangles
+ * (3 * num_coarse_triangles sample indices, counter-clockwise in the source with y up), and
+ * patch_of_triangle (num_coarse_triangles ints: the patch each coarse triangle belongs to; a
+ * polygon patch groups several). Any pointer may be NULL. */
+MORPH_API morph_status morph_map_copy_coarse(const morph_map *map, double *src_xy, double *dst_xy, int *triangles,
+                                             int *patch_of_triangle);
+
+/* Copies one side's dense mesh: xy (2 * num_dense_vertices[side] doubles), triangles
+ * (3 * num_dense_triangles[side] indices), mapped (2 * num_dense_vertices[side] doubles: each
+ * vertex's image on the other side), and patch (num_dense_triangles[side] ints). Any pointer may
+ * be NULL. */
+MORPH_API morph_status morph_map_copy_dense(const morph_map *map, morph_side side, double *xy, int *triangles,
+                                            double *mapped, int *patch);
+
+/* Maps a point from one side to the other: from MORPH_SRC gives the target position, from
+ * MORPH_DST the source position. MORPH_ERR_OUTSIDE_SHAPE when the point is outside the shape. */
+MORPH_API morph_status morph_map_point(const morph_map *map, morph_side from, double x, double y, double *out_x,
+                                       double *out_y);
+
+/* Number of dense triangles inverted (or degenerate) in the intermediate mesh at shape parameter t
+ * (linear vertex paths); t outside [0, 1] is clamped. Returns -1 for a NULL map. */
+MORPH_API int morph_map_inverted_at(const morph_map *map, double t);
+
+/* ============================================================================================
+ * Rendering
+ * ========================================================================================== */
+
+/* An 8-bit image view; the caller owns the pixels. stride is in bytes between rows (0 means
+ * width * channels); channels is 1 (grey), 3 (RGB) or 4 (RGBA, straight alpha). */
+typedef struct morph_image {
+    unsigned char *data;
+    int width, height;
+    int stride;
+    int channels;
+} morph_image;
+
+typedef enum morph_background {
+    MORPH_BG_TRANSPARENT = 0,  /* outside the shape: zero (alpha 0) */
+    MORPH_BG_COLOR = 1,        /* outside the shape: options->color */
+    MORPH_BG_IMAGE = 2,        /* outside the shape: options->background (same size as the output) */
+    MORPH_BG_DISSOLVE = 3,     /* outside the shape: the two whole images cross-dissolved at w, unwarped */
+    MORPH_BG_KEEP = 4,         /* leave the output's pixels outside the shape as they are */
+    MORPH_BG_FORCE_32 = 0x7FFFFFFF
+} morph_background;
+
+typedef enum morph_quality {
+    MORPH_QUALITY_FAST = 0,    /* one bilinear sample per pixel */
+    MORPH_QUALITY_HIGH = 1,    /* where the map shrinks, average up to 8x8 bilinear subsamples per pixel */
+    MORPH_QUALITY_FORCE_32 = 0x7FFFFFFF
+} morph_quality;
+
+/* Options of the render calls; all zero means: t = w = 0, transparent background, fast, all rows,
+ * anti-aliased outline, calling thread only. */
+typedef struct morph_render_options {
+    double t;                  /* shape parameter, 0 = source shape, 1 = target shape; clamped to [0, 1] */
+    double w;                  /* colour parameter, 0 = source colours, 1 = target colours; clamped to [0, 1] */
+    morph_background background;
+    unsigned char color[4];    /* for MORPH_BG_COLOR (and the deformation's colour fill) */
+    const morph_image *background_image;
+    morph_quality quality;
+    int row_begin, row_end;    /* render only rows [row_begin, row_end); both 0 = all rows */
+    int no_antialias;          /* non-zero: hard outline (pixel centres inside) */
+    int threads;               /* 0 or 1 = calling thread only; N > 1 = up to N std::threads */
+} morph_render_options;
+
+/* Renders the morph frame at (t, w) into out: each output pixel inside the intermediate shape
+ * gets w * target(p_t) + (1 - w) * source(p_s), both sampled bilinearly with clamped edges, with
+ * premultiplied alpha; the outline is anti-aliased by exact coverage. src and dst may have any
+ * sizes; out's channel count may differ from theirs (grey is expanded, alpha added as 255).
+ * Output is bit-identical whatever the row split or thread count. */
+MORPH_API morph_status morph_render_frame(const morph_map *map, const morph_image *src, const morph_image *dst,
+                                          morph_image *out, const morph_render_options *options);
+
+typedef enum morph_fill {
+    MORPH_FILL_INPAINT = 0,      /* default: harmonic (Laplace) inpainting from the surrounding pixels */
+    MORPH_FILL_TRANSPARENT = 1,  /* zero, alpha 0 */
+    MORPH_FILL_COLOR = 2,        /* options->color */
+    MORPH_FILL_BACKGROUND = 3,   /* options->background_image */
+    MORPH_FILL_FORCE_32 = 0x7FFFFFFF
+} morph_fill;
+
+/* Renders a deformation (edit) of one image: the map's source side is the region before the
+ * edit, its target side the region after it. out (same size as image, may not alias it) gets
+ * the image outside both regions, the source region's pixels pulled through the inverse map
+ * inside the target region, and the vacated area filled as fill says. options->t below 1
+ * renders the edit part way (for an animation). ms_inpaint (may be NULL) receives the time
+ * the fill solve took. */
+MORPH_API morph_status morph_render_deform(const morph_map *map, const morph_image *image, morph_image *out,
+                                           morph_fill fill, const morph_render_options *options, double *ms_inpaint);
+
+/* ============================================================================================
+ * Mesh export for GPUs
+ * ========================================================================================== */
+
+/* The counts the export needs: vertices and triangles of the intermediate mesh. */
+MORPH_API morph_status morph_mesh_export_size(const morph_map *map, int *num_vertices, int *num_triangles);
+
+/* Writes the intermediate mesh at shape parameter t: positions (2 floats per vertex, pixels),
+ * uv_src and uv_dst (2 floats per vertex, normalized by the source image size src_w x src_h and
+ * the target size dst_w x dst_h; u right, v down), and indices (3 per triangle). Any pointer may
+ * be NULL; capacities are in vertices and triangles. Draw it with one two-texture shader mixing
+ * the two samples at w. */
+MORPH_API morph_status morph_mesh_export(const morph_map *map, double t, int src_w, int src_h, int dst_w, int dst_h,
+                                         float *positions, float *uv_src, float *uv_dst, int vertex_capacity,
+                                         uint32_t *indices, int triangle_capacity);
+
+/* ============================================================================================
+ * The .morph constraint file (format version 1)
+ * ========================================================================================== */
+
+#define MORPH_FILE_MAX_BYTES (64 * 1024 * 1024)
+
+/* Header fields of a .morph text. */
+typedef struct morph_file_info {
+    int version;
+    int has_size;
+    int width, height;   /* from `size W H` */
+    int frame;           /* the `frame` header was given: the image rectangle is the first boundary */
+    int num_constraints; /* blocks read (plus the frame rectangle); each constraint's tag is its kind line */
+} morph_file_info;
+
+/* Parses a .morph text of len bytes (need not be NUL-terminated) into two new shapes. With
+ * `frame`, the rectangle (0,0)-(W,H) becomes constraint 0 of both; frame_w / frame_h > 0 give
+ * the size when the text has no `size` line (e.g. the images' size), else they are ignored.
+ * Errors: MORPH_ERR_PARSE with diag->line, diag->column and a message like
+ * "7:3: stroke: dst has 1 point, a stroke needs at least 2"; texts over MORPH_FILE_MAX_BYTES get
+ * MORPH_ERR_LIMIT. info may be NULL. */
+MORPH_API morph_status morph_parse(const char *text, size_t len, int frame_w, int frame_h,
+                                   const morph_allocator *allocator, morph_shape **src, morph_shape **dst,
+                                   morph_file_info *info, morph_diagnostic *diag);
+
+/* Reads a file and parses it as morph_parse does; MORPH_ERR_IO when it cannot be read. */
+MORPH_API morph_status morph_parse_file(const char *path, int frame_w, int frame_h, const morph_allocator *allocator,
+                                        morph_shape **src, morph_shape **dst, morph_file_info *info,
+                                        morph_diagnostic *diag);
+
+#ifdef __cplusplus
+}
+#endif
+
+#endif /* MORPH_H */
+
+/*
+MIT License
+
+Copyright (c) 2026 the morph authors
+
+Permission is hereby granted, free of charge, to any person obtaining a copy of this software and
+associated documentation files (the "Software"), to deal in the Software without restriction,
+including without limitation the rights to use, copy, modify, merge, publish, distribute,
+sublicense, and/or sell copies of the Software, and to permit persons to whom the Software is
+furnished to do so, subject to the following conditions:
+
+The above copyright notice and this permission notice shall be included in all copies or
+substantial portions of the Software.
+
+THE SOFTWARE IS PROVIDED "AS IS", WITHOUT WARRANTY OF ANY KIND, EXPRESS OR IMPLIED, INCLUDING BUT
+NOT LIMITED TO THE WARRANTIES OF MERCHANTABILITY, FITNESS FOR A PARTICULAR PURPOSE AND
+NONINFRINGEMENT. IN NO EVENT SHALL THE AUTHORS OR COPYRIGHT HOLDERS BE LIABLE FOR ANY CLAIM,
+DAMAGES OR OTHER LIABILITY, WHETHER IN AN ACTION OF CONTRACT, TORT OR OTHERWISE, ARISING FROM, OUT
+OF OR IN CONNECTION WITH THE SOFTWARE OR THE USE OR OTHER DEALINGS IN THE SOFTWARE.
+*/
