@@ -1,8 +1,8 @@
 // The .morph reader: valid texts give the shapes they describe, every malformed text gives a
 // MORPH_ERR_PARSE that points at the right line and column.
-#include "doctest/doctest.h"
+#include "doctest.h"
 
-#include "../morph.h"
+#include "morph.h"
 
 #include <cmath>
 #include <cstdio>

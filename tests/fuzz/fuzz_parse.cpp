@@ -1,6 +1,6 @@
 // libFuzzer entry for the .morph reader: any byte string must give either two shapes with the
 // same number of constraints, or an error with no shape left behind and a well-formed message.
-#include "../../morph.h"
+#include "morph.h"
 
 #include <cstdio>
 #include <cstdlib>
