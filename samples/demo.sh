@@ -1,0 +1,51 @@
+#!/bin/sh
+# The three sample cases of samples/data, rendered with build/morph into out/ (or $OUT).
+# `make demo` builds everything and runs this from the repository root.
+set -e
+cd "$(dirname "$0")/.."
+
+MORPH=${MORPH:-build/morph}
+OUT=${OUT:-out}
+D=samples/data
+THREADS=${THREADS:-2}
+
+if [ ! -x "$MORPH" ]; then
+    echo "demo: $MORPH not found; run make first" >&2
+    exit 1
+fi
+mkdir -p "$OUT"
+start=$(date +%s)
+
+run() {
+    echo "+ $*"
+    "$@"
+}
+
+# 1. An object morph: a round cartoon face into a cat's head (outline, eyes as circles, nose
+#    point, mouth and brow strokes); outside the heads the two backgrounds cross-dissolve.
+run "$MORPH" frames "$D/sun.png" "$D/cat.png" "$D/heads.morph" -o "$OUT/heads/" -n 24 \
+    --gif "$OUT/heads.gif" --strip "$OUT/heads_strip.png" --ease smooth --background dissolve \
+    --quality high --threads "$THREADS" --quiet
+
+# 2. A whole-picture morph: the cat's face into the astronaut's (eyes, pupils, brows, nose,
+#    mouth, cheeks, jaw and head outline); the colours change in the middle of the motion.
+run "$MORPH" frames "$D/chelsea.png" "$D/astronaut_face.png" "$D/faces.morph" -o "$OUT/faces/" -n 30 \
+    --gif "$OUT/faces.gif" --strip "$OUT/faces_strip.png" --ease smooth --dissolve 0.2,0.8 \
+    --quality high --threads "$THREADS" --quiet
+
+# 3. An edit: the horse lowers its head; the area the head leaves is inpainted.
+run "$MORPH" deform "$D/horse.png" "$D/horse_neck.morph" -o "$OUT/horse_neck.png" \
+    --gif "$OUT/horse_neck.gif" --quiet
+
+echo
+echo "demo: wrote, in $(( $(date +%s) - start )) s:"
+for f in "$OUT/heads.gif" "$OUT/heads_strip.png" "$OUT/heads/" \
+         "$OUT/faces.gif" "$OUT/faces_strip.png" "$OUT/faces/" \
+         "$OUT/horse_neck.png" "$OUT/horse_neck.gif"; do
+    if [ -e "$f" ]; then
+        echo "  $f"
+    else
+        echo "demo: expected $f, not written" >&2
+        exit 1
+    fi
+done

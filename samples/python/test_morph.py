@@ -1,0 +1,263 @@
+"""Tests of the ctypes binding against the real library: python3 samples/python/test_morph.py
+(MORPH_LIB=path/to/libmorph.so to pick the library).  Exits non-zero when a test fails."""
+import math
+import os
+import sys
+import unittest
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+import morph  # noqa: E402
+
+ANGLE = math.radians(30.0)
+SHIFT = (120.0, 10.0)
+
+
+def rigid(p):
+    """Rotation by 30 degrees about the origin, then a shift: the target of the square tests."""
+    c, s = math.cos(ANGLE), math.sin(ANGLE)
+    return (c * p[0] - s * p[1] + SHIFT[0], s * p[0] + c * p[1] + SHIFT[1])
+
+
+SQUARE = [(0.0, 0.0), (100.0, 0.0), (100.0, 100.0), (0.0, 100.0)]
+
+
+def square_map(**opts):
+    src, dst = morph.Shape(), morph.Shape()
+    src.add(morph.BOUNDARY, SQUARE)
+    dst.add(morph.BOUNDARY, [rigid(p) for p in SQUARE])
+    return morph.Map(src, dst, **opts)
+
+
+def pattern(w, h, ch):
+    """A deterministic image whose neighbouring pixels all differ, so any shift shows."""
+    img = morph.Image(w, h, ch)
+    for y in range(h):
+        for x in range(w):
+            for c in range(ch):
+                img.data[(y * w + x) * ch + c] = (x * 7 + y * 13 + c * 61 + (x * y) % 17) & 255
+    return img
+
+
+class Status(unittest.TestCase):
+    def test_strings(self):
+        texts = {code: morph.status_string(code) for code in morph.STATUS_NAMES}
+        for code, text in texts.items():
+            self.assertTrue(text, "empty text for %d" % code)
+        # every status has its own text, so a message names what went wrong
+        self.assertEqual(len(set(texts.values())), len(texts))
+        self.assertTrue(morph.status_string(-12345))
+
+    def test_version(self):
+        self.assertEqual(morph.version() // 10000, 0)
+
+
+class SquareToRotatedSquare(unittest.TestCase):
+    @classmethod
+    def setUpClass(cls):
+        cls.map = square_map(spacing=10)
+
+    def test_corners(self):
+        for p in SQUARE:
+            q = self.map.map_point(p[0], p[1], morph.SRC)
+            e = rigid(p)
+            self.assertLess(math.hypot(q[0] - e[0], q[1] - e[1]), 1e-4, "corner %r went to %r, not %r" % (p, q, e))
+            back = self.map.map_point(e[0], e[1], morph.DST)
+            self.assertLess(math.hypot(back[0] - p[0], back[1] - p[1]), 1e-4)
+
+    def test_centre_and_interior(self):
+        for p in [(50.0, 50.0), (12.5, 80.25), (99.0, 1.0), (33.3, 66.6)]:
+            q = self.map.map_point(p[0], p[1])
+            e = rigid(p)
+            self.assertLess(math.hypot(q[0] - e[0], q[1] - e[1]), 1e-4, "%r went to %r, not %r" % (p, q, e))
+
+    def test_info(self):
+        info = self.map.info
+        self.assertEqual(info["num_constraints"], 1)
+        self.assertEqual(info["inverted_dense"], 0)
+        self.assertLess(info["max_feature_error"], 1e-6)
+        self.assertGreater(info["num_dense_vertices"][0], info["num_samples"] - 1)
+        # a rigid motion is conformal: no triangle is stretched
+        self.assertLess(info["conformal_max"], 1.0 + 1e-6)
+        self.assertEqual(self.map.inverted_at(0.5), 0)
+
+    def test_dense_mesh_maps_onto_the_target(self):
+        d = self.map.dense(morph.SRC)
+        self.assertEqual(len(d["xy"]), self.map.info["num_dense_vertices"][0])
+        worst = max(math.hypot(m[0] - rigid(p)[0], m[1] - rigid(p)[1]) for p, m in zip(d["xy"], d["mapped"]))
+        self.assertLess(worst, 1e-4)
+        c = self.map.coarse()
+        self.assertEqual(len(c["src"]), len(c["dst"]))
+
+    def test_outside_point(self):
+        with self.assertRaises(morph.MorphError) as cm:
+            self.map.map_point(150.0, 50.0)
+        self.assertEqual(cm.exception.status, morph.ERR_OUTSIDE_SHAPE)
+
+
+class BadInput(unittest.TestCase):
+    def test_self_intersecting_outline(self):
+        src, dst = morph.Shape(), morph.Shape()
+        bowtie = [(0, 0), (100, 100), (100, 0), (0, 100)]
+        src.add(morph.BOUNDARY, bowtie)
+        dst.add(morph.BOUNDARY, bowtie)
+        with self.assertRaises(morph.MorphError) as cm:
+            morph.Map(src, dst)
+        e = cm.exception
+        self.assertEqual(e.status, morph.ERR_SELF_INTERSECTION)
+        self.assertTrue(e.message)
+        self.assertEqual(e.diagnostic["constraint"], 0)
+        # the crossing of the two diagonals is at the centre
+        self.assertAlmostEqual(e.diagnostic["x"], 50.0, places=6)
+        self.assertAlmostEqual(e.diagnostic["y"], 50.0, places=6)
+
+    def test_mismatched_kinds(self):
+        src, dst = morph.Shape(), morph.Shape()
+        src.add(morph.BOUNDARY, SQUARE)
+        dst.add(morph.BOUNDARY, SQUARE)
+        src.add(morph.POINT, [(50, 50)])
+        dst.add(morph.STROKE, [(40, 50), (60, 50)])
+        with self.assertRaises(morph.MorphError) as cm:
+            morph.Map(src, dst)
+        self.assertEqual(cm.exception.status, morph.ERR_MISMATCH)
+        self.assertEqual(cm.exception.diagnostic["constraint"], 1)
+
+    def test_too_few_points(self):
+        s = morph.Shape()
+        with self.assertRaises(morph.MorphError) as cm:
+            s.add(morph.BOUNDARY, [(0, 0), (1, 1)])
+        self.assertEqual(cm.exception.status, morph.ERR_TOO_FEW_POINTS)
+        self.assertEqual(len(s), 0)
+
+    def test_parse_error_has_line_and_column(self):
+        text = "morph 1\nboundary\n  src 0 0 10 0 10 10\n  dst 0 0 10 0 10 10\nstroke\n  src 1 2\n  dst 1 1 3 3\n"
+        with self.assertRaises(morph.MorphError) as cm:
+            morph.parse(text)
+        e = cm.exception
+        self.assertEqual(e.status, morph.ERR_PARSE)
+        self.assertEqual(e.diagnostic["line"], 6)
+        self.assertIn("6:", e.message)
+
+    def test_parse_other_version(self):
+        with self.assertRaises(morph.MorphError) as cm:
+            morph.parse("morph 2\n")
+        self.assertIn("2", cm.exception.message)
+
+
+class Parse(unittest.TestCase):
+    def test_round_trip(self):
+        src, dst, info = morph.parse("morph 1\nsize 64 48\nframe\ncircle\n  src 20 20 5\n  dst 30 25 6 45\n")
+        self.assertEqual((info["width"], info["height"], info["frame"]), (64, 48, 1))
+        self.assertEqual(len(src), 2)
+        self.assertEqual(len(dst), 2)
+        frame = src.get(0)
+        self.assertEqual(frame["kind"], morph.BOUNDARY)
+        xs = sorted(set(p[0] for p in frame["points"]))
+        self.assertEqual((xs[0], xs[-1]), (0.0, 64.0))
+        c = dst.get(1)
+        self.assertEqual(c["kind"], morph.CIRCLE)
+        self.assertEqual(c["circle"], (30.0, 25.0, 6.0, 45.0))
+
+
+class Rendering(unittest.TestCase):
+    W, H = 64, 48
+    BOX = [(8.0, 6.0), (56.0, 6.0), (56.0, 42.0), (8.0, 42.0)]
+
+    def identity_map(self):
+        src, dst = morph.Shape(), morph.Shape()
+        src.add(morph.BOUNDARY, self.BOX)
+        dst.add(morph.BOUNDARY, self.BOX)
+        src.add(morph.STROKE, [(20, 20), (40, 30)])
+        dst.add(morph.STROKE, [(20, 20), (40, 30)])
+        return morph.Map(src, dst, spacing=6)
+
+    def test_identity_frame_equals_source_inside(self):
+        m = self.identity_map()
+        img = pattern(self.W, self.H, 3)
+        other = morph.Image(self.W, self.H, 3, bytes([200]) * (self.W * self.H * 3))
+        out = m.render_frame(img, other, t=0.0, w=0.0)
+        self.assertEqual((out.width, out.height, out.channels), (self.W, self.H, 4))
+        inside = outside = 0
+        for y in range(self.H):
+            for x in range(self.W):
+                px = out.pixel(x, y)
+                if 9 <= x < 55 and 7 <= y < 41:      # pixels entirely inside the box
+                    self.assertEqual(px[:3], img.pixel(x, y), "pixel %d,%d" % (x, y))
+                    self.assertEqual(px[3], 255)
+                    inside += 1
+                elif not (8 <= x < 56 and 6 <= y < 42):  # entirely outside: transparent
+                    self.assertEqual(px[3], 0, "pixel %d,%d" % (x, y))
+                    outside += 1
+        self.assertGreater(inside, 1000)
+        self.assertGreater(outside, 500)
+
+    def test_full_colour_parameter_takes_the_target(self):
+        m = self.identity_map()
+        img = pattern(self.W, self.H, 3)
+        grey = morph.Image(self.W, self.H, 1, bytes([90]) * (self.W * self.H))
+        out = m.render_frame(img, grey, t=0.0, w=1.0, channels=3, background=morph.BG_COLOR, color=(1, 2, 3, 255))
+        self.assertEqual(out.pixel(30, 20), (90, 90, 90))
+        self.assertEqual(out.pixel(2, 2), (1, 2, 3))
+
+    def test_identity_edit_changes_nothing(self):
+        m = self.identity_map()
+        img = pattern(self.W, self.H, 4)
+        out, ms = m.render_deform(img)
+        self.assertGreaterEqual(ms, 0.0)
+        diff = max(abs(a - b) for a, b in zip(out.data, img.data))
+        self.assertLessEqual(diff, 1)
+
+    def test_bad_image(self):
+        m = self.identity_map()
+        with self.assertRaises(morph.MorphError) as cm:
+            m.render_frame(morph.Image(0, 0, 3), morph.Image(0, 0, 3), size=(8, 8))
+        self.assertEqual(cm.exception.status, morph.ERR_IMAGE)
+
+    @unittest.skipIf(morph._np is None, "numpy is not installed")
+    def test_numpy_matches_bytes(self):
+        np = morph._np
+        m = self.identity_map()
+        a, b = pattern(self.W, self.H, 3), pattern(self.W, self.H, 3)
+        b.data = bytearray(255 - v for v in b.data)
+        ref = m.render_frame(a, b, t=0.4, w=0.6)
+        na = np.frombuffer(bytes(a.data), np.uint8).reshape(self.H, self.W, 3).copy()
+        nb = np.frombuffer(bytes(b.data), np.uint8).reshape(self.H, self.W, 3).copy()
+        got = m.render_frame(na, nb, t=0.4, w=0.6)
+        self.assertEqual(got.shape, (self.H, self.W, 4))
+        self.assertEqual(got.tobytes(), bytes(ref.data))
+
+
+class Triangulation(unittest.TestCase):
+    def test_square_with_a_hole(self):
+        pts = [(0, 0), (10, 0), (10, 10), (0, 10), (4, 4), (6, 4), (6, 6), (4, 6)]
+        segs = [(0, 1), (1, 2), (2, 3), (3, 0), (4, 5), (5, 6), (6, 7), (7, 4)]
+        r = morph.triangulate(pts, segs, holes=[(5, 5)])
+        area = 0.0
+        for a, b, c in r["triangles"]:
+            (x0, y0), (x1, y1), (x2, y2) = r["vertices"][a], r["vertices"][b], r["vertices"][c]
+            cross = (x1 - x0) * (y2 - y0) - (y1 - y0) * (x2 - x0)
+            self.assertGreater(cross, 0.0)  # counter-clockwise with y up, as documented
+            area += cross / 2
+        self.assertAlmostEqual(area, 100.0 - 4.0, places=9)
+        self.assertEqual(r["info"]["num_triangles"], len(r["triangles"]))
+        self.assertEqual(sum(sum(f) for f in r["constrained"]), 16)  # each of 8 segments seen from 2 sides
+
+    def test_refinement_meets_the_angle_bound(self):
+        r = morph.triangulate([(0, 0), (100, 0), (50, 80)], [(0, 1), (1, 2), (2, 0)], refine=True,
+                              min_angle_deg=20.0, max_area=20.0)
+        self.assertGreater(len(r["triangles"]), 10)
+        self.assertLessEqual(r["info"]["max_area"], 20.0 + 1e-9)
+        self.assertGreaterEqual(r["info"]["min_angle_deg"], 20.0 - 1e-9)
+
+    def test_predicates(self):
+        self.assertEqual(morph.orient2d((0, 0), (1, 0), (0, 1)), 1)
+        self.assertEqual(morph.orient2d((0, 0), (1, 1), (2, 2)), 0)
+        self.assertEqual(morph.incircle((0, 0), (1, 0), (0, 1), (0.5, 0.5)), 1)
+        self.assertEqual(morph.incircle((0, 0), (1, 0), (0, 1), (1, 1)), 0)
+
+
+if __name__ == "__main__":
+    result = unittest.main(exit=False, verbosity=1).result
+    failed = len(result.failures) + len(result.errors)
+    skipped = len(result.skipped)
+    print("python: %d passed, %d failed, %d skipped" % (result.testsRun - failed - skipped, failed, skipped))
+    sys.exit(1 if failed or result.testsRun == 0 else 0)
