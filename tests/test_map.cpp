@@ -84,7 +84,7 @@ Poly bunny(V c, double r) {
     auto ear = [&](double d0, double d1) {
         V b0 = at(d0), b1 = at(d1);
         double top = c.y - r - 110;
-        for (double y = b0.y - 8; y > top; y -= 8) p.push_back({b0.x, y});
+        for (double y = b0.y - 8; y > top + 4; y -= 8) p.push_back({b0.x, y});
         double mx = 0.5 * (b0.x + b1.x), hw = 0.5 * (b1.x - b0.x);
         for (int k = 0; k <= 6; ++k) {
             double a = kPi + kPi * k / 6.0;

@@ -1,0 +1,986 @@
+// Tests of the automatic fold-over repair (issue 7): a generated corpus of valid shape pairs
+// whose copied connectivity folds must all map, fold-free, with exact feature correspondence;
+// without repair they must fail with a fold-over diagnostic that lists triangles that really
+// are inverted; pairs with no feature-preserving bijection get the topology (or validation)
+// status.
+#include "doctest.h"
+
+#include "morph.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdint>
+#include <cstdio>
+#include <cstring>
+#include <functional>
+#include <string>
+#include <vector>
+
+namespace {
+
+const double kPi = 3.14159265358979323846;
+
+struct V {
+    double x, y;
+};
+V operator+(V a, V b) { return {a.x + b.x, a.y + b.y}; }
+V operator-(V a, V b) { return {a.x - b.x, a.y - b.y}; }
+V operator*(double s, V a) { return {s * a.x, s * a.y}; }
+bool operator==(V a, V b) { return a.x == b.x && a.y == b.y; }
+double dot(V a, V b) { return a.x * b.x + a.y * b.y; }
+double cross(V a, V b) { return a.x * b.y - a.y * b.x; }
+double dist(V a, V b) { return std::sqrt(dot(a - b, a - b)); }
+
+int orient(V a, V b, V c) {
+    const double pa[2] = {a.x, a.y}, pb[2] = {b.x, b.y}, pc[2] = {c.x, c.y};
+    return morph_orient2d(pa, pb, pc);
+}
+
+double seg_dist(V p, V a, V b) {
+    V d = b - a;
+    double l2 = dot(d, d);
+    double t = l2 > 0 ? dot(p - a, d) / l2 : 0.0;
+    t = std::max(0.0, std::min(1.0, t));
+    return dist(p, a + t * d);
+}
+
+std::string fmt(V p) {
+    char b[64];
+    std::snprintf(b, sizeof b, "(%.9g, %.9g)", p.x, p.y);
+    return b;
+}
+
+using Poly = std::vector<V>;
+
+struct Con {
+    morph_kind kind = MORPH_BOUNDARY;
+    Poly src, dst;
+    morph_constraint_options opt{};
+};
+
+struct Pair {
+    std::vector<Con> c;
+    Con &add(morph_kind k, const Poly &s, const Poly &d) {
+        Con x;
+        x.kind = k;
+        x.src = s;
+        x.dst = d;
+        c.push_back(x);
+        return c.back();
+    }
+};
+
+Pair apply(Pair p, const std::function<V(V)> &f) {
+    for (Con &c : p.c) {
+        c.dst.clear();
+        for (V v : c.src) c.dst.push_back(f(v));
+    }
+    return p;
+}
+
+struct Shapes {
+    morph_shape *s = nullptr, *d = nullptr;
+    Shapes() {
+        morph_shape_create(nullptr, &s);
+        morph_shape_create(nullptr, &d);
+    }
+    ~Shapes() {
+        morph_shape_destroy(s);
+        morph_shape_destroy(d);
+    }
+    Shapes(const Shapes &) = delete;
+    Shapes &operator=(const Shapes &) = delete;
+};
+
+struct MapH {
+    morph_map *m = nullptr;
+    MapH() = default;
+    ~MapH() { morph_map_destroy(m); }
+    MapH(const MapH &) = delete;
+    MapH &operator=(const MapH &) = delete;
+};
+
+morph_status add_con(morph_shape *sh, const Con &c, bool dst) {
+    const Poly &p = dst ? c.dst : c.src;
+    std::vector<double> xy;
+    for (V v : p) xy.push_back(v.x), xy.push_back(v.y);
+    return morph_shape_add(sh, c.kind, xy.data(), (int)p.size(), &c.opt, nullptr);
+}
+
+// Builds; a failed add is reported as the build's status.
+morph_status build(const Pair &p, const morph_map_options *o, MapH &out, morph_diagnostic *d) {
+    std::memset(d, 0, sizeof *d);
+    Shapes sh;
+    if (!sh.s || !sh.d) return MORPH_ERR_OUT_OF_MEMORY;
+    for (const Con &c : p.c) {
+        morph_status st = add_con(sh.s, c, false);
+        if (st == MORPH_OK) st = add_con(sh.d, c, true);
+        if (st != MORPH_OK) return st;
+    }
+    morph_status st = morph_map_build(sh.s, sh.d, o, &out.m, d);
+    if (st < 0 && out.m) {
+        morph_map_destroy(out.m);
+        out.m = nullptr;
+        return MORPH_ERR_INTERNAL;  // a failed build must not hand back a map
+    }
+    return st;
+}
+
+// ------------------------------------------------------------------------------------------
+// Exact validity of one side: what makes a pair valid input (issue 3) and L0-possible (issue 7)
+
+bool on_box(V a, V b, V p) {
+    return std::min(a.x, b.x) <= p.x && p.x <= std::max(a.x, b.x) && std::min(a.y, b.y) <= p.y &&
+           p.y <= std::max(a.y, b.y);
+}
+
+// Closed segments ab and cd share at least one point.
+bool seg_touch(V a, V b, V c, V d) {
+    int o1 = orient(a, b, c), o2 = orient(a, b, d), o3 = orient(c, d, a), o4 = orient(c, d, b);
+    if (o1 * o2 < 0 && o3 * o4 < 0) return true;
+    if (o1 == 0 && on_box(a, b, c)) return true;
+    if (o2 == 0 && on_box(a, b, d)) return true;
+    if (o3 == 0 && on_box(c, d, a)) return true;
+    if (o4 == 0 && on_box(c, d, b)) return true;
+    return false;
+}
+
+struct Segs {
+    std::vector<std::pair<V, V>> s;
+    bool closed = false;
+};
+
+Segs segs_of(const Con &c, bool dst) {
+    const Poly &p = dst ? c.dst : c.src;
+    Segs r;
+    r.closed = c.kind == MORPH_BOUNDARY || c.kind == MORPH_HOLE || c.kind == MORPH_LOOP;
+    size_t n = p.size();
+    if (c.kind == MORPH_POINT) return r;
+    for (size_t i = 0; i + 1 < n; ++i) r.s.push_back({p[i], p[i + 1]});
+    if (r.closed) r.s.push_back({p[n - 1], p[0]});
+    return r;
+}
+
+double signed_area(const Poly &p) {
+    double a = 0;
+    for (size_t i = 0; i < p.size(); ++i) a += cross(p[i], p[(i + 1) % p.size()]);
+    return 0.5 * a;
+}
+
+// Winding number of p about a closed polygon (exact side tests).
+int winding(const Poly &poly, V p) {
+    int w = 0;
+    for (size_t i = 0; i < poly.size(); ++i) {
+        V a = poly[i], b = poly[(i + 1) % poly.size()];
+        if (a.y <= p.y) {
+            if (b.y > p.y && orient(a, b, p) > 0) ++w;
+        } else if (b.y <= p.y && orient(a, b, p) < 0)
+            --w;
+    }
+    return w;
+}
+
+// Is direction q (from the boundary vertex b) strictly inside the shape at b, between the
+// boundary's previous vertex a and next vertex c? The boundary winds with sign `s`.
+bool into_wedge(V a, V b, V c, V q, int s) {
+    int convex = orient(a, b, c) * s;
+    bool l1 = orient(a, b, q) * s > 0, l2 = orient(b, c, q) * s > 0;
+    return convex > 0 ? (l1 && l2) : (l1 || l2);
+}
+
+// One side of a pair: every constraint simple, no two constraints touching except at exactly
+// shared end points (designed junctions), a margin between features, every feature inside the
+// first (only) boundary, strokes ending on the boundary entering its inside.
+bool valid_side(const Pair &p, bool dst, std::string *why, double margin = 1.0) {
+    const size_t n = p.c.size();
+    std::vector<Segs> S(n);
+    for (size_t k = 0; k < n; ++k) S[k] = segs_of(p.c[k], dst);
+    const Poly &bnd = dst ? p.c[0].dst : p.c[0].src;
+    int bsign = signed_area(bnd) > 0 ? 1 : -1;
+    for (size_t k = 0; k < n; ++k) {
+        const Segs &A = S[k];
+        size_t m = A.s.size();
+        for (size_t i = 0; i < m; ++i)
+            for (size_t j = i + 1; j < m; ++j) {
+                bool adjacent = j == i + 1 || (A.closed && i == 0 && j == m - 1);
+                V a = A.s[i].first, b = A.s[i].second, c = A.s[j].first, d = A.s[j].second;
+                if (adjacent) {
+                    // they share one vertex; collinear and turning back means overlap
+                    V sh = (j == i + 1) ? b : a;
+                    V u = (j == i + 1) ? a : b, w = (j == i + 1) ? d : c;
+                    if (orient(u, sh, w) == 0 && dot(sh - u, w - sh) <= 0) {
+                        *why = "constraint " + std::to_string(k) + " folds back at " + fmt(sh);
+                        return false;
+                    }
+                    continue;
+                }
+                if (seg_touch(a, b, c, d)) {
+                    *why = "constraint " + std::to_string(k) + " self-intersects near " + fmt(a);
+                    return false;
+                }
+                if (seg_dist(c, a, b) < 0.5 * margin || seg_dist(d, a, b) < 0.5 * margin ||
+                    seg_dist(a, c, d) < 0.5 * margin || seg_dist(b, c, d) < 0.5 * margin) {
+                    *why = "constraint " + std::to_string(k) + " nearly touches itself near " + fmt(a);
+                    return false;
+                }
+            }
+        if (A.closed && std::fabs(signed_area(dst ? p.c[k].dst : p.c[k].src)) < 1) {
+            *why = "closed constraint " + std::to_string(k) + " has no area";
+            return false;
+        }
+    }
+    auto pts_of = [&](size_t k) -> const Poly & { return dst ? p.c[k].dst : p.c[k].src; };
+    for (size_t k = 0; k < n; ++k)
+        for (size_t l = k + 1; l < n; ++l) {
+            const Poly &pk = pts_of(k), &pl = pts_of(l);
+            // vertices near the other constraint (shared vertices are junctions)
+            for (int pass = 0; pass < 2; ++pass) {
+                const Poly &verts = pass ? pl : pk;
+                const Segs &other = pass ? S[k] : S[l];
+                const Poly &other_pts = pass ? pk : pl;
+                for (V v : verts) {
+                    bool shared = std::find(other_pts.begin(), other_pts.end(), v) != other_pts.end();
+                    if (shared) continue;
+                    if (other.s.empty()) {
+                        if (dist(v, other_pts[0]) < margin) {
+                            *why = "points " + std::to_string(k) + " and " + std::to_string(l) + " too close";
+                            return false;
+                        }
+                    }
+                    for (auto &s : other.s)
+                        if (seg_dist(v, s.first, s.second) < margin) {
+                            *why = "constraint " + std::to_string(pass ? l : k) + " vertex " + fmt(v) + " too close to " +
+                                   std::to_string(pass ? k : l);
+                            return false;
+                        }
+                }
+            }
+            for (auto &a : S[k].s)
+                for (auto &b : S[l].s) {
+                    if (!seg_touch(a.first, a.second, b.first, b.second)) continue;
+                    V sh{0, 0};
+                    bool share = false;
+                    for (V x : {a.first, a.second})
+                        for (V y : {b.first, b.second})
+                            if (x == y) share = true, sh = x;
+                    if (!share) {
+                        *why = "constraints " + std::to_string(k) + " and " + std::to_string(l) + " cross near " +
+                               fmt(a.first);
+                        return false;
+                    }
+                    V oa = a.first == sh ? a.second : a.first, ob = b.first == sh ? b.second : b.first;
+                    if (orient(sh, oa, ob) == 0 && dot(oa - sh, ob - sh) > 0) {
+                        *why = "constraints " + std::to_string(k) + " and " + std::to_string(l) + " overlap at " + fmt(sh);
+                        return false;
+                    }
+                }
+        }
+    // region: every non-boundary vertex inside the boundary (or on it, as a junction)
+    for (size_t k = 1; k < n; ++k)
+        for (V v : pts_of(k)) {
+            if (std::find(bnd.begin(), bnd.end(), v) != bnd.end()) continue;
+            if (winding(bnd, v) == 0) {
+                *why = "constraint " + std::to_string(k) + " vertex " + fmt(v) + " outside the boundary";
+                return false;
+            }
+        }
+    // strokes ending on a boundary vertex go inward there
+    for (size_t k = 1; k < n; ++k) {
+        if (p.c[k].kind != MORPH_STROKE) continue;
+        const Poly &s = pts_of(k);
+        for (int end = 0; end < 2; ++end) {
+            V e = end ? s.back() : s.front(), nxt = end ? s[s.size() - 2] : s[1];
+            auto it = std::find(bnd.begin(), bnd.end(), e);
+            if (it == bnd.end()) continue;
+            size_t j = it - bnd.begin(), nb = bnd.size();
+            if (!into_wedge(bnd[(j + nb - 1) % nb], e, bnd[(j + 1) % nb], nxt, bsign)) {
+                *why = "stroke " + std::to_string(k) + " leaves the boundary at " + fmt(e);
+                return false;
+            }
+        }
+    }
+    return true;
+}
+
+bool valid_pair(const Pair &p, std::string *why) {
+    if (!valid_side(p, false, why)) return false;
+    if (!valid_side(p, true, why)) return false;
+    for (size_t k = 0; k < p.c.size(); ++k)
+        if (p.c[k].kind != MORPH_STROKE && p.c[k].kind != MORPH_POINT &&
+            (signed_area(p.c[k].src) > 0) != (signed_area(p.c[k].dst) > 0)) {
+            *why = "closed constraint " + std::to_string(k) + " changes orientation";
+            return false;
+        }
+    return true;
+}
+
+// ------------------------------------------------------------------------------------------
+// The generator (fixed seeds, platform-independent arithmetic)
+
+struct Rng {
+    uint64_t s;
+    explicit Rng(uint64_t seed) : s(seed * 0x9E3779B97F4A7C15ull + 12345) {}
+    uint64_t next() {
+        uint64_t z = (s += 0x9E3779B97F4A7C15ull);
+        z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
+        z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
+        return z ^ (z >> 31);
+    }
+    double uni() { return (next() >> 11) * (1.0 / 9007199254740992.0); }
+    double range(double a, double b) { return a + (b - a) * uni(); }
+    int irange(int a, int b) { return a + (int)(next() % (uint64_t)(b - a + 1)); }
+};
+
+struct Blob {
+    V c;
+    double R, a[3], ph[3];
+    double r(double t) const {
+        return R * (1 + a[0] * std::cos(2 * t + ph[0]) + a[1] * std::cos(3 * t + ph[1]) + a[2] * std::cos(5 * t + ph[2]));
+    }
+    V at(double t, double f) const { return {c.x + f * r(t) * std::cos(t), c.y + f * r(t) * std::sin(t)}; }
+};
+
+// Interior features of a blob: strokes (some ending on a boundary vertex) and points.
+void blob_features(Rng &g, const Blob &b, const Poly &outline, Pair &p) {
+    int nstrokes = g.irange(1, 3), npoints = g.irange(1, 4);
+    for (int s = 0; s < nstrokes; ++s) {
+        Poly st;
+        double t = g.range(0, 2 * kPi), f = g.range(0.1, 0.6);
+        V q = b.at(t, f);
+        double dir = g.range(0, 2 * kPi);
+        int n = g.irange(2, 4);
+        st.push_back(q);
+        for (int i = 1; i < n; ++i) {
+            dir += g.range(-0.7, 0.7);
+            q = q + g.range(12, 28) * V{std::cos(dir), std::sin(dir)};
+            st.push_back(q);
+        }
+        if (g.uni() < 0.3) st.push_back(outline[g.irange(0, (int)outline.size() - 1)]);  // ends on the boundary
+        p.add(MORPH_STROKE, st, {});
+    }
+    for (int i = 0; i < npoints; ++i) p.add(MORPH_POINT, {b.at(g.range(0, 2 * kPi), g.range(0.05, 0.85))}, {});
+}
+
+Blob random_blob(Rng &g) {
+    Blob b;
+    b.c = {256 + g.range(-10, 10), 256 + g.range(-10, 10)};
+    b.R = g.range(80, 130);
+    b.a[0] = g.range(0, 0.2), b.a[1] = g.range(0, 0.1), b.a[2] = g.range(0, 0.05);
+    for (double &x : b.ph) x = g.range(0, 2 * kPi);
+    return b;
+}
+
+Poly blob_outline(Rng &g, const Blob &b) {
+    int n = g.irange(48, 120);
+    Poly o;
+    for (int i = 0; i < n; ++i) o.push_back(b.at(2 * kPi * i / n, 1.0));
+    return o;
+}
+
+V sim(V p, V c, double th, double s, V sh) {
+    V d = p - c;
+    double cs = std::cos(th) * s, sn = std::sin(th) * s;
+    return {c.x + cs * d.x - sn * d.y + sh.x, c.y + sn * d.x + cs * d.y + sh.y};
+}
+
+struct Wave {
+    double A, wx, wy, ph, A2, vx, vy, ph2;
+};
+
+std::vector<Wave> random_waves(Rng &g, double grad) {
+    std::vector<Wave> w(3);
+    for (Wave &x : w) {
+        double lam = g.range(150, 500), k = 2 * kPi / lam, dir = g.range(0, 2 * kPi), dir2 = g.range(0, 2 * kPi);
+        double amp = grad / 3 / k;
+        x = {amp * g.range(0.5, 1), k * std::cos(dir), k * std::sin(dir), g.range(0, 6.3),
+             amp * g.range(0.5, 1), k * std::cos(dir2), k * std::sin(dir2), g.range(0, 6.3)};
+    }
+    return w;
+}
+
+V displace(V p, const std::vector<Wave> &w) {
+    V d{0, 0};
+    for (const Wave &x : w) {
+        d.x += x.A * std::sin(x.wx * p.x + x.wy * p.y + x.ph);
+        d.y += x.A2 * std::sin(x.vx * p.x + x.vy * p.y + x.ph2);
+    }
+    return p + d;
+}
+
+// Type 0: a blob under a similarity plus a large smooth displacement.
+Pair gen_displaced(Rng &g) {
+    Blob b = random_blob(g);
+    Poly o = blob_outline(g, b);
+    Pair p;
+    p.add(MORPH_BOUNDARY, o, {});
+    blob_features(g, b, o, p);
+    std::vector<Wave> w = random_waves(g, g.range(0.4, 1.2));
+    double th = g.range(-0.8, 0.8), s = g.range(0.8, 1.25);
+    V sh{g.range(-20, 20), g.range(-20, 20)};
+    return apply(p, [&](V q) { return sim(displace(q, w), b.c, th, s, sh); });
+}
+
+// Type 1: a blob whose middle turns against its rim (a swirl), then a similarity.
+Pair gen_swirl(Rng &g) {
+    Blob b = random_blob(g);
+    Poly o = blob_outline(g, b);
+    Pair p;
+    p.add(MORPH_BOUNDARY, o, {});
+    blob_features(g, b, o, p);
+    V c = b.at(g.range(0, 2 * kPi), g.range(0, 0.3));
+    double a0 = g.range(0.7, 2.2) * (g.uni() < 0.5 ? -1 : 1), r0 = b.R * g.range(0.3, 0.65);
+    double th = g.range(-0.6, 0.6), s = g.range(0.85, 1.2);
+    std::vector<Wave> w = random_waves(g, 0.2);
+    return apply(p, [&](V q) {
+        V d = q - c;
+        double rr = std::sqrt(dot(d, d)), a = a0 * std::exp(-(rr / r0) * (rr / r0));
+        V turned{c.x + std::cos(a) * d.x - std::sin(a) * d.y, c.y + std::sin(a) * d.x + std::cos(a) * d.y};
+        return sim(displace(turned, w), b.c, th, s, {0, 0});
+    });
+}
+
+// Type 2: a bunny whose long thin ears bend, then a similarity and a gentle displacement.
+Pair gen_bunny(Rng &g) {
+    V c{256, 300};
+    double r = g.range(45, 65), L = g.range(80, 130);
+    double e1a = g.range(232, 242), e1b = e1a + g.range(12, 17), e2b = g.range(298, 308), e2a = e2b - g.range(12, 17);
+    auto at = [&](double deg) {
+        double a = deg * kPi / 180;
+        return V{c.x + r * std::cos(a), c.y + r * std::sin(a)};
+    };
+    double top = c.y - r - L, pivot_y = c.y - r;
+    Poly o;
+    for (double d = e2b; d < e1a + 360 - 4; d += 8) o.push_back(at(d));
+    o.push_back(at(e1a + 360));
+    struct Ear {
+        double x0, x1;
+    } ears[2];
+    auto ear = [&](double d0, double d1, Ear &e) {
+        V b0 = at(d0), b1 = at(d1);
+        e = {b0.x, b1.x};
+        for (double y = b0.y - 8; y > top + 4; y -= 8) o.push_back({b0.x, y});
+        double mx = 0.5 * (b0.x + b1.x), hw = 0.5 * (b1.x - b0.x);
+        for (int k = 0; k <= 6; ++k) {
+            double a = kPi + kPi * k / 6.0;
+            o.push_back({mx + hw * std::cos(a), top + hw * std::sin(a)});
+        }
+        for (double y = top + 8; y < b1.y - 4; y += 8) o.push_back({b1.x, y});
+        o.push_back(b1);
+    };
+    ear(e1a, e1b, ears[0]);
+    for (double d = e1b + 4; d < e2a - 2; d += 4) o.push_back(at(d));
+    o.push_back(at(e2a));
+    ear(e2a, e2b, ears[1]);
+    o.pop_back();  // the right ear's outer base is where the body started
+    Pair p;
+    p.add(MORPH_BOUNDARY, o, {});
+    // features: a stroke in the body, a point in the body, a point and a midline stroke in the ears
+    p.add(MORPH_STROKE, {{c.x - 0.5 * r, c.y + 0.1 * r}, {c.x, c.y + 0.4 * r}, {c.x + 0.5 * r, c.y + 0.1 * r}}, {});
+    p.add(MORPH_POINT, {{c.x + g.range(-0.4, 0.4) * r, c.y + g.range(-0.5, 0.0) * r}}, {});
+    for (int e = 0; e < 2; ++e) {
+        double mx = 0.5 * (ears[e].x0 + ears[e].x1);
+        if (g.uni() < 0.6) p.add(MORPH_POINT, {{mx + g.range(-2, 2), pivot_y - g.range(0.78, 0.9) * L}}, {});
+        if (g.uni() < 0.5)
+            p.add(MORPH_STROKE, {{mx, pivot_y - 0.2 * L}, {mx, pivot_y - 0.45 * L}, {mx, pivot_y - 0.7 * L}}, {});
+    }
+    double kap[2];
+    // mostly outwards (left ear to the left), sometimes towards the other ear
+    for (int e = 0; e < 2; ++e) kap[e] = g.range(0.4, 2.6) / L * ((g.uni() < 0.75) == (e == 1) ? 1 : -1);
+    double th = g.range(-0.5, 0.5), s = g.range(0.85, 1.2);
+    std::vector<Wave> w = random_waves(g, 0.25);
+    return apply(p, [&](V q) {
+        for (int e = 0; e < 2; ++e) {
+            if (q.x < ears[e].x0 - 1e-9 || q.x > ears[e].x1 + 1e-9 || q.y >= pivot_y) continue;
+            double xp = 0.5 * (ears[e].x0 + ears[e].x1), sl = q.x - xp, h = pivot_y - q.y;
+            double rho = 1 / kap[e], phi = kap[e] * h;
+            // bend about a centre at lateral distance rho: arc length along the ear is kept
+            V O{xp + rho, pivot_y};
+            q = {O.x - (rho - sl) * std::cos(phi), O.y - (rho - sl) * std::sin(phi)};
+            break;
+        }
+        return sim(displace(q, w), c, th, s, {0, 0});
+    });
+}
+
+Pair generate(uint64_t seed) {
+    Rng g(seed);
+    switch (seed % 3) {
+    case 0: return gen_displaced(g);
+    case 1: return gen_swirl(g);
+    default: return gen_bunny(g);
+    }
+}
+
+// ------------------------------------------------------------------------------------------
+// Reading a map back and checking it
+
+struct Coarse {
+    morph_map_info info{};
+    std::vector<V> s, d;
+    std::vector<int> tri, patch;
+};
+
+Coarse get_coarse(const morph_map *m) {
+    Coarse c;
+    REQUIRE(morph_map_get_info(m, &c.info) == MORPH_OK);
+    int ns = c.info.num_samples, nt = c.info.num_coarse_triangles;
+    REQUIRE(ns > 0);
+    REQUIRE(nt > 0);
+    std::vector<double> s(2 * ns), d(2 * ns);
+    c.tri.resize(3 * nt);
+    c.patch.resize(nt);
+    REQUIRE(morph_map_copy_coarse(m, s.data(), d.data(), c.tri.data(), c.patch.data()) == MORPH_OK);
+    for (int i = 0; i < ns; ++i) c.s.push_back({s[2 * i], s[2 * i + 1]}), c.d.push_back({d[2 * i], d[2 * i + 1]});
+    return c;
+}
+
+struct Verdict {
+    int inverted[2] = {0, 0};    // dense triangles turning over when carried across
+    int degenerate[2] = {0, 0};  // dense triangles with no area on their own side
+    double feature_error = 0;    // largest, both ways, through morph_map_point
+    int point_refused = 0;       // samples morph_map_point refused
+    double area_mismatch = 0;    // relative: carried-over dense area vs the other side's region
+    std::string first;
+};
+
+Verdict judge(const morph_map *m, const Coarse &C) {
+    Verdict v;
+    double region[2] = {0, 0};
+    for (size_t t = 0; t < C.tri.size(); t += 3) {
+        int a = C.tri[t], b = C.tri[t + 1], c = C.tri[t + 2];
+        region[0] += 0.5 * cross(C.s[b] - C.s[a], C.s[c] - C.s[a]);
+        region[1] += 0.5 * cross(C.d[b] - C.d[a], C.d[c] - C.d[a]);
+    }
+    for (int side = 0; side < 2; ++side) {
+        int nv = C.info.num_dense_vertices[side], nt = C.info.num_dense_triangles[side];
+        REQUIRE(nv > 0);
+        REQUIRE(nt > 0);
+        std::vector<double> xy(2 * nv), mp(2 * nv);
+        std::vector<int> tri(3 * nt);
+        REQUIRE(morph_map_copy_dense(m, (morph_side)side, xy.data(), tri.data(), mp.data(), nullptr) == MORPH_OK);
+        auto P = [&](const std::vector<double> &a, int i) { return V{a[2 * i], a[2 * i + 1]}; };
+        int pos = 0, neg = 0;
+        for (int t = 0; t < nt; ++t) {
+            int o = orient(P(xy, tri[3 * t]), P(xy, tri[3 * t + 1]), P(xy, tri[3 * t + 2]));
+            pos += o > 0, neg += o < 0, v.degenerate[side] += o == 0;
+        }
+        int s = pos >= neg ? 1 : -1;
+        double carried = 0;
+        for (int t = 0; t < nt; ++t) {
+            V a = P(mp, tri[3 * t]), b = P(mp, tri[3 * t + 1]), c = P(mp, tri[3 * t + 2]);
+            if (orient(a, b, c) != s) {
+                if (!v.inverted[0] && !v.inverted[1])
+                    v.first = "side " + std::to_string(side) + " triangle " + std::to_string(t) + " carried to " +
+                              fmt(a) + " " + fmt(b) + " " + fmt(c);
+                v.inverted[side]++;
+            }
+            carried += 0.5 * cross(b - a, c - a);
+        }
+        double other = std::fabs(region[1 - side]);
+        v.area_mismatch = std::max(v.area_mismatch, std::fabs(s * carried - other) / other);
+    }
+    for (int side = 0; side < 2; ++side) {
+        const std::vector<V> &P = side ? C.d : C.s, &Q = side ? C.s : C.d;
+        for (size_t i = 0; i < P.size(); ++i) {
+            double x, y;
+            if (morph_map_point(m, (morph_side)side, P[i].x, P[i].y, &x, &y) != MORPH_OK) {
+                v.point_refused++;
+                continue;
+            }
+            v.feature_error = std::max(v.feature_error, dist({x, y}, Q[i]));
+        }
+    }
+    return v;
+}
+
+void check_verdict(const Verdict &v) {
+    INFO(v.first);
+    CHECK(v.inverted[0] == 0);
+    CHECK(v.inverted[1] == 0);
+    CHECK(v.degenerate[0] == 0);
+    CHECK(v.degenerate[1] == 0);
+    CHECK(v.point_refused == 0);
+    CHECK(v.feature_error < 1e-4);
+    CHECK(v.area_mismatch < 1e-7);
+}
+
+std::string describe(const Pair &p) {
+    std::string s;
+    char b[96];
+    for (const Con &c : p.c) {
+        std::snprintf(b, sizeof b, "[kind %d, %zu points, first src %s dst %s] ", (int)c.kind, c.src.size(),
+                      fmt(c.src[0]).c_str(), fmt(c.dst[0]).c_str());
+        s += b;
+    }
+    return s;
+}
+
+// Builds a pair expected to be valid: it must map, fold-free, features exact.
+void expect_maps(const Pair &p, const char *what) {
+    INFO(what);
+    std::string why;
+    REQUIRE_MESSAGE(valid_pair(p, &why), "the test's own pair is invalid: " << why);
+    MapH m;
+    morph_diagnostic d;
+    morph_status st = build(p, nullptr, m, &d);
+    INFO("diag: " << d.message);
+    REQUIRE(st == MORPH_OK);
+    Coarse C = get_coarse(m.m);
+    Verdict v = judge(m.m, C);
+    check_verdict(v);
+    CHECK(C.info.inverted_dense == 0);
+    MESSAGE(what << ": inverted_coarse " << C.info.inverted_coarse << ", by layer " << C.info.repaired_by_layer[0]
+                 << "/" << C.info.repaired_by_layer[1] << "/" << C.info.repaired_by_layer[2] << "/"
+                 << C.info.repaired_by_layer[3] << "/" << C.info.repaired_by_layer[4]);
+}
+
+// Builds a pair with no feature-preserving bijection: one of the statuses, no map, a diagnostic.
+void expect_refused(const Pair &p, std::initializer_list<morph_status> ok, int constraint, const char *what) {
+    INFO(what);
+    for (int no_repair = 0; no_repair < 2; ++no_repair) {
+        morph_map_options o{};
+        o.no_repair = no_repair;
+        MapH m;
+        morph_diagnostic d;
+        morph_status st = build(p, &o, m, &d);
+        INFO("no_repair " << no_repair << ", status " << morph_status_string(st) << ", diag: " << d.message);
+        CHECK(std::find(ok.begin(), ok.end(), st) != ok.end());
+        CHECK(m.m == nullptr);
+        if (st < 0) {
+            CHECK(d.status == st);
+            CHECK(std::strlen(d.message) > 0);
+            if (constraint >= 0) CHECK((d.constraint == constraint || d.other_constraint == constraint));
+        }
+    }
+}
+
+Poly circle_poly(V c, double r, int n, double phase = 0) {
+    Poly p;
+    for (int i = 0; i < n; ++i) {
+        double a = phase + 2 * kPi * i / n;
+        p.push_back({c.x + r * std::cos(a), c.y + r * std::sin(a)});
+    }
+    return p;
+}
+
+}  // namespace
+
+// ==========================================================================================
+
+TEST_CASE("repair: a generated corpus of folding pairs all maps") {
+    const int want = 200, max_attempts = 3000;
+    int kept = 0, invalid = 0, no_fold = 0, attempts = 0, unexpected = 0;
+    int built = 0, fully_clean = 0;
+    long layer_total[5] = {0, 0, 0, 0, 0};
+    int layer_pairs[5] = {0, 0, 0, 0, 0};
+    long inverted_total = 0;
+    int per_type[3] = {0, 0, 0};
+    double ms_no_repair = 0, ms_repair = 0;
+    auto t0 = std::chrono::steady_clock::now();
+    bool out_of_time = false;
+    for (uint64_t seed = 1; kept < want && attempts < max_attempts; ++seed) {
+        if (std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count() > 40) {
+            out_of_time = true;
+            break;
+        }
+        ++attempts;
+        Pair p = generate(seed);
+        std::string why;
+        if (!valid_pair(p, &why)) {
+            ++invalid;
+            continue;
+        }
+        const double spacings[] = {4, 6, 8};
+        morph_map_options o{};
+        o.spacing = spacings[seed % 3 == 2 ? 1 : (seed / 3) % 3];
+        o.no_repair = 1;
+        MapH m0;
+        morph_diagnostic d0;
+        auto a0 = std::chrono::steady_clock::now();
+        morph_status st0 = build(p, &o, m0, &d0);
+        ms_no_repair += std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - a0).count();
+        CAPTURE(seed);
+        if (st0 == MORPH_OK) {
+            // no fold reported: then the copied coarse mesh really has none
+            ++no_fold;
+            Coarse C = get_coarse(m0.m);
+            int inv = 0;
+            for (size_t t = 0; t < C.tri.size(); t += 3)
+                if (orient(C.d[C.tri[t]], C.d[C.tri[t + 1]], C.d[C.tri[t + 2]]) <= 0) ++inv;
+            CHECK_MESSAGE(inv == 0, "no_repair build succeeded with inverted coarse target triangles");
+            CHECK(C.info.inverted_coarse == 0);
+            continue;
+        }
+        if (st0 != MORPH_ERR_FOLDOVER) {
+            ++unexpected;
+            CHECK_MESSAGE(false, "valid pair refused without repair: " << morph_status_string(st0) << ": " << d0.message
+                                                                       << " | " << describe(p));
+            continue;
+        }
+        ++kept;
+        per_type[seed % 3]++;
+        CHECK(m0.m == nullptr);
+        CHECK(d0.status == MORPH_ERR_FOLDOVER);
+        CHECK(d0.inverted_count > 0);
+        // with repair
+        o.no_repair = 0;
+        MapH m;
+        morph_diagnostic d;
+        auto a1 = std::chrono::steady_clock::now();
+        morph_status st = build(p, &o, m, &d);
+        ms_repair += std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - a1).count();
+        CHECK_MESSAGE(st == MORPH_OK, "folding pair not repaired: " << morph_status_string(st) << ": " << d.message
+                                                                    << " | spacing " << o.spacing << " | " << describe(p));
+        if (st != MORPH_OK) continue;
+        ++built;
+        Coarse C = get_coarse(m.m);
+        // the fold-over list names triangles (source connectivity, same samples) that really are inverted
+        CHECK(C.info.inverted_coarse == d0.inverted_count);
+        int listed = std::min(d0.inverted_count, MORPH_DIAG_MAX_TRIANGLES), bad_list = 0;
+        int ns = (int)C.s.size();
+        for (int k = 0; k < listed; ++k) {
+            const int *sm = d0.inverted[k].samples;
+            if (sm[0] < 0 || sm[1] < 0 || sm[2] < 0 || sm[0] >= ns || sm[1] >= ns || sm[2] >= ns) {
+                ++bad_list;
+                continue;
+            }
+            V s0 = C.s[sm[0]], s1 = C.s[sm[1]], s2 = C.s[sm[2]];
+            V q0 = C.d[sm[0]], q1 = C.d[sm[1]], q2 = C.d[sm[2]];
+            // inverted or degenerate relative to the source, whatever order the samples are listed in
+            int os = orient(s0, s1, s2), od = orient(q0, q1, q2);
+            bool ok = os != 0 && os * od <= 0;
+            const double *xy = d0.inverted[k].xy;
+            ok = ok && dist({xy[0], xy[1]}, q0) < 1e-9 && dist({xy[2], xy[3]}, q1) < 1e-9 && dist({xy[4], xy[5]}, q2) < 1e-9;
+            ok = ok && d0.inverted[k].triangle >= 0;
+            if (!ok) ++bad_list;
+        }
+        CHECK_MESSAGE(bad_list == 0, bad_list << " of " << listed << " listed triangles are not inverted target triangles");
+        Verdict v = judge(m.m, C);
+        if (v.inverted[0] || v.inverted[1] || v.degenerate[0] || v.degenerate[1] || v.point_refused ||
+            v.feature_error >= 1e-4 || v.area_mismatch >= 1e-7) {
+            INFO("spacing " << o.spacing << " | " << describe(p));
+            check_verdict(v);
+        } else {
+            ++fully_clean;
+        }
+        CHECK(C.info.inverted_dense == 0);
+        CHECK(C.info.max_feature_error < 1e-4);
+        CHECK(C.info.inverted_coarse > 0);
+        CHECK(C.info.repaired_by_layer[0] == 0);  // L0 only refuses
+        CHECK(C.info.repaired_by_layer[4] == 0);  // L4 only reports: never on a success
+        int fixed = C.info.repaired_by_layer[1] + C.info.repaired_by_layer[2] + C.info.repaired_by_layer[3];
+        CHECK(fixed > 0);
+        inverted_total += C.info.inverted_coarse;
+        for (int k = 0; k < 5; ++k) {
+            layer_total[k] += C.info.repaired_by_layer[k];
+            layer_pairs[k] += C.info.repaired_by_layer[k] > 0;
+        }
+    }
+    double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    MESSAGE("fold-over corpus: " << attempts << " generated, " << invalid << " rejected as invalid, " << no_fold
+                                 << " did not fold, " << unexpected << " refused, " << kept << " folded (types "
+                                 << per_type[0] << "/" << per_type[1] << "/" << per_type[2] << "), " << built
+                                 << " repaired, " << fully_clean << " passed every check");
+    MESSAGE("inverted coarse triangles before repair: " << inverted_total << "; fixed by layer L0..L4: " << layer_total[0]
+                                                        << " / " << layer_total[1] << " / " << layer_total[2] << " / "
+                                                        << layer_total[3] << " / " << layer_total[4]
+                                                        << "; pairs using each layer: " << layer_pairs[0] << " / "
+                                                        << layer_pairs[1] << " / " << layer_pairs[2] << " / "
+                                                        << layer_pairs[3] << " / " << layer_pairs[4]);
+    MESSAGE("time: " << secs << " s in all, builds without repair " << ms_no_repair << " ms, with repair " << ms_repair
+                     << " ms");
+    CHECK_FALSE(out_of_time);
+    CHECK(kept >= want);
+    CHECK(built == kept);
+    CHECK(fully_clean == kept);
+    CHECK(unexpected == 0);
+}
+
+TEST_CASE("repair: the generator's targets are valid and its checker catches invalid ones") {
+    // the checker itself: a crossing, a point outside, a reversed orientation, a stroke leaving
+    Pair p;
+    Poly sq = {{0, 0}, {100, 0}, {100, 100}, {0, 100}};
+    p.add(MORPH_BOUNDARY, sq, sq);
+    p.add(MORPH_STROKE, {{20, 50}, {80, 50}}, {{20, 50}, {80, 50}});
+    p.add(MORPH_POINT, {{50, 20}}, {{50, 20}});
+    std::string why;
+    CHECK(valid_pair(p, &why));
+    Pair q = p;
+    q.c[1].dst = {{50, 10}, {50, 90}};
+    CHECK_FALSE(valid_pair(q, &why));  // runs through the point
+    q = p;
+    q.c[2].dst = {{150, 20}};
+    CHECK_FALSE(valid_pair(q, &why));
+    q = p;
+    q.c[0].dst = {{0, 0}, {0, 100}, {100, 100}, {100, 0}};
+    CHECK_FALSE(valid_pair(q, &why));
+    q = p;
+    q.c[1].dst = {{20, 50}, {100, 100}};  // ends on a boundary vertex but from outside the wedge? (inside: valid)
+    CHECK(valid_pair(q, &why));
+    q.c[1].dst = {{-20, 150}, {0, 100}};
+    CHECK_FALSE(valid_pair(q, &why));
+    q = p;
+    q.c[0].dst = {{0, 0}, {100, 0}, {0, 100}, {100, 100}};
+    CHECK_FALSE(valid_pair(q, &why));
+    // the generator produces mostly valid pairs of every type
+    int valid[3] = {0, 0, 0};
+    for (uint64_t seed = 1; seed <= 90; ++seed) valid[seed % 3] += valid_pair(generate(seed), &why);
+    MESSAGE("valid generated pairs per type (of 30): " << valid[0] << " / " << valid[1] << " / " << valid[2]);
+    for (int t = 0; t < 3; ++t) CHECK(valid[t] >= 10);
+}
+
+TEST_CASE("repair: impossible pairs get the topology or the validation status") {
+    Poly big = circle_poly({200, 200}, 150, 64);
+    SUBCASE("a point moving from inside the shape into a hole") {
+        Pair p;
+        p.add(MORPH_BOUNDARY, big, big);
+        Poly h = circle_poly({200, 200}, 40, 24);
+        p.add(MORPH_HOLE, h, h);
+        p.add(MORPH_POINT, {{200, 300}}, {{200, 210}});
+        expect_refused(p, {MORPH_ERR_TOPOLOGY, MORPH_ERR_OUTSIDE_SHAPE}, 2, "point into a hole");
+    }
+    SUBCASE("a point moving from one boundary to another") {
+        Pair p;
+        Poly a = circle_poly({100, 200}, 60, 32), b = circle_poly({300, 200}, 60, 32);
+        p.add(MORPH_BOUNDARY, a, a);
+        p.add(MORPH_BOUNDARY, b, b);
+        p.add(MORPH_POINT, {{100, 200}}, {{300, 200}});
+        expect_refused(p, {MORPH_ERR_TOPOLOGY}, 2, "point to another boundary");
+    }
+    SUBCASE("a point moving from an island to the ring around its hole") {
+        Pair p;
+        p.add(MORPH_BOUNDARY, big, big);
+        Poly h = circle_poly({200, 200}, 80, 40), isl = circle_poly({200, 200}, 40, 24);
+        p.add(MORPH_HOLE, h, h);
+        p.add(MORPH_BOUNDARY, isl, isl);
+        p.add(MORPH_POINT, {{200, 200}}, {{200, 320}});
+        expect_refused(p, {MORPH_ERR_TOPOLOGY}, 3, "island to ring");
+    }
+    SUBCASE("a point moving out of a loop") {
+        Pair p;
+        p.add(MORPH_BOUNDARY, big, big);
+        Poly l = circle_poly({200, 200}, 50, 24);
+        p.add(MORPH_LOOP, l, l);
+        p.add(MORPH_POINT, {{200, 200}}, {{200, 300}});
+        expect_refused(p, {MORPH_ERR_TOPOLOGY}, 2, "point out of a loop");
+    }
+    SUBCASE("a stroke moving into a loop") {
+        Pair p;
+        p.add(MORPH_BOUNDARY, big, big);
+        Poly l = circle_poly({200, 200}, 50, 24);
+        p.add(MORPH_LOOP, l, l);
+        p.add(MORPH_STROKE, {{150, 300}, {250, 300}}, {{180, 200}, {220, 200}});
+        expect_refused(p, {MORPH_ERR_TOPOLOGY}, 2, "stroke into a loop");
+    }
+    SUBCASE("a stroke crossing another in the target") {
+        Pair p;
+        p.add(MORPH_BOUNDARY, big, big);
+        p.add(MORPH_STROKE, {{120, 180}, {280, 180}}, {{120, 180}, {280, 180}});
+        p.add(MORPH_STROKE, {{120, 240}, {280, 240}}, {{120, 240}, {280, 120}});
+        expect_refused(p, {MORPH_ERR_TOPOLOGY, MORPH_ERR_INTERSECTING_CONSTRAINTS}, 2, "strokes crossing");
+    }
+    SUBCASE("a loop with reversed orientation, exact points") {
+        Pair p;
+        p.add(MORPH_BOUNDARY, big, big);
+        Poly l = circle_poly({200, 200}, 50, 12), r = l;
+        std::reverse(r.begin() + 1, r.end());  // same first point, the other way round
+        Con &c = p.add(MORPH_LOOP, l, r);
+        c.opt.exact = 1;
+        expect_refused(p, {MORPH_ERR_TOPOLOGY}, 1, "reversed exact loop");
+    }
+    SUBCASE("a loop with reversed orientation") {
+        Pair p;
+        p.add(MORPH_BOUNDARY, big, big);
+        Poly l = circle_poly({200, 200}, 50, 12), r = l;
+        std::reverse(r.begin() + 1, r.end());
+        p.add(MORPH_LOOP, l, r);
+        expect_refused(p, {MORPH_ERR_TOPOLOGY}, 1, "reversed loop");
+    }
+    SUBCASE("three strokes meeting at a point, in the other cyclic order") {
+        Pair p;
+        p.add(MORPH_BOUNDARY, big, big);
+        V o{200, 200};
+        auto arm = [&](double deg) {
+            double a = deg * kPi / 180;
+            return V{o.x + 60 * std::cos(a), o.y + 60 * std::sin(a)};
+        };
+        p.add(MORPH_STROKE, {o, arm(0)}, {o, arm(0)});
+        p.add(MORPH_STROKE, {o, arm(120)}, {o, arm(240)});
+        p.add(MORPH_STROKE, {o, arm(240)}, {o, arm(120)});
+        expect_refused(p, {MORPH_ERR_TOPOLOGY}, -1, "cyclic order");
+    }
+    SUBCASE("a stroke ending on the boundary on one side only") {
+        Pair p;
+        p.add(MORPH_BOUNDARY, big, big);
+        p.add(MORPH_STROKE, {{200, 200}, big[0]}, {{200, 200}, {300, 200}});
+        expect_refused(p, {MORPH_ERR_TOPOLOGY, MORPH_ERR_MISMATCH}, 1, "junction on one side");
+    }
+}
+
+TEST_CASE("repair: valid pairs that need more than another connectivity") {
+    Poly big = circle_poly({200, 200}, 150, 64);
+    SUBCASE("a point crossing a stroke it was near") {
+        Pair p;
+        p.add(MORPH_BOUNDARY, big, big);
+        p.add(MORPH_STROKE, {{140, 200}, {260, 200}}, {{140, 200}, {260, 200}});
+        p.add(MORPH_POINT, {{200, 197}}, {{200, 203}});
+        expect_maps(p, "point across a stroke");
+    }
+    SUBCASE("a point moving round a hole to its far side") {
+        Pair p;
+        p.add(MORPH_BOUNDARY, big, big);
+        Poly h = circle_poly({200, 200}, 50, 24);
+        p.add(MORPH_HOLE, h, h);
+        p.add(MORPH_POINT, {{200, 290}}, {{200, 110}});
+        expect_maps(p, "point round a hole");
+    }
+    SUBCASE("two points swapping places") {
+        Pair p;
+        p.add(MORPH_BOUNDARY, big, big);
+        p.add(MORPH_POINT, {{150, 200}}, {{250, 200}});
+        p.add(MORPH_POINT, {{250, 200}}, {{150, 200}});
+        expect_maps(p, "swap");
+    }
+    SUBCASE("a stroke turned half round inside a fixed outline") {
+        Pair p;
+        p.add(MORPH_BOUNDARY, big, big);
+        p.add(MORPH_STROKE, {{150, 200}, {200, 190}, {250, 200}}, {{250, 200}, {200, 210}, {150, 200}});
+        expect_maps(p, "stroke turned");
+    }
+    SUBCASE("a feature point inside a loop moves across it") {
+        Pair p;
+        p.add(MORPH_BOUNDARY, big, big);
+        Poly l = circle_poly({200, 200}, 60, 32);
+        p.add(MORPH_LOOP, l, l);
+        p.add(MORPH_POINT, {{170, 200}}, {{235, 205}});
+        expect_maps(p, "point inside a loop");
+    }
+    SUBCASE("an ear folded flat against the head") {
+        Pair p;
+        Poly o, d;
+        // a body with one ear of width 12 and length 120, folded by 170 degrees over the body
+        for (int i = 0; i <= 40; ++i) {
+            double a = kPi * (-0.45 + 1.9 * i / 40.0);  // all round but a gap at the top
+            o.push_back({200 + 60 * std::cos(a), 260 + 60 * std::sin(a)});
+        }
+        V bl = o.back(), br = o.front();  // ear base: x from bl.x to br.x
+        for (double y = bl.y - 10; y > 80; y -= 10) o.push_back({bl.x, y});
+        for (double y = 80; y < br.y - 5; y += 10) o.push_back({br.x, y});
+        std::string why;
+        double xp = 0.5 * (bl.x + br.x), yp = std::min(bl.y, br.y);
+        double kap = 2.9 / (yp - 80);
+        auto bend = [&](V q) {
+            if (q.y >= yp) return q;
+            double sl = q.x - xp, h = yp - q.y, rho = 1 / kap, phi = kap * h;
+            return V{xp + rho - (rho - sl) * std::cos(phi), yp - (rho - sl) * std::sin(phi)};
+        };
+        for (V v : o) d.push_back(bend(v));
+        p.add(MORPH_BOUNDARY, o, d);
+        p.add(MORPH_POINT, {{xp, 120}}, {bend({xp, 120})});
+        if (valid_pair(p, &why))
+            expect_maps(p, "folded ear");
+        else
+            MESSAGE("folded ear: the test's own target is invalid (" << why << "), skipped");
+    }
+}
