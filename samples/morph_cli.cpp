@@ -1,0 +1,1310 @@
+// morph - the command-line tool of the morph library.
+//
+//   morph frames  SRC.png DST.png C.morph -o DIR [--gif FILE] [--strip FILE] ...
+//   morph deform  IMAGE.png EDIT.morph -o OUT.png [--fill inpaint|transparent|COLOR] [--gif FILE]
+//   morph inspect C.morph [--json]
+//   morph mesh    C.morph -o mesh.svg [--dense]
+//   morph bench   SRC.png DST.png C.morph [--frames N]
+//
+// Exit status: 0 success, 1 bad input (one line on stderr, FILE:LINE:COL where it applies),
+// 2 bad usage. `morph COMMAND --help` describes each command.
+#define STB_IMAGE_IMPLEMENTATION
+#define STB_IMAGE_WRITE_IMPLEMENTATION
+#include "stb_image.h"
+#include "stb_image_write.h"
+
+#include "morph.h"
+#include "gif.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdarg>
+#include <cstdio>
+#include <cstdlib>
+#include <cstring>
+#include <map>
+#include <memory>
+#include <string>
+#include <unordered_map>
+#include <vector>
+
+#include <errno.h>
+#include <sys/stat.h>
+#include <unistd.h>
+
+namespace {
+
+// ---------------------------------------------------------------------------------------------
+// Errors and messages
+
+struct CliError {
+    int code; // 1 bad input, 2 bad usage
+    std::string msg;
+};
+
+std::string vformat(const char *fmt, va_list ap) {
+    char buf[1024];
+    std::vsnprintf(buf, sizeof buf, fmt, ap);
+    return buf;
+}
+
+std::string format(const char *fmt, ...) __attribute__((format(printf, 1, 2)));
+std::string format(const char *fmt, ...) {
+    va_list ap;
+    va_start(ap, fmt);
+    std::string s = vformat(fmt, ap);
+    va_end(ap);
+    return s;
+}
+
+const char *g_cmd = "morph"; // "morph frames" etc., for messages
+
+[[noreturn]] void bad_input(const char *fmt, ...) __attribute__((format(printf, 1, 2)));
+[[noreturn]] void bad_input(const char *fmt, ...) {
+    va_list ap;
+    va_start(ap, fmt);
+    std::string s = vformat(fmt, ap);
+    va_end(ap);
+    throw CliError{1, s};
+}
+
+[[noreturn]] void bad_usage(const char *fmt, ...) __attribute__((format(printf, 1, 2)));
+[[noreturn]] void bad_usage(const char *fmt, ...) {
+    va_list ap;
+    va_start(ap, fmt);
+    std::string s = vformat(fmt, ap);
+    va_end(ap);
+    throw CliError{2, format("%s: %s (see `%s --help`)", g_cmd, s.c_str(), g_cmd)};
+}
+
+double now_ms() {
+    using namespace std::chrono;
+    return duration<double, std::milli>(steady_clock::now().time_since_epoch()).count();
+}
+
+// ---------------------------------------------------------------------------------------------
+// Command lines
+
+struct OptSpec {
+    const char *name;  // "--gif", "-o"
+    const char *alias; // another spelling or nullptr
+    bool takes_value;
+};
+
+struct Args {
+    std::vector<std::string> pos;
+    std::map<std::string, std::string> val;
+    bool help = false;
+
+    bool has(const char *name) const { return val.count(name) != 0; }
+    const char *get(const char *name, const char *def = nullptr) const {
+        auto it = val.find(name);
+        return it == val.end() ? def : it->second.c_str();
+    }
+};
+
+const OptSpec kMapSpecs[] = {
+    {"--spacing", nullptr, true}, {"--max-area", nullptr, true}, {"--min-angle", nullptr, true},
+    {"--mode", nullptr, true},    {"--no-repair", nullptr, false}, {"--quiet", "-q", false},
+};
+
+Args parse_args(int argc, char **argv, int first, std::vector<OptSpec> spec) {
+    spec.insert(spec.end(), std::begin(kMapSpecs), std::end(kMapSpecs));
+    Args a;
+    bool only_pos = false;
+    for (int i = first; i < argc; ++i) {
+        std::string arg = argv[i];
+        if (only_pos || arg.size() < 2 || arg[0] != '-' || (arg[1] >= '0' && arg[1] <= '9')) {
+            a.pos.push_back(arg);
+            continue;
+        }
+        if (arg == "--") {
+            only_pos = true;
+            continue;
+        }
+        if (arg == "--help" || arg == "-h") {
+            a.help = true;
+            continue;
+        }
+        std::string name = arg, value;
+        bool inline_value = false;
+        size_t eq = arg.find('=');
+        if (arg.compare(0, 2, "--") == 0 && eq != std::string::npos) {
+            name = arg.substr(0, eq);
+            value = arg.substr(eq + 1);
+            inline_value = true;
+        }
+        const OptSpec *s = nullptr;
+        for (const OptSpec &o : spec)
+            if (name == o.name || (o.alias && name == o.alias)) s = &o;
+        if (!s) bad_usage("unknown option %s", name.c_str());
+        if (s->takes_value) {
+            if (!inline_value) {
+                if (i + 1 >= argc) bad_usage("%s needs a value", name.c_str());
+                value = argv[++i];
+            }
+        } else if (inline_value) {
+            bad_usage("%s takes no value", name.c_str());
+        }
+        a.val[s->name] = value;
+    }
+    return a;
+}
+
+double parse_double(const char *opt, const char *s, double lo, double hi) {
+    char *end = nullptr;
+    errno = 0;
+    double v = std::strtod(s, &end);
+    if (end == s || *end || errno == ERANGE || !std::isfinite(v)) bad_usage("%s: `%s` is not a number", opt, s);
+    if (v < lo || v > hi) bad_usage("%s: %s is out of range [%g, %g]", opt, s, lo, hi);
+    return v;
+}
+
+int parse_int(const char *opt, const char *s, int lo, int hi) {
+    char *end = nullptr;
+    errno = 0;
+    long v = std::strtol(s, &end, 10);
+    if (end == s || *end || errno == ERANGE) bad_usage("%s: `%s` is not a whole number", opt, s);
+    if (v < lo || v > hi) bad_usage("%s: %s is out of range [%d, %d]", opt, s, lo, hi);
+    return (int)v;
+}
+
+// COLOR: #rrggbb, #rrggbbaa, #rgb, r,g,b or r,g,b,a (0..255), or a few names.
+bool parse_color(const char *s, unsigned char rgba[4]) {
+    rgba[3] = 255;
+    struct Named {
+        const char *name;
+        unsigned char c[3];
+    };
+    static const Named names[] = {{"white", {255, 255, 255}}, {"black", {0, 0, 0}},   {"gray", {128, 128, 128}},
+                                  {"grey", {128, 128, 128}},  {"red", {255, 0, 0}},   {"green", {0, 128, 0}},
+                                  {"blue", {0, 0, 255}},      {"magenta", {255, 0, 255}}};
+    for (const Named &n : names)
+        if (std::strcmp(s, n.name) == 0) {
+            std::memcpy(rgba, n.c, 3);
+            return true;
+        }
+    if (s[0] == '#') {
+        size_t n = std::strlen(s + 1);
+        if (n != 3 && n != 6 && n != 8) return false;
+        unsigned v[8];
+        for (size_t i = 0; i < n; ++i) {
+            char c = s[1 + i];
+            if (c >= '0' && c <= '9') v[i] = (unsigned)(c - '0');
+            else if (c >= 'a' && c <= 'f') v[i] = (unsigned)(c - 'a' + 10);
+            else if (c >= 'A' && c <= 'F') v[i] = (unsigned)(c - 'A' + 10);
+            else return false;
+        }
+        if (n == 3) {
+            for (int k = 0; k < 3; ++k) rgba[k] = (unsigned char)(v[k] * 17);
+        } else {
+            for (size_t k = 0; k < n / 2; ++k) rgba[k] = (unsigned char)(v[2 * k] * 16 + v[2 * k + 1]);
+        }
+        return true;
+    }
+    int c[4] = {0, 0, 0, 255};
+    int k = 0;
+    const char *p = s;
+    while (k < 4) {
+        char *end = nullptr;
+        long v = std::strtol(p, &end, 10);
+        if (end == p || v < 0 || v > 255) return false;
+        c[k++] = (int)v;
+        p = end;
+        if (*p == 0) break;
+        if (*p != ',') return false;
+        ++p;
+    }
+    if (*p || k < 3) return false;
+    for (int i = 0; i < 4; ++i) rgba[i] = (unsigned char)c[i];
+    return true;
+}
+
+morph_map_options map_options(const Args &a) {
+    morph_map_options o;
+    std::memset(&o, 0, sizeof o);
+    if (a.has("--spacing")) o.spacing = parse_double("--spacing", a.get("--spacing"), 0.05, 1e6);
+    if (a.has("--max-area")) o.max_area = parse_double("--max-area", a.get("--max-area"), 1e-4, 1e12);
+    if (a.has("--min-angle")) o.min_angle_deg = parse_double("--min-angle", a.get("--min-angle"), 1, 34);
+    if (a.has("--mode")) {
+        std::string m = a.get("--mode");
+        if (m == "direct") o.mode = MORPH_MAP_DIRECT;
+        else if (m == "disk") o.mode = MORPH_MAP_DISK;
+        else bad_usage("--mode: `%s`, expected direct or disk", m.c_str());
+    }
+    if (a.has("--no-repair")) o.no_repair = 1;
+    return o;
+}
+
+const char *kMapHelp = "Map options (every command):\n"
+                       "  --spacing PX        sample spacing along the constraints (default 8)\n"
+                       "  --max-area PX2      largest dense triangle area (default 4 * spacing^2)\n"
+                       "  --min-angle DEG     smallest dense triangle angle (default 25)\n"
+                       "  --mode direct|disk  how each patch is mapped (default direct)\n"
+                       "  --no-repair         fail on fold-overs instead of repairing them\n"
+                       "  -q, --quiet         no progress or summary on stderr\n"
+                       "  -h, --help          this text\n";
+
+// ---------------------------------------------------------------------------------------------
+// Progress on stderr: a bar on a terminal, plain lines otherwise, nothing with --quiet.
+
+struct Progress {
+    bool quiet, tty;
+    const char *what;
+    int total;
+    int last_len = 0;
+    Progress(bool q, const char *w, int n) : quiet(q), tty(isatty(2) != 0), what(w), total(n) {}
+    void step(int done) {
+        if (quiet) return;
+        if (!tty) {
+            std::fprintf(stderr, "%s: %s %d/%d\n", g_cmd, what, done, total);
+            return;
+        }
+        const int width = 30;
+        int fill = total > 0 ? done * width / total : width;
+        char bar[width + 1];
+        for (int i = 0; i < width; ++i) bar[i] = i < fill ? '#' : '.';
+        bar[width] = 0;
+        std::fprintf(stderr, "\r%s: %s [%s] %d/%d", g_cmd, what, bar, done, total);
+        if (done >= total) std::fputc('\n', stderr);
+        std::fflush(stderr);
+    }
+};
+
+void note(bool quiet, const char *fmt, ...) __attribute__((format(printf, 2, 3)));
+void note(bool quiet, const char *fmt, ...) {
+    if (quiet) return;
+    va_list ap;
+    va_start(ap, fmt);
+    std::string s = vformat(fmt, ap);
+    va_end(ap);
+    std::fprintf(stderr, "%s: %s\n", g_cmd, s.c_str());
+}
+
+// ---------------------------------------------------------------------------------------------
+// Library objects with owners
+
+struct ShapeDel {
+    void operator()(morph_shape *s) const { morph_shape_destroy(s); }
+};
+struct MapDel {
+    void operator()(morph_map *m) const { morph_map_destroy(m); }
+};
+using ShapePtr = std::unique_ptr<morph_shape, ShapeDel>;
+using MapPtr = std::unique_ptr<morph_map, MapDel>;
+
+struct Image {
+    std::vector<unsigned char> px; // RGBA
+    int w = 0, h = 0;
+    morph_image view() {
+        morph_image v;
+        v.data = px.data();
+        v.width = w;
+        v.height = h;
+        v.stride = w * 4;
+        v.channels = 4;
+        return v;
+    }
+};
+
+Image load_image(const std::string &path) {
+    int w = 0, h = 0, n = 0;
+    unsigned char *p = stbi_load(path.c_str(), &w, &h, &n, 4);
+    if (!p) bad_input("%s: cannot read the image: %s", path.c_str(), stbi_failure_reason());
+    Image im;
+    im.w = w;
+    im.h = h;
+    im.px.assign(p, p + (size_t)w * (size_t)h * 4);
+    stbi_image_free(p);
+    return im;
+}
+
+void write_png(const std::string &path, const unsigned char *rgba, int w, int h) {
+    if (!stbi_write_png(path.c_str(), w, h, 4, rgba, w * 4)) bad_input("%s: cannot write the PNG", path.c_str());
+}
+
+struct Loaded {
+    ShapePtr src, dst;
+    morph_file_info info;
+};
+
+Loaded load_morph(const std::string &path, int frame_w, int frame_h) {
+    morph_shape *s = nullptr, *d = nullptr;
+    morph_file_info info;
+    morph_diagnostic diag;
+    morph_status st = morph_parse_file(path.c_str(), frame_w, frame_h, nullptr, &s, &d, &info, &diag);
+    if (st != MORPH_OK) {
+        if (st == MORPH_ERR_PARSE) bad_input("%s:%s", path.c_str(), diag.message);
+        if (diag.message[0]) bad_input("%s", diag.message);
+        bad_input("%s: %s", path.c_str(), morph_status_string(st));
+    }
+    Loaded l;
+    l.src.reset(s);
+    l.dst.reset(d);
+    l.info = info;
+    return l;
+}
+
+// "file:line:col: message" for a diagnostic of a build or render call; the constraint's tag
+// (its block's kind line) comes back as diag.line.
+std::string diag_text(const std::string &path, morph_status st, const morph_diagnostic &diag) {
+    const char *msg = diag.message[0] ? diag.message : morph_status_string(st);
+    if (diag.line > 0 && diag.column > 0) return format("%s:%d:%d: %s", path.c_str(), diag.line, diag.column, msg);
+    if (diag.line > 0) return format("%s:%d: %s", path.c_str(), diag.line, msg);
+    return format("%s: %s", path.c_str(), msg);
+}
+
+struct Built {
+    MapPtr map;
+    morph_status status = MORPH_OK;
+    morph_diagnostic diag;
+    double ms = 0;
+};
+
+Built try_build(const Loaded &l, const morph_map_options &opt) {
+    Built b;
+    morph_map *m = nullptr;
+    double t0 = now_ms();
+    b.status = morph_map_build(l.src.get(), l.dst.get(), &opt, &m, &b.diag);
+    b.ms = now_ms() - t0;
+    b.map.reset(m);
+    return b;
+}
+
+MapPtr build_map(const std::string &path, const Loaded &l, const morph_map_options &opt, bool quiet) {
+    Built b = try_build(l, opt);
+    if (b.status < 0) bad_input("%s", diag_text(path, b.status, b.diag).c_str());
+    if (b.status == MORPH_PARTIAL) note(quiet, "%s: refinement stopped at a budget; the map is usable", path.c_str());
+    note(quiet, "map built in %.1f ms", b.ms);
+    return std::move(b.map);
+}
+
+void check_size(const std::string &mpath, const morph_file_info &info, const std::string &ipath, const Image &im,
+                bool quiet) {
+    if (info.has_size && (info.width != im.w || info.height != im.h))
+        note(quiet, "note: %s says size %dx%d but %s is %dx%d", mpath.c_str(), info.width, info.height, ipath.c_str(),
+             im.w, im.h);
+}
+
+void make_dir(const std::string &dir) {
+    std::string cur;
+    for (size_t i = 0; i <= dir.size(); ++i) {
+        if (i == dir.size() || dir[i] == '/') {
+            if (!cur.empty() && cur != "." && cur != "..") {
+                struct stat sb;
+                if (stat(cur.c_str(), &sb) != 0) {
+                    if (mkdir(cur.c_str(), 0777) != 0 && errno != EEXIST)
+                        bad_input("%s: cannot create the directory: %s", cur.c_str(), std::strerror(errno));
+                } else if (!S_ISDIR(sb.st_mode)) {
+                    bad_input("%s: exists and is not a directory", cur.c_str());
+                }
+            }
+        }
+        if (i < dir.size()) cur += dir[i];
+    }
+}
+
+// ---------------------------------------------------------------------------------------------
+// Pixels
+
+// Straight-alpha RGBA over an opaque colour, into RGB or RGBA (alpha 255).
+void composite(const unsigned char *rgba, int n, const unsigned char bg[3], unsigned char *out, int out_ch) {
+    for (int i = 0; i < n; ++i) {
+        const unsigned char *p = rgba + 4 * (size_t)i;
+        unsigned char *q = out + (size_t)out_ch * (size_t)i;
+        int a = p[3];
+        for (int k = 0; k < 3; ++k) q[k] = (unsigned char)((p[k] * a + bg[k] * (255 - a) + 127) / 255);
+        if (out_ch == 4) q[3] = 255;
+    }
+}
+
+// Box-filtered downscale of RGBA by an integer-free factor, weighting colour by alpha.
+void downscale(const unsigned char *src, int sw, int sh, unsigned char *dst, int dw, int dh) {
+    for (int y = 0; y < dh; ++y) {
+        double y0 = (double)y * sh / dh, y1 = (double)(y + 1) * sh / dh;
+        for (int x = 0; x < dw; ++x) {
+            double x0 = (double)x * sw / dw, x1 = (double)(x + 1) * sw / dw;
+            double acc[4] = {0, 0, 0, 0}, wsum = 0;
+            for (int j = (int)y0; j < std::min(sh, (int)std::ceil(y1)); ++j) {
+                double wy = std::min(y1, j + 1.0) - std::max(y0, (double)j);
+                for (int i = (int)x0; i < std::min(sw, (int)std::ceil(x1)); ++i) {
+                    double wx = std::min(x1, i + 1.0) - std::max(x0, (double)i);
+                    double wgt = wx * wy;
+                    const unsigned char *p = src + ((size_t)j * sw + i) * 4;
+                    double a = p[3] / 255.0;
+                    for (int k = 0; k < 3; ++k) acc[k] += wgt * a * p[k];
+                    acc[3] += wgt * a;
+                    wsum += wgt;
+                }
+            }
+            unsigned char *q = dst + ((size_t)y * dw + x) * 4;
+            if (acc[3] > 0) {
+                for (int k = 0; k < 3; ++k) q[k] = (unsigned char)std::lround(std::min(255.0, acc[k] / acc[3]));
+            } else {
+                q[0] = q[1] = q[2] = 0;
+            }
+            q[3] = (unsigned char)std::lround(std::min(255.0, 255.0 * acc[3] / (wsum > 0 ? wsum : 1)));
+        }
+    }
+}
+
+// ---------------------------------------------------------------------------------------------
+// Shared by frames and deform: the time curve and the GIF
+
+enum Ease { EASE_LINEAR, EASE_SMOOTH };
+
+Ease parse_ease(const Args &a) {
+    std::string e = a.get("--ease", "smooth");
+    if (e == "linear") return EASE_LINEAR;
+    if (e == "smooth") return EASE_SMOOTH;
+    bad_usage("--ease: `%s`, expected linear or smooth", e.c_str());
+}
+
+double ease(Ease e, double s) { return e == EASE_SMOOTH ? s * s * (3 - 2 * s) : s; }
+
+struct GifOut {
+    gif_writer g;
+    std::string path;
+    std::vector<unsigned char> rgb;
+    unsigned char bg[3] = {255, 255, 255};
+    int delay = 4, hold = 50;
+    bool open = false;
+
+    void begin(const std::string &p, int w, int h, double fps, double hold_s) {
+        path = p;
+        delay = std::max(2, (int)std::lround(100.0 / fps));
+        hold = std::max(delay, (int)std::lround(hold_s * 100.0));
+        if (!gif_begin(&g, p.c_str(), w, h, 0)) bad_input("%s: cannot write the GIF", p.c_str());
+        rgb.resize((size_t)w * (size_t)h * 3);
+        open = true;
+    }
+    // The first and last frames are held so a looping animation shows both ends.
+    void frame(const unsigned char *rgba, int w, int h, bool is_end) {
+        composite(rgba, w * h, bg, rgb.data(), 3);
+        if (!gif_frame(&g, rgb.data(), w * 3, 3, is_end ? hold : delay, nullptr))
+            bad_input("%s: cannot write the GIF", path.c_str());
+    }
+    void end() {
+        if (open && !gif_end(&g)) bad_input("%s: cannot write the GIF", path.c_str());
+        open = false;
+    }
+    ~GifOut() {
+        if (open) gif_end(&g);
+    }
+};
+
+std::vector<OptSpec> gif_specs() {
+    return {{"--gif", nullptr, true}, {"--fps", nullptr, true}, {"--hold", nullptr, true}};
+}
+
+// ---------------------------------------------------------------------------------------------
+// morph frames
+
+const char *kFramesHelp =
+    "usage: morph frames SRC.png DST.png C.morph -o DIR [options]\n"
+    "\n"
+    "Renders the morph from SRC (frame 0) to DST (the last frame) as DIR/frame_000.png ...\n"
+    "-o may be left out when --gif or --strip is given.\n"
+    "\n"
+    "  -o, --out DIR           directory for the frames (created if missing)\n"
+    "  -n, --count N           number of frames, at least 2 (default 30)\n"
+    "  --gif FILE              also write a looping animated GIF\n"
+    "  --fps F                 GIF frame rate (default 25)\n"
+    "  --hold S                GIF: seconds the first and last frames stay (default 0.6)\n"
+    "  --strip FILE            also write a filmstrip PNG of 5 frames side by side\n"
+    "  --ease linear|smooth    how the shape parameter advances over the frames (default smooth)\n"
+    "  --dissolve A,B          colour goes from source to target between shape parameters A and B\n"
+    "                          (default 0,1)\n"
+    "  --background transparent|COLOR|dissolve\n"
+    "                          outside the shape: nothing, a colour (#rrggbb or r,g,b), or both\n"
+    "                          whole images cross-dissolved (default transparent)\n"
+    "  --quality fast|high     high averages subsamples where the map shrinks (default high)\n"
+    "  --threads N             render threads (default 1)\n";
+
+struct RenderSetup {
+    morph_render_options ro;
+    Ease ease_kind = EASE_SMOOTH;
+    double dis_a = 0, dis_b = 1;
+    unsigned char gif_bg[3] = {255, 255, 255};
+
+    void at(double s) { // s in [0, 1]: position in the sequence
+        double t = ease(ease_kind, s);
+        ro.t = t;
+        if (dis_b > dis_a) ro.w = std::min(1.0, std::max(0.0, (t - dis_a) / (dis_b - dis_a)));
+        else ro.w = t < dis_a ? 0.0 : 1.0;
+    }
+};
+
+void render_common(const Args &a, RenderSetup &rs) {
+    std::memset(&rs.ro, 0, sizeof rs.ro);
+    rs.ease_kind = parse_ease(a);
+    std::string q = a.get("--quality", "high");
+    if (q == "fast") rs.ro.quality = MORPH_QUALITY_FAST;
+    else if (q == "high") rs.ro.quality = MORPH_QUALITY_HIGH;
+    else bad_usage("--quality: `%s`, expected fast or high", q.c_str());
+    if (a.has("--threads")) rs.ro.threads = parse_int("--threads", a.get("--threads"), 1, 256);
+}
+
+int cmd_frames(int argc, char **argv) {
+    g_cmd = "morph frames";
+    std::vector<OptSpec> spec = {{"-o", "--out", true},        {"-n", "--count", true},    {"--strip", nullptr, true},
+                                 {"--ease", nullptr, true},    {"--dissolve", nullptr, true},
+                                 {"--background", nullptr, true}, {"--quality", nullptr, true},
+                                 {"--threads", nullptr, true}};
+    for (const OptSpec &o : gif_specs()) spec.push_back(o);
+    Args a = parse_args(argc, argv, 2, spec);
+    if (a.help) {
+        std::fputs(kFramesHelp, stdout);
+        std::fputs(kMapHelp, stdout);
+        return 0;
+    }
+    if (a.pos.size() != 3) bad_usage("expected SRC.png DST.png C.morph, got %zu file(s)", a.pos.size());
+    if (!a.has("-o") && !a.has("--gif") && !a.has("--strip")) bad_usage("nothing to write: give -o DIR, --gif or --strip");
+    bool quiet = a.has("--quiet");
+    int n = a.has("-n") ? parse_int("-n", a.get("-n"), 2, 100000) : 30;
+    RenderSetup rs;
+    render_common(a, rs);
+    if (a.has("--dissolve")) {
+        const char *d = a.get("--dissolve");
+        double x, y;
+        char tail;
+        if (std::sscanf(d, "%lf,%lf%c", &x, &y, &tail) != 2 || !(x >= 0 && y <= 1 && x <= y))
+            bad_usage("--dissolve: `%s`, expected A,B with 0 <= A <= B <= 1", d);
+        rs.dis_a = x;
+        rs.dis_b = y;
+    }
+    std::string bgs = a.get("--background", "transparent");
+    if (bgs == "transparent") {
+        rs.ro.background = MORPH_BG_TRANSPARENT;
+    } else if (bgs == "dissolve") {
+        rs.ro.background = MORPH_BG_DISSOLVE;
+    } else {
+        if (!parse_color(bgs.c_str(), rs.ro.color))
+            bad_usage("--background: `%s`, expected transparent, dissolve, #rrggbb or r,g,b", bgs.c_str());
+        rs.ro.background = MORPH_BG_COLOR;
+        std::memcpy(rs.gif_bg, rs.ro.color, 3);
+    }
+    double fps = a.has("--fps") ? parse_double("--fps", a.get("--fps"), 1, 100) : 25;
+    double hold = a.has("--hold") ? parse_double("--hold", a.get("--hold"), 0, 60) : 0.6;
+    morph_map_options mo = map_options(a);
+
+    const std::string &sp = a.pos[0], &dp = a.pos[1], &mp = a.pos[2];
+    Image src = load_image(sp), dst = load_image(dp);
+    Loaded l = load_morph(mp, src.w, src.h);
+    check_size(mp, l.info, sp, src, quiet);
+    MapPtr map = build_map(mp, l, mo, quiet);
+
+    const int W = std::max(src.w, dst.w), H = std::max(src.h, dst.h);
+    Image out;
+    out.w = W;
+    out.h = H;
+    out.px.assign((size_t)W * (size_t)H * 4, 0);
+    morph_image sv = src.view(), dv = dst.view(), ov = out.view();
+
+    auto render = [&](double s) {
+        rs.at(s);
+        morph_status st = morph_render_frame(map.get(), &sv, &dv, &ov, &rs.ro);
+        if (st < 0) bad_input("%s: rendering failed: %s", mp.c_str(), morph_status_string(st));
+    };
+
+    std::string dir = a.get("-o", "");
+    if (!dir.empty()) make_dir(dir);
+    GifOut gif;
+    if (a.has("--gif")) {
+        std::memcpy(gif.bg, rs.gif_bg, 3);
+        gif.begin(a.get("--gif"), W, H, fps, hold);
+    }
+    double t_render = 0;
+    if (!dir.empty() || a.has("--gif")) {
+        int digits = 3;
+        for (int m = n - 1; m >= 1000; m /= 10) ++digits;
+        Progress pr(quiet, "frame", n);
+        for (int k = 0; k < n; ++k) {
+            double t0 = now_ms();
+            render((double)k / (n - 1));
+            t_render += now_ms() - t0;
+            if (!dir.empty()) write_png(format("%s/frame_%0*d.png", dir.c_str(), digits, k), out.px.data(), W, H);
+            if (gif.open) gif.frame(out.px.data(), W, H, k == 0 || k == n - 1);
+            pr.step(k + 1);
+        }
+        gif.end();
+        if (!dir.empty())
+            note(quiet, "wrote %s/frame_%0*d.png .. frame_%0*d.png (%.1f ms per frame)", dir.c_str(), digits, 0, digits,
+                 n - 1, t_render / n);
+        if (a.has("--gif")) note(quiet, "wrote %s", a.get("--gif"));
+    }
+    if (a.has("--strip")) {
+        const int count = 5, gap = 6, max_w = 1600;
+        int fw = W, fh = H;
+        if (count * W + (count - 1) * gap > max_w) {
+            fw = std::max(1, (max_w - (count - 1) * gap) / count);
+            fh = std::max(1, (int)std::lround((double)H * fw / W));
+        }
+        int sw = count * fw + (count - 1) * gap;
+        std::vector<unsigned char> strip((size_t)sw * (size_t)fh * 4, 0), small((size_t)fw * (size_t)fh * 4);
+        for (int k = 0; k < count; ++k) {
+            render((double)k / (count - 1));
+            const unsigned char *px = out.px.data();
+            if (fw != W) {
+                downscale(out.px.data(), W, H, small.data(), fw, fh);
+                px = small.data();
+            }
+            for (int y = 0; y < fh; ++y)
+                std::memcpy(&strip[((size_t)y * sw + (size_t)k * (fw + gap)) * 4], px + (size_t)y * fw * 4, (size_t)fw * 4);
+        }
+        write_png(a.get("--strip"), strip.data(), sw, fh);
+        note(quiet, "wrote %s", a.get("--strip"));
+    }
+    return 0;
+}
+
+// ---------------------------------------------------------------------------------------------
+// morph deform
+
+const char *kDeformHelp =
+    "usage: morph deform IMAGE.png EDIT.morph -o OUT.png [options]\n"
+    "\n"
+    "Applies an edit to one image: each constraint's src is where a feature is, its dst where it\n"
+    "goes. The area the shape leaves is filled as --fill says.\n"
+    "\n"
+    "  -o, --out OUT.png       the edited image\n"
+    "  --fill inpaint|transparent|COLOR\n"
+    "                          the vacated area: smooth fill from its surroundings (default),\n"
+    "                          nothing, or a colour (#rrggbb or r,g,b)\n"
+    "  --gif FILE              also write a GIF of the edit going from before to after\n"
+    "  -n, --count N           GIF frames, at least 2 (default 30)\n"
+    "  --fps F, --hold S       GIF frame rate (default 25) and end hold in seconds (default 0.6)\n"
+    "  --ease linear|smooth    GIF timing (default smooth)\n"
+    "  --quality fast|high     (default high)\n"
+    "  --threads N             render threads (default 1)\n";
+
+int cmd_deform(int argc, char **argv) {
+    g_cmd = "morph deform";
+    std::vector<OptSpec> spec = {{"-o", "--out", true},     {"--fill", nullptr, true},    {"-n", "--count", true},
+                                 {"--ease", nullptr, true}, {"--quality", nullptr, true}, {"--threads", nullptr, true}};
+    for (const OptSpec &o : gif_specs()) spec.push_back(o);
+    Args a = parse_args(argc, argv, 2, spec);
+    if (a.help) {
+        std::fputs(kDeformHelp, stdout);
+        std::fputs(kMapHelp, stdout);
+        return 0;
+    }
+    if (a.pos.size() != 2) bad_usage("expected IMAGE.png EDIT.morph, got %zu file(s)", a.pos.size());
+    if (!a.has("-o") && !a.has("--gif")) bad_usage("nothing to write: give -o OUT.png (and/or --gif FILE)");
+    bool quiet = a.has("--quiet");
+    int n = a.has("-n") ? parse_int("-n", a.get("-n"), 2, 100000) : 30;
+    if (a.has("-n") && !a.has("--gif")) bad_usage("-n counts GIF frames: give --gif FILE too");
+    RenderSetup rs;
+    render_common(a, rs);
+    morph_fill fill = MORPH_FILL_INPAINT;
+    std::string fs = a.get("--fill", "inpaint");
+    if (fs == "inpaint") fill = MORPH_FILL_INPAINT;
+    else if (fs == "transparent") fill = MORPH_FILL_TRANSPARENT;
+    else if (parse_color(fs.c_str(), rs.ro.color)) fill = MORPH_FILL_COLOR;
+    else bad_usage("--fill: `%s`, expected inpaint, transparent, #rrggbb or r,g,b", fs.c_str());
+    double fps = a.has("--fps") ? parse_double("--fps", a.get("--fps"), 1, 100) : 25;
+    double hold = a.has("--hold") ? parse_double("--hold", a.get("--hold"), 0, 60) : 0.6;
+    morph_map_options mo = map_options(a);
+
+    const std::string &ip = a.pos[0], &mp = a.pos[1];
+    Image img = load_image(ip);
+    Loaded l = load_morph(mp, img.w, img.h);
+    check_size(mp, l.info, ip, img, quiet);
+    MapPtr map = build_map(mp, l, mo, quiet);
+
+    Image out;
+    out.w = img.w;
+    out.h = img.h;
+    out.px.assign(img.px.size(), 0);
+    morph_image iv = img.view(), ov = out.view();
+    auto render = [&](double t) {
+        rs.ro.t = t;
+        double ms = 0;
+        morph_status st = morph_render_deform(map.get(), &iv, &ov, fill, &rs.ro, &ms);
+        if (st < 0) bad_input("%s: rendering the edit failed: %s", mp.c_str(), morph_status_string(st));
+        return ms;
+    };
+    if (a.has("-o")) {
+        double t0 = now_ms();
+        double ms_fill = render(1.0);
+        write_png(a.get("-o"), out.px.data(), out.w, out.h);
+        note(quiet, "wrote %s (%.1f ms, fill %.1f ms)", a.get("-o"), now_ms() - t0, ms_fill);
+    }
+    if (a.has("--gif")) {
+        GifOut gif;
+        gif.begin(a.get("--gif"), out.w, out.h, fps, hold);
+        Progress pr(quiet, "frame", n);
+        for (int k = 0; k < n; ++k) {
+            render(ease(rs.ease_kind, (double)k / (n - 1)));
+            gif.frame(out.px.data(), out.w, out.h, k == 0 || k == n - 1);
+            pr.step(k + 1);
+        }
+        gif.end();
+        note(quiet, "wrote %s", a.get("--gif"));
+    }
+    return 0;
+}
+
+// ---------------------------------------------------------------------------------------------
+// morph inspect
+
+const char *kInspectHelp =
+    "usage: morph inspect C.morph [--json] [--size W,H]\n"
+    "\n"
+    "Reads the file, builds the map and prints its figures; exit status 1 when either fails.\n"
+    "\n"
+    "  --json                  one JSON object on stdout (status, code and message on an error)\n"
+    "  --size W,H              the image size for a `frame` file without a size line\n";
+
+std::string json_str(const char *s) {
+    std::string o = "\"";
+    for (const unsigned char *p = (const unsigned char *)s; *p; ++p) {
+        if (*p == '"' || *p == '\\') {
+            o += '\\';
+            o += (char)*p;
+        } else if (*p < 0x20) {
+            o += format("\\u%04x", *p);
+        } else {
+            o += (char)*p;
+        }
+    }
+    return o + "\"";
+}
+
+std::string json_num(double v) { return std::isfinite(v) ? format("%.6g", v) : std::string("null"); }
+
+void parse_size_opt(const Args &a, int *w, int *h) {
+    *w = *h = 0;
+    if (!a.has("--size")) return;
+    const char *s = a.get("--size");
+    char sep, tail;
+    if (std::sscanf(s, "%d%c%d%c", w, &sep, h, &tail) != 3 || (sep != ',' && sep != 'x') || *w < 1 || *h < 1)
+        bad_usage("--size: `%s`, expected W,H", s);
+}
+
+const char *side_name(int s) { return s == MORPH_SRC ? "src" : s == MORPH_DST ? "dst" : nullptr; }
+
+int cmd_inspect(int argc, char **argv) {
+    g_cmd = "morph inspect";
+    Args a = parse_args(argc, argv, 2, {{"--json", nullptr, false}, {"--size", nullptr, true}});
+    if (a.help) {
+        std::fputs(kInspectHelp, stdout);
+        std::fputs(kMapHelp, stdout);
+        return 0;
+    }
+    if (a.pos.size() != 1) bad_usage("expected one C.morph file, got %zu", a.pos.size());
+    bool json = a.has("--json");
+    int fw, fh;
+    parse_size_opt(a, &fw, &fh);
+    morph_map_options mo = map_options(a);
+    const std::string &mp = a.pos[0];
+
+    // Errors are reported here rather than thrown so that --json can describe them.
+    auto report_error = [&](morph_status st, const std::string &line, const morph_diagnostic *d) {
+        if (json) {
+            std::string o = format("{\"status\": \"error\", \"code\": %d, \"error\": %s, \"message\": %s", (int)st,
+                                   json_str(morph_status_string(st)).c_str(), json_str(line.c_str()).c_str());
+            if (d && d->line > 0) o += format(", \"line\": %d, \"column\": %d", d->line, d->column);
+            if (d && d->constraint >= 0) o += format(", \"constraint\": %d", d->constraint);
+            if (d && side_name(d->side)) o += format(", \"side\": \"%s\"", side_name(d->side));
+            if (d && d->inverted_count > 0) o += format(", \"inverted_count\": %d", d->inverted_count);
+            std::printf("%s}\n", o.c_str());
+        }
+        std::fprintf(stderr, "%s\n", line.c_str());
+        return 1;
+    };
+
+    morph_shape *s = nullptr, *d = nullptr;
+    morph_file_info info;
+    morph_diagnostic diag;
+    morph_status st = morph_parse_file(mp.c_str(), fw, fh, nullptr, &s, &d, &info, &diag);
+    if (st != MORPH_OK) {
+        std::string line = st == MORPH_ERR_PARSE ? mp + ":" + diag.message
+                           : diag.message[0]     ? std::string(diag.message)
+                                                 : mp + ": " + morph_status_string(st);
+        return report_error(st, line, &diag);
+    }
+    Loaded l;
+    l.src.reset(s);
+    l.dst.reset(d);
+    l.info = info;
+    Built b = try_build(l, mo);
+    if (b.status < 0) return report_error(b.status, diag_text(mp, b.status, b.diag), &b.diag);
+
+    morph_map_info mi;
+    morph_map_get_info(b.map.get(), &mi);
+    int inter_max = 0;
+    double inter_t = 0;
+    for (int k = 0; k <= 32; ++k) {
+        int c = morph_map_inverted_at(b.map.get(), k / 32.0);
+        if (c > inter_max) {
+            inter_max = c;
+            inter_t = k / 32.0;
+        }
+    }
+    if (json) {
+        std::string o = "{";
+        o += format("\"status\": \"ok\", \"partial\": %s, ", b.status == MORPH_PARTIAL ? "true" : "false");
+        o += format("\"constraints\": %d, \"coarse_vertices\": %d, \"coarse_triangles\": %d, ", mi.num_constraints,
+                    mi.num_samples, mi.num_coarse_triangles);
+        o += format("\"patches\": %d, \"polygon_patches\": %d, \"mean_value_patches\": %d, ", mi.num_patches,
+                    mi.num_polygon_patches, mi.num_mean_value_patches);
+        o += format("\"inverted_coarse\": %d, \"repair\": {\"L0\": %d, \"L1\": %d, \"L2\": %d, \"L3\": %d, \"L4\": %d}, ",
+                    mi.inverted_coarse, mi.repaired_by_layer[0], mi.repaired_by_layer[1], mi.repaired_by_layer[2],
+                    mi.repaired_by_layer[3], mi.repaired_by_layer[4]);
+        o += format("\"dense_vertices_src\": %d, \"dense_vertices_dst\": %d, \"dense_triangles_src\": %d, "
+                    "\"dense_triangles_dst\": %d, \"inverted_dense\": %d, ",
+                    mi.num_dense_vertices[0], mi.num_dense_vertices[1], mi.num_dense_triangles[0],
+                    mi.num_dense_triangles[1], mi.inverted_dense);
+        o += "\"max_feature_error_px\": " + json_num(mi.max_feature_error) + ", ";
+        o += "\"conformal_distortion_mean\": " + json_num(mi.conformal_mean) + ", ";
+        o += "\"conformal_distortion_max\": " + json_num(mi.conformal_max) + ", ";
+        o += "\"area_distortion_max\": " + json_num(mi.area_distortion_max) + ", ";
+        o += format("\"inverted_intermediate_max\": %d, \"inverted_intermediate_t\": %s, ", inter_max,
+                    json_num(inter_t).c_str());
+        o += format("\"cg_iterations\": %d, \"cg_max_residual\": %s, ", mi.cg_iterations,
+                    json_num(mi.cg_max_residual).c_str());
+        o += "\"build_ms\": " + json_num(b.ms) + ", ";
+        o += "\"ms\": {\"sampling\": " + json_num(mi.ms_sampling) + ", \"coarse\": " + json_num(mi.ms_coarse) +
+             ", \"dense\": " + json_num(mi.ms_dense) + ", \"solve\": " + json_num(mi.ms_solve) +
+             ", \"compose\": " + json_num(mi.ms_compose) + ", \"total\": " + json_num(mi.ms_total) + "}, ";
+        o += format("\"bytes\": %zu", mi.bytes);
+        std::printf("%s}\n", o.c_str());
+        return 0;
+    }
+    std::printf("%s: ok%s\n", mp.c_str(), b.status == MORPH_PARTIAL ? " (refinement stopped at a budget)" : "");
+    std::printf("  constraints            %d%s\n", mi.num_constraints, info.frame ? " (with the frame)" : "");
+    std::printf("  coarse mesh            %d vertices, %d triangles, %d patches (%d polygon)\n", mi.num_samples,
+                mi.num_coarse_triangles, mi.num_patches, mi.num_polygon_patches);
+    std::printf("  inverted before repair %d", mi.inverted_coarse);
+    if (mi.inverted_coarse)
+        std::printf("  (repaired by layer L0..L4: %d %d %d %d %d)", mi.repaired_by_layer[0], mi.repaired_by_layer[1],
+                    mi.repaired_by_layer[2], mi.repaired_by_layer[3], mi.repaired_by_layer[4]);
+    std::printf("\n");
+    std::printf("  dense mesh             src %d vertices / %d triangles, dst %d / %d\n", mi.num_dense_vertices[0],
+                mi.num_dense_triangles[0], mi.num_dense_vertices[1], mi.num_dense_triangles[1]);
+    std::printf("  inverted (dense)       %d\n", mi.inverted_dense);
+    std::printf("  inverted in between    %d at most (t = k/32%s)\n", inter_max,
+                inter_max ? format(", worst at %.3g", inter_t).c_str() : "");
+    std::printf("  feature error          %.3g px\n", mi.max_feature_error);
+    std::printf("  conformal distortion   mean %.4g, max %.4g\n", mi.conformal_mean, mi.conformal_max);
+    std::printf("  area distortion        max %.4g\n", mi.area_distortion_max);
+    std::printf("  solver                 %d CG iterations, residual %.2g\n", mi.cg_iterations, mi.cg_max_residual);
+    std::printf("  build                  %.1f ms, %.1f MB\n", b.ms, mi.bytes / 1048576.0);
+    return 0;
+}
+
+// ---------------------------------------------------------------------------------------------
+// morph mesh
+
+const char *kMeshHelp =
+    "usage: morph mesh C.morph -o mesh.svg [--dense] [--size W,H]\n"
+    "\n"
+    "Draws the source mesh (left) and the target mesh (right): constraints in colour (a dot marks\n"
+    "each one's first point), inverted triangles filled red, polygon patches outlined in blue.\n"
+    "When the map cannot be built because triangles fold, the drawing still shows the constraints\n"
+    "and the folded triangles, and the exit status is 1.\n"
+    "\n"
+    "  -o, --out FILE          the SVG file\n"
+    "  --dense                 draw the dense meshes (the source mesh and its image in the target)\n"
+    "  --size W,H              the image size for a `frame` file without a size line\n";
+
+struct Svg {
+    std::string body;
+    double scale = 1, ox[2] = {0, 0}, oy = 0; // panel origins
+    double minx[2], miny[2];
+    void x_y(int side, double x, double y, double *X, double *Y) const {
+        *X = ox[side] + (x - minx[side]) * scale;
+        *Y = oy + (y - miny[side]) * scale;
+    }
+    std::string pt(int side, double x, double y) const {
+        double X, Y;
+        x_y(side, x, y, &X, &Y);
+        return format("%.2f %.2f", X, Y);
+    }
+};
+
+const char *kind_color(morph_kind k) {
+    switch (k) {
+    case MORPH_BOUNDARY: return "#1f2937";
+    case MORPH_HOLE: return "#6b7280";
+    case MORPH_LOOP: return "#059669";
+    case MORPH_CIRCLE: return "#7c3aed";
+    case MORPH_STROKE: return "#ea580c";
+    case MORPH_POINT: return "#dc2626";
+    default: return "#000";
+    }
+}
+
+// Sign of the area of triangle (a, b, c) in screen coordinates; 0 for degenerate.
+int orient(const double *a, const double *b, const double *c) {
+    double v = (b[0] - a[0]) * (c[1] - a[1]) - (b[1] - a[1]) * (c[0] - a[0]);
+    return v > 0 ? 1 : v < 0 ? -1 : 0;
+}
+
+int cmd_mesh(int argc, char **argv) {
+    g_cmd = "morph mesh";
+    Args a = parse_args(argc, argv, 2, {{"-o", "--out", true}, {"--dense", nullptr, false}, {"--size", nullptr, true}});
+    if (a.help) {
+        std::fputs(kMeshHelp, stdout);
+        std::fputs(kMapHelp, stdout);
+        return 0;
+    }
+    if (a.pos.size() != 1) bad_usage("expected one C.morph file, got %zu", a.pos.size());
+    if (!a.has("-o")) bad_usage("give -o FILE.svg");
+    bool dense = a.has("--dense"), quiet = a.has("--quiet");
+    int fw, fh;
+    parse_size_opt(a, &fw, &fh);
+    morph_map_options mo = map_options(a);
+    const std::string &mp = a.pos[0];
+    Loaded l = load_morph(mp, fw, fh);
+    Built b = try_build(l, mo);
+    bool folded = b.status == MORPH_ERR_FOLDOVER && b.diag.inverted_count > 0;
+    if (b.status < 0 && !folded) bad_input("%s", diag_text(mp, b.status, b.diag).c_str());
+
+    // What to draw: per side, triangles (as point triples) and their flags.
+    struct Tri {
+        double p[6];
+        bool inverted;
+    };
+    std::vector<Tri> tris[2];
+    std::vector<std::pair<int, int>> outline_edges[2]; // indices into pts of the side
+    std::vector<double> pts[2];
+    int num_inverted = 0;
+    if (b.map) {
+        morph_map_info mi;
+        morph_map_get_info(b.map.get(), &mi);
+        std::vector<int> tri, coarse_patch((size_t)mi.num_coarse_triangles);
+        std::vector<double> cs((size_t)2 * mi.num_samples), cd((size_t)2 * mi.num_samples);
+        tri.resize((size_t)3 * mi.num_coarse_triangles);
+        morph_map_copy_coarse(b.map.get(), cs.data(), cd.data(), tri.data(), coarse_patch.data());
+        // polygon patches: patch ids shared by more than one coarse triangle
+        std::unordered_map<int, int> patch_count;
+        for (int p : coarse_patch) ++patch_count[p];
+        std::vector<int> patch;
+        if (dense) {
+            int nv = mi.num_dense_vertices[0], nt = mi.num_dense_triangles[0];
+            pts[0].resize((size_t)2 * nv);
+            pts[1].resize((size_t)2 * nv);
+            tri.assign((size_t)3 * nt, 0);
+            patch.assign((size_t)nt, 0);
+            morph_map_copy_dense(b.map.get(), MORPH_SRC, pts[0].data(), tri.data(), pts[1].data(), patch.data());
+        } else {
+            pts[0] = cs;
+            pts[1] = cd;
+            patch = coarse_patch;
+        }
+        size_t nt = tri.size() / 3;
+        for (int side = 0; side < 2; ++side) tris[side].resize(nt);
+        for (size_t t = 0; t < nt; ++t) {
+            int o[2];
+            for (int side = 0; side < 2; ++side) {
+                Tri &T = tris[side][t];
+                for (int k = 0; k < 3; ++k) {
+                    T.p[2 * k] = pts[side][2 * (size_t)tri[3 * t + k]];
+                    T.p[2 * k + 1] = pts[side][2 * (size_t)tri[3 * t + k] + 1];
+                }
+                o[side] = orient(T.p, T.p + 2, T.p + 4);
+                T.inverted = false;
+            }
+            bool inv = o[1] == 0 || o[1] != o[0];
+            tris[1][t].inverted = inv;
+            num_inverted += inv;
+        }
+        // outlines of polygon patches: edges whose two sides differ in patch, or have one side only
+        std::unordered_map<uint64_t, std::pair<int, int>> edge; // -> (patch, count)
+        std::vector<std::pair<uint64_t, int>> order;
+        for (size_t t = 0; t < nt; ++t)
+            for (int k = 0; k < 3; ++k) {
+                uint32_t u = (uint32_t)tri[3 * t + k], v = (uint32_t)tri[3 * t + (k + 1) % 3];
+                uint64_t key = (uint64_t)std::min(u, v) << 32 | std::max(u, v);
+                auto it = edge.find(key);
+                if (it == edge.end()) {
+                    edge[key] = {patch[t], 1};
+                    order.push_back({key, patch[t]});
+                } else if (it->second.first != patch[t]) {
+                    it->second.second = -1; // a patch border: drawn if either side is a polygon patch
+                    order.push_back({key, patch[t]});
+                } else {
+                    it->second.second = 2;
+                }
+            }
+        for (auto &e : order) {
+            auto &info = edge[e.first];
+            if (info.second == 2) continue;
+            auto pc = patch_count.find(e.second);
+            if (pc == patch_count.end() || pc->second < 2) continue;
+            for (int side = 0; side < 2; ++side)
+                outline_edges[side].push_back({(int)(e.first >> 32), (int)(e.first & 0xFFFFFFFFu)});
+        }
+    } else {
+        // the build failed on folds: the diagnostic's triangles, target side only
+        for (int i = 0; i < std::min(b.diag.inverted_count, MORPH_DIAG_MAX_TRIANGLES); ++i) {
+            Tri T;
+            std::memcpy(T.p, b.diag.inverted[i].xy, sizeof T.p);
+            T.inverted = true;
+            tris[1].push_back(T);
+        }
+        num_inverted = b.diag.inverted_count;
+    }
+
+    // Extents: constraints and meshes of each side.
+    Svg svg;
+    double maxx[2], maxy[2];
+    for (int side = 0; side < 2; ++side) {
+        svg.minx[side] = svg.miny[side] = 1e300;
+        maxx[side] = maxy[side] = -1e300;
+    }
+    auto grow = [&](int side, double x, double y) {
+        svg.minx[side] = std::min(svg.minx[side], x);
+        svg.miny[side] = std::min(svg.miny[side], y);
+        maxx[side] = std::max(maxx[side], x);
+        maxy[side] = std::max(maxy[side], y);
+    };
+    morph_shape *shapes[2] = {l.src.get(), l.dst.get()};
+    int ncons = morph_shape_count(shapes[0]);
+    for (int side = 0; side < 2; ++side) {
+        for (int i = 0; i < ncons; ++i) {
+            morph_kind k;
+            int np = 0;
+            double c[4];
+            morph_shape_get(shapes[side], i, &k, &np, nullptr, 0, c, nullptr);
+            if (k == MORPH_CIRCLE) {
+                grow(side, c[0] - c[2], c[1] - c[2]);
+                grow(side, c[0] + c[2], c[1] + c[2]);
+                continue;
+            }
+            std::vector<double> xy((size_t)2 * np);
+            morph_shape_get(shapes[side], i, nullptr, nullptr, xy.data(), np, nullptr, nullptr);
+            for (int j = 0; j < np; ++j) grow(side, xy[2 * j], xy[2 * j + 1]);
+        }
+        for (const Tri &T : tris[side])
+            for (int k = 0; k < 3; ++k) grow(side, T.p[2 * k], T.p[2 * k + 1]);
+        if (svg.minx[side] > maxx[side]) svg.minx[side] = svg.miny[side] = maxx[side] = maxy[side] = 0;
+    }
+    double ext = 1e-9;
+    for (int side = 0; side < 2; ++side)
+        ext = std::max(ext, std::max(maxx[side] - svg.minx[side], maxy[side] - svg.miny[side]));
+    svg.scale = 640.0 / ext;
+    const double margin = 24, top = 40;
+    svg.ox[0] = margin;
+    svg.ox[1] = margin + (maxx[0] - svg.minx[0]) * svg.scale + 2 * margin;
+    svg.oy = top;
+    double width = svg.ox[1] + (maxx[1] - svg.minx[1]) * svg.scale + margin;
+    double height = top + std::max(maxy[0] - svg.miny[0], maxy[1] - svg.miny[1]) * svg.scale + margin;
+
+    std::string &o = svg.body;
+    o += format("<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"%.0f\" height=\"%.0f\" viewBox=\"0 0 %.0f %.0f\">\n",
+                width, height, width, height);
+    o += "<rect width=\"100%\" height=\"100%\" fill=\"#ffffff\"/>\n";
+    o += format("<g font-family=\"sans-serif\" font-size=\"14\" fill=\"#111\">"
+                "<text x=\"%.1f\" y=\"22\">source: %zu %s triangles</text>"
+                "<text x=\"%.1f\" y=\"22\">target: %d inverted%s</text></g>\n",
+                svg.ox[0], tris[0].size(), dense ? "dense" : "coarse", svg.ox[1], num_inverted,
+                folded ? format(" (%s)", morph_status_string(b.status)).c_str()
+                       : (b.map && !dense ? " before repair" : ""));
+    double lw = dense ? 0.3 : 0.6;
+    for (int side = 0; side < 2; ++side) {
+        std::string normal, inv;
+        for (const Tri &T : tris[side]) {
+            std::string &d = T.inverted ? inv : normal;
+            d += "M" + svg.pt(side, T.p[0], T.p[1]) + "L" + svg.pt(side, T.p[2], T.p[3]) + "L" +
+                 svg.pt(side, T.p[4], T.p[5]) + "Z";
+        }
+        if (!normal.empty())
+            o += format("<path fill=\"none\" stroke=\"#9ca3af\" stroke-width=\"%.2f\" d=\"%s\"/>\n", lw, normal.c_str());
+        if (!inv.empty())
+            o += format("<path fill=\"#ef4444\" fill-opacity=\"0.75\" stroke=\"#b91c1c\" stroke-width=\"%.2f\" d=\"%s\"/>\n",
+                        lw, inv.c_str());
+        if (!outline_edges[side].empty()) {
+            std::string d;
+            for (auto &e : outline_edges[side])
+                d += "M" + svg.pt(side, pts[side][2 * (size_t)e.first], pts[side][2 * (size_t)e.first + 1]) + "L" +
+                     svg.pt(side, pts[side][2 * (size_t)e.second], pts[side][2 * (size_t)e.second + 1]);
+            o += format("<path fill=\"none\" stroke=\"#2563eb\" stroke-width=\"1.6\" d=\"%s\"/>\n", d.c_str());
+        }
+        for (int i = 0; i < ncons; ++i) {
+            morph_kind k;
+            int np = 0;
+            double c[4];
+            morph_shape_get(shapes[side], i, &k, &np, nullptr, 0, c, nullptr);
+            const char *col = kind_color(k);
+            double X, Y;
+            if (k == MORPH_CIRCLE) {
+                svg.x_y(side, c[0], c[1], &X, &Y);
+                o += format("<circle cx=\"%.2f\" cy=\"%.2f\" r=\"%.2f\" fill=\"none\" stroke=\"%s\" stroke-width=\"2\"/>\n",
+                            X, Y, c[2] * svg.scale, col);
+                double a0 = c[3] * 3.14159265358979323846 / 180.0;
+                svg.x_y(side, c[0] + c[2] * std::cos(a0), c[1] + c[2] * std::sin(a0), &X, &Y);
+                o += format("<circle cx=\"%.2f\" cy=\"%.2f\" r=\"3.5\" fill=\"%s\"/>\n", X, Y, col);
+                continue;
+            }
+            std::vector<double> xy((size_t)2 * np);
+            morph_shape_get(shapes[side], i, nullptr, nullptr, xy.data(), np, nullptr, nullptr);
+            if (np == 0) continue;
+            svg.x_y(side, xy[0], xy[1], &X, &Y);
+            if (k == MORPH_POINT) {
+                o += format("<circle cx=\"%.2f\" cy=\"%.2f\" r=\"4\" fill=\"%s\"/>\n", X, Y, col);
+                continue;
+            }
+            std::string d = "M" + svg.pt(side, xy[0], xy[1]);
+            for (int j = 1; j < np; ++j) d += "L" + svg.pt(side, xy[2 * j], xy[2 * j + 1]);
+            if (k != MORPH_STROKE) d += "Z";
+            o += format("<path fill=\"none\" stroke=\"%s\" stroke-width=\"2\"%s d=\"%s\"/>\n", col,
+                        k == MORPH_HOLE ? " stroke-dasharray=\"6 3\"" : "", d.c_str());
+            o += format("<circle cx=\"%.2f\" cy=\"%.2f\" r=\"3.5\" fill=\"%s\"/>\n", X, Y, col);
+        }
+    }
+    o += "</svg>\n";
+    std::FILE *f = std::fopen(a.get("-o"), "wb");
+    if (!f) bad_input("%s: cannot write: %s", a.get("-o"), std::strerror(errno));
+    bool ok = std::fwrite(o.data(), 1, o.size(), f) == o.size();
+    ok = (std::fclose(f) == 0) && ok;
+    if (!ok) bad_input("%s: cannot write", a.get("-o"));
+    note(quiet, "wrote %s", a.get("-o"));
+    if (folded) bad_input("%s", diag_text(mp, b.status, b.diag).c_str());
+    return 0;
+}
+
+// ---------------------------------------------------------------------------------------------
+// morph bench
+
+const char *kBenchHelp = "usage: morph bench SRC.png DST.png C.morph [--frames N] [--repeats R]\n"
+                         "\n"
+                         "Times the map build (median of R builds) and the rendering of one frame (median over N\n"
+                         "frames at evenly spread t, one thread, one reused output buffer) and prints one JSON\n"
+                         "object: build_ms, render_ms, width, height and the mesh sizes.\n"
+                         "\n"
+                         "  --frames N              frames rendered (default 20)\n"
+                         "  --repeats R             map builds (default 5)\n"
+                         "  --quality fast|high     (default fast)\n";
+
+double median(std::vector<double> v) {
+    std::sort(v.begin(), v.end());
+    size_t n = v.size();
+    if (n == 0) return 0;
+    return n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
+}
+
+int cmd_bench(int argc, char **argv) {
+    g_cmd = "morph bench";
+    Args a = parse_args(argc, argv, 2,
+                        {{"--frames", "-n", true}, {"--repeats", nullptr, true}, {"--quality", nullptr, true}});
+    if (a.help) {
+        std::fputs(kBenchHelp, stdout);
+        std::fputs(kMapHelp, stdout);
+        return 0;
+    }
+    if (a.pos.size() != 3) bad_usage("expected SRC.png DST.png C.morph, got %zu file(s)", a.pos.size());
+    int frames = a.has("--frames") ? parse_int("--frames", a.get("--frames"), 1, 100000) : 20;
+    int repeats = a.has("--repeats") ? parse_int("--repeats", a.get("--repeats"), 1, 1000) : 5;
+    std::string q = a.get("--quality", "fast");
+    morph_render_options ro;
+    std::memset(&ro, 0, sizeof ro);
+    if (q == "fast") ro.quality = MORPH_QUALITY_FAST;
+    else if (q == "high") ro.quality = MORPH_QUALITY_HIGH;
+    else bad_usage("--quality: `%s`, expected fast or high", q.c_str());
+    bool quiet = a.has("--quiet");
+    morph_map_options mo = map_options(a);
+    const std::string &sp = a.pos[0], &dp = a.pos[1], &mp = a.pos[2];
+    Image src = load_image(sp), dst = load_image(dp);
+    Loaded l = load_morph(mp, src.w, src.h);
+
+    std::vector<double> build_ms;
+    MapPtr map;
+    Progress pr(quiet, "build", repeats);
+    for (int r = 0; r < repeats; ++r) {
+        Built b = try_build(l, mo);
+        if (b.status < 0) bad_input("%s", diag_text(mp, b.status, b.diag).c_str());
+        build_ms.push_back(b.ms);
+        map = std::move(b.map);
+        pr.step(r + 1);
+    }
+    const int W = std::max(src.w, dst.w), H = std::max(src.h, dst.h);
+    std::vector<unsigned char> out((size_t)W * (size_t)H * 4);
+    morph_image sv = src.view(), dv = dst.view();
+    morph_image ov = {out.data(), W, H, W * 4, 4};
+    ro.threads = 1;
+    std::vector<double> render_ms;
+    Progress pf(quiet, "frame", frames);
+    for (int k = 0; k < frames; ++k) {
+        ro.t = ro.w = (k + 0.5) / frames;
+        double t0 = now_ms();
+        morph_status st = morph_render_frame(map.get(), &sv, &dv, &ov, &ro);
+        render_ms.push_back(now_ms() - t0);
+        if (st < 0) bad_input("%s: rendering failed: %s", mp.c_str(), morph_status_string(st));
+        pf.step(k + 1);
+    }
+    morph_map_info mi;
+    morph_map_get_info(map.get(), &mi);
+    std::printf("{\"build_ms\": %s, \"render_ms\": %s, \"width\": %d, \"height\": %d, \"frames\": %d, "
+                "\"repeats\": %d, \"quality\": \"%s\", \"coarse_triangles\": %d, \"dense_triangles_src\": %d, "
+                "\"dense_triangles_dst\": %d, \"build_ms_min\": %s, \"render_ms_min\": %s}\n",
+                json_num(median(build_ms)).c_str(), json_num(median(render_ms)).c_str(), W, H, frames, repeats,
+                q.c_str(), mi.num_coarse_triangles, mi.num_dense_triangles[0], mi.num_dense_triangles[1],
+                json_num(*std::min_element(build_ms.begin(), build_ms.end())).c_str(),
+                json_num(*std::min_element(render_ms.begin(), render_ms.end())).c_str());
+    return 0;
+}
+
+// ---------------------------------------------------------------------------------------------
+
+const char *kHelp = "usage: morph COMMAND [ARGS] [OPTIONS]\n"
+                    "\n"
+                    "Sketch-based image morphing and deformation with guaranteed feature correspondence.\n"
+                    "\n"
+                    "Commands:\n"
+                    "  frames SRC.png DST.png C.morph -o DIR   render a morph as PNG frames, a GIF, a filmstrip\n"
+                    "  deform IMAGE.png EDIT.morph -o OUT.png  apply an edit (features moved on one image)\n"
+                    "  inspect C.morph [--json]                check a file, build its map, print its figures\n"
+                    "  mesh C.morph -o mesh.svg [--dense]      draw the source and target meshes\n"
+                    "  bench SRC.png DST.png C.morph           time the map build and one frame, as JSON\n"
+                    "\n"
+                    "`morph COMMAND --help` describes each one. Exit status: 0 success, 1 bad input,\n"
+                    "2 bad usage.\n";
+
+} // namespace
+
+int main(int argc, char **argv) {
+    if (argc < 2) {
+        std::fputs(kHelp, stderr);
+        return 2;
+    }
+    std::string cmd = argv[1];
+    // `morph help CMD` is `morph CMD --help`
+    static char help_flag[] = "--help";
+    char *help_argv[] = {argv[0], argc > 2 ? argv[2] : argv[0], help_flag, nullptr};
+    try {
+        if (cmd == "--help" || cmd == "-h" || cmd == "help") {
+            if (cmd == "help" && argc > 2) {
+                cmd = argv[2];
+                argv = help_argv;
+                argc = 3;
+            } else {
+                std::fputs(kHelp, stdout);
+                return 0;
+            }
+        }
+        if (cmd == "--version") {
+            int v = morph_version();
+            std::printf("morph %d.%d.%d\n", v / 10000, v / 100 % 100, v % 100);
+            return 0;
+        }
+        if (cmd == "frames") return cmd_frames(argc, argv);
+        if (cmd == "deform") return cmd_deform(argc, argv);
+        if (cmd == "inspect") return cmd_inspect(argc, argv);
+        if (cmd == "mesh") return cmd_mesh(argc, argv);
+        if (cmd == "bench") return cmd_bench(argc, argv);
+        std::fprintf(stderr, "morph: unknown command `%s` (commands: frames, deform, inspect, mesh, bench; see morph --help)\n",
+                     cmd.c_str());
+        return 2;
+    } catch (const CliError &e) {
+        std::fflush(stdout);
+        std::fprintf(stderr, "%s\n", e.msg.c_str());
+        return e.code;
+    } catch (const std::bad_alloc &) {
+        std::fprintf(stderr, "%s: out of memory\n", g_cmd);
+        return 1;
+    }
+}
