@@ -33,15 +33,15 @@ run "$MORPH" frames "$D/chelsea.png" "$D/astronaut_face.png" "$D/faces.morph" -o
     --gif "$OUT/faces.gif" --strip "$OUT/faces_strip.png" --ease smooth --dissolve 0.2,0.8 \
     --quality high --threads "$THREADS" --quiet
 
-# 3. An edit: the horse lowers its head; the area the head leaves is inpainted.
-run "$MORPH" deform "$D/horse.png" "$D/horse_neck.morph" -o "$OUT/horse_neck.png" \
-    --gif "$OUT/horse_neck.gif" --quiet
+# 3. An edit: the horse lowers its head and steps forward with a hind leg; the areas they leave are inpainted.
+run "$MORPH" deform "$D/horse.png" "$D/horse_edit.morph" -o "$OUT/horse_edit.png" \
+    --gif "$OUT/horse_edit.gif" --quiet
 
 echo
 echo "demo: wrote, in $(( $(date +%s) - start )) s:"
 for f in "$OUT/heads.gif" "$OUT/heads_strip.png" "$OUT/heads/" \
          "$OUT/faces.gif" "$OUT/faces_strip.png" "$OUT/faces/" \
-         "$OUT/horse_neck.png" "$OUT/horse_neck.gif"; do
+         "$OUT/horse_edit.png" "$OUT/horse_edit.gif"; do
     if [ -e "$f" ]; then
         echo "  $f"
     else

@@ -36,7 +36,7 @@ def arc(cx, cy, rx, ry, a0, a1, n):
 
 # ---- the geometry: (outline, eyes, nose, mouth, brows) per head ---------------------------------
 SUN = dict(
-    outline=[(160 + 118 * math.sin(math.radians(a)), 172 + 112 * math.cos(math.radians(a))) for a in range(0, 360, 5)],
+    outline=[(160 - 118 * math.sin(math.radians(a)), 172 + 112 * math.cos(math.radians(a))) for a in range(0, 360, 5)],
     eyes=[(116, 150, 25), (204, 150, 25)],
     nose=(160, 192),
     mouth=arc(160, 205, 50, 38, 160, 20, 14),
