@@ -31,6 +31,7 @@
 #include <algorithm>
 #include <atomic>
 #include <chrono>
+#include <cerrno>
 #include <cmath>
 #include <cstdarg>
 #include <cstdint>
@@ -1538,6 +1539,3214 @@ morph_status cdt_run(Cdt &cdt, const Vec2 *pts, int n, const int *segs, int m, c
 
 } /* namespace */
 
+
+/* ============================================================================================
+ * [SECTION] SHAPES AND SAMPLING
+ * Job: hold one side's constraints; validate a pair of shapes; sample every constraint with the
+ * same number of points on both sides.
+ * Invariants after sampling: sample k of the source corresponds to sample k of the target; a
+ * junction (a stroke end or a point on another constraint) is one shared sample; every
+ * constraint is a chain (closed: a cycle) of sample indices; chords of different constraints
+ * meet only at shared samples.
+ * ========================================================================================== */
+
+struct ShapeConstraint {
+    morph_kind kind;
+    mvec<Vec2> pts;   /* for a circle: empty */
+    double circle[4]; /* cx, cy, r, angle in degrees */
+    morph_constraint_options opt;
+};
+
+struct morph_shape {
+    HookState hook;
+    mvec<ShapeConstraint> items;
+};
+
+namespace {
+
+const double kPi = 3.14159265358979323846;
+
+inline bool kind_closed(morph_kind k) {
+    return k == MORPH_BOUNDARY || k == MORPH_HOLE || k == MORPH_LOOP || k == MORPH_CIRCLE;
+}
+inline bool kind_bounding(morph_kind k) { return k == MORPH_BOUNDARY || k == MORPH_HOLE; }
+
+const char *kind_name(morph_kind k) {
+    switch (k) {
+    case MORPH_BOUNDARY: return "boundary";
+    case MORPH_HOLE: return "hole";
+    case MORPH_LOOP: return "loop";
+    case MORPH_CIRCLE: return "circle";
+    case MORPH_STROKE: return "stroke";
+    case MORPH_POINT: return "point";
+    default: return "constraint";
+    }
+}
+
+/* A constraint as a polyline on one side: the given points, or a circle's polygon. */
+struct Poly {
+    mvec<Vec2> p;
+    bool closed = false;
+};
+
+double signed_area(const mvec<Vec2> &p) {
+    double a = 0;
+    for (size_t i = 0, n = p.size(); i < n; i++) a += cross(p[i], p[(i + 1) % n]);
+    return 0.5 * a;
+}
+
+/* Exact even-odd point-in-polygon; returns 1 inside, 0 outside, 2 on the boundary. */
+int point_in_poly(const mvec<Vec2> &poly, Vec2 q) {
+    bool in = false;
+    size_t n = poly.size();
+    for (size_t i = 0; i < n; i++) {
+        Vec2 a = poly[i], b = poly[(i + 1) % n];
+        int o = orient(a, b, q);
+        if (o == 0 && std::min(a.x, b.x) <= q.x && q.x <= std::max(a.x, b.x) && std::min(a.y, b.y) <= q.y &&
+            q.y <= std::max(a.y, b.y))
+            return 2;
+        if ((a.y > q.y) != (b.y > q.y)) {
+            /* crossing of the horizontal ray to +x: q left of the upward edge */
+            if (b.y > a.y) {
+                if (o > 0) in = !in;
+            } else {
+                if (o < 0) in = !in;
+            }
+        }
+    }
+    return in ? 1 : 0;
+}
+
+/* A segment of a polyline in a flat list, for crossing tests. */
+struct SegRef {
+    int c, k;     /* constraint, segment index */
+    Vec2 a, b;
+    int ia, ib;   /* sample ids when known (-1 otherwise), to allow shared endpoints */
+};
+
+/* Finds the first pair of segments that meet other than at an allowed shared endpoint.
+ * Allowed: consecutive segments of one polyline at their common point, and any two segments
+ * meeting at a point both list as the same sample id (a junction). Sweep over x. */
+bool find_crossing(mvec<SegRef> &segs, const mvec<char> &closed_of, const mvec<int> &count_of, int *i1, int *i2,
+                   Vec2 *where) {
+    mvec<int> ord(segs.size());
+    for (size_t i = 0; i < segs.size(); i++) ord[i] = (int)i;
+    auto minx = [&](int i) { return std::min(segs[i].a.x, segs[i].b.x); };
+    auto maxx = [&](int i) { return std::max(segs[i].a.x, segs[i].b.x); };
+    std::sort(ord.begin(), ord.end(), [&](int x, int y) { return minx(x) < minx(y) || (minx(x) == minx(y) && x < y); });
+    for (size_t ii = 0; ii < ord.size(); ii++) {
+        const SegRef &s = segs[ord[ii]];
+        double sx = maxx(ord[ii]);
+        double sy0 = std::min(s.a.y, s.b.y), sy1 = std::max(s.a.y, s.b.y);
+        for (size_t jj = ii + 1; jj < ord.size(); jj++) {
+            const SegRef &t = segs[ord[jj]];
+            if (minx(ord[jj]) > sx) break;
+            if (std::max(t.a.y, t.b.y) < sy0 || std::min(t.a.y, t.b.y) > sy1) continue;
+            int r = seg_intersect(s.a, s.b, t.a, t.b);
+            if (!r) continue;
+            if (r == 2) {
+                /* touching: allowed only at a shared endpoint that is the only common point */
+                bool adjacent = false;
+                if (s.c == t.c) {
+                    int n = count_of[s.c];
+                    int d = std::abs(s.k - t.k);
+                    if (d == 1 || (closed_of[s.c] && d == n - 1)) adjacent = true;
+                }
+                int shared = -1;
+                Vec2 sp = {0, 0};
+                if (same(s.a, t.a) || same(s.a, t.b)) { shared = 0; sp = s.a; }
+                if (same(s.b, t.a) || same(s.b, t.b)) { shared = shared == 0 ? 2 : 1; sp = s.b; }
+                if (shared == 0 || shared == 1) {
+                    bool junction = adjacent;
+                    if (!junction) {
+                        int sid = shared == 0 ? s.ia : s.ib;
+                        int tid = same(sp, t.a) ? t.ia : t.ib;
+                        junction = sid >= 0 && sid == tid;
+                    }
+                    if (junction) {
+                        /* collinear overlap beyond the shared point is still a crossing */
+                        Vec2 so = shared == 0 ? s.b : s.a, to = same(sp, t.a) ? t.b : t.a;
+                        if (orient(sp, so, to) == 0 && dot(so - sp, to - sp) > 0) {
+                        } else {
+                            continue;
+                        }
+                    }
+                }
+            }
+            *i1 = ord[ii];
+            *i2 = ord[jj];
+            if (r == 1) {
+                double den = cross(s.b - s.a, t.b - t.a);
+                double u = den != 0 ? cross(t.a - s.a, t.b - t.a) / den : 0;
+                *where = lerp(s.a, s.b, u);
+            } else {
+                *where = (orient(s.a, s.b, t.a) == 0 && point_in_poly(mvec<Vec2>{s.a, s.b}, t.a) == 2) ? t.a
+                       : (orient(s.a, s.b, t.b) == 0 && point_in_poly(mvec<Vec2>{s.a, s.b}, t.b) == 2) ? t.b
+                       : s.a;
+            }
+            if (*i1 > *i2) std::swap(*i1, *i2);
+            return true;
+        }
+    }
+    return false;
+}
+
+/* Everything a map build needs from the two shapes, after validation and sampling. */
+struct Sampled {
+    int nc = 0;
+    mvec<morph_kind> kind;
+    mvec<int> tag;
+    mvec<Vec2> s, d;           /* samples, both sides */
+    mvec<int> chain_start;     /* per constraint, into chain (nc + 1 entries) */
+    mvec<int> chain;           /* sample ids; closed chains do not repeat the first */
+    mvec<char> closed;
+};
+
+struct BuildError {
+    morph_status st = MORPH_OK;
+    int c1 = -1, c2 = -1, side = -1, seg1 = -1, seg2 = -1, index = -1;
+    Vec2 where = {0, 0};
+    char msg[300] = {0};
+};
+
+void fail(BuildError &e, morph_status st, int c1, int side, const char *fmt, ...) __attribute__((format(printf, 5, 6)));
+void fail(BuildError &e, morph_status st, int c1, int side, const char *fmt, ...) {
+    e.st = st;
+    e.c1 = c1;
+    e.side = side;
+    va_list ap;
+    va_start(ap, fmt);
+    std::vsnprintf(e.msg, sizeof e.msg, fmt, ap);
+    va_end(ap);
+}
+
+const char *side_name(int s) { return s == 0 ? "src" : "dst"; }
+
+/* Polyline of a constraint on one side (circles as dense polygons, for validation only). */
+void constraint_poly(const ShapeConstraint &c, Poly &out) {
+    out.p.clear();
+    out.closed = kind_closed(c.kind);
+    if (c.kind == MORPH_CIRCLE) {
+        int n = 256;
+        for (int i = 0; i < n; i++) {
+            double a = c.circle[3] * kPi / 180.0 + 2 * kPi * i / n;
+            out.p.push_back({c.circle[0] + c.circle[2] * std::cos(a), c.circle[1] + c.circle[2] * std::sin(a)});
+        }
+    } else {
+        out.p.assign(c.pts.begin(), c.pts.end());
+    }
+}
+
+
+
+/* A junction: constraint `c` (a stroke end or a point) sits on constraint `host`. */
+struct Junction {
+    int c, end;      /* end: 0 = first point, 1 = last point (points: 0) */
+    int host, seg;   /* host segment index (on the source side) */
+    double t[2];     /* parameter along the host segment, per side */
+    int sample = -1;       /* the shared sample, once the host is sampled */
+    int guest_sample = -1; /* the guest's own end sample, if the guest was sampled first */
+};
+
+/* Locates q on polyline poly: segment index and parameter when q is a vertex or lies exactly on
+ * a segment; -1 otherwise. */
+int on_polyline(const Poly &poly, Vec2 q, double *t) {
+    size_t n = poly.p.size();
+    size_t m = poly.closed ? n : n - 1;
+    for (size_t i = 0; i < m; i++) {
+        Vec2 a = poly.p[i], b = poly.p[(i + 1) % n];
+        if (same(a, q)) { *t = 0; return (int)i; }
+        if (same(b, q)) { *t = 1; return (int)i; }
+        if (orient(a, b, q) == 0 && between_open(a, b, q)) {
+            Vec2 d = b - a;
+            *t = dot(q - a, d) / dot(d, d);
+            return (int)i;
+        }
+    }
+    return -1;
+}
+
+/* Validates both shapes and samples them. spacing in pixels. */
+bool sample_shapes(const morph_shape *src, const morph_shape *dst, double spacing, Sampled &S, BuildError &E) {
+    const morph_shape *sh[2] = {src, dst};
+    int nc = (int)src->items.size();
+    if ((int)dst->items.size() != nc) {
+        fail(E, MORPH_ERR_MISMATCH, -1, -1, "source has %d constraints, target has %d", nc, (int)dst->items.size());
+        return false;
+    }
+    if (nc == 0) {
+        fail(E, MORPH_ERR_NO_INTERIOR, -1, -1, "the shapes have no constraints; a boundary is required");
+        return false;
+    }
+    S.nc = nc;
+    bool any_boundary = false;
+    for (int i = 0; i < nc; i++) {
+        const ShapeConstraint &a = src->items[i], &b = dst->items[i];
+        if (a.kind != b.kind) {
+            fail(E, MORPH_ERR_MISMATCH, i, -1, "constraint %d is a %s in the source and a %s in the target", i,
+                 kind_name(a.kind), kind_name(b.kind));
+            return false;
+        }
+        if (a.opt.samples != b.opt.samples || (a.opt.exact != 0) != (b.opt.exact != 0)) {
+            fail(E, MORPH_ERR_MISMATCH, i, -1, "%s %d: samples/exact attributes differ between source and target",
+                 kind_name(a.kind), i);
+            return false;
+        }
+        if (a.opt.exact && a.kind != MORPH_CIRCLE && a.pts.size() != b.pts.size()) {
+            fail(E, MORPH_ERR_MISMATCH, i, -1, "%s %d is exact but has %d source and %d target points", kind_name(a.kind),
+                 i, (int)a.pts.size(), (int)b.pts.size());
+            return false;
+        }
+        if (a.kind == MORPH_POINT && (a.pts.size() != 1 || b.pts.size() != 1)) {
+            fail(E, MORPH_ERR_TOO_FEW_POINTS, i, a.pts.size() != 1 ? 0 : 1, "point %d needs exactly one position", i);
+            return false;
+        }
+        if (a.kind == MORPH_BOUNDARY) any_boundary = true;
+        S.kind.push_back(a.kind);
+        S.tag.push_back(a.opt.tag);
+    }
+    if (!any_boundary) {
+        fail(E, MORPH_ERR_NO_INTERIOR, -1, -1, "no boundary: the shape needs at least one closed outer outline");
+        return false;
+    }
+    /* per side: polylines, zero length/area, self-intersections, crossings, containment */
+    mvec<Poly> poly[2];
+    for (int side = 0; side < 2; side++) {
+        poly[side].resize(nc);
+        for (int i = 0; i < nc; i++) {
+            const ShapeConstraint &c = sh[side]->items[i];
+            constraint_poly(c, poly[side][i]);
+            Poly &p = poly[side][i];
+            if (c.kind == MORPH_POINT) continue;
+            if (c.kind == MORPH_CIRCLE) {
+                if (!(c.circle[2] > 0)) {
+                    fail(E, MORPH_ERR_DEGENERATE_INPUT, i, side, "circle %d (%s) has radius %g", i, side_name(side), c.circle[2]);
+                    return false;
+                }
+                continue;
+            }
+            for (size_t k = 0; k + 1 < p.p.size() + (p.closed ? 1 : 0); k++) {
+                if (same(p.p[k], p.p[(k + 1) % p.p.size()])) {
+                    fail(E, MORPH_ERR_DEGENERATE_INPUT, i, side, "%s %d (%s): points %d and %d coincide (zero-length segment)",
+                         kind_name(c.kind), i, side_name(side), (int)k, (int)((k + 1) % p.p.size()));
+                    E.seg1 = (int)k;
+                    E.where = p.p[k];
+                    return false;
+                }
+            }
+            if (p.closed && signed_area(p.p) == 0) {
+                bool all_collinear = true;
+                for (size_t k = 2; k < p.p.size(); k++)
+                    if (orient(p.p[0], p.p[1], p.p[k]) != 0) all_collinear = false;
+                if (all_collinear) {
+                    fail(E, MORPH_ERR_DEGENERATE_INPUT, i, side, "%s %d (%s) encloses no area", kind_name(c.kind), i,
+                         side_name(side));
+                    return false;
+                }
+            }
+        }
+        /* crossings among all input segments (self-intersections included) */
+        mvec<SegRef> segs;
+        mvec<char> closed_of(nc);
+        mvec<int> count_of(nc);
+        for (int i = 0; i < nc; i++) {
+            Poly &p = poly[side][i];
+            closed_of[i] = p.closed;
+            int m = (int)p.p.size() - (p.closed ? 0 : 1);
+            count_of[i] = m;
+            if (sh[side]->items[i].kind == MORPH_POINT) continue;
+            for (int k = 0; k < m; k++) segs.push_back({i, k, p.p[k], p.p[(k + 1) % p.p.size()], -1, -1});
+        }
+        /* junction vertices are allowed: give stroke ends / hosts matching ids where they coincide */
+        int i1, i2;
+        Vec2 w;
+        mvec<SegRef> segs2 = segs;
+        for (int pass = 0; pass < 1; pass++) {
+            /* ids: a touching point is allowed when it is a stroke end lying on another constraint */
+            for (auto &sg : segs2) { sg.ia = -1; sg.ib = -1; }
+            for (int i = 0; i < nc; i++) {
+                if (sh[side]->items[i].kind != MORPH_STROKE) continue;
+                Poly &p = poly[side][i];
+                Vec2 ends[2] = {p.p.front(), p.p.back()};
+                for (int e = 0; e < 2; e++) {
+                    int id = 1 + 2 * i + e;
+                    for (auto &sg : segs2) {
+                        if (sg.c == i) {
+                            if (e == 0 && sg.k == 0) sg.ia = id;
+                            if (e == 1 && sg.k == count_of[i] - 1) sg.ib = id;
+                            continue;
+                        }
+                        if (same(sg.a, ends[e])) sg.ia = id;
+                        if (same(sg.b, ends[e])) sg.ib = id;
+                    }
+                }
+            }
+        }
+        /* a stroke end in the interior of another segment: split that segment there for the test */
+        mvec<SegRef> segs3;
+        for (auto &sg : segs2) {
+            mvec<std::pair<double, std::pair<Vec2, int>>> cuts;
+            for (int i = 0; i < nc; i++) {
+                if (sh[side]->items[i].kind != MORPH_STROKE || i == sg.c) continue;
+                Poly &p = poly[side][i];
+                Vec2 ends[2] = {p.p.front(), p.p.back()};
+                for (int e = 0; e < 2; e++)
+                    if (orient(sg.a, sg.b, ends[e]) == 0 && between_open(sg.a, sg.b, ends[e])) {
+                        Vec2 dd = sg.b - sg.a;
+                        cuts.push_back({dot(ends[e] - sg.a, dd) / dot(dd, dd), {ends[e], 1 + 2 * i + e}});
+                    }
+            }
+            if (cuts.empty()) { segs3.push_back(sg); continue; }
+            std::sort(cuts.begin(), cuts.end(), [](const std::pair<double, std::pair<Vec2, int>> &x,
+                                                   const std::pair<double, std::pair<Vec2, int>> &y) { return x.first < y.first; });
+            Vec2 a = sg.a;
+            int ia = sg.ia;
+            for (auto &cu : cuts) {
+                segs3.push_back({sg.c, sg.k, a, cu.second.first, ia, cu.second.second});
+                a = cu.second.first;
+                ia = cu.second.second;
+            }
+            segs3.push_back({sg.c, sg.k, a, sg.b, ia, sg.ib});
+        }
+        if (find_crossing(segs3, closed_of, count_of, &i1, &i2, &w)) {
+            const SegRef &x = segs3[i1], &y = segs3[i2];
+            if (x.c == y.c) {
+                fail(E, MORPH_ERR_SELF_INTERSECTION, x.c, side, "%s %d (%s) intersects itself: segments %d and %d meet at (%g, %g)",
+                     kind_name(S.kind[x.c]), x.c, side_name(side), x.k, y.k, w.x, w.y);
+            } else {
+                fail(E, MORPH_ERR_INTERSECTING_CONSTRAINTS, x.c, side,
+                     "%s %d and %s %d (%s) cross or overlap: segments %d and %d meet at (%g, %g)", kind_name(S.kind[x.c]), x.c,
+                     kind_name(S.kind[y.c]), y.c, side_name(side), x.k, y.k, w.x, w.y);
+            }
+            E.c2 = y.c;
+            E.seg1 = x.k;
+            E.seg2 = y.k;
+            E.where = w;
+            return false;
+        }
+        /* points lying on other constraints are junctions; otherwise distinct from everything */
+        /* containment: depth of each constraint's probe point among bounding outlines */
+        for (int i = 0; i < nc; i++) {
+            Poly &p = poly[side][i];
+            Vec2 probe = p.p[0];
+            if (S.kind[i] == MORPH_STROKE) probe = 0.5 * (p.p[0] + p.p[1]);
+            if (S.kind[i] == MORPH_POINT) {
+                /* a point on a stroke or outline is a junction, probed as such */
+                probe = p.p[0];
+            }
+            int depth = 0;
+            bool on_outline = false;
+            for (int j = 0; j < nc; j++) {
+                if (j == i || !kind_bounding(S.kind[j])) continue;
+                int r = point_in_poly(poly[side][j].p, probe);
+                if (r == 2) on_outline = true;
+                if (r == 1) depth++;
+            }
+            morph_kind k = S.kind[i];
+            if (k == MORPH_BOUNDARY) {
+                if (depth & 1) {
+                    fail(E, MORPH_ERR_OUTSIDE_SHAPE, i, side,
+                         "boundary %d (%s) lies inside the shape; a boundary may only be nested inside a hole", i, side_name(side));
+                    E.where = probe;
+                    return false;
+                }
+            } else if (k == MORPH_HOLE) {
+                if (!(depth & 1)) {
+                    fail(E, MORPH_ERR_HOLE_OUTSIDE, i, side, "hole %d (%s) is not inside a boundary", i, side_name(side));
+                    E.where = probe;
+                    return false;
+                }
+            } else if (!(depth & 1) && !(on_outline && k == MORPH_POINT)) {
+                fail(E, MORPH_ERR_OUTSIDE_SHAPE, i, side, "%s %d (%s) at (%g, %g) is outside every boundary or inside a hole",
+                     kind_name(k), i, side_name(side), probe.x, probe.y);
+                E.where = probe;
+                return false;
+            }
+        }
+    }
+    /* L0: the same orientation of closed curves on both sides */
+    for (int i = 0; i < nc; i++) {
+        if (!kind_closed(S.kind[i]) || S.kind[i] == MORPH_CIRCLE) continue;
+        double a0 = signed_area(poly[0][i].p), a1 = signed_area(poly[1][i].p);
+        if ((a0 > 0) != (a1 > 0)) {
+            fail(E, MORPH_ERR_TOPOLOGY, i, 1,
+                 "%s %d runs the other way round in the target: no feature-preserving map turns a shape inside out",
+                 kind_name(S.kind[i]), i);
+            return false;
+        }
+    }
+    /* L0: every feature in the same region (the innermost bounding outline that contains it) */
+    for (int i = 0; i < nc; i++) {
+        int inner[2] = {-2, -2};
+        for (int side = 0; side < 2; side++) {
+            Poly &p = poly[side][i];
+            Vec2 probe = S.kind[i] == MORPH_STROKE ? 0.5 * (p.p[0] + p.p[1]) : p.p[0];
+            double best = 1e300;
+            int who = -1;
+            for (int j = 0; j < nc; j++) {
+                if (j == i || !kind_bounding(S.kind[j])) continue;
+                if (point_in_poly(poly[side][j].p, probe) == 1) {
+                    double a = std::fabs(signed_area(poly[side][j].p));
+                    if (a < best) { best = a; who = j; }
+                }
+            }
+            inner[side] = who;
+        }
+        if (inner[0] != inner[1]) {
+            fail(E, MORPH_ERR_TOPOLOGY, i, 1, "%s %d lies in a different region in the target (inside constraint %d, not %d)",
+                 kind_name(S.kind[i]), i, inner[1], inner[0]);
+            E.c2 = inner[1];
+            return false;
+        }
+    }
+    /* junctions: stroke ends and points lying on another constraint, on both sides alike */
+    mvec<Junction> junc;
+    for (int i = 0; i < nc; i++) {
+        morph_kind k = S.kind[i];
+        if (k != MORPH_STROKE && k != MORPH_POINT) continue;
+        int ends = k == MORPH_STROKE ? 2 : 1;
+        for (int e = 0; e < ends; e++) {
+            int host[2] = {-1, -1}, hseg[2] = {-1, -1};
+            double ht[2] = {0, 0};
+            for (int side = 0; side < 2; side++) {
+                Vec2 q = e == 0 ? poly[side][i].p.front() : poly[side][i].p.back();
+                for (int j = 0; j < nc && host[side] < 0; j++) {
+                    if (j == i || S.kind[j] == MORPH_POINT) continue;
+                    if (S.kind[j] == MORPH_CIRCLE) continue; /* circles take no junctions */
+                    double t;
+                    int sgi = on_polyline(poly[side][j], q, &t);
+                    if (sgi >= 0) { host[side] = j; hseg[side] = sgi; ht[side] = t; }
+                }
+            }
+            if (host[0] != host[1]) {
+                fail(E, MORPH_ERR_TOPOLOGY, i, host[0] < 0 ? 1 : 0,
+                     "%s %d: its %s touches constraint %d in the %s but not at the corresponding place in the %s",
+                     kind_name(k), i, k == MORPH_POINT ? "position" : (e == 0 ? "first point" : "last point"),
+                     host[0] >= 0 ? host[0] : host[1], host[0] >= 0 ? "source" : "target", host[0] >= 0 ? "target" : "source");
+                E.c2 = host[0] >= 0 ? host[0] : host[1];
+                return false;
+            }
+            if (host[0] < 0) continue;
+            if (hseg[0] != hseg[1] && !(src->items[host[0]].opt.exact == 0)) {
+                /* with exact samples the junction must sit on the same segment */
+                fail(E, MORPH_ERR_TOPOLOGY, i, 1, "%s %d touches constraint %d on segment %d in the source but %d in the target",
+                     kind_name(k), i, host[0], hseg[0], hseg[1]);
+                return false;
+            }
+            Junction J;
+            J.c = i;
+            J.end = e;
+            J.host = host[0];
+            J.seg = hseg[0];
+            J.t[0] = ht[0];
+            J.t[1] = ht[1];
+            junc.push_back(J);
+        }
+    }
+    /* Sampling: each curve is cut at its junctions (and, with `exact`, at its given points) into
+     * pieces; each piece gets the same number of samples on both sides, evenly spaced by arc
+     * length; the count comes from the longer side and the spacing, or from `samples=N`. */
+    double h = spacing;
+    S.chain_start.assign(nc + 1, 0);
+    S.closed.assign(nc, 0);
+    mvec<mvec<int>> chains(nc);
+    /* hosts first (closed curves, then strokes), so points and stroke ends can reuse samples */
+    mvec<int> order;
+    for (int i = 0; i < nc; i++)
+        if (kind_closed(S.kind[i])) order.push_back(i);
+    {
+        /* strokes after the strokes they end on, where that order exists */
+        mvec<char> done(nc, 0);
+        int left = 0;
+        for (int i = 0; i < nc; i++) left += S.kind[i] == MORPH_STROKE;
+        while (left > 0) {
+            int pick = -1;
+            for (int i = 0; i < nc && pick < 0; i++) {
+                if (S.kind[i] != MORPH_STROKE || done[i]) continue;
+                bool ready = true;
+                for (auto &J : junc)
+                    if (J.c == i && S.kind[J.host] == MORPH_STROKE && !done[J.host]) ready = false;
+                if (ready) pick = i;
+            }
+            if (pick < 0)
+                for (int i = 0; i < nc && pick < 0; i++)
+                    if (S.kind[i] == MORPH_STROKE && !done[i]) pick = i;
+            done[pick] = 1;
+            order.push_back(pick);
+            left--;
+        }
+    }
+    for (int i = 0; i < nc; i++)
+        if (S.kind[i] == MORPH_POINT) order.push_back(i);
+    auto emit = [&](Vec2 a, Vec2 b) {
+        S.s.push_back(a);
+        S.d.push_back(b);
+        return (int)S.s.size() - 1;
+    };
+    for (int i : order) {
+        morph_kind k = S.kind[i];
+        const ShapeConstraint &cs = src->items[i], &cd = dst->items[i];
+        mvec<int> &ch = chains[i];
+        bool closed = kind_closed(k);
+        S.closed[i] = closed;
+        if (k == MORPH_POINT) {
+            int id = -1;
+            for (auto &J : junc)
+                if (J.c == i && J.sample >= 0) id = J.sample;
+            if (id < 0) id = emit(cs.pts[0], cd.pts[0]);
+            ch.push_back(id);
+            continue;
+        }
+        if (k == MORPH_CIRCLE) {
+            double Ls = 2 * kPi * cs.circle[2], Ld = 2 * kPi * cd.circle[2];
+            int n = cs.opt.samples >= 3 ? cs.opt.samples : std::max(8, (int)std::ceil(std::max(Ls, Ld) / h));
+            for (int m = 0; m < n; m++) {
+                double as = cs.circle[3] * kPi / 180 + 2 * kPi * m / n, ad = cd.circle[3] * kPi / 180 + 2 * kPi * m / n;
+                ch.push_back(emit({cs.circle[0] + cs.circle[2] * std::cos(as), cs.circle[1] + cs.circle[2] * std::sin(as)},
+                                  {cd.circle[0] + cd.circle[2] * std::cos(ad), cd.circle[1] + cd.circle[2] * std::sin(ad)}));
+            }
+            continue;
+        }
+        /* rings repeat their first point at the end, so arc length runs 0..L on both kinds */
+        mvec<Vec2> q[2];
+        mvec<double> cum[2];
+        for (int side = 0; side < 2; side++) {
+            const Poly &pp = poly[side][i];
+            q[side].assign(pp.p.begin(), pp.p.end());
+            if (closed) q[side].push_back(pp.p[0]);
+            cum[side].assign(q[side].size(), 0.0);
+            for (size_t v = 1; v < q[side].size(); v++) cum[side][v] = cum[side][v - 1] + norm(q[side][v] - q[side][v - 1]);
+        }
+        /* breakpoints: (position on each side, exact point on each side, junction or -1) */
+        struct Brk {
+            double pos[2];
+            Vec2 at[2];
+            int junction;
+        };
+        mvec<Brk> brk;
+        brk.push_back({{0, 0}, {q[0][0], q[1][0]}, -1});
+        if (cs.opt.exact)
+            for (size_t v = 1; v + 1 < q[0].size(); v++)
+                brk.push_back({{cum[0][v], cum[1][v]}, {q[0][v], q[1][v]}, -1});
+        for (size_t jn = 0; jn < junc.size(); jn++) {
+            Junction &J = junc[jn];
+            if (J.host != i) continue;
+            Brk b;
+            for (int side = 0; side < 2; side++) {
+                int sg = side == 0 ? J.seg : J.seg;
+                (void)sg;
+            }
+            /* the junction's own point (stroke end / point), exactly, on each side */
+            for (int side = 0; side < 2; side++) {
+                const Poly &pj = poly[side][J.c];
+                b.at[side] = J.end == 0 ? pj.p.front() : pj.p.back();
+                double t;
+                int sgi = on_polyline(poly[side][i], b.at[side], &t);
+                double seglen = cum[side][sgi + 1] - cum[side][sgi];
+                b.pos[side] = cum[side][sgi] + t * seglen;
+                if (t >= 1) b.pos[side] = cum[side][sgi + 1];
+                if (t <= 0) b.pos[side] = cum[side][sgi];
+            }
+            b.junction = (int)jn;
+            brk.push_back(b);
+        }
+        double L0 = cum[0].back(), L1 = cum[1].back();
+        if (!closed) brk.push_back({{L0, L1}, {q[0].back(), q[1].back()}, -1});
+        std::stable_sort(brk.begin() + 1, brk.end(), [](const Brk &a, const Brk &b) { return a.pos[0] < b.pos[0]; });
+        /* merge breakpoints at the same place; the order must agree on both sides */
+        mvec<Brk> mb;
+        for (auto &b : brk) {
+            if (closed && &b != &brk[0] && (b.pos[0] >= L0 || same(b.at[0], q[0][0]))) {
+                if (b.junction >= 0) mb[0].junction = b.junction, junc[b.junction].sample = -2; /* joins the start */
+                continue;
+            }
+            if (!mb.empty() && same(mb.back().at[0], b.at[0])) {
+                if (b.junction >= 0) {
+                    if (mb.back().junction >= 0) junc[b.junction].sample = -3 - mb.back().junction; /* shares */
+                    else mb.back().junction = b.junction;
+                }
+                continue;
+            }
+            if (!mb.empty() && !(b.pos[1] > mb.back().pos[1])) {
+                fail(E, MORPH_ERR_TOPOLOGY, i, 1,
+                     "%s %d: the features touching it come in a different order along it in the target", kind_name(k), i);
+                return false;
+            }
+            mb.push_back(b);
+        }
+        if (closed) mb.push_back({{L0, L1}, {q[0][0], q[1][0]}, -1});
+        int pieces = (int)mb.size() - 1;
+        mvec<int> count(pieces, 1);
+        mvec<double> len(pieces);
+        double total = 0;
+        for (int pc = 0; pc < pieces; pc++) {
+            len[pc] = std::max(mb[pc + 1].pos[0] - mb[pc].pos[0], mb[pc + 1].pos[1] - mb[pc].pos[1]);
+            total += len[pc];
+        }
+        if (!cs.opt.exact) {
+            int want = cs.opt.samples > 0 ? (closed ? cs.opt.samples : cs.opt.samples - 1) : 0;
+            int sum = 0;
+            for (int pc = 0; pc < pieces; pc++) {
+                if (want > 0) count[pc] = std::max(1, (int)std::floor(want * len[pc] / (total > 0 ? total : 1)));
+                else count[pc] = std::max(1, (int)std::ceil(len[pc] / h - 1e-9));
+                sum += count[pc];
+            }
+            mvec<double> rest(len);
+            while (want > 0 && sum < want) {
+                int big = 0;
+                for (int pc = 1; pc < pieces; pc++)
+                    if (rest[pc] / (count[pc] + 1) > rest[big] / (count[big] + 1)) big = pc;
+                count[big]++, sum++;
+            }
+            if (closed && sum < 3) count[0] += 3 - sum;
+        }
+        auto at = [&](int side, double s) {
+            const mvec<double> &c = cum[side];
+            size_t j = (size_t)(std::upper_bound(c.begin(), c.end(), s) - c.begin());
+            if (j == 0) j = 1;
+            if (j >= c.size()) j = c.size() - 1;
+            double sl = c[j] - c[j - 1];
+            double t = sl > 0 ? (s - c[j - 1]) / sl : 0;
+            return lerp(q[side][j - 1], q[side][j], std::min(1.0, std::max(0.0, t)));
+        };
+        mvec<int> brk_sample(mb.size(), -1);
+        for (int pc = 0; pc <= pieces; pc++) {
+            if (closed && pc == pieces) { brk_sample[pc] = brk_sample[0]; break; }
+            const Brk &b = mb[pc];
+            int id = -1;
+            if (!closed && k == MORPH_STROKE && (pc == 0 || pc == pieces)) {
+                /* a stroke end that lies on a host reuses the host's sample */
+                for (auto &J : junc)
+                    if (J.c == i && J.end == (pc == 0 ? 0 : 1) && J.sample >= 0) id = J.sample;
+            }
+            if (id < 0 && b.junction >= 0 && junc[b.junction].guest_sample >= 0) id = junc[b.junction].guest_sample;
+            if (id < 0) id = emit(b.at[0], b.at[1]);
+            brk_sample[pc] = id;
+            if (!closed && k == MORPH_STROKE && (pc == 0 || pc == pieces))
+                for (auto &J : junc)
+                    if (J.c == i && J.end == (pc == 0 ? 0 : 1) && J.sample < 0) J.guest_sample = id;
+            if (b.junction >= 0) junc[b.junction].sample = id;
+            if (pc == pieces) break;
+            ch.push_back(id);
+            for (int m = 1; m < count[pc]; m++) {
+                double f = (double)m / count[pc];
+                ch.push_back(emit(at(0, mb[pc].pos[0] + f * (mb[pc + 1].pos[0] - mb[pc].pos[0])),
+                                  at(1, mb[pc].pos[1] + f * (mb[pc + 1].pos[1] - mb[pc].pos[1]))));
+            }
+        }
+        if (!closed) ch.push_back(brk_sample[pieces]);
+        /* junctions that merged into another breakpoint take its sample */
+        for (auto &J : junc) {
+            if (J.host != i) continue;
+            if (J.sample == -2) J.sample = brk_sample[0];
+            else if (J.sample <= -3) J.sample = junc[-3 - J.sample].sample;
+        }
+    }
+    S.chain.clear();
+    for (int i = 0; i < nc; i++) {
+        S.chain_start[i] = (int)S.chain.size();
+        for (int id : chains[i]) S.chain.push_back(id);
+    }
+    S.chain_start[nc] = (int)S.chain.size();
+    return true;
+}
+
+} /* namespace */
+
+/* ============================================================================================
+ * [SECTION] SOLVER
+ * Job: solve the symmetric positive definite Laplace systems of the harmonic maps.
+ * How: compressed sparse rows, two right-hand sides (x and y) advanced in lockstep so the
+ * matrix is read once per iteration, Jacobi-preconditioned conjugate gradients, stopping at a
+ * relative residual; iterations and residual are reported to the map's figures.
+ * ========================================================================================== */
+
+namespace {
+
+struct Csr {
+    int n = 0;
+    mvec<int> row, col;
+    mvec<double> val, diag;
+};
+
+struct SolveStats {
+    int iterations = 0;
+    double residual = 0;
+};
+
+/* Solves A X = B for two columns stored interleaved (x0 y0 x1 y1 ...). X holds the start. */
+bool cg2(const Csr &A, const mvec<double> &B, mvec<double> &X, double tol, int max_it, SolveStats &st) {
+    int n = A.n;
+    if (n == 0) return true;
+    mvec<double> r(2 * n), z(2 * n), p(2 * n), q(2 * n);
+    auto spmv = [&](const mvec<double> &v, mvec<double> &out) {
+        for (int i = 0; i < n; i++) {
+            double sx = A.diag[i] * v[2 * i], sy = A.diag[i] * v[2 * i + 1];
+            for (int k = A.row[i]; k < A.row[i + 1]; k++) {
+                int j = A.col[k];
+                sx += A.val[k] * v[2 * j];
+                sy += A.val[k] * v[2 * j + 1];
+            }
+            out[2 * i] = sx;
+            out[2 * i + 1] = sy;
+        }
+    };
+    spmv(X, q);
+    double bn[2] = {0, 0}, rz[2] = {0, 0};
+    for (int i = 0; i < 2 * n; i++) {
+        r[i] = B[i] - q[i];
+        bn[i & 1] += B[i] * B[i];
+    }
+    for (int c = 0; c < 2; c++) bn[c] = std::sqrt(bn[c]) > 0 ? std::sqrt(bn[c]) : 1.0;
+    for (int i = 0; i < n; i++) {
+        z[2 * i] = r[2 * i] / A.diag[i];
+        z[2 * i + 1] = r[2 * i + 1] / A.diag[i];
+    }
+    p = z;
+    for (int i = 0; i < 2 * n; i++) rz[i & 1] += r[i] * z[i];
+    bool done[2] = {false, false};
+    int it = 0;
+    double res[2] = {0, 0};
+    for (; it < max_it; it++) {
+        double rr[2] = {0, 0};
+        for (int i = 0; i < 2 * n; i++) rr[i & 1] += r[i] * r[i];
+        for (int c = 0; c < 2; c++) {
+            res[c] = std::sqrt(rr[c]) / bn[c];
+            if (res[c] <= tol) done[c] = true;
+        }
+        if (done[0] && done[1]) break;
+        spmv(p, q);
+        double pq[2] = {0, 0};
+        for (int i = 0; i < 2 * n; i++) pq[i & 1] += p[i] * q[i];
+        double alpha[2];
+        for (int c = 0; c < 2; c++) alpha[c] = (done[c] || pq[c] == 0) ? 0.0 : rz[c] / pq[c];
+        for (int i = 0; i < 2 * n; i++) {
+            X[i] += alpha[i & 1] * p[i];
+            r[i] -= alpha[i & 1] * q[i];
+        }
+        double rz2[2] = {0, 0};
+        for (int i = 0; i < n; i++) {
+            z[2 * i] = r[2 * i] / A.diag[i];
+            z[2 * i + 1] = r[2 * i + 1] / A.diag[i];
+            rz2[0] += r[2 * i] * z[2 * i];
+            rz2[1] += r[2 * i + 1] * z[2 * i + 1];
+        }
+        double beta[2];
+        for (int c = 0; c < 2; c++) beta[c] = rz[c] != 0 ? rz2[c] / rz[c] : 0.0;
+        for (int i = 0; i < 2 * n; i++) p[i] = z[i] + beta[i & 1] * p[i];
+        rz[0] = rz2[0];
+        rz[1] = rz2[1];
+    }
+    st.iterations += it;
+    st.residual = std::max(st.residual, std::max(res[0], res[1]));
+    return done[0] && done[1];
+}
+
+/* A small triangle mesh in local numbering: the patch meshes and their disk images. */
+struct LocalMesh {
+    mvec<Vec2> p;
+    mvec<int> tri;
+    mvec<int> nbr;
+    void build_adjacency() {
+        int nt = (int)tri.size() / 3;
+        nbr.assign(3 * (size_t)nt, -1);
+        mvec<std::pair<uint64_t, int>> e;
+        e.reserve(3 * (size_t)nt);
+        for (int t = 0; t < nt; t++)
+            for (int k = 0; k < 3; k++) {
+                uint32_t a = (uint32_t)tri[3 * t + k], b = (uint32_t)tri[3 * t + nx3(k)];
+                uint64_t key = a < b ? ((uint64_t)a << 32 | b) : ((uint64_t)b << 32 | a);
+                e.push_back({key, 3 * t + k});
+            }
+        std::sort(e.begin(), e.end());
+        for (size_t i = 0; i + 1 < e.size(); i++)
+            if (e[i].first == e[i + 1].first) {
+                nbr[e[i].second] = e[i + 1].second / 3;
+                nbr[e[i + 1].second] = e[i].second / 3;
+                i++;
+            }
+    }
+    /* Finds the triangle containing z (walk from `start`, then a scan); returns barycentrics.
+     * A point just outside every triangle (rounding at the rim) gets the nearest triangle. */
+    int locate(Vec2 z, int start, double bary[3]) const {
+        int nt = (int)tri.size() / 3;
+        if (nt == 0) return -1;
+        int t = (start >= 0 && start < nt) ? start : 0;
+        for (int step = 0; step < nt + 8; step++) {
+            int out = -1;
+            for (int k = 0; k < 3; k++)
+                if (orient(p[tri[3 * t + k]], p[tri[3 * t + nx3(k)]], z) < 0) { out = k; break; }
+            if (out < 0) {
+                barycentric(t, z, bary);
+                return t;
+            }
+            int u = nbr[3 * t + out];
+            if (u < 0) break;
+            t = u;
+        }
+        int best = -1;
+        double best_min = -1e300;
+        for (int u = 0; u < nt; u++) {
+            double b[3];
+            barycentric(u, z, b);
+            double m = std::min(b[0], std::min(b[1], b[2]));
+            if (m > best_min) { best_min = m; best = u; }
+            if (m >= 0) break;
+        }
+        barycentric(best, z, bary);
+        if (best_min < 0) {
+            for (int k = 0; k < 3; k++) bary[k] = std::max(0.0, bary[k]);
+            double s = bary[0] + bary[1] + bary[2];
+            for (int k = 0; k < 3; k++) bary[k] /= s;
+        }
+        return best;
+    }
+    void barycentric(int t, Vec2 z, double b[3]) const {
+        Vec2 a = p[tri[3 * t]], bb = p[tri[3 * t + 1]], c = p[tri[3 * t + 2]];
+        double d = cross(bb - a, c - a);
+        b[1] = cross(z - a, c - a) / d;
+        b[2] = cross(bb - a, z - a) / d;
+        b[0] = 1.0 - b[1] - b[2];
+    }
+};
+
+/* Harmonic map of a patch mesh with its boundary vertices fixed: cotangent weights (clamped
+ * to a small positive floor so Tutte's theorem applies), interior solved by cg2. fixed[v] >= 0
+ * marks boundary vertex v (its target position is in pos[v] already). */
+bool harmonic(const LocalMesh &m, const mvec<char> &fixed, mvec<Vec2> &pos, double tol, SolveStats &st) {
+    int nv = (int)m.p.size(), nt = (int)m.tri.size() / 3;
+    mvec<int> idx(nv, -1);
+    int n = 0;
+    for (int v = 0; v < nv; v++)
+        if (!fixed[v]) idx[v] = n++;
+    if (n == 0) return true;
+    /* edge weights: 0.5 cot of the opposite angle, accumulated per directed half-edge */
+    mvec<std::pair<uint64_t, double>> w;
+    w.reserve(3 * (size_t)nt);
+    double wsum = 0;
+    for (int t = 0; t < nt; t++) {
+        for (int k = 0; k < 3; k++) {
+            int a = m.tri[3 * t + k], b = m.tri[3 * t + nx3(k)], c = m.tri[3 * t + pv3(k)];
+            Vec2 u = m.p[a] - m.p[c], v = m.p[b] - m.p[c];
+            double cr = std::fabs(cross(u, v));
+            double cot = cr > 0 ? dot(u, v) / cr : 0.0;
+            uint32_t x = (uint32_t)std::min(a, b), y = (uint32_t)std::max(a, b);
+            w.push_back({(uint64_t)x << 32 | y, 0.5 * cot});
+            wsum += std::fabs(0.5 * cot);
+        }
+    }
+    std::sort(w.begin(), w.end(), [](const std::pair<uint64_t, double> &a, const std::pair<uint64_t, double> &b) {
+        return a.first < b.first;
+    });
+    mvec<std::pair<uint64_t, double>> we;
+    for (size_t i = 0; i < w.size(); i++) {
+        if (!we.empty() && we.back().first == w[i].first) we.back().second += w[i].second;
+        else we.push_back(w[i]);
+    }
+    double floor_w = 1e-8 * (wsum / std::max<size_t>(1, w.size()));
+    for (auto &e : we) e.second = std::max(e.second, floor_w);
+    /* assemble rows of interior vertices */
+    mvec<int> cnt(n + 1, 0);
+    for (auto &e : we) {
+        int a = (int)(e.first >> 32), b = (int)(e.first & 0xffffffffu);
+        if (idx[a] >= 0 && idx[b] >= 0) { cnt[idx[a]]++; cnt[idx[b]]++; }
+    }
+    Csr A;
+    A.n = n;
+    A.row.assign(n + 1, 0);
+    for (int i = 0; i < n; i++) A.row[i + 1] = A.row[i] + cnt[i];
+    A.col.assign(A.row[n], 0);
+    A.val.assign(A.row[n], 0.0);
+    A.diag.assign(n, 0.0);
+    mvec<int> fill(A.row.begin(), A.row.end() - 1);
+    mvec<double> B(2 * (size_t)n, 0.0), X(2 * (size_t)n, 0.0);
+    for (auto &e : we) {
+        int a = (int)(e.first >> 32), b = (int)(e.first & 0xffffffffu);
+        double wt = e.second;
+        int ia = idx[a], ib = idx[b];
+        if (ia >= 0) A.diag[ia] += wt;
+        if (ib >= 0) A.diag[ib] += wt;
+        if (ia >= 0 && ib >= 0) {
+            A.col[fill[ia]] = ib; A.val[fill[ia]++] = -wt;
+            A.col[fill[ib]] = ia; A.val[fill[ib]++] = -wt;
+        } else if (ia >= 0) {
+            B[2 * ia] += wt * pos[b].x; B[2 * ia + 1] += wt * pos[b].y;
+        } else if (ib >= 0) {
+            B[2 * ib] += wt * pos[a].x; B[2 * ib + 1] += wt * pos[a].y;
+        }
+    }
+    /* start from the boundary average: cheap and inside the convex target */
+    Vec2 avg = {0, 0};
+    int nb = 0;
+    for (int v = 0; v < nv; v++)
+        if (fixed[v]) { avg = avg + pos[v]; nb++; }
+    if (nb) avg = (1.0 / nb) * avg;
+    for (int i = 0; i < n; i++) { X[2 * i] = avg.x; X[2 * i + 1] = avg.y; }
+    bool ok = cg2(A, B, X, tol, 20 * n + 200, st);
+    for (int v = 0; v < nv; v++)
+        if (idx[v] >= 0) pos[v] = {X[2 * idx[v]], X[2 * idx[v] + 1]};
+    return ok;
+}
+
+} /* namespace */
+
+/* ============================================================================================
+ * [SECTION] CORRESPONDENCE
+ * Job: from sampled constraints to the coarse mesh (CDT of the source samples, connectivity
+ * copied to the target, fold-overs found exactly and repaired), then to the dense source mesh
+ * (one global refined CDT with every coarse edge as a constraint, so seams are split once and
+ * shared) and its patches, and to the target patch meshes built on the mapped seam points.
+ * Invariants: every coarse triangle outside polygon patches has orient > 0 on both sides after
+ * repair; a dense seam vertex has exactly one target position (linear along its coarse edge);
+ * a target patch's boundary is exactly its source patch's seam vertices, mapped.
+ * ========================================================================================== */
+
+/* Point location over a triangle mesh: a uniform grid of triangle buckets. Immutable once built. */
+struct TriGrid {
+    double x0 = 0, y0 = 0, inv = 1;
+    int nx = 0, ny = 0;
+    mvec<int> start, items;
+};
+
+struct morph_map {
+    HookState hook;
+    morph_map_info info;
+    /* coarse */
+    mvec<Vec2> cs, cd;
+    mvec<int> ctri, cpatch;
+    /* dense, per side: positions, triangles, image on the other side, patch */
+    mvec<Vec2> xy[2], mapped[2];
+    mvec<int> tri[2], patch[2];
+    mvec<int> nbr0;              /* adjacency of the source dense mesh */
+    mvec<int> outline;           /* source dense boundary edges: (a, b, triangle) triples, interior on the left */
+    TriGrid grid[2];
+    double spacing;
+};
+
+namespace {
+
+void grid_build(TriGrid &g, const mvec<Vec2> &p, const mvec<int> &tri) {
+    int nt = (int)tri.size() / 3;
+    double minx = 1e300, miny = 1e300, maxx = -1e300, maxy = -1e300;
+    for (auto &q : p) {
+        minx = std::min(minx, q.x); maxx = std::max(maxx, q.x);
+        miny = std::min(miny, q.y); maxy = std::max(maxy, q.y);
+    }
+    if (nt == 0) { g.nx = g.ny = 0; return; }
+    double w = std::max(maxx - minx, 1e-12), h = std::max(maxy - miny, 1e-12);
+    double cells = std::max(1.0, nt / 2.0);
+    double cell = std::sqrt(w * h / cells);
+    if (!(cell > 0)) cell = std::max(w, h);
+    g.nx = std::max(1, std::min(4096, (int)(w / cell) + 1));
+    g.ny = std::max(1, std::min(4096, (int)(h / cell) + 1));
+    g.inv = 1.0 / std::max(w / g.nx, h / g.ny);
+    g.inv = std::min(g.nx / w, g.ny / h);
+    g.x0 = minx;
+    g.y0 = miny;
+    mvec<int> cnt((size_t)g.nx * g.ny + 1, 0);
+    auto range = [&](int t, int &i0, int &i1, int &j0, int &j1) {
+        double bx0 = 1e300, by0 = 1e300, bx1 = -1e300, by1 = -1e300;
+        for (int k = 0; k < 3; k++) {
+            Vec2 q = p[tri[3 * t + k]];
+            bx0 = std::min(bx0, q.x); bx1 = std::max(bx1, q.x);
+            by0 = std::min(by0, q.y); by1 = std::max(by1, q.y);
+        }
+        i0 = std::max(0, std::min(g.nx - 1, (int)((bx0 - g.x0) * g.inv)));
+        i1 = std::max(0, std::min(g.nx - 1, (int)((bx1 - g.x0) * g.inv)));
+        j0 = std::max(0, std::min(g.ny - 1, (int)((by0 - g.y0) * g.inv)));
+        j1 = std::max(0, std::min(g.ny - 1, (int)((by1 - g.y0) * g.inv)));
+    };
+    for (int t = 0; t < nt; t++) {
+        int i0, i1, j0, j1;
+        range(t, i0, i1, j0, j1);
+        for (int j = j0; j <= j1; j++)
+            for (int i = i0; i <= i1; i++) cnt[(size_t)j * g.nx + i + 1]++;
+    }
+    for (size_t c = 1; c < cnt.size(); c++) cnt[c] += cnt[c - 1];
+    g.start = cnt;
+    g.items.assign(cnt.back(), 0);
+    mvec<int> fill(cnt.begin(), cnt.end() - 1);
+    for (int t = 0; t < nt; t++) {
+        int i0, i1, j0, j1;
+        range(t, i0, i1, j0, j1);
+        for (int j = j0; j <= j1; j++)
+            for (int i = i0; i <= i1; i++) g.items[fill[(size_t)j * g.nx + i]++] = t;
+    }
+}
+
+/* Triangle of the mesh containing q (exact), with barycentrics; -1 outside. */
+int grid_locate(const TriGrid &g, const mvec<Vec2> &p, const mvec<int> &tri, Vec2 q, double bary[3]) {
+    if (g.nx == 0) return -1;
+    double fi = (q.x - g.x0) * g.inv, fj = (q.y - g.y0) * g.inv;
+    if (!(fi >= -1e-9 && fj >= -1e-9 && fi <= g.nx + 1e-9 && fj <= g.ny + 1e-9)) return -1;
+    int i = std::max(0, std::min(g.nx - 1, (int)fi)), j = std::max(0, std::min(g.ny - 1, (int)fj));
+    size_t c = (size_t)j * g.nx + i;
+    for (int k = g.start[c]; k < g.start[c + 1]; k++) {
+        int t = g.items[k];
+        Vec2 a = p[tri[3 * t]], b = p[tri[3 * t + 1]], cc = p[tri[3 * t + 2]];
+        if (orient(a, b, q) >= 0 && orient(b, cc, q) >= 0 && orient(cc, a, q) >= 0) {
+            double d = cross(b - a, cc - a);
+            bary[1] = cross(q - a, cc - a) / d;
+            bary[2] = cross(b - a, q - a) / d;
+            bary[0] = 1 - bary[1] - bary[2];
+            return t;
+        }
+    }
+    return -1;
+}
+
+struct BuildOptions {
+    double spacing, max_area, min_angle, tol;
+    morph_map_mode mode;
+    bool no_repair;
+    int max_vertices;
+};
+
+/* A coarse patch: a triangle, or a polygon (loop interior, repaired region) mapped as one. */
+struct CoarsePatch {
+    bool polygon = false;
+    mvec<int> corners; /* sample ids, counter-clockwise in the source (y up) */
+};
+
+struct CoarseEdge {
+    int p, q;
+    int left = -1, right = -1; /* patches on each side of p->q */
+    bool bounding = false;
+};
+
+/* The coarse mesh and its patches. */
+struct Coarse {
+    mvec<int> tri;        /* 3 per coarse triangle, sample ids */
+    mvec<int> tri_patch;
+    mvec<CoarsePatch> patches;
+    mvec<CoarseEdge> edges;
+    int inverted_before = 0;
+    int fixed_by[5] = {0, 0, 0, 0, 0};
+};
+
+uint64_t ukey(int a, int b) {
+    if (a > b) std::swap(a, b);
+    return ((uint64_t)(uint32_t)a << 32) | (uint32_t)b;
+}
+
+/* Inverted or degenerate coarse target triangles (outside polygon patches). */
+int count_inverted(const Coarse &C, const Sampled &S, mvec<int> *list) {
+    int n = 0;
+    for (int t = 0; t < (int)C.tri.size() / 3; t++) {
+        if (C.patches[C.tri_patch[t]].polygon) continue;
+        if (orient(S.d[C.tri[3 * t]], S.d[C.tri[3 * t + 1]], S.d[C.tri[3 * t + 2]]) <= 0) {
+            n++;
+            if (list) list->push_back(t);
+        }
+    }
+    return n;
+}
+
+/* Builds the coarse CDT of one side's samples (side 0 source, 1 target, 2 their average). */
+morph_status coarse_cdt(const Sampled &S, int side, Cdt &cdt, mvec<int> &segs, mvec<char> &bounding, mvec<int> &seg_owner,
+                        CdtResult &r) {
+    int ns = (int)S.s.size();
+    mvec<Vec2> pts(ns);
+    for (int i = 0; i < ns; i++)
+        pts[i] = side == 0 ? S.s[i] : (side == 1 ? S.d[i] : 0.5 * (S.s[i] + S.d[i]));
+    segs.clear();
+    bounding.clear();
+    seg_owner.clear();
+    for (int c = 0; c < S.nc; c++) {
+        int a0 = S.chain_start[c], a1 = S.chain_start[c + 1];
+        int m = a1 - a0;
+        if (S.kind[c] == MORPH_POINT) continue;
+        int nseg = S.closed[c] ? m : m - 1;
+        for (int k = 0; k < nseg; k++) {
+            segs.push_back(S.chain[a0 + k]);
+            segs.push_back(S.chain[a0 + (k + 1) % m]);
+            bounding.push_back(kind_bounding(S.kind[c]) ? 1 : 0);
+            seg_owner.push_back(c);
+        }
+    }
+    CdtSettings st;
+    return cdt_run(cdt, pts.data(), ns, segs.data(), (int)segs.size() / 2, bounding.data(), nullptr, 0, st, r);
+}
+
+/* Groups the coarse triangles into patches: each loop's inside (when it holds nothing else) is
+ * one polygon patch; every other triangle is its own patch. Then lists the coarse edges. */
+void make_patches(const Sampled &S, const mvec<int> &tris, const mvec<int> &con_seg, const mvec<int> &seg_owner,
+                  const mvec<char> &bounding, Coarse &C) {
+    int nt = (int)tris.size() / 3;
+    C.tri = tris;
+    C.tri_patch.assign(nt, -1);
+    C.patches.clear();
+    /* adjacency by edge keys */
+    mvec<std::pair<uint64_t, int>> ek;
+    for (int t = 0; t < nt; t++)
+        for (int k = 0; k < 3; k++) ek.push_back({ukey(tris[3 * t + k], tris[3 * t + nx3(k)]), 3 * t + k});
+    std::sort(ek.begin(), ek.end());
+    mvec<int> nb(3 * (size_t)nt, -1);
+    for (size_t i = 0; i + 1 < ek.size(); i++)
+        if (ek[i].first == ek[i + 1].first) {
+            nb[ek[i].second] = ek[i + 1].second / 3;
+            nb[ek[i + 1].second] = ek[i].second / 3;
+            i++;
+        }
+    auto find_dir = [&](int a, int b) -> int { /* triangle with directed edge a->b */
+        uint64_t key = ukey(a, b);
+        auto it = std::lower_bound(ek.begin(), ek.end(), std::make_pair(key, -1));
+        for (; it != ek.end() && it->first == key; ++it) {
+            int t = it->second / 3, k = it->second % 3;
+            if (tris[3 * t + k] == a) return t;
+        }
+        return -1;
+    };
+    for (int c = 0; c < S.nc; c++) {
+        if (S.kind[c] != MORPH_LOOP && S.kind[c] != MORPH_CIRCLE) continue;
+        int a0 = S.chain_start[c], m = S.chain_start[c + 1] - a0;
+        mvec<int> ring(S.chain.begin() + a0, S.chain.begin() + a0 + m);
+        mvec<Vec2> rp;
+        for (int id : ring) rp.push_back(S.s[id]);
+        if (signed_area(rp) < 0) std::reverse(ring.begin(), ring.end());
+        int t0 = find_dir(ring[0], ring[1]);
+        if (t0 < 0 || C.tri_patch[t0] >= 0) continue;
+        /* flood inside without crossing constraints; reject if it meets another constraint or vertex */
+        mvec<char> on_ring(S.s.size(), 0);
+        for (int id : ring) on_ring[id] = 1;
+        mvec<int> region, st;
+        mvec<char> seen(nt, 0);
+        st.push_back(t0);
+        seen[t0] = 1;
+        bool ok = true;
+        while (!st.empty() && ok) {
+            int t = st.back();
+            st.pop_back();
+            region.push_back(t);
+            for (int k = 0; k < 3; k++) {
+                if (!on_ring[tris[3 * t + k]]) ok = false;
+                int sg = con_seg[3 * t + k];
+                if (sg >= 0) {
+                    if (seg_owner[sg] != c) ok = false;
+                    continue;
+                }
+                int u = nb[3 * t + k];
+                if (u < 0) { ok = false; continue; }
+                if (!seen[u]) { seen[u] = 1; st.push_back(u); }
+            }
+        }
+        if (!ok || (int)region.size() != m - 2) continue;
+        int pid = (int)C.patches.size();
+        CoarsePatch P;
+        P.polygon = true;
+        P.corners = ring;
+        C.patches.push_back(P);
+        for (int t : region) C.tri_patch[t] = pid;
+    }
+    for (int t = 0; t < nt; t++)
+        if (C.tri_patch[t] < 0) {
+            C.tri_patch[t] = (int)C.patches.size();
+            CoarsePatch P;
+            P.corners = {tris[3 * t], tris[3 * t + 1], tris[3 * t + 2]};
+            C.patches.push_back(P);
+        }
+    /* coarse edges: patch borders */
+    C.edges.clear();
+    for (size_t i = 0; i < ek.size();) {
+        size_t j = i;
+        while (j < ek.size() && ek[j].first == ek[i].first) j++;
+        int t = ek[i].second / 3, k = ek[i].second % 3;
+        int a = tris[3 * t + k], b = tris[3 * t + nx3(k)];
+        int pl = C.tri_patch[t], pr = -1;
+        if (j - i > 1) pr = C.tri_patch[ek[i + 1].second / 3];
+        if (pl != pr) {
+            CoarseEdge E;
+            E.p = a;
+            E.q = b;
+            E.left = pl;
+            E.right = pr;
+            int sg = con_seg[3 * t + k];
+            E.bounding = sg >= 0 && bounding[sg];
+            C.edges.push_back(E);
+        }
+        i = j;
+    }
+}
+
+/* L1: greedy flips of unconstrained coarse edges that stay valid in the source and reduce
+ * the inverted target area. */
+int greedy_flips(const Sampled &S, mvec<int> &tris, const mvec<int> &con_seg) {
+    int nt = (int)tris.size() / 3;
+    auto bad_area = [&](int t) {
+        double a = cross(S.d[tris[3 * t + 1]] - S.d[tris[3 * t]], S.d[tris[3 * t + 2]] - S.d[tris[3 * t]]);
+        int o = orient(S.d[tris[3 * t]], S.d[tris[3 * t + 1]], S.d[tris[3 * t + 2]]);
+        return o > 0 ? 0.0 : (std::fabs(a) + 1e-300) + (o == 0 ? 1e-12 : 0.0);
+    };
+    int flips = 0;
+    for (int round = 0; round < 8; round++) {
+        bool any = false;
+        mvec<std::pair<uint64_t, int>> ek;
+        for (int t = 0; t < nt; t++)
+            for (int k = 0; k < 3; k++) ek.push_back({ukey(tris[3 * t + k], tris[3 * t + nx3(k)]), 3 * t + k});
+        std::sort(ek.begin(), ek.end());
+        for (size_t i = 0; i + 1 < ek.size(); i++) {
+            if (ek[i].first != ek[i + 1].first) continue;
+            int t = ek[i].second / 3, k = ek[i].second % 3;
+            int u = ek[i + 1].second / 3, j = ek[i + 1].second % 3;
+            i++;
+            if (con_seg[3 * t + k] >= 0) continue;
+            if (bad_area(t) == 0 && bad_area(u) == 0) continue;
+            int a = tris[3 * t + k], b = tris[3 * t + nx3(k)], c = tris[3 * t + pv3(k)];
+            if (tris[3 * u + j] != b) continue;
+            int d = tris[3 * u + pv3(j)];
+            /* new triangles (c, a, d), (d, b, c) valid in the source? */
+            if (orient(S.s[c], S.s[a], S.s[d]) <= 0 || orient(S.s[d], S.s[b], S.s[c]) <= 0) continue;
+            double before = bad_area(t) + bad_area(u);
+            int ot[3] = {tris[3 * t], tris[3 * t + 1], tris[3 * t + 2]}, ou[3] = {tris[3 * u], tris[3 * u + 1], tris[3 * u + 2]};
+            tris[3 * t] = c; tris[3 * t + 1] = a; tris[3 * t + 2] = d;
+            tris[3 * u] = d; tris[3 * u + 1] = b; tris[3 * u + 2] = c;
+            double after = bad_area(t) + bad_area(u);
+            if (after < before) {
+                flips++;
+                any = true;
+                /* the edge moved: constraint flags of these two triangles must follow */
+            } else {
+                for (int q = 0; q < 3; q++) { tris[3 * t + q] = ot[q]; tris[3 * u + q] = ou[q]; }
+            }
+        }
+        if (!any) break;
+    }
+    return flips;
+}
+
+} /* namespace */
+
+/* ============================================================================================
+ * [SECTION] MAPS
+ * Job: the per-patch maps and their composite. Direct mode: a triangular patch goes to its
+ * target triangle by the affine map (the harmonic map with linear sides, by the cotangent
+ * Laplacian's linear precision). Disk mode and polygon patches: the target patch mesh is mapped
+ * to the unit disk by a harmonic map g (boundary by arc length, starting at the first corner);
+ * the source patch by a harmonic map whose boundary takes the same disk angles (that is the
+ * paper's h o f in one solve, with the source mesh's own weights); a source vertex's target is
+ * g^-1 of its disk image (exact point location in g's disk mesh), and a target vertex's
+ * source is found the same way the other direction.
+ * Invariants: seam vertices never go through a solve (their target is linear along the
+ * coarse edge, once), so neighbouring patches agree exactly; every solved triangle's
+ * orientation is checked exactly in the figures.
+ * ========================================================================================== */
+
+namespace {
+
+/* Affine map sending triangle (a0, a1, a2) to (b0, b1, b2). */
+struct Affine {
+    double m[6];
+    Vec2 apply(Vec2 p) const { return {m[0] * p.x + m[1] * p.y + m[2], m[3] * p.x + m[4] * p.y + m[5]}; }
+};
+Affine affine_from(Vec2 a0, Vec2 a1, Vec2 a2, Vec2 b0, Vec2 b1, Vec2 b2) {
+    Vec2 u = a1 - a0, v = a2 - a0, U = b1 - b0, V = b2 - b0;
+    double d = cross(u, v);
+    /* J * [u v] = [U V]  ->  J = [U V] [u v]^-1 */
+    double i00 = v.y / d, i01 = -v.x / d, i10 = -u.y / d, i11 = u.x / d;
+    Affine A;
+    A.m[0] = U.x * i00 + V.x * i10;
+    A.m[1] = U.x * i01 + V.x * i11;
+    A.m[3] = U.y * i00 + V.y * i10;
+    A.m[4] = U.y * i01 + V.y * i11;
+    A.m[2] = b0.x - (A.m[0] * a0.x + A.m[1] * a0.y);
+    A.m[5] = b0.y - (A.m[3] * a0.x + A.m[4] * a0.y);
+    return A;
+}
+
+void singular_values(double a, double b, double c, double d, double &s1, double &s2) {
+    double E = 0.5 * (a + d), F = 0.5 * (a - d), G = 0.5 * (c + b), H = 0.5 * (c - b);
+    double Q = std::sqrt(E * E + H * H), R = std::sqrt(F * F + G * G);
+    s1 = Q + R;
+    s2 = std::fabs(Q - R);
+}
+
+/* Arc-length angles of a closed ring of points, starting at index 0. */
+void ring_angles(const mvec<Vec2> &ring, mvec<double> &ang) {
+    size_t n = ring.size();
+    ang.assign(n, 0.0);
+    double L = 0;
+    for (size_t i = 0; i < n; i++) L += norm(ring[(i + 1) % n] - ring[i]);
+    double s = 0;
+    for (size_t i = 0; i < n; i++) {
+        ang[i] = 2 * kPi * s / L;
+        s += norm(ring[(i + 1) % n] - ring[i]);
+    }
+}
+
+struct BuildCtx {
+    const BuildOptions *opt;
+    SolveStats solve;
+    int mean_value_patches = 0;
+    double t_sampling = 0, t_coarse = 0, t_dense = 0, t_solve = 0, t_compose = 0;
+};
+
+void fill_error(morph_diagnostic *diag, const BuildError &E, const Sampled *S) {
+    if (!diag) return;
+    diag->status = E.st;
+    std::snprintf(diag->message, sizeof diag->message, "%s", E.msg);
+    diag->constraint = E.c1;
+    diag->other_constraint = E.c2;
+    diag->side = E.side;
+    diag->segment = E.seg1;
+    diag->other_segment = E.seg2;
+    diag->index = E.index;
+    diag->x = E.where.x;
+    diag->y = E.where.y;
+    if (S && E.c1 >= 0 && E.c1 < (int)S->tag.size()) diag->line = S->tag[E.c1];
+}
+
+
+morph_status build_map(const morph_shape *src, const morph_shape *dst, const BuildOptions &O, morph_map *M,
+                       morph_diagnostic *diag) {
+    BuildCtx ctx;
+    ctx.opt = &O;
+    double t0 = now_ms();
+    Sampled S;
+    BuildError E;
+    if (!sample_shapes(src, dst, O.spacing, S, E)) {
+        fill_error(diag, E, &S);
+        return E.st;
+    }
+    int ns = (int)S.s.size();
+    if (ns > O.max_vertices) {
+        diag_set(diag, MORPH_ERR_LIMIT, "%d samples exceed the limit of %d vertices", ns, O.max_vertices);
+        return MORPH_ERR_LIMIT;
+    }
+    /* the target's sampled chords must not cross (the source's are checked by its CDT) */
+    {
+        mvec<SegRef> segs;
+        mvec<char> closed_of(S.nc);
+        mvec<int> count_of(S.nc);
+        for (int c = 0; c < S.nc; c++) {
+            int a0 = S.chain_start[c], m = S.chain_start[c + 1] - a0;
+            closed_of[c] = S.closed[c];
+            int nseg = S.kind[c] == MORPH_POINT ? 0 : (S.closed[c] ? m : m - 1);
+            count_of[c] = nseg;
+            for (int k = 0; k < nseg; k++) {
+                int x = S.chain[a0 + k], y = S.chain[a0 + (k + 1) % m];
+                segs.push_back({c, k, S.d[x], S.d[y], x, y});
+            }
+        }
+        /* isolated points: tiny zero-length probes are not needed; they are checked below */
+        int i1, i2;
+        Vec2 w;
+        if (find_crossing(segs, closed_of, count_of, &i1, &i2, &w)) {
+            const SegRef &x = segs[i1], &y = segs[i2];
+            BuildError F;
+            fail(F, x.c == y.c ? MORPH_ERR_SELF_INTERSECTION : MORPH_ERR_INTERSECTING_CONSTRAINTS, x.c, 1,
+                 "%s %d and %s %d (dst) cross at (%g, %g) once sampled every %g px: lower the spacing or move them apart",
+                 kind_name(S.kind[x.c]), x.c, kind_name(S.kind[y.c]), y.c, w.x, w.y, O.spacing);
+            F.c2 = y.c;
+            F.seg1 = x.k;
+            F.seg2 = y.k;
+            F.where = w;
+            fill_error(diag, F, &S);
+            return F.st;
+        }
+    }
+    ctx.t_sampling = now_ms() - t0;
+    double t1 = now_ms();
+    /* ---- coarse mesh ---- */
+    Coarse C;
+    mvec<int> ctris, ccon;
+    mvec<int> segs, seg_owner;
+    mvec<char> bounding;
+    {
+        Cdt cdt;
+        CdtResult r;
+        morph_status s = coarse_cdt(S, 0, cdt, segs, bounding, seg_owner, r);
+        if (s == MORPH_OK && cdt.num_duplicates > 0) {
+            for (int i = 0; i < ns; i++)
+                if (cdt.vertex_of_point[i] != i) {
+                    int j = cdt.vertex_of_point[i];
+                    int ci = -1, cj = -1;
+                    for (int c = 0; c < S.nc; c++)
+                        for (int k = S.chain_start[c]; k < S.chain_start[c + 1]; k++) {
+                            if (S.chain[k] == i) ci = c;
+                            if (S.chain[k] == j) cj = c;
+                        }
+                    BuildError F;
+                    fail(F, MORPH_ERR_INTERSECTING_CONSTRAINTS, cj, 0,
+                         "%s %d and %s %d (src) touch at (%g, %g) where neither ends: features may meet only where a stroke "
+                         "ends or a point sits",
+                         cj >= 0 ? kind_name(S.kind[cj]) : "constraint", cj, ci >= 0 ? kind_name(S.kind[ci]) : "constraint", ci,
+                         S.s[i].x, S.s[i].y);
+                    F.c2 = ci;
+                    F.where = S.s[i];
+                    fill_error(diag, F, &S);
+                    return F.st;
+                }
+        }
+        if (s != MORPH_OK) {
+            BuildError F;
+            if (s == MORPH_ERR_INTERSECTING_CONSTRAINTS) {
+                int ca = seg_owner[r.bad_a], cb = seg_owner[r.bad_b];
+                Vec2 w = r.where;
+                fail(F, ca == cb ? MORPH_ERR_SELF_INTERSECTION : s, ca, 0,
+                     "%s %d and %s %d (src) cross at (%g, %g) once sampled every %g px: lower the spacing or move them apart",
+                     kind_name(S.kind[ca]), ca, kind_name(S.kind[cb]), cb, w.x, w.y, O.spacing);
+                F.c2 = cb;
+                F.where = w;
+            } else {
+                fail(F, s, -1, 0, "coarse triangulation of the source samples failed: %s", morph_status_string(s));
+            }
+            fill_error(diag, F, &S);
+            return F.st;
+        }
+        cdt.extract(ctris, nullptr, nullptr, &ccon);
+    }
+    /* constrained coarse edges by key, for repairs that change the connectivity */
+    mvec<std::pair<uint64_t, int>> ckey;
+    for (size_t i = 0; i < segs.size() / 2; i++) ckey.push_back({ukey(segs[2 * i], segs[2 * i + 1]), (int)i});
+    std::sort(ckey.begin(), ckey.end());
+    auto con_of = [&](int a, int b) -> int {
+        auto it = std::lower_bound(ckey.begin(), ckey.end(), std::make_pair(ukey(a, b), -1));
+        return (it != ckey.end() && it->first == ukey(a, b)) ? it->second : -1;
+    };
+    auto rebuild_con = [&](const mvec<int> &tr, mvec<int> &con) {
+        con.assign(tr.size(), -1);
+        for (size_t t = 0; t < tr.size() / 3; t++)
+            for (int k = 0; k < 3; k++) con[3 * t + k] = con_of(tr[3 * t + k], tr[3 * t + nx3(k)]);
+    };
+    rebuild_con(ctris, ccon); /* split constraint pieces are looked up by their vertices too */
+    make_patches(S, ctris, ccon, seg_owner, bounding, C);
+    mvec<int> inv_list;
+    C.inverted_before = count_inverted(C, S, &inv_list);
+    if (C.inverted_before > 0 && !O.no_repair) {
+        /* L1: flips that stay valid in the source and shrink the inverted target area */
+        mvec<int> tr = ctris;
+        greedy_flips(S, tr, ccon);
+        mvec<int> con2;
+        rebuild_con(tr, con2);
+        Coarse C2;
+        make_patches(S, tr, con2, seg_owner, bounding, C2);
+        int left = count_inverted(C2, S, nullptr);
+        if (left < C.inverted_before) {
+            C2.inverted_before = C.inverted_before;
+            C2.fixed_by[1] = C.inverted_before - left;
+            ctris = tr;
+            ccon = con2;
+            C = C2;
+        }
+        /* L1: the target's own CDT, when it is valid in the source too */
+        if (left > 0) {
+            Cdt cdt;
+            CdtResult r;
+            mvec<int> s2, o2;
+            mvec<char> b2;
+            if (coarse_cdt(S, 1, cdt, s2, b2, o2, r) == MORPH_OK && cdt.num_duplicates == 0) {
+                mvec<int> tt;
+                cdt.extract(tt, nullptr, nullptr, nullptr);
+                bool valid = true;
+                for (size_t t = 0; t < tt.size() / 3 && valid; t++)
+                    if (orient(S.s[tt[3 * t]], S.s[tt[3 * t + 1]], S.s[tt[3 * t + 2]]) <= 0) valid = false;
+                if (valid && tt.size() == ctris.size()) {
+                    mvec<int> con3;
+                    rebuild_con(tt, con3);
+                    Coarse C3;
+                    make_patches(S, tt, con3, seg_owner, bounding, C3);
+                    if (count_inverted(C3, S, nullptr) == 0) {
+                        C3.inverted_before = C.inverted_before;
+                        C3.fixed_by[1] = C.inverted_before;
+                        ctris = tt;
+                        ccon = con3;
+                        C = C3;
+                    }
+                }
+            }
+        }
+    }
+    inv_list.clear();
+    int still = count_inverted(C, S, &inv_list);
+    if (still > 0) {
+        if (diag) {
+            diag->status = MORPH_ERR_FOLDOVER;
+            diag->inverted_count = still;
+            for (int i = 0; i < still && i < MORPH_DIAG_MAX_TRIANGLES; i++) {
+                int t = inv_list[i];
+                diag->inverted[i].triangle = t;
+                for (int k = 0; k < 3; k++) {
+                    diag->inverted[i].samples[k] = C.tri[3 * t + k];
+                    diag->inverted[i].xy[2 * k] = S.d[C.tri[3 * t + k]].x;
+                    diag->inverted[i].xy[2 * k + 1] = S.d[C.tri[3 * t + k]].y;
+                }
+            }
+            int t = inv_list[0];
+            Vec2 c = (1.0 / 3) * (S.d[C.tri[3 * t]] + S.d[C.tri[3 * t + 1]] + S.d[C.tri[3 * t + 2]]);
+            diag->x = c.x;
+            diag->y = c.y;
+            diag->index = t;
+            std::snprintf(diag->message, sizeof diag->message,
+                          "%d coarse triangle%s invert in the target%s (first: triangle %d of samples %d %d %d near (%g, %g))",
+                          still, still > 1 ? "s" : "", O.no_repair ? "" : " and could not be repaired", t, C.tri[3 * t],
+                          C.tri[3 * t + 1], C.tri[3 * t + 2], c.x, c.y);
+        }
+        return MORPH_ERR_FOLDOVER;
+    }
+    ctx.t_coarse = now_ms() - t1;
+    double t2 = now_ms();
+    /* ---- dense source mesh: one global refined CDT with every coarse edge as a constraint ---- */
+    int ne = (int)C.edges.size();
+    mvec<int> dseg(2 * (size_t)ne);
+    mvec<char> dbound(ne);
+    for (int e = 0; e < ne; e++) {
+        dseg[2 * e] = C.edges[e].p;
+        dseg[2 * e + 1] = C.edges[e].q;
+        dbound[e] = C.edges[e].bounding;
+    }
+    Cdt D;
+    {
+        CdtSettings st;
+        st.refine = true;
+        st.min_angle_deg = O.min_angle;
+        st.max_area = O.max_area;
+        st.max_steiner = std::max(1, O.max_vertices - ns);
+        CdtResult r;
+        morph_status s = cdt_run(D, S.s.data(), ns, dseg.data(), ne, dbound.data(), nullptr, 0, st, r);
+        if (s != MORPH_OK && s != MORPH_PARTIAL) {
+            diag_set(diag, s, "dense triangulation failed: %s", morph_status_string(s));
+            return s;
+        }
+        if (s == MORPH_PARTIAL) {
+            diag_set(diag, MORPH_ERR_LIMIT, "the dense mesh needs more than %d vertices; raise max_vertices or the area bound",
+                     O.max_vertices);
+            return MORPH_ERR_LIMIT;
+        }
+    }
+    mvec<int> &stri = M->tri[0];
+    mvec<int> scon;
+    D.extract(stri, &M->nbr0, nullptr, &scon);
+    int nv = (int)D.P.size(), nt = (int)stri.size() / 3;
+    mvec<Vec2> &sxy = M->xy[0];
+    sxy.resize(nv);
+    for (int v = 0; v < nv; v++) sxy[v] = v < ns ? S.s[v] : D.out_xy(v);
+    /* parameter of a dense vertex along coarse edge e */
+    auto param = [&](int v, int e) -> double {
+        if (v == C.edges[e].p) return 0.0;
+        if (v == C.edges[e].q) return 1.0;
+        return D.vseg[v] == e ? D.vt[v] : -1.0;
+    };
+    /* patches of dense triangles: flood fill between coarse edges, named by a bounding edge */
+    mvec<int> &spatch = M->patch[0];
+    spatch.assign(nt, -1);
+    for (int t = 0; t < nt; t++) {
+        if (spatch[t] >= 0) continue;
+        int pid = -1;
+        mvec<int> st, comp;
+        st.push_back(t);
+        spatch[t] = -2;
+        while (!st.empty()) {
+            int x = st.back();
+            st.pop_back();
+            comp.push_back(x);
+            for (int k = 0; k < 3; k++) {
+                int e = scon[3 * x + k];
+                if (e >= 0) {
+                    if (pid < 0) {
+                        int a = stri[3 * x + k], b = stri[3 * x + nx3(k)];
+                        pid = param(a, e) < param(b, e) ? C.edges[e].left : C.edges[e].right;
+                    }
+                    continue;
+                }
+                int u = M->nbr0[3 * x + k];
+                if (u >= 0 && spatch[u] == -1) { spatch[u] = -2; st.push_back(u); }
+            }
+        }
+        for (int x : comp) spatch[x] = pid;
+    }
+    ctx.t_dense = now_ms() - t2;
+    double t3 = now_ms();
+    /* seam vertices and their targets */
+    mvec<Vec2> &smap = M->mapped[0];
+    smap.assign(nv, {0, 0});
+    mvec<char> seam(nv, 0);
+    for (int v = 0; v < ns; v++) { smap[v] = S.d[v]; seam[v] = 1; }
+    mvec<mvec<std::pair<double, int>>> on_edge(ne);
+    for (int v = ns; v < nv; v++) {
+        int e = D.vseg[v];
+        if (e < 0) continue;
+        seam[v] = 1;
+        smap[v] = lerp(S.d[C.edges[e].p], S.d[C.edges[e].q], D.vt[v]);
+        on_edge[e].push_back({D.vt[v], v});
+    }
+    for (auto &l : on_edge) std::sort(l.begin(), l.end());
+    /* per patch: its dense triangles and interior vertices */
+    int np = (int)C.patches.size();
+    mvec<int> pstart(np + 1, 0), plist(nt);
+    for (int t = 0; t < nt; t++) pstart[spatch[t] + 1]++;
+    for (int p = 0; p < np; p++) pstart[p + 1] += pstart[p];
+    {
+        mvec<int> fill(pstart.begin(), pstart.end() - 1);
+        for (int t = 0; t < nt; t++) plist[fill[spatch[t]]++] = t;
+    }
+    /* coarse edge lookup by corner pair */
+    mvec<std::pair<uint64_t, int>> ekey;
+    for (int e = 0; e < ne; e++) ekey.push_back({ukey(C.edges[e].p, C.edges[e].q), e});
+    std::sort(ekey.begin(), ekey.end());
+    auto edge_of = [&](int a, int b) -> int {
+        auto it = std::lower_bound(ekey.begin(), ekey.end(), std::make_pair(ukey(a, b), -1));
+        return (it != ekey.end() && it->first == ukey(a, b)) ? it->second : -1;
+    };
+    /* target dense mesh: seam vertices first (same order as the source ids that are seams) */
+    mvec<int> tid(nv, -1);
+    mvec<Vec2> &dxy = M->xy[1], &dmap = M->mapped[1];
+    dxy.clear();
+    dmap.clear();
+    for (int v = 0; v < nv; v++)
+        if (seam[v]) {
+            tid[v] = (int)dxy.size();
+            dxy.push_back(smap[v]);
+            dmap.push_back(sxy[v]);
+        }
+    mvec<int> &dtri = M->tri[1], &dpatch = M->patch[1];
+    dtri.clear();
+    dpatch.clear();
+    bool disk = O.mode == MORPH_MAP_DISK;
+    mvec<int> ring, local_of(nv, -1);
+    LocalMesh Ls, Lt, Gs, Gt;
+    for (int p = 0; p < np; p++) {
+        const CoarsePatch &P = C.patches[p];
+        /* boundary ring of dense seam vertices, counter-clockwise in the source */
+        ring.clear();
+        int nc = (int)P.corners.size();
+        for (int i = 0; i < nc; i++) {
+            int a = P.corners[i], b = P.corners[(i + 1) % nc];
+            ring.push_back(a);
+            int e = edge_of(a, b);
+            if (e < 0) continue;
+            auto &l = on_edge[e];
+            if (C.edges[e].p == a)
+                for (auto &x : l) ring.push_back(x.second);
+            else
+                for (size_t k = l.size(); k-- > 0;) ring.push_back(l[k].second);
+        }
+        /* source patch mesh in local numbering: ring first, interior after */
+        Ls.p.clear();
+        Ls.tri.clear();
+        mvec<int> sverts;
+        for (int v : ring) { local_of[v] = (int)sverts.size(); sverts.push_back(v); }
+        int nring = (int)ring.size();
+        for (int k = pstart[p]; k < pstart[p + 1]; k++) {
+            int t = plist[k];
+            for (int q = 0; q < 3; q++) {
+                int v = stri[3 * t + q];
+                if (local_of[v] < 0) { local_of[v] = (int)sverts.size(); sverts.push_back(v); }
+                Ls.tri.push_back(local_of[v]);
+            }
+        }
+        for (int v : sverts) Ls.p.push_back(sxy[v]);
+        /* target patch mesh: CDT of the mapped ring, refined without touching the ring */
+        mvec<Vec2> tring(nring);
+        for (int i = 0; i < nring; i++) tring[i] = smap[ring[i]];
+        Lt.p.clear();
+        Lt.tri.clear();
+        {
+            Cdt T;
+            CdtSettings st;
+            st.refine = true;
+            st.freeze_segments = true;
+            st.min_angle_deg = O.min_angle;
+            st.max_area = O.max_area;
+            st.max_steiner = std::max(16, 4 * (int)sverts.size() + 64);
+            mvec<int> rs(2 * (size_t)nring);
+            for (int i = 0; i < nring; i++) { rs[2 * i] = i; rs[2 * i + 1] = (i + 1) % nring; }
+            CdtResult r;
+            morph_status s = cdt_run(T, tring.data(), nring, rs.data(), nring, nullptr, nullptr, 0, st, r);
+            if ((s != MORPH_OK && s != MORPH_PARTIAL) || T.num_duplicates > 0) {
+                for (int v : sverts) local_of[v] = -1;
+                diag_set(diag, MORPH_ERR_FOLDOVER, "target patch %d could not be triangulated (%s)", p, morph_status_string(s));
+                if (diag) diag->index = p;
+                return MORPH_ERR_FOLDOVER;
+            }
+            mvec<int> tt;
+            T.extract(tt, nullptr, nullptr, nullptr);
+            Lt.tri = tt;
+            Lt.p.resize(T.P.size());
+            for (size_t v = 0; v < T.P.size(); v++) Lt.p[v] = v < (size_t)nring ? tring[v] : T.out_xy((int)v);
+        }
+        int nlt = (int)Lt.p.size();
+        mvec<Vec2> tsrc(nlt); /* source position of each target-patch vertex */
+        mvec<Vec2> sdst(sverts.size()); /* target position of each source-patch vertex */
+        for (int i = 0; i < nring; i++) { tsrc[i] = sxy[ring[i]]; sdst[i] = smap[ring[i]]; }
+        if (!P.polygon && !disk) {
+            Vec2 a0 = S.s[P.corners[0]], a1 = S.s[P.corners[1]], a2 = S.s[P.corners[2]];
+            Vec2 b0 = S.d[P.corners[0]], b1 = S.d[P.corners[1]], b2 = S.d[P.corners[2]];
+            Affine F = affine_from(a0, a1, a2, b0, b1, b2), G = affine_from(b0, b1, b2, a0, a1, a2);
+            for (size_t i = nring; i < sverts.size(); i++) sdst[i] = F.apply(Ls.p[i]);
+            for (int i = nring; i < nlt; i++) tsrc[i] = G.apply(Lt.p[i]);
+        } else {
+            /* disk maps: g for the target patch, h o f for the source patch, same rim angles */
+            mvec<double> ang;
+            ring_angles(tring, ang);
+            double ts = now_ms();
+            Gt = Lt;
+            mvec<char> fixed_t(nlt, 0);
+            for (int i = 0; i < nring; i++) { fixed_t[i] = 1; Gt.p[i] = {std::cos(ang[i]), std::sin(ang[i])}; }
+            harmonic(Lt, fixed_t, Gt.p, O.tol, ctx.solve);
+            Gs = Ls;
+            mvec<char> fixed_s(sverts.size(), 0);
+            for (int i = 0; i < nring; i++) { fixed_s[i] = 1; Gs.p[i] = Gt.p[i]; }
+            harmonic(Ls, fixed_s, Gs.p, O.tol, ctx.solve);
+            ctx.t_solve += now_ms() - ts;
+            Gt.build_adjacency();
+            Gs.build_adjacency();
+            int hint = 0;
+            for (size_t i = nring; i < sverts.size(); i++) {
+                double b[3];
+                int t = Gt.locate(Gs.p[i], hint, b);
+                hint = t;
+                sdst[i] = b[0] * Lt.p[Gt.tri[3 * t]] + b[1] * Lt.p[Gt.tri[3 * t + 1]] + b[2] * Lt.p[Gt.tri[3 * t + 2]];
+            }
+            hint = 0;
+            for (int i = nring; i < nlt; i++) {
+                double b[3];
+                int t = Gs.locate(Gt.p[i], hint, b);
+                hint = t;
+                tsrc[i] = b[0] * Ls.p[Gs.tri[3 * t]] + b[1] * Ls.p[Gs.tri[3 * t + 1]] + b[2] * Ls.p[Gs.tri[3 * t + 2]];
+            }
+        }
+        for (size_t i = nring; i < sverts.size(); i++) smap[sverts[i]] = sdst[i];
+        /* append the target patch to the global target mesh */
+        mvec<int> gid(nlt);
+        for (int i = 0; i < nring; i++) gid[i] = tid[ring[i]];
+        for (int i = nring; i < nlt; i++) {
+            gid[i] = (int)dxy.size();
+            dxy.push_back(Lt.p[i]);
+            dmap.push_back(tsrc[i]);
+        }
+        for (size_t k = 0; k < Lt.tri.size(); k++) dtri.push_back(gid[Lt.tri[k]]);
+        for (size_t k = 0; k < Lt.tri.size() / 3; k++) dpatch.push_back(p);
+        for (int v : sverts) local_of[v] = -1;
+        if ((int)dxy.size() > O.max_vertices) {
+            diag_set(diag, MORPH_ERR_LIMIT, "the target mesh needs more than %d vertices", O.max_vertices);
+            return MORPH_ERR_LIMIT;
+        }
+    }
+    ctx.t_compose = now_ms() - t3 - ctx.t_solve;
+    /* coarse mesh for the API */
+    M->cs = S.s;
+    M->cd = S.d;
+    M->ctri = C.tri;
+    M->cpatch = C.tri_patch;
+    /* outline of the source dense mesh, for coverage */
+    M->outline.clear();
+    for (int t = 0; t < nt; t++)
+        for (int k = 0; k < 3; k++)
+            if (M->nbr0[3 * t + k] < 0) {
+                M->outline.push_back(stri[3 * t + k]);
+                M->outline.push_back(stri[3 * t + nx3(k)]);
+                M->outline.push_back(t);
+            }
+    grid_build(M->grid[0], M->xy[0], M->tri[0]);
+    grid_build(M->grid[1], M->xy[1], M->tri[1]);
+    /* figures */
+    morph_map_info &I = M->info;
+    std::memset(&I, 0, sizeof I);
+    I.num_constraints = S.nc;
+    I.num_samples = ns;
+    I.num_coarse_triangles = (int)C.tri.size() / 3;
+    I.num_patches = np;
+    for (auto &P : C.patches) I.num_polygon_patches += P.polygon;
+    I.num_mean_value_patches = ctx.mean_value_patches;
+    I.inverted_coarse = C.inverted_before;
+    for (int l = 0; l < 5; l++) I.repaired_by_layer[l] = C.fixed_by[l];
+    for (int s = 0; s < 2; s++) {
+        I.num_dense_vertices[s] = (int)M->xy[s].size();
+        I.num_dense_triangles[s] = (int)M->tri[s].size() / 3;
+    }
+    int inv = 0;
+    double area_s = 0, area_t = 0;
+    for (int s = 0; s < 2; s++)
+        for (size_t t = 0; t < M->tri[s].size() / 3; t++) {
+            const int *v = &M->tri[s][3 * t];
+            if (orient(M->mapped[s][v[0]], M->mapped[s][v[1]], M->mapped[s][v[2]]) <= 0) inv++;
+            if (s == 0) {
+                area_s += 0.5 * cross(M->xy[0][v[1]] - M->xy[0][v[0]], M->xy[0][v[2]] - M->xy[0][v[0]]);
+                area_t += 0.5 * cross(M->mapped[0][v[1]] - M->mapped[0][v[0]], M->mapped[0][v[2]] - M->mapped[0][v[0]]);
+            }
+        }
+    I.inverted_dense = inv;
+    double g = area_s > 0 ? area_t / area_s : 1;
+    double cw = 0, cm = 0, cmax = 1, amax = 1;
+    for (int t = 0; t < nt; t++) {
+        const int *v = &stri[3 * t];
+        Affine A = affine_from(sxy[v[0]], sxy[v[1]], sxy[v[2]], smap[v[0]], smap[v[1]], smap[v[2]]);
+        double s1, s2;
+        singular_values(A.m[0], A.m[1], A.m[3], A.m[4], s1, s2);
+        double ar = 0.5 * cross(sxy[v[1]] - sxy[v[0]], sxy[v[2]] - sxy[v[0]]);
+        double c = s2 > 0 ? s1 / s2 : 1e300;
+        cw += ar;
+        cm += ar * std::min(c, 1e6);
+        cmax = std::max(cmax, c);
+        double ad = g > 0 ? (s1 * s2) / g : 1;
+        amax = std::max(amax, std::max(ad, ad > 0 ? 1 / ad : 1e300));
+    }
+    I.conformal_mean = cw > 0 ? cm / cw : 1;
+    I.conformal_max = cmax;
+    I.area_distortion_max = amax;
+    /* feature error: each sample pushed through the dense maps, both ways */
+    double fe = 0;
+    for (int i = 0; i < ns; i++) {
+        for (int s = 0; s < 2; s++) {
+            Vec2 q = s == 0 ? S.s[i] : S.d[i], want = s == 0 ? S.d[i] : S.s[i];
+            double b[3];
+            int t = grid_locate(M->grid[s], M->xy[s], M->tri[s], q, b);
+            if (t < 0) { fe = std::max(fe, 1e300); continue; }
+            const int *v = &M->tri[s][3 * t];
+            Vec2 got = b[0] * M->mapped[s][v[0]] + b[1] * M->mapped[s][v[1]] + b[2] * M->mapped[s][v[2]];
+            fe = std::max(fe, norm(got - want));
+        }
+    }
+    I.max_feature_error = fe;
+    I.cg_iterations = ctx.solve.iterations;
+    I.cg_max_residual = ctx.solve.residual;
+    I.ms_sampling = ctx.t_sampling;
+    I.ms_coarse = ctx.t_coarse;
+    I.ms_dense = ctx.t_dense;
+    I.ms_solve = ctx.t_solve;
+    I.ms_compose = ctx.t_compose;
+    I.ms_total = now_ms() - t0;
+    size_t bytes = sizeof(morph_map);
+    for (int s = 0; s < 2; s++)
+        bytes += (M->xy[s].capacity() + M->mapped[s].capacity()) * sizeof(Vec2) +
+                 (M->tri[s].capacity() + M->patch[s].capacity() + M->grid[s].start.capacity() + M->grid[s].items.capacity()) *
+                     sizeof(int);
+    bytes += (M->cs.capacity() + M->cd.capacity()) * sizeof(Vec2) +
+             (M->ctri.capacity() + M->cpatch.capacity() + M->nbr0.capacity() + M->outline.capacity()) * sizeof(int);
+    I.bytes = bytes;
+    M->spacing = O.spacing;
+    if (inv > 0) {
+        diag_set(diag, MORPH_ERR_FOLDOVER, "%d dense triangles invert after mapping", inv);
+        return MORPH_ERR_FOLDOVER;
+    }
+    return MORPH_OK;
+}
+
+} /* namespace */
+
+/* ============================================================================================
+ * [SECTION] RENDERING
+ * Job: morph frames, deformations and mesh export from a built map.
+ * How: the intermediate mesh (linear vertex paths at t) is rasterised triangle by triangle with
+ * a top-left rule on vertex positions snapped to 1/256 px (integer edge functions, so a pixel on
+ * a shared edge belongs to exactly one triangle). Within a triangle the source and target
+ * points are affine in the pixel position, so they are stepped along each span; each is
+ * sampled bilinearly (clamped edges) in premultiplied alpha and mixed at w. The outline's exact
+ * pixel coverage comes from a signed-area accumulation of the intermediate outline edges, row
+ * band by row band; pixels the outline only grazes take the colour of the outline triangle
+ * that touches them, extrapolated. Work is split in bands of 16 rows aligned to the image, so
+ * any row range or thread split computes every pixel the same way (bit-identical output).
+ * Invariants: nothing outside [row_begin, row_end) x [0, width) of the output is written; no
+ * buffer is read outside its view.
+ * ========================================================================================== */
+
+namespace {
+
+const int kBand = 16;
+const int kMaxImageSide = 1 << 15;
+
+bool image_ok(const morph_image *im, bool writable, int *stride_out) {
+    (void)writable;
+    if (!im || !im->data || im->width <= 0 || im->height <= 0) return false;
+    if (im->width > kMaxImageSide || im->height > kMaxImageSide) return false;
+    if (im->channels != 1 && im->channels != 3 && im->channels != 4) return false;
+    long long row = (long long)im->width * im->channels;
+    long long stride = im->stride == 0 ? row : im->stride;
+    if (stride < row) return false;
+    if (stride > (1ll << 31) - 1) return false;
+    *stride_out = (int)stride;
+    return true;
+}
+
+struct View {
+    const unsigned char *data;
+    int w, h, stride, ch;
+};
+
+View view_of(const morph_image *im, int stride) { return {im->data, im->width, im->height, stride, im->channels}; }
+
+struct Px {
+    float r, g, b, a; /* premultiplied, 0..255 */
+};
+
+inline Px fetch(const View &v, int x, int y) {
+    const unsigned char *p = v.data + (size_t)y * v.stride + (size_t)x * v.ch;
+    if (v.ch == 4) {
+        float a = p[3];
+        if (p[3] == 255) return {(float)p[0], (float)p[1], (float)p[2], 255.f};
+        float s = a / 255.f;
+        return {p[0] * s, p[1] * s, p[2] * s, a};
+    }
+    if (v.ch == 3) return {(float)p[0], (float)p[1], (float)p[2], 255.f};
+    return {(float)p[0], (float)p[0], (float)p[0], 255.f};
+}
+
+/* Bilinear sample at continuous position (x, y), pixel centres at +0.5, clamped edges. */
+inline Px bilinear(const View &v, double x, double y) {
+    double u = x - 0.5, w = y - 0.5;
+    double fu = std::floor(u), fw = std::floor(w);
+    int x0 = (int)std::max(-1.0, std::min((double)v.w, fu)), y0 = (int)std::max(-1.0, std::min((double)v.h, fw));
+    float ax = (float)(u - fu), ay = (float)(w - fw);
+    if (fu < -1 || fu > v.w) ax = 0;
+    if (fw < -1 || fw > v.h) ay = 0;
+    int x1 = x0 + 1, y1 = y0 + 1;
+    x0 = std::max(0, std::min(v.w - 1, x0));
+    x1 = std::max(0, std::min(v.w - 1, x1));
+    y0 = std::max(0, std::min(v.h - 1, y0));
+    y1 = std::max(0, std::min(v.h - 1, y1));
+    Px a = fetch(v, x0, y0), b = fetch(v, x1, y0), c = fetch(v, x0, y1), d = fetch(v, x1, y1);
+    float bx = 1.f - ax, by = 1.f - ay;
+    Px r;
+    r.r = (a.r * bx + b.r * ax) * by + (c.r * bx + d.r * ax) * ay;
+    r.g = (a.g * bx + b.g * ax) * by + (c.g * bx + d.g * ax) * ay;
+    r.b = (a.b * bx + b.b * ax) * by + (c.b * bx + d.b * ax) * ay;
+    r.a = (a.a * bx + b.a * ax) * by + (c.a * bx + d.a * ax) * ay;
+    return r;
+}
+
+inline unsigned char to_u8(float v) {
+    v = v + 0.5f;
+    if (!(v > 0)) return 0;
+    if (v >= 255.f) return 255;
+    return (unsigned char)v;
+}
+
+inline void store(unsigned char *p, int ch, Px c) {
+    if (ch == 4) {
+        if (c.a <= 0.f) { p[0] = p[1] = p[2] = p[3] = 0; return; }
+        float s = c.a >= 255.f ? 1.f : 255.f / c.a;
+        p[0] = to_u8(c.r * s);
+        p[1] = to_u8(c.g * s);
+        p[2] = to_u8(c.b * s);
+        p[3] = to_u8(c.a);
+    } else if (ch == 3) {
+        p[0] = to_u8(c.r);
+        p[1] = to_u8(c.g);
+        p[2] = to_u8(c.b);
+    } else {
+        p[0] = to_u8(0.299f * c.r + 0.587f * c.g + 0.114f * c.b);
+    }
+}
+
+struct Frame {
+    const morph_map *map;
+    View src, dst, bgimg;
+    bool have_bg = false;
+    unsigned char *out;
+    int ow, oh, ostride, och;
+    double t, w;
+    morph_background bg;
+    Px color;
+    bool hq, aa;
+    bool deform = false;       /* colours from src only, outline alpha kept for compositing */
+    mvec<Vec2> pos;            /* intermediate positions */
+    mvec<long long> fx;        /* snapped, 2 per vertex */
+    mvec<int> band_start, band_tris;
+    int nbands;
+};
+
+/* Per-triangle affine maps from the output pixel position to the source and target points. */
+struct TriMap {
+    double s[6], d[6];
+    int nsub; /* supersamples per axis (high quality) */
+};
+
+TriMap tri_map(const Frame &F, int t) {
+    const morph_map *M = F.map;
+    const int *v = &M->tri[0][3 * t];
+    Vec2 p0 = F.pos[v[0]], p1 = F.pos[v[1]], p2 = F.pos[v[2]];
+    Affine A = affine_from(p0, p1, p2, M->xy[0][v[0]], M->xy[0][v[1]], M->xy[0][v[2]]);
+    Affine B = affine_from(p0, p1, p2, M->mapped[0][v[0]], M->mapped[0][v[1]], M->mapped[0][v[2]]);
+    TriMap m;
+    std::memcpy(m.s, A.m, sizeof m.s);
+    std::memcpy(m.d, B.m, sizeof m.d);
+    m.nsub = 1;
+    if (F.hq) {
+        double s1, s2, t1, t2;
+        singular_values(A.m[0], A.m[1], A.m[3], A.m[4], s1, s2);
+        singular_values(B.m[0], B.m[1], B.m[3], B.m[4], t1, t2);
+        double k = std::max(s1, F.w > 0 ? t1 : 0.0);
+        if (!(k >= 1)) k = 1;
+        m.nsub = (int)std::min(8.0, std::ceil(k - 1e-9));
+        if (m.nsub < 1) m.nsub = 1;
+    }
+    for (int i = 0; i < 6; i++)
+        if (!std::isfinite(m.s[i]) || !std::isfinite(m.d[i])) { std::memset(m.s, 0, sizeof m.s); std::memset(m.d, 0, sizeof m.d); }
+    return m;
+}
+
+inline Px shade(const Frame &F, const TriMap &m, double x, double y) {
+    if (m.nsub <= 1) {
+        Px a = bilinear(F.src, m.s[0] * x + m.s[1] * y + m.s[2], m.s[3] * x + m.s[4] * y + m.s[5]);
+        if (F.w <= 0) return a;
+        Px b = bilinear(F.dst, m.d[0] * x + m.d[1] * y + m.d[2], m.d[3] * x + m.d[4] * y + m.d[5]);
+        if (F.w >= 1) return b;
+        float w = (float)F.w, u = 1.f - w;
+        return {a.r * u + b.r * w, a.g * u + b.g * w, a.b * u + b.b * w, a.a * u + b.a * w};
+    }
+    Px acc = {0, 0, 0, 0};
+    int n = m.nsub;
+    for (int j = 0; j < n; j++)
+        for (int i = 0; i < n; i++) {
+            double sx = x - 0.5 + (i + 0.5) / n, sy = y - 0.5 + (j + 0.5) / n;
+            TriMap one = m;
+            one.nsub = 1;
+            Px c = shade(F, one, sx, sy);
+            acc.r += c.r; acc.g += c.g; acc.b += c.b; acc.a += c.a;
+        }
+    float k = 1.f / (n * n);
+    return {acc.r * k, acc.g * k, acc.b * k, acc.a * k};
+}
+
+Px background_at(const Frame &F, int x, int y, const unsigned char *cur) {
+    switch (F.bg) {
+    case MORPH_BG_COLOR: return F.color;
+    case MORPH_BG_IMAGE: {
+        if (!F.have_bg) return {0, 0, 0, 0};
+        int bx = std::min(x, F.bgimg.w - 1), by = std::min(y, F.bgimg.h - 1);
+        return fetch(F.bgimg, bx, by);
+    }
+    case MORPH_BG_DISSOLVE: {
+        /* the two whole images, unwarped, at the output's pixel centre scaled to each image */
+        double cx = (x + 0.5) * F.src.w / F.ow, cy = (y + 0.5) * F.src.h / F.oh;
+        Px a = bilinear(F.src, cx, cy);
+        double dx = (x + 0.5) * F.dst.w / F.ow, dy = (y + 0.5) * F.dst.h / F.oh;
+        Px b = bilinear(F.dst, dx, dy);
+        float w = (float)F.w, u = 1.f - w;
+        return {a.r * u + b.r * w, a.g * u + b.g * w, a.b * u + b.b * w, a.a * u + b.a * w};
+    }
+    case MORPH_BG_KEEP: {
+        View o = {F.out, F.ow, F.oh, F.ostride, F.och};
+        (void)cur;
+        return fetch(o, x, y);
+    }
+    default: return {0, 0, 0, 0};
+    }
+}
+
+/* Adds the signed area of edge (x0,y0)->(x1,y1) to the accumulation rows of a band. */
+void accumulate(double x0, double y0, double x1, double y1, int r0, int r1, int W, double *acc, int *owner, int tri) {
+    if (y0 == y1) return;
+    double dir = y1 > y0 ? 1.0 : -1.0;
+    if (y0 > y1) { std::swap(x0, x1); std::swap(y0, y1); }
+    int ra = std::max(r0, (int)std::floor(y0)), rb = std::min(r1 - 1, (int)std::ceil(y1) - 1);
+    double dxdy = (x1 - x0) / (y1 - y0);
+    for (int r = ra; r <= rb; r++) {
+        double ya = std::max(y0, (double)r), yb = std::min(y1, (double)r + 1);
+        if (yb <= ya) continue;
+        double xa = x0 + (ya - y0) * dxdy, xb = x0 + (yb - y0) * dxdy;
+        double *row = acc + (size_t)(r - r0) * (W + 2);
+        int *orow = owner + (size_t)(r - r0) * W;
+        double dy = (yb - ya) * dir;
+        double lo = std::min(xa, xb), hi = std::max(xa, xb);
+        int c0 = (int)std::floor(lo), c1 = (int)std::floor(hi);
+        if (c0 == c1 || hi - lo < 1e-12) {
+            int c = c0;
+            double f = 0.5 * (xa + xb) - c;
+            if (c < 0) row[0] += dy;
+            else if (c < W) {
+                row[c] += dy * (1 - f);
+                row[c + 1] += dy * f;
+                orow[c] = tri;
+            }
+            continue;
+        }
+        /* split at integer x; y is linear in x along the piece */
+        double slope = dy / (hi - lo); /* dy per unit x */
+        for (int c = c0; c <= c1; c++) {
+            double u0 = std::max(lo, (double)c), u1 = std::min(hi, (double)c + 1);
+            if (u1 <= u0) continue;
+            double d = (u1 - u0) * slope;
+            if (c < 0) { row[0] += d; continue; }
+            if (c >= W) continue;
+            double f = 0.5 * (u0 + u1) - c;
+            row[c] += d * (1 - f);
+            row[c + 1] += d * f;
+            orow[c] = tri;
+        }
+    }
+}
+
+struct BandScratch {
+    mvec<double> acc;
+    mvec<int> owner;
+    mvec<unsigned char> painted;
+    mvec<float> cov;
+};
+
+/* Renders rows [r0, r1) of one band. */
+void render_band(const Frame &F, int r0, int r1, BandScratch &S) {
+    const morph_map *M = F.map;
+    int W = F.ow, rows = r1 - r0;
+    S.acc.assign((size_t)rows * (W + 2), 0.0);
+    S.owner.assign((size_t)rows * W, -1);
+    S.painted.assign((size_t)rows * W, 0);
+    S.cov.assign((size_t)rows * W, 0.f);
+    const mvec<int> &ol = M->outline;
+    for (size_t i = 0; i < ol.size(); i += 3) {
+        Vec2 a = F.pos[ol[i]], b = F.pos[ol[i + 1]];
+        if (std::max(a.y, b.y) <= r0 || std::min(a.y, b.y) >= r1) continue;
+        accumulate(a.x, a.y, b.x, b.y, r0, r1, W, S.acc.data(), S.owner.data(), ol[i + 2]);
+    }
+    for (int r = 0; r < rows; r++) {
+        double run = 0;
+        const double *row = &S.acc[(size_t)r * (W + 2)];
+        float *cv = &S.cov[(size_t)r * W];
+        for (int x = 0; x < W; x++) {
+            run += row[x];
+            double c = std::fabs(run);
+            cv[x] = (float)(c >= 1 - 1e-9 ? 1.0 : (c <= 1e-9 ? 0.0 : c));
+        }
+    }
+    /* background first */
+    for (int r = r0; r < r1; r++) {
+        unsigned char *orow = F.out + (size_t)r * F.ostride;
+        if (F.bg == MORPH_BG_KEEP) continue;
+        for (int x = 0; x < W; x++) store(orow + (size_t)x * F.och, F.och, background_at(F, x, r, nullptr));
+    }
+    /* triangles of this band */
+    int band = r0 / kBand;
+    for (int k = F.band_start[band]; k < F.band_start[band + 1]; k++) {
+        int t = F.band_tris[k];
+        const int *v = &M->tri[0][3 * t];
+        long long X[3], Y[3];
+        for (int q = 0; q < 3; q++) { X[q] = F.fx[2 * v[q]]; Y[q] = F.fx[2 * v[q] + 1]; }
+        long long area = (X[1] - X[0]) * (Y[2] - Y[0]) - (Y[1] - Y[0]) * (X[2] - X[0]);
+        if (area == 0) continue;
+        if (area < 0) { std::swap(X[1], X[2]); std::swap(Y[1], Y[2]); }
+        long long ymin = std::min(Y[0], std::min(Y[1], Y[2])), ymax = std::max(Y[0], std::max(Y[1], Y[2]));
+        long long xmin = std::min(X[0], std::min(X[1], X[2])), xmax = std::max(X[0], std::max(X[1], X[2]));
+        /* pixel rows whose centre (j + 0.5) * 256 lies in [ymin, ymax] */
+        int j0 = (int)std::max<long long>(r0, (ymin - 128 + 255) >> 8), j1 = (int)std::min<long long>(r1 - 1, (ymax - 128) >> 8);
+        int i0 = (int)std::max<long long>(0, (xmin - 128 + 255) >> 8), i1 = (int)std::min<long long>(W - 1, (xmax - 128) >> 8);
+        if (j0 > j1 || i0 > i1) continue;
+        TriMap tm = tri_map(F, t);
+        /* edge functions E_k(p) = (X[k+1]-X[k])*(py-Y[k]) - (Y[k+1]-Y[k])*(px-X[k]) >= 0 inside (raw orientation) */
+        long long ex[3], ey[3];
+        bool tl[3];
+        for (int q = 0; q < 3; q++) {
+            int n = nx3(q);
+            ex[q] = X[n] - X[q];
+            ey[q] = Y[n] - Y[q];
+            /* ties go to edges with dy > 0, or dy == 0 and dx < 0 (one of the two triangles of an edge) */
+            tl[q] = ey[q] > 0 || (ey[q] == 0 && ex[q] < 0);
+        }
+        for (int j = j0; j <= j1; j++) {
+            long long py = ((long long)j << 8) + 128;
+            /* span of the row: solve each edge for x; keep a conservative integer range then test */
+            int sx0 = i0, sx1 = i1;
+            for (int q = 0; q < 3; q++) {
+                /* E(px) = ex*(py - Y) - ey*(px - X) ; linear in px with slope -ey */
+                long long c = ex[q] * (py - Y[q]) + ey[q] * X[q];
+                if (ey[q] > 0) { /* E >= 0  <=>  px <= c / ey */
+                    long long lim = c / ey[q] + 1;
+                    int ii = (int)std::min<long long>(sx1, ((lim - 128) >> 8) + 1);
+                    sx1 = std::min(sx1, ii);
+                } else if (ey[q] < 0) { /* px >= c / ey */
+                    long long lim = c / ey[q] - 1;
+                    int ii = (int)std::max<long long>(sx0, ((lim - 128) >> 8) - 1);
+                    sx0 = std::max(sx0, ii);
+                }
+            }
+            if (sx0 < i0) sx0 = i0;
+            if (sx1 > i1) sx1 = i1;
+            unsigned char *orow = F.out + (size_t)j * F.ostride;
+            unsigned char *prow = &S.painted[(size_t)(j - r0) * W];
+            const float *cv = &S.cov[(size_t)(j - r0) * W];
+            double y = j + 0.5;
+            for (int i = sx0; i <= sx1; i++) {
+                long long px = ((long long)i << 8) + 128;
+                bool in = true;
+                for (int q = 0; q < 3 && in; q++) {
+                    long long e = ex[q] * (py - Y[q]) - ey[q] * (px - X[q]);
+                    if (e < 0 || (e == 0 && !tl[q])) in = false;
+                }
+                if (!in || prow[i]) continue;
+                prow[i] = 1;
+                Px c = shade(F, tm, i + 0.5, y);
+                float cov = F.aa ? cv[i] : 1.f;
+                if (cov >= 1.f) {
+                    store(orow + (size_t)i * F.och, F.och, c);
+                } else {
+                    Px b = background_at(F, i, j, nullptr);
+                    if (F.bg != MORPH_BG_KEEP && !F.deform) b = background_at(F, i, j, nullptr);
+                    float u = 1.f - cov;
+                    store(orow + (size_t)i * F.och, F.och,
+                          {c.r * cov + b.r * u, c.g * cov + b.g * u, c.b * cov + b.b * u, c.a * cov + b.a * u});
+                }
+            }
+        }
+    }
+    /* outline pixels whose centre is outside every triangle */
+    if (F.aa) {
+        for (int r = r0; r < r1; r++) {
+            unsigned char *orow = F.out + (size_t)r * F.ostride;
+            const unsigned char *prow = &S.painted[(size_t)(r - r0) * W];
+            const float *cv = &S.cov[(size_t)(r - r0) * W];
+            const int *own = &S.owner[(size_t)(r - r0) * W];
+            for (int x = 0; x < W; x++) {
+                if (prow[x] || cv[x] <= 0.f || own[x] < 0) continue;
+                TriMap tm = tri_map(F, own[x]);
+                Px c = shade(F, tm, x + 0.5, r + 0.5);
+                Px b = background_at(F, x, r, nullptr);
+                float cov = cv[x], u = 1.f - cov;
+                store(orow + (size_t)x * F.och, F.och, {c.r * cov + b.r * u, c.g * cov + b.g * u, c.b * cov + b.b * u, c.a * cov + b.a * u});
+            }
+        }
+    }
+}
+
+void render_rows(const Frame &F, int r0, int r1) {
+    BandScratch S;
+    for (int b = (r0 / kBand) * kBand; b < r1; b += kBand) {
+        int a = std::max(b, r0), e = std::min(b + kBand, r1);
+        if (a < e) render_band(F, a, e, S);
+    }
+}
+
+/* Prepares the intermediate mesh and the band buckets. */
+morph_status frame_setup(Frame &F) {
+    const morph_map *M = F.map;
+    size_t nv = M->xy[0].size();
+    F.pos.resize(nv);
+    F.fx.resize(2 * nv);
+    for (size_t i = 0; i < nv; i++) {
+        Vec2 p = lerp(M->xy[0][i], M->mapped[0][i], F.t);
+        if (F.t >= 1) p = M->mapped[0][i];
+        F.pos[i] = p;
+        if (!(std::fabs(p.x) < (1 << 22)) || !(std::fabs(p.y) < (1 << 22))) return MORPH_ERR_LIMIT;
+        F.fx[2 * i] = std::llround(p.x * 256.0);
+        F.fx[2 * i + 1] = std::llround(p.y * 256.0);
+    }
+    F.nbands = (F.oh + kBand - 1) / kBand;
+    F.band_start.assign(F.nbands + 1, 0);
+    const mvec<int> &tri = M->tri[0];
+    int nt = (int)tri.size() / 3;
+    auto range = [&](int t, int &b0, int &b1) {
+        double y0 = 1e300, y1 = -1e300;
+        for (int k = 0; k < 3; k++) { y0 = std::min(y0, F.pos[tri[3 * t + k]].y); y1 = std::max(y1, F.pos[tri[3 * t + k]].y); }
+        b0 = (int)std::max(0.0, std::floor((y0 - 1) / kBand));
+        b1 = (int)std::min((double)F.nbands - 1, std::floor((y1 + 1) / kBand));
+    };
+    for (int t = 0; t < nt; t++) {
+        int b0, b1;
+        range(t, b0, b1);
+        for (int b = b0; b <= b1; b++) F.band_start[b + 1]++;
+    }
+    for (int b = 0; b < F.nbands; b++) F.band_start[b + 1] += F.band_start[b];
+    F.band_tris.assign(F.band_start[F.nbands], 0);
+    mvec<int> fill(F.band_start.begin(), F.band_start.end() - 1);
+    for (int t = 0; t < nt; t++) {
+        int b0, b1;
+        range(t, b0, b1);
+        for (int b = b0; b <= b1; b++) F.band_tris[fill[b]++] = t;
+    }
+    return MORPH_OK;
+}
+
+void run_rows(const Frame &F, int r0, int r1, int threads) {
+    if (threads <= 1 || r1 - r0 < 2 * kBand) {
+        render_rows(F, r0, r1);
+        return;
+    }
+    int nb = (r1 - r0 + kBand - 1) / kBand;
+    threads = std::min(threads, std::min(nb, 64));
+    std::atomic<int> next(0);
+    const HookState *hook = t_alloc;
+    auto work = [&]() {
+        AllocScope scope(hook);
+        BandScratch S;
+        for (;;) {
+            int b = next.fetch_add(1);
+            if (b >= nb) break;
+            int a = r0 + b * kBand;
+            /* bands aligned to absolute multiples of kBand: snap */
+            int start = (a / kBand) * kBand;
+            (void)start;
+            int e = std::min(a + kBand, r1);
+            render_rows(F, a, e);
+        }
+    };
+    std::vector<std::thread> pool;
+    try {
+        for (int i = 1; i < threads; i++) pool.emplace_back(work);
+    } catch (...) {
+    }
+    work();
+    for (auto &th : pool) th.join();
+}
+
+/* ---- inpainting -------------------------------------------------------------------------- */
+
+/* Harmonic fill of the unknown pixels (mask 1) of a k-channel float image, by conjugate
+ * gradients on the 5-point Laplacian, started from the solution of the same problem at half
+ * resolution (cascadic), so the iteration count stays near constant in the hole size. */
+void inpaint(int W, int H, int k, const mvec<unsigned char> &mask, mvec<float> &val, int depth = 0) {
+    size_t N = 0;
+    for (unsigned char m : mask) N += m;
+    if (N == 0) return;
+    if (W >= 8 && H >= 8 && N > 256 && depth < 12) {
+        int W2 = (W + 1) / 2, H2 = (H + 1) / 2;
+        mvec<unsigned char> m2((size_t)W2 * H2, 1);
+        mvec<float> v2((size_t)W2 * H2 * k, 0.f);
+        for (int y = 0; y < H2; y++)
+            for (int x = 0; x < W2; x++) {
+                float s[4] = {0, 0, 0, 0};
+                int n = 0;
+                for (int dy = 0; dy < 2; dy++)
+                    for (int dx = 0; dx < 2; dx++) {
+                        int X = 2 * x + dx, Y = 2 * y + dy;
+                        if (X >= W || Y >= H) continue;
+                        size_t i = (size_t)Y * W + X;
+                        if (mask[i]) continue;
+                        for (int c = 0; c < k; c++) s[c] += val[i * k + c];
+                        n++;
+                    }
+                size_t j = (size_t)y * W2 + x;
+                if (n) {
+                    m2[j] = 0;
+                    for (int c = 0; c < k; c++) v2[j * k + c] = s[c] / n;
+                }
+            }
+        inpaint(W2, H2, k, m2, v2, depth + 1);
+        for (int y = 0; y < H; y++)
+            for (int x = 0; x < W; x++) {
+                size_t i = (size_t)y * W + x;
+                if (!mask[i]) continue;
+                size_t j = (size_t)(y / 2) * W2 + x / 2;
+                for (int c = 0; c < k; c++) val[i * k + c] = v2[j * k + c];
+            }
+    }
+    /* CG on the unknowns, all channels in lockstep */
+    mvec<int> id((size_t)W * H, -1);
+    mvec<int> px;
+    px.reserve(N);
+    for (size_t i = 0; i < mask.size(); i++)
+        if (mask[i]) { id[i] = (int)px.size(); px.push_back((int)i); }
+    int n = (int)px.size();
+    mvec<int> nb(4 * (size_t)n);
+    mvec<float> diag(n), b((size_t)n * k, 0.f), x((size_t)n * k), r((size_t)n * k), z((size_t)n * k), p((size_t)n * k),
+        q((size_t)n * k);
+    for (int u = 0; u < n; u++) {
+        int i = px[u], X = i % W, Y = i / W;
+        int cand[4] = {X > 0 ? i - 1 : -1, X < W - 1 ? i + 1 : -1, Y > 0 ? i - W : -1, Y < H - 1 ? i + W : -1};
+        int d = 0;
+        for (int e = 0; e < 4; e++) {
+            nb[4 * u + e] = -1;
+            if (cand[e] < 0) continue;
+            d++;
+            if (mask[cand[e]]) nb[4 * u + e] = id[cand[e]];
+            else
+                for (int c = 0; c < k; c++) b[(size_t)u * k + c] += val[(size_t)cand[e] * k + c];
+        }
+        diag[u] = (float)std::max(d, 1);
+        for (int c = 0; c < k; c++) x[(size_t)u * k + c] = val[(size_t)i * k + c];
+    }
+    auto apply = [&](const mvec<float> &v, mvec<float> &out) {
+        for (int u = 0; u < n; u++)
+            for (int c = 0; c < k; c++) {
+                float s = diag[u] * v[(size_t)u * k + c];
+                for (int e = 0; e < 4; e++) {
+                    int w = nb[4 * u + e];
+                    if (w >= 0) s -= v[(size_t)w * k + c];
+                }
+                out[(size_t)u * k + c] = s;
+            }
+    };
+    apply(x, q);
+    double rz[4] = {0, 0, 0, 0}, bn[4] = {0, 0, 0, 0};
+    for (size_t i = 0; i < (size_t)n * k; i++) {
+        r[i] = b[i] - q[i];
+        z[i] = r[i] / diag[i / k];
+        p[i] = z[i];
+        rz[i % k] += (double)r[i] * z[i];
+        bn[i % k] += (double)b[i] * b[i];
+    }
+    int max_it = depth == 0 ? 400 : 200;
+    for (int it = 0; it < max_it; it++) {
+        double rr[4] = {0, 0, 0, 0};
+        for (size_t i = 0; i < (size_t)n * k; i++) rr[i % k] += (double)r[i] * r[i];
+        bool done = true;
+        for (int c = 0; c < k; c++)
+            if (rr[c] > 1e-8 * std::max(bn[c], 1.0)) done = false;
+        if (done) break;
+        apply(p, q);
+        double pq[4] = {0, 0, 0, 0};
+        for (size_t i = 0; i < (size_t)n * k; i++) pq[i % k] += (double)p[i] * q[i];
+        double al[4];
+        for (int c = 0; c < k; c++) al[c] = pq[c] != 0 ? rz[c] / pq[c] : 0;
+        double rz2[4] = {0, 0, 0, 0};
+        for (size_t i = 0; i < (size_t)n * k; i++) {
+            x[i] += (float)(al[i % k] * p[i]);
+            r[i] -= (float)(al[i % k] * q[i]);
+            z[i] = r[i] / diag[i / k];
+            rz2[i % k] += (double)r[i] * z[i];
+        }
+        for (size_t i = 0; i < (size_t)n * k; i++) {
+            double be = rz[i % k] != 0 ? rz2[i % k] / rz[i % k] : 0;
+            p[i] = (float)(z[i] + be * p[i]);
+        }
+        for (int c = 0; c < k; c++) rz[c] = rz2[c];
+    }
+    for (int u = 0; u < n; u++)
+        for (int c = 0; c < k; c++) val[(size_t)px[u] * k + c] = x[(size_t)u * k + c];
+}
+
+} /* namespace */
+/* ============================================================================================
+ * [SECTION] FILE FORMAT
+ * Job: the .morph reader (the constraint file format, version 1)
+ *
+ * One pass over the text, line by line, without copying it: a token is a run of bytes between
+ * white space (space, tab, CR, VT, FF and the comma) that stops at '#'. Blocks are checked as
+ * soon as each of their lines is complete so that errors come in the order of the text. Nothing
+ * here needs the text to be NUL-terminated, and a NUL byte is just an invalid character.
+ * It is built on the public shape functions only, so every binding gets the same reader.
+ * ========================================================================================== */
+
+namespace morph_parse_detail {
+
+enum { MAX_SAMPLES_ATTR = 4000000, MAX_SIZE = 1 << 30, NAME_SHOW = 24 };
+
+struct Token {
+    const char *p;
+    size_t n;
+    int col; /* 1-based, counted in UTF-8 code points */
+};
+
+/* Walks the tokens of one line; the column counter runs along so long lines stay linear. */
+struct LineReader {
+    const char *p, *end;
+    int col;
+
+    static bool is_space(unsigned char c) { return c == ' ' || c == '\t' || c == '\r' || c == ',' || c == '\v' || c == '\f'; }
+    static bool is_cont(unsigned char c) { return (c & 0xC0) == 0x80; }
+
+    void advance() {
+        if (!is_cont((unsigned char)*p)) ++col;
+        ++p;
+    }
+    bool next(Token &t) {
+        while (p < end && is_space((unsigned char)*p)) advance();
+        if (p >= end) return false;
+        t.p = p;
+        /* the column of a byte is one more than the code points before it: a continuation byte
+           (possible in a malformed token) shares its lead byte's column, or is column 1 */
+        t.col = (is_cont((unsigned char)*p) && col > 0) ? col : col + 1;
+        while (p < end && !is_space((unsigned char)*p)) advance();
+        t.n = (size_t)(p - t.p);
+        return true;
+    }
+};
+
+static bool tok_is(const Token &t, const char *word) {
+    size_t n = std::strlen(word);
+    return t.n == n && std::memcmp(t.p, word, n) == 0;
+}
+
+/* A printable, bounded copy of a token for messages. */
+static void tok_show(const Token &t, char *out, size_t cap) {
+    size_t k = 0;
+    for (size_t i = 0; i < t.n && k + 4 < cap; ++i) {
+        if (i == NAME_SHOW) {
+            out[k++] = '.'; out[k++] = '.'; out[k++] = '.';
+            break;
+        }
+        unsigned char c = (unsigned char)t.p[i];
+        out[k++] = (c >= 0x20 && c < 0x7F) ? (char)c : '?';
+    }
+    out[k] = 0;
+}
+
+static bool starts_number(const Token &t) {
+    unsigned char c = (unsigned char)t.p[0];
+    return (c >= '0' && c <= '9') || c == '+' || c == '-' || c == '.';
+}
+
+static bool ieq(const char *p, size_t n, const char *word) {
+    size_t m = std::strlen(word);
+    if (n != m) return false;
+    for (size_t i = 0; i < n; ++i) {
+        char c = p[i];
+        if (c >= 'A' && c <= 'Z') c = (char)(c - 'A' + 'a');
+        if (c != word[i]) return false;
+    }
+    return true;
+}
+
+/* Spellings of NaN and infinity that strtod and most writers produce; named in the error rather
+   than called "not a number". */
+static bool is_nonfinite_word(const Token &t) {
+    const char *p = t.p;
+    size_t n = t.n;
+    if (n > 0 && (*p == '+' || *p == '-')) { ++p; --n; }
+    if (n >= 3 && ieq(p, 3, "nan")) return true; /* nan, nan(...) */
+    return ieq(p, n, "inf") || ieq(p, n, "infinity");
+}
+
+enum NumResult { NUM_OK = 0, NUM_SYNTAX, NUM_NONFINITE, NUM_RANGE };
+
+/* Decimal number: [+-] digits [. digits] [(e|E) [+-] digits], at least one mantissa digit.
+   Locale-independent: short numbers take the exact fast path (at most 15 significant digits and
+   a power of ten up to 1e22 are both exact doubles, so one operation rounds correctly); others
+   are rewritten as "DIGITSe-EXP" (no decimal point, which is the only locale-dependent part)
+   and handed to strtod. */
+static NumResult parse_number(const Token &t, double *out, mvec<char> &buf) {
+    const char *p = t.p, *end = t.p + t.n;
+    bool neg = false;
+    if (p < end && (*p == '+' || *p == '-')) { neg = (*p == '-'); ++p; }
+    const char *int_b = p;
+    while (p < end && *p >= '0' && *p <= '9') ++p;
+    const char *int_e = p;
+    const char *frac_b = p, *frac_e = p;
+    if (p < end && *p == '.') {
+        ++p;
+        frac_b = p;
+        while (p < end && *p >= '0' && *p <= '9') ++p;
+        frac_e = p;
+    }
+    if (int_e == int_b && frac_e == frac_b) return is_nonfinite_word(t) ? NUM_NONFINITE : NUM_SYNTAX;
+    long long exp10 = 0;
+    if (p < end && (*p == 'e' || *p == 'E')) {
+        ++p;
+        bool eneg = false;
+        if (p < end && (*p == '+' || *p == '-')) { eneg = (*p == '-'); ++p; }
+        if (p >= end || *p < '0' || *p > '9') return NUM_SYNTAX;
+        while (p < end && *p >= '0' && *p <= '9') {
+            if (exp10 < 100000000) exp10 = exp10 * 10 + (*p - '0');
+            ++p;
+        }
+        if (eneg) exp10 = -exp10;
+    }
+    if (p != end) return NUM_SYNTAX;
+
+    /* significant digits, without leading zeros; the decimal exponent absorbs the fraction */
+    long long frac_n = (long long)(frac_e - frac_b);
+    exp10 -= frac_n;
+    const char *digits[2][2] = {{int_b, int_e}, {frac_b, frac_e}};
+    unsigned long long mant = 0;
+    int nsig = 0;
+    bool leading = true;
+    for (int part = 0; part < 2; ++part)
+        for (const char *q = digits[part][0]; q < digits[part][1]; ++q) {
+            if (leading && *q == '0') continue;
+            leading = false;
+            if (nsig < 19) mant = mant * 10 + (unsigned)(*q - '0');
+            ++nsig;
+        }
+    if (nsig == 0) {
+        *out = neg ? -0.0 : 0.0;
+        return NUM_OK;
+    }
+    if (nsig <= 15 && exp10 >= -22 && exp10 <= 22) {
+        static const double pow10[23] = {1e0,  1e1,  1e2,  1e3,  1e4,  1e5,  1e6,  1e7,  1e8,  1e9,  1e10, 1e11,
+                                         1e12, 1e13, 1e14, 1e15, 1e16, 1e17, 1e18, 1e19, 1e20, 1e21, 1e22};
+        double v = (double)mant;
+        v = exp10 >= 0 ? v * pow10[exp10] : v / pow10[-exp10];
+        *out = neg ? -v : v;
+        return NUM_OK;
+    }
+    /* Beyond any double's range whatever the digits say: decide without building a huge string. */
+    long long mag = exp10 + nsig; /* value is in [10^(mag-1), 10^mag) */
+    if (mag > 400) return NUM_RANGE;
+    if (mag < -400) {
+        *out = neg ? -0.0 : 0.0;
+        return NUM_OK;
+    }
+    buf.clear();
+    if (neg) buf.push_back('-');
+    leading = true;
+    for (int part = 0; part < 2; ++part)
+        for (const char *q = digits[part][0]; q < digits[part][1]; ++q) {
+            if (leading && *q == '0') continue;
+            leading = false;
+            buf.push_back(*q);
+        }
+    char ebuf[32];
+    std::snprintf(ebuf, sizeof ebuf, "e%lld", exp10);
+    for (const char *q = ebuf; *q; ++q) buf.push_back(*q);
+    buf.push_back(0);
+    char *stop = nullptr;
+    double v = std::strtod(buf.data(), &stop);
+    if (!(v == v) || v == HUGE_VAL || v == -HUGE_VAL) return NUM_RANGE;
+    *out = v;
+    return NUM_OK;
+}
+
+struct Side {
+    mvec<double> v;
+    int line = 0, col = 0; /* of the src / dst keyword */
+    int num_line[4] = {0, 0, 0, 0}, num_col[4] = {0, 0, 0, 0}; /* of the first numbers */
+    int points = 0;        /* after the closing-point drop */
+};
+
+static const char *const kind_names[] = {"boundary", "hole", "loop", "circle", "stroke", "point"};
+
+static int kind_of(const Token &t) {
+    for (int k = 0; k < 6; ++k)
+        if (tok_is(t, kind_names[k])) return k;
+    return -1;
+}
+
+static bool closed_kind(int k) { return k == MORPH_BOUNDARY || k == MORPH_HOLE || k == MORPH_LOOP; }
+
+static void diag_reset(morph_diagnostic *d) {
+    if (!d) return;
+    std::memset(d, 0, sizeof *d);
+    d->status = MORPH_OK;
+    d->constraint = d->other_constraint = d->side = d->segment = d->other_segment = d->index = -1;
+}
+
+struct Parser {
+    const char *text = nullptr;
+    size_t len = 0;
+    int frame_w = 0, frame_h = 0;
+    const morph_allocator *allocator = nullptr;
+    morph_diagnostic *diag = nullptr;
+    morph_shape *shape[2] = {nullptr, nullptr};
+    morph_file_info info{};
+
+    enum State { PRE, HEADERS, EXPECT_SRC, IN_SRC, IN_DST } state = PRE;
+    int line = 0;
+    int frame_line = 0, frame_col = 0, size_line = 0;
+    bool frame_added = false;
+    int ncons = 0; /* constraints added so far, frame included */
+
+    /* the current block */
+    int kind = -1, kind_line = 0, kind_col = 0;
+    morph_constraint_options opts{};
+    Side side[2];
+    mvec<char> numbuf;
+
+    morph_status fail(int l, int c, int constraint, int sd, const char *what, const char *fmt, ...)
+#if defined(__GNUC__)
+        __attribute__((format(printf, 7, 8)))
+#endif
+    {
+        if (diag) {
+            diag_reset(diag);
+            diag->status = MORPH_ERR_PARSE;
+            diag->line = l;
+            diag->column = c;
+            diag->constraint = constraint;
+            diag->side = sd;
+            int k = std::snprintf(diag->message, sizeof diag->message, "%d:%d: %s: ", l, c, what);
+            if (k < 0) k = 0;
+            if ((size_t)k < sizeof diag->message) {
+                va_list ap;
+                va_start(ap, fmt);
+                std::vsnprintf(diag->message + k, sizeof diag->message - (size_t)k, fmt, ap);
+                va_end(ap);
+            }
+        }
+        return MORPH_ERR_PARSE;
+    }
+
+    const char *kname() const { return kind >= 0 ? kind_names[kind] : "?"; }
+    static const char *side_name(int s) { return s == 0 ? "src" : "dst"; }
+
+    morph_status add_frame() {
+        if (!info.frame || frame_added) return MORPH_OK;
+        int w = info.has_size ? info.width : frame_w;
+        int h = info.has_size ? info.height : frame_h;
+        if (w <= 0 || h <= 0)
+            return fail(frame_line, frame_col, -1, -1, "frame",
+                        "the image size is unknown: add a `size W H` line or give the image size");
+        const double rect[8] = {0.0, 0.0, (double)w, 0.0, (double)w, (double)h, 0.0, (double)h};
+        morph_constraint_options o{};
+        o.tag = 0;
+        for (int s = 0; s < 2; ++s) {
+            morph_status st = morph_shape_add(shape[s], MORPH_BOUNDARY, rect, 4, &o, nullptr);
+            if (st == MORPH_ERR_OUT_OF_MEMORY) return st;
+            if (st != MORPH_OK)
+                return fail(frame_line, frame_col, 0, s, "frame", "the rectangle was refused: %s",
+                            morph_status_string(st));
+        }
+        frame_added = true;
+        ++ncons;
+        return MORPH_OK;
+    }
+
+    /* Reads the numbers of a src/dst line (or its continuation) into the side's list. */
+    morph_status read_numbers(LineReader &lr, Side &sd, int s) {
+        Token t;
+        while (lr.next(t)) {
+            double v = 0;
+            NumResult r = parse_number(t, &v, numbuf);
+            if (r != NUM_OK) {
+                char shown[40];
+                tok_show(t, shown, sizeof shown);
+                if (r == NUM_NONFINITE)
+                    return fail(line, t.col, ncons, s, kname(), "%s: `%s`: NaN and infinity are not allowed",
+                                side_name(s), shown);
+                if (r == NUM_RANGE)
+                    return fail(line, t.col, ncons, s, kname(), "%s: `%s` is out of the range of a double",
+                                side_name(s), shown);
+                return fail(line, t.col, ncons, s, kname(), "%s: `%s` is not a number", side_name(s), shown);
+            }
+            size_t i = sd.v.size();
+            if (i < 4) {
+                sd.num_line[i] = line;
+                sd.num_col[i] = t.col;
+            }
+            if (i >= (size_t)0x7FFFFFFE)
+                return fail(line, t.col, ncons, s, kname(), "%s: too many numbers", side_name(s));
+            sd.v.push_back(v);
+        }
+        return MORPH_OK;
+    }
+
+    /* Checks one side once all its numbers are in. */
+    morph_status check_side(int s) {
+        Side &sd = side[s];
+        const char *sn = side_name(s);
+        size_t n = sd.v.size();
+        if (kind == MORPH_POINT) {
+            if (n != 2)
+                return fail(sd.line, sd.col, ncons, s, kname(), "%s has %zu number%s, a point needs exactly x y", sn, n,
+                            n == 1 ? "" : "s");
+            sd.points = 1;
+            return MORPH_OK;
+        }
+        if (kind == MORPH_CIRCLE) {
+            if (n != 3 && n != 4)
+                return fail(sd.line, sd.col, ncons, s, kname(), "%s has %zu number%s, a circle needs cx cy r [a]", sn,
+                            n, n == 1 ? "" : "s");
+            if (!(sd.v[2] > 0.0))
+                return fail(sd.num_line[2], sd.num_col[2], ncons, s, kname(), "%s radius %g, it must be > 0", sn,
+                            sd.v[2]);
+            sd.points = 0;
+            return MORPH_OK;
+        }
+        if (n % 2 != 0)
+            return fail(sd.line, sd.col, ncons, s, kname(), "%s has %zu numbers, an odd count (x y pairs expected)",
+                        sn, n);
+        int pts = (int)(n / 2);
+        if (closed_kind(kind) && pts >= 2 && sd.v[0] == sd.v[n - 2] && sd.v[1] == sd.v[n - 1]) {
+            --pts; /* the repeated closing point */
+            sd.v.resize(n - 2);
+        }
+        int need = closed_kind(kind) ? 3 : 2;
+        if (pts < need)
+            return fail(sd.line, sd.col, ncons, s, kname(), "%s has %d point%s, a %s needs at least %d", sn, pts,
+                        pts == 1 ? "" : "s", kname(), need);
+        sd.points = pts;
+        return MORPH_OK;
+    }
+
+    morph_status finish_block() {
+        morph_status st = check_side(1);
+        if (st != MORPH_OK) return st;
+        if (opts.exact && side[0].points != side[1].points)
+            return fail(side[1].line, side[1].col, ncons, 1, kname(),
+                        "exact needs equal counts, src has %d point%s and dst has %d", side[0].points,
+                        side[0].points == 1 ? "" : "s", side[1].points);
+        for (int s = 0; s < 2; ++s) {
+            Side &sd = side[s];
+            if (kind == MORPH_CIRCLE)
+                st = morph_shape_add_circle(shape[s], sd.v[0], sd.v[1], sd.v[2], sd.v.size() > 3 ? sd.v[3] : 0.0,
+                                            &opts, nullptr);
+            else
+                st = morph_shape_add(shape[s], (morph_kind)kind, sd.v.data(), sd.points, &opts, nullptr);
+            if (st == MORPH_ERR_OUT_OF_MEMORY) return st;
+            if (st != MORPH_OK)
+                return fail(sd.line, sd.col, ncons, s, kname(), "%s was refused: %s", side_name(s),
+                            morph_status_string(st));
+        }
+        ++ncons;
+        ++info.num_constraints;
+        kind = -1;
+        return MORPH_OK;
+    }
+
+    /* The block of kind line `line` lacks a src or dst line; `found` is what came instead. */
+    morph_status missing(const char *which, const Token *found) {
+        if (!found)
+            return fail(kind_line, kind_col, ncons, -1, kname(), "the block ends without its %s line", which);
+        char shown[40];
+        tok_show(*found, shown, sizeof shown);
+        return fail(line, found->col, ncons, -1, kname(), "expected the block's %s line, found `%s`", which, shown);
+    }
+
+    morph_status start_block(int k, const Token &kt, LineReader &lr) {
+        kind = k;
+        kind_line = line;
+        kind_col = kt.col;
+        opts = morph_constraint_options{};
+        opts.tag = line;
+        side[0].v.clear();
+        side[1].v.clear();
+        bool seen_samples = false;
+        Token t;
+        while (lr.next(t)) {
+            char shown[40];
+            tok_show(t, shown, sizeof shown);
+            if (tok_is(t, "exact")) {
+                if (opts.exact) return fail(line, t.col, ncons, -1, kname(), "`exact` is given twice");
+                if (k == MORPH_CIRCLE)
+                    return fail(line, t.col, ncons, -1, kname(), "`exact` does not apply to a circle (it has no points)");
+                opts.exact = 1;
+            } else if (t.n >= 8 && std::memcmp(t.p, "samples=", 8) == 0) {
+                if (seen_samples) return fail(line, t.col, ncons, -1, kname(), "`samples=` is given twice");
+                seen_samples = true;
+                if (k == MORPH_POINT)
+                    return fail(line, t.col, ncons, -1, kname(), "`samples=` does not apply to a point");
+                if (t.n == 8) return fail(line, t.col, ncons, -1, kname(), "`samples=` needs a count, e.g. samples=24");
+                long long v = 0;
+                for (size_t i = 8; i < t.n; ++i) {
+                    char c = t.p[i];
+                    if (c < '0' || c > '9')
+                        return fail(line, t.col, ncons, -1, kname(), "`%s`: the count must be a whole number", shown);
+                    if (v <= MAX_SAMPLES_ATTR) v = v * 10 + (c - '0');
+                }
+                int need = k == MORPH_STROKE ? 2 : 3;
+                if (v < need)
+                    return fail(line, t.col, ncons, -1, kname(), "`%s`: a %s needs samples >= %d", shown, kname(), need);
+                if (v > MAX_SAMPLES_ATTR)
+                    return fail(line, t.col, ncons, -1, kname(), "`%s`: at most %d samples", shown, (int)MAX_SAMPLES_ATTR);
+                opts.samples = (int)v;
+            } else if (t.n == 7 && std::memcmp(t.p, "samples", 7) == 0) {
+                return fail(line, t.col, ncons, -1, kname(), "`samples` needs a count, written samples=N");
+            } else {
+                return fail(line, t.col, ncons, -1, kname(), "unknown attribute `%s` (known: samples=N, exact)", shown);
+            }
+        }
+        if (opts.exact && seen_samples)
+            return fail(line, kind_col, ncons, -1, kname(), "`exact` and `samples=` cannot be combined");
+        state = EXPECT_SRC;
+        return MORPH_OK;
+    }
+
+    morph_status header_morph(const Token &t0, LineReader &lr) {
+        Token t;
+        if (!lr.next(t)) return fail(line, t0.col, -1, -1, "morph", "the version is missing: the first line is `morph 1`");
+        char shown[40];
+        tok_show(t, shown, sizeof shown);
+        long long v = 0;
+        for (size_t i = 0; i < t.n; ++i) {
+            if (t.p[i] < '0' || t.p[i] > '9')
+                return fail(line, t.col, -1, -1, "morph", "`%s` is not a version number: the first line is `morph 1`",
+                            shown);
+            if (v < 1000000000) v = v * 10 + (t.p[i] - '0');
+        }
+        info.version = (int)v;
+        if (v != 1)
+            return fail(line, t.col, -1, -1, "morph", "version %s is not supported (this reader reads version 1)", shown);
+        Token extra;
+        if (lr.next(extra)) {
+            tok_show(extra, shown, sizeof shown);
+            return fail(line, extra.col, -1, -1, "morph", "unexpected `%s` after the version", shown);
+        }
+        state = HEADERS;
+        return MORPH_OK;
+    }
+
+    morph_status header_size(const Token &t0, LineReader &lr) {
+        if (size_line) return fail(line, t0.col, -1, -1, "size", "a second size line (the first is on line %d)", size_line);
+        int got[2] = {0, 0};
+        Token t;
+        for (int i = 0; i < 2; ++i) {
+            if (!lr.next(t)) return fail(line, t0.col, -1, -1, "size", "needs a width and a height: size W H");
+            char shown[40];
+            tok_show(t, shown, sizeof shown);
+            double v = 0;
+            NumResult r = parse_number(t, &v, numbuf);
+            if (r == NUM_NONFINITE) return fail(line, t.col, -1, -1, "size", "`%s`: NaN and infinity are not allowed", shown);
+            if (r != NUM_OK || !(v >= 1.0) || v > (double)MAX_SIZE || v != (double)(long long)v)
+                return fail(line, t.col, -1, -1, "size", "`%s` is not a whole number of pixels from 1 to %d", shown,
+                            (int)MAX_SIZE);
+            got[i] = (int)v;
+        }
+        if (lr.next(t)) {
+            char shown[40];
+            tok_show(t, shown, sizeof shown);
+            return fail(line, t.col, -1, -1, "size", "unexpected `%s` after W H", shown);
+        }
+        info.has_size = 1;
+        info.width = got[0];
+        info.height = got[1];
+        size_line = line;
+        return MORPH_OK;
+    }
+
+    morph_status header_frame(const Token &t0, LineReader &lr) {
+        if (frame_line) return fail(line, t0.col, -1, -1, "frame", "a second frame line (the first is on line %d)", frame_line);
+        Token t;
+        if (lr.next(t)) {
+            char shown[40];
+            tok_show(t, shown, sizeof shown);
+            return fail(line, t.col, -1, -1, "frame", "unexpected `%s`: frame takes nothing (the size comes from `size W H`)",
+                        shown);
+        }
+        info.frame = 1;
+        frame_line = line;
+        frame_col = t0.col;
+        ++info.num_constraints;
+        return MORPH_OK;
+    }
+
+    morph_status do_line(const char *b, const char *e) {
+        LineReader lr{b, e, 0};
+        Token t0;
+        if (!lr.next(t0)) return MORPH_OK;
+        char shown[40];
+        tok_show(t0, shown, sizeof shown);
+
+        if (state == PRE) {
+            if (tok_is(t0, "morph")) return header_morph(t0, lr);
+            return fail(line, t0.col, -1, -1, "morph", "the first line must be `morph 1`, found `%s`", shown);
+        }
+        if (starts_number(t0) || ((state == IN_SRC || state == IN_DST) && is_nonfinite_word(t0))) {
+            if (state == IN_SRC || state == IN_DST) {
+                lr = LineReader{b, e, 0};
+                int s = state == IN_SRC ? 0 : 1;
+                return read_numbers(lr, side[s], s);
+            }
+            if (state == EXPECT_SRC) return missing("src", &t0);
+            return fail(line, t0.col, -1, -1, "numbers", "`%s`... outside a src or dst line", shown);
+        }
+        if (tok_is(t0, "src") || tok_is(t0, "dst")) {
+            int s = tok_is(t0, "src") ? 0 : 1;
+            if (state == HEADERS)
+                return fail(line, t0.col, -1, s, shown, "a %s line before any kind line (boundary, stroke, ...)", shown);
+            if (s == 0 && state != EXPECT_SRC)
+                return fail(line, t0.col, ncons, 0, kname(), "a second src line: a block has one src then one dst line");
+            if (s == 1 && state == EXPECT_SRC)
+                return fail(line, t0.col, ncons, 1, kname(), "dst line before the src line");
+            if (s == 1 && state == IN_DST)
+                return fail(line, t0.col, ncons, 1, kname(), "a second dst line: a block has one src then one dst line");
+            if (s == 1) {
+                morph_status st = check_side(0);
+                if (st != MORPH_OK) return st;
+            }
+            side[s].line = line;
+            side[s].col = t0.col;
+            state = s == 0 ? IN_SRC : IN_DST;
+            return read_numbers(lr, side[s], s);
+        }
+        int k = kind_of(t0);
+        if (k >= 0) {
+            if (state == EXPECT_SRC) return missing("src", &t0);
+            if (state == IN_SRC) return missing("dst", &t0);
+            if (state == IN_DST) {
+                morph_status st = finish_block();
+                if (st != MORPH_OK) return st;
+            }
+            if (state == HEADERS) {
+                morph_status st = add_frame();
+                if (st != MORPH_OK) return st;
+            }
+            return start_block(k, t0, lr);
+        }
+        bool is_header = tok_is(t0, "size") || tok_is(t0, "frame") || tok_is(t0, "morph");
+        if (is_header && state != HEADERS) {
+            if (state == EXPECT_SRC) return missing("src", &t0);
+            if (state == IN_SRC) return missing("dst", &t0);
+            return fail(line, t0.col, -1, -1, shown, "header lines (morph, size, frame) must come before the first block");
+        }
+        if (tok_is(t0, "morph")) return fail(line, t0.col, -1, -1, "morph", "a second `morph` line");
+        if (tok_is(t0, "size")) return header_size(t0, lr);
+        if (tok_is(t0, "frame")) return header_frame(t0, lr);
+        if (state == EXPECT_SRC) return missing("src", &t0);
+        if (state == IN_SRC) return missing("dst", &t0);
+        return fail(line, t0.col, -1, -1, shown,
+                    "unknown kind (expected boundary, hole, loop, circle, stroke, point, size or frame)");
+    }
+
+    morph_status run() {
+        const char *p = text, *end = text + len;
+        if (len >= 3 && (unsigned char)p[0] == 0xEF && (unsigned char)p[1] == 0xBB && (unsigned char)p[2] == 0xBF)
+            p += 3; /* a UTF-8 byte order mark, as some editors write */
+        while (p < end) {
+            ++line;
+            const char *nl = (const char *)std::memchr(p, '\n', (size_t)(end - p));
+            const char *le = nl ? nl : end;
+            const char *hash = (const char *)std::memchr(p, '#', (size_t)(le - p));
+            morph_status st = do_line(p, hash ? hash : le);
+            if (st != MORPH_OK) return st;
+            p = nl ? nl + 1 : end;
+        }
+        if (line == 0) line = 1;
+        switch (state) {
+        case PRE:
+            return fail(line, 1, -1, -1, "morph", "the text has no `morph 1` line");
+        case EXPECT_SRC:
+            return missing("src", nullptr);
+        case IN_SRC:
+            return missing("dst", nullptr);
+        case IN_DST: {
+            morph_status st = finish_block();
+            if (st != MORPH_OK) return st;
+            break;
+        }
+        case HEADERS: {
+            morph_status st = add_frame();
+            if (st != MORPH_OK) return st;
+            break;
+        }
+        }
+        return MORPH_OK;
+    }
+};
+
+static void fail_simple(morph_diagnostic *diag, morph_status st, const char *msg, const char *arg) {
+    if (!diag) return;
+    diag_reset(diag);
+    diag->status = st;
+    std::snprintf(diag->message, sizeof diag->message, msg, arg);
+}
+
+} /* namespace morph_parse_detail */
+
+morph_status morph_parse(const char *text, size_t len, int frame_w, int frame_h, const morph_allocator *allocator,
+                         morph_shape **src, morph_shape **dst, morph_file_info *info, morph_diagnostic *diag) {
+    namespace D = morph_parse_detail;
+    if (src) *src = nullptr;
+    if (dst) *dst = nullptr;
+    if (info) std::memset(info, 0, sizeof *info);
+    D::diag_reset(diag);
+    if (!src || !dst || src == dst || (!text && len > 0)) {
+        D::fail_simple(diag, MORPH_ERR_INVALID_ARGUMENT, "%s", "morph_parse: null text, or src/dst missing or the same");
+        return MORPH_ERR_INVALID_ARGUMENT;
+    }
+    if (len > (size_t)MORPH_FILE_MAX_BYTES) {
+        char lim[64];
+        std::snprintf(lim, sizeof lim, "%zu bytes, over the limit of %d", len, (int)MORPH_FILE_MAX_BYTES);
+        D::fail_simple(diag, MORPH_ERR_LIMIT, "the text is too long: %s", lim);
+        return MORPH_ERR_LIMIT;
+    }
+    morph_shape *shapes[2] = {nullptr, nullptr};
+    morph_status st = MORPH_OK;
+    morph_file_info got{};
+    try {
+        D::Parser ps;
+        ps.text = text ? text : "";
+        ps.len = len;
+        ps.frame_w = frame_w;
+        ps.frame_h = frame_h;
+        ps.allocator = allocator;
+        ps.diag = diag;
+        for (int s = 0; s < 2 && st == MORPH_OK; ++s) st = morph_shape_create(allocator, &shapes[s]);
+        if (st == MORPH_OK) {
+            ps.shape[0] = shapes[0];
+            ps.shape[1] = shapes[1];
+            st = ps.run();
+        }
+        got = ps.info;
+    } catch (const std::bad_alloc &) {
+        st = MORPH_ERR_OUT_OF_MEMORY;
+    } catch (...) {
+        st = MORPH_ERR_INTERNAL;
+    }
+    if (info) *info = got;
+    if (st != MORPH_OK) {
+        morph_shape_destroy(shapes[0]);
+        morph_shape_destroy(shapes[1]);
+        if (diag && diag->status == MORPH_OK) {
+            diag->status = st;
+            std::snprintf(diag->message, sizeof diag->message, "%s", morph_status_string(st));
+        }
+        return st;
+    }
+    *src = shapes[0];
+    *dst = shapes[1];
+    return MORPH_OK;
+}
+
+namespace morph_parse_detail {
+static const char *io_reason(int err) {
+    switch (err) {
+    case ENOENT: return "no such file";
+    case EACCES: return "permission denied";
+    case EISDIR: return "is a directory";
+    case ENOTDIR: return "a part of the path is not a directory";
+    case EMFILE: case ENFILE: return "too many open files";
+    default: return "read error";
+    }
+}
+} /* namespace morph_parse_detail */
+
+morph_status morph_parse_file(const char *path, int frame_w, int frame_h, const morph_allocator *allocator,
+                              morph_shape **src, morph_shape **dst, morph_file_info *info, morph_diagnostic *diag) {
+    namespace D = morph_parse_detail;
+    if (src) *src = nullptr;
+    if (dst) *dst = nullptr;
+    if (info) std::memset(info, 0, sizeof *info);
+    D::diag_reset(diag);
+    if (!path || !src || !dst || src == dst) {
+        D::fail_simple(diag, MORPH_ERR_INVALID_ARGUMENT, "%s", "morph_parse_file: null path, or src/dst missing or the same");
+        return MORPH_ERR_INVALID_ARGUMENT;
+    }
+    auto io_fail = [&](morph_status st, const char *why) {
+        if (diag) {
+            D::diag_reset(diag);
+            diag->status = st;
+            std::snprintf(diag->message, sizeof diag->message, "%.200s: %s", path, why);
+        }
+        return st;
+    };
+    errno = 0;
+    std::FILE *f = std::fopen(path, "rb");
+    if (!f) return io_fail(MORPH_ERR_IO, D::io_reason(errno));
+    morph_status st = MORPH_OK;
+    try {
+        mvec<char> buf;
+        /* Read in chunks rather than trusting a seek: pipes and special files have no size. */
+        const size_t limit = (size_t)MORPH_FILE_MAX_BYTES;
+        size_t used = 0;
+        size_t first = 1 << 16;
+        /* Where the file has a size, refuse at once and read it in one go. */
+        if (std::fseek(f, 0, SEEK_END) == 0) {
+            long sz = std::ftell(f);
+            if (sz > 0 && (unsigned long)sz > (unsigned long)limit) {
+                std::fclose(f);
+                char why[96];
+                std::snprintf(why, sizeof why, "the file is over the limit of %d bytes", (int)MORPH_FILE_MAX_BYTES);
+                return io_fail(MORPH_ERR_LIMIT, why);
+            }
+            if (sz > 0) first = (size_t)sz + 1; /* one more so the end is seen in the first read */
+        }
+        std::rewind(f);
+        buf.resize(first);
+        for (;;) {
+            if (used == buf.size()) {
+                if (buf.size() > limit) break;
+                buf.resize(std::min(buf.size() * 2, limit + 1));
+            }
+            errno = 0;
+            size_t got = std::fread(buf.data() + used, 1, buf.size() - used, f);
+            used += got;
+            if (got == 0) {
+                if (std::ferror(f)) {
+                    int e = errno;
+                    std::fclose(f);
+                    return io_fail(MORPH_ERR_IO, D::io_reason(e));
+                }
+                break;
+            }
+        }
+        std::fclose(f);
+        f = nullptr;
+        if (used > limit) {
+            char why[96];
+            std::snprintf(why, sizeof why, "the file is over the limit of %d bytes", (int)MORPH_FILE_MAX_BYTES);
+            return io_fail(MORPH_ERR_LIMIT, why);
+        }
+        st = morph_parse(buf.data(), used, frame_w, frame_h, allocator, src, dst, info, diag);
+    } catch (const std::bad_alloc &) {
+        st = MORPH_ERR_OUT_OF_MEMORY;
+    } catch (...) {
+        st = MORPH_ERR_INTERNAL;
+    }
+    if (f) std::fclose(f);
+    if (st == MORPH_ERR_OUT_OF_MEMORY || st == MORPH_ERR_INTERNAL) {
+        if (diag && diag->status == MORPH_OK) {
+            diag->status = st;
+            std::snprintf(diag->message, sizeof diag->message, "%.200s: %s", path, morph_status_string(st));
+        }
+    }
+    return st;
+}
 /* ============================================================================================
  * [SECTION] C API (part 1: status, predicates, triangulation)
  * Job: check arguments, install the allocator, run, convert exceptions to statuses.
@@ -1764,6 +4973,463 @@ MORPH_API morph_status morph_cdt_copy_origins(const morph_cdt *cdt, int *segment
     if (segment) std::memcpy(segment, cdt->vseg.data(), cdt->vseg.size() * sizeof(int));
     if (t) std::memcpy(t, cdt->vt.data(), cdt->vt.size() * sizeof(double));
     if (vertex_of_point) std::memcpy(vertex_of_point, cdt->vop.data(), cdt->vop.size() * sizeof(int));
+    return MORPH_OK;
+}
+
+} /* extern "C" */
+
+/* ============================================================================================
+ * [SECTION] C API (part 2: shapes and maps)
+ * ========================================================================================== */
+
+namespace {
+
+template <class F>
+morph_status guarded(morph_diagnostic *diag, F &&f) {
+    try {
+        return f();
+    } catch (const std::bad_alloc &) {
+        diag_set(diag, MORPH_ERR_OUT_OF_MEMORY, "out of memory");
+        return MORPH_ERR_OUT_OF_MEMORY;
+    } catch (...) {
+        diag_set(diag, MORPH_ERR_INTERNAL, "internal error");
+        return MORPH_ERR_INTERNAL;
+    }
+}
+
+bool valid_kind(morph_kind k) { return k >= MORPH_BOUNDARY && k <= MORPH_POINT; }
+
+} /* namespace */
+
+extern "C" {
+
+MORPH_API morph_status morph_shape_create(const morph_allocator *allocator, morph_shape **out) {
+    if (!out) return MORPH_ERR_INVALID_ARGUMENT;
+    *out = nullptr;
+    HookState hook = make_hook(allocator);
+    AllocScope scope(&hook);
+    return guarded(nullptr, [&]() {
+        morph_shape *s = hook_new<morph_shape>();
+        s->hook = hook;
+        *out = s;
+        return MORPH_OK;
+    });
+}
+
+MORPH_API void morph_shape_destroy(morph_shape *shape) {
+    if (!shape) return;
+    HookState h = shape->hook;
+    AllocScope scope(&h);
+    hook_delete(shape);
+}
+
+static morph_status shape_append(morph_shape *shape, ShapeConstraint &&c, int *index) {
+    AllocScope scope(&shape->hook);
+    return guarded(nullptr, [&]() {
+        if (shape->items.size() >= (1u << 20)) return MORPH_ERR_LIMIT;
+        shape->items.push_back(std::move(c));
+        if (index) *index = (int)shape->items.size() - 1;
+        return MORPH_OK;
+    });
+}
+
+MORPH_API morph_status morph_shape_add(morph_shape *shape, morph_kind kind, const double *xy, int num_points,
+                                       const morph_constraint_options *options, int *index) {
+    if (index) *index = -1;
+    if (!shape || !valid_kind(kind) || kind == MORPH_CIRCLE || num_points < 0 || (num_points > 0 && !xy))
+        return MORPH_ERR_INVALID_ARGUMENT;
+    if (num_points > (1 << 24)) return MORPH_ERR_LIMIT;
+    for (int i = 0; i < 2 * num_points; i++)
+        if (!std::isfinite(xy[i])) return MORPH_ERR_NON_FINITE;
+    int n = num_points;
+    bool closed = kind_closed(kind);
+    if (closed && n >= 2 && xy[0] == xy[2 * (n - 1)] && xy[1] == xy[2 * (n - 1) + 1]) n--;
+    int need = closed ? 3 : (kind == MORPH_STROKE ? 2 : 1);
+    if (n < need) return MORPH_ERR_TOO_FEW_POINTS;
+    if (kind == MORPH_POINT && n != 1) return MORPH_ERR_INVALID_ARGUMENT;
+    morph_constraint_options o;
+    std::memset(&o, 0, sizeof o);
+    if (options) o = *options;
+    if (o.samples < 0 || (o.samples > 0 && o.samples < (closed ? 3 : 2)) || o.samples > (1 << 24)) return MORPH_ERR_INVALID_ARGUMENT;
+    AllocScope scope(&shape->hook);
+    return guarded(nullptr, [&]() {
+        ShapeConstraint c;
+        c.kind = kind;
+        c.pts.resize(n);
+        for (int i = 0; i < n; i++) c.pts[i] = {xy[2 * i], xy[2 * i + 1]};
+        std::memset(c.circle, 0, sizeof c.circle);
+        c.opt = o;
+        return shape_append(shape, std::move(c), index);
+    });
+}
+
+MORPH_API morph_status morph_shape_add_circle(morph_shape *shape, double cx, double cy, double r, double angle_deg,
+                                              const morph_constraint_options *options, int *index) {
+    if (index) *index = -1;
+    if (!shape) return MORPH_ERR_INVALID_ARGUMENT;
+    if (!std::isfinite(cx) || !std::isfinite(cy) || !std::isfinite(r) || !std::isfinite(angle_deg)) return MORPH_ERR_NON_FINITE;
+    if (!(r > 0)) return MORPH_ERR_DEGENERATE_INPUT;
+    morph_constraint_options o;
+    std::memset(&o, 0, sizeof o);
+    if (options) o = *options;
+    if (o.samples < 0 || (o.samples > 0 && o.samples < 3) || o.samples > (1 << 24)) return MORPH_ERR_INVALID_ARGUMENT;
+    AllocScope scope(&shape->hook);
+    return guarded(nullptr, [&]() {
+        ShapeConstraint c;
+        c.kind = MORPH_CIRCLE;
+        c.circle[0] = cx;
+        c.circle[1] = cy;
+        c.circle[2] = r;
+        c.circle[3] = angle_deg;
+        c.opt = o;
+        return shape_append(shape, std::move(c), index);
+    });
+}
+
+MORPH_API int morph_shape_count(const morph_shape *shape) { return shape ? (int)shape->items.size() : 0; }
+
+MORPH_API morph_status morph_shape_get(const morph_shape *shape, int i, morph_kind *kind, int *num_points, double *xy,
+                                       int capacity, double circle[4], morph_constraint_options *options) {
+    if (!shape || i < 0 || i >= (int)shape->items.size()) return MORPH_ERR_INVALID_ARGUMENT;
+    const ShapeConstraint &c = shape->items[i];
+    if (kind) *kind = c.kind;
+    if (num_points) *num_points = (int)c.pts.size();
+    if (circle) std::memcpy(circle, c.circle, sizeof c.circle);
+    if (options) *options = c.opt;
+    if (xy) {
+        if (capacity < (int)c.pts.size()) return MORPH_ERR_BUFFER_TOO_SMALL;
+        for (size_t k = 0; k < c.pts.size(); k++) { xy[2 * k] = c.pts[k].x; xy[2 * k + 1] = c.pts[k].y; }
+    }
+    return MORPH_OK;
+}
+
+MORPH_API morph_status morph_map_build(const morph_shape *src, const morph_shape *dst, const morph_map_options *options,
+                                       morph_map **out, morph_diagnostic *diag) {
+    diag_clear(diag);
+    if (out) *out = nullptr;
+    if (!src || !dst || !out) {
+        diag_set(diag, MORPH_ERR_INVALID_ARGUMENT, "morph_map_build: null shape or output pointer");
+        return MORPH_ERR_INVALID_ARGUMENT;
+    }
+    morph_map_options o;
+    std::memset(&o, 0, sizeof o);
+    if (options) o = *options;
+    if (o.mode != MORPH_MAP_DIRECT && o.mode != MORPH_MAP_DISK) {
+        diag_set(diag, MORPH_ERR_INVALID_ARGUMENT, "morph_map_build: unknown mode %d", (int)o.mode);
+        return MORPH_ERR_INVALID_ARGUMENT;
+    }
+    if (o.spacing < 0 || o.max_area < 0 || o.min_angle_deg < 0 || o.tolerance < 0 || o.max_vertices < 0 ||
+        !std::isfinite(o.spacing) || !std::isfinite(o.max_area) || !std::isfinite(o.min_angle_deg) || !std::isfinite(o.tolerance)) {
+        diag_set(diag, MORPH_ERR_INVALID_ARGUMENT, "morph_map_build: negative or non-finite option");
+        return MORPH_ERR_INVALID_ARGUMENT;
+    }
+    BuildOptions B;
+    B.spacing = o.spacing > 0 ? o.spacing : 8.0;
+    B.max_area = o.max_area > 0 ? o.max_area : B.spacing * B.spacing;
+    B.min_angle = o.min_angle_deg > 0 ? std::min(o.min_angle_deg, 34.0) : 25.0;
+    B.tol = o.tolerance > 0 ? o.tolerance : 1e-10;
+    B.mode = o.mode;
+    B.no_repair = o.no_repair != 0;
+    B.max_vertices = o.max_vertices > 0 ? std::min(o.max_vertices, 1 << 26) : 4000000;
+    HookState hook = make_hook(o.allocator);
+    AllocScope scope(&hook);
+    morph_map *m = nullptr;
+    morph_status s = guarded(diag, [&]() {
+        m = hook_new<morph_map>();
+        m->hook = hook;
+        return build_map(src, dst, B, m, diag);
+    });
+    if (s != MORPH_OK) {
+        try {
+            hook_delete(m);
+        } catch (...) {
+        }
+        if (diag && diag->status == MORPH_OK) diag->status = s;
+        if (diag && diag->message[0] == 0) std::snprintf(diag->message, sizeof diag->message, "%s", morph_status_string(s));
+        return s;
+    }
+    *out = m;
+    return MORPH_OK;
+}
+
+MORPH_API void morph_map_destroy(morph_map *map) {
+    if (!map) return;
+    HookState h = map->hook;
+    AllocScope scope(&h);
+    hook_delete(map);
+}
+
+MORPH_API morph_status morph_map_get_info(const morph_map *map, morph_map_info *info) {
+    if (!map || !info) return MORPH_ERR_INVALID_ARGUMENT;
+    *info = map->info;
+    return MORPH_OK;
+}
+
+MORPH_API morph_status morph_map_copy_coarse(const morph_map *map, double *src_xy, double *dst_xy, int *triangles,
+                                             int *patch_of_triangle) {
+    if (!map) return MORPH_ERR_INVALID_ARGUMENT;
+    for (size_t i = 0; i < map->cs.size(); i++) {
+        if (src_xy) { src_xy[2 * i] = map->cs[i].x; src_xy[2 * i + 1] = map->cs[i].y; }
+        if (dst_xy) { dst_xy[2 * i] = map->cd[i].x; dst_xy[2 * i + 1] = map->cd[i].y; }
+    }
+    if (triangles) std::memcpy(triangles, map->ctri.data(), map->ctri.size() * sizeof(int));
+    if (patch_of_triangle) std::memcpy(patch_of_triangle, map->cpatch.data(), map->cpatch.size() * sizeof(int));
+    return MORPH_OK;
+}
+
+MORPH_API morph_status morph_map_copy_dense(const morph_map *map, morph_side side, double *xy, int *triangles,
+                                            double *mapped, int *patch) {
+    if (!map || (side != MORPH_SRC && side != MORPH_DST)) return MORPH_ERR_INVALID_ARGUMENT;
+    int s = side == MORPH_SRC ? 0 : 1;
+    for (size_t i = 0; i < map->xy[s].size(); i++) {
+        if (xy) { xy[2 * i] = map->xy[s][i].x; xy[2 * i + 1] = map->xy[s][i].y; }
+        if (mapped) { mapped[2 * i] = map->mapped[s][i].x; mapped[2 * i + 1] = map->mapped[s][i].y; }
+    }
+    if (triangles) std::memcpy(triangles, map->tri[s].data(), map->tri[s].size() * sizeof(int));
+    if (patch) std::memcpy(patch, map->patch[s].data(), map->patch[s].size() * sizeof(int));
+    return MORPH_OK;
+}
+
+MORPH_API morph_status morph_map_point(const morph_map *map, morph_side from, double x, double y, double *out_x,
+                                       double *out_y) {
+    if (!map || !out_x || !out_y || (from != MORPH_SRC && from != MORPH_DST)) return MORPH_ERR_INVALID_ARGUMENT;
+    if (!std::isfinite(x) || !std::isfinite(y)) return MORPH_ERR_NON_FINITE;
+    int s = from == MORPH_SRC ? 0 : 1;
+    double b[3];
+    int t = grid_locate(map->grid[s], map->xy[s], map->tri[s], {x, y}, b);
+    if (t < 0) return MORPH_ERR_OUTSIDE_SHAPE;
+    const int *v = &map->tri[s][3 * t];
+    Vec2 r = b[0] * map->mapped[s][v[0]] + b[1] * map->mapped[s][v[1]] + b[2] * map->mapped[s][v[2]];
+    *out_x = r.x;
+    *out_y = r.y;
+    return MORPH_OK;
+}
+
+MORPH_API int morph_map_inverted_at(const morph_map *map, double t) {
+    if (!map) return -1;
+    if (!(t >= 0)) t = 0;
+    if (t > 1) t = 1;
+    int n = 0;
+    const mvec<int> &tri = map->tri[0];
+    for (size_t i = 0; i < tri.size() / 3; i++) {
+        Vec2 p[3];
+        for (int k = 0; k < 3; k++) p[k] = lerp(map->xy[0][tri[3 * i + k]], map->mapped[0][tri[3 * i + k]], t);
+        if (orient(p[0], p[1], p[2]) <= 0) n++;
+    }
+    return n;
+}
+
+} /* extern "C" */
+
+/* ============================================================================================
+ * [SECTION] C API (part 3: rendering and export)
+ * ========================================================================================== */
+
+extern "C" {
+
+MORPH_API morph_status morph_render_frame(const morph_map *map, const morph_image *src, const morph_image *dst,
+                                          morph_image *out, const morph_render_options *options) {
+    if (!map) return MORPH_ERR_INVALID_ARGUMENT;
+    int ss, ds, os, bs = 0;
+    if (!image_ok(src, false, &ss) || !image_ok(dst, false, &ds) || !image_ok(out, true, &os)) return MORPH_ERR_IMAGE;
+    morph_render_options o;
+    std::memset(&o, 0, sizeof o);
+    if (options) o = *options;
+    if (o.background < MORPH_BG_TRANSPARENT || o.background > MORPH_BG_KEEP || o.quality < MORPH_QUALITY_FAST ||
+        o.quality > MORPH_QUALITY_HIGH || o.threads < 0)
+        return MORPH_ERR_INVALID_ARGUMENT;
+    if (o.background == MORPH_BG_IMAGE) {
+        if (!image_ok(o.background_image, false, &bs)) return MORPH_ERR_IMAGE;
+        if (o.background_image->width != out->width || o.background_image->height != out->height) return MORPH_ERR_IMAGE;
+    }
+    int rb = o.row_begin, re = o.row_end;
+    if (rb == 0 && re == 0) re = out->height;
+    if (rb < 0 || re > out->height || rb > re) return MORPH_ERR_INVALID_ARGUMENT;
+    if (rb == re) return MORPH_OK;
+    HookState hook = map->hook;
+    AllocScope scope(&hook);
+    return guarded(nullptr, [&]() {
+        Frame F;
+        F.map = map;
+        F.src = view_of(src, ss);
+        F.dst = view_of(dst, ds);
+        if (o.background == MORPH_BG_IMAGE) { F.bgimg = view_of(o.background_image, bs); F.have_bg = true; }
+        F.out = out->data;
+        F.ow = out->width;
+        F.oh = out->height;
+        F.ostride = os;
+        F.och = out->channels;
+        F.t = std::isfinite(o.t) ? std::min(1.0, std::max(0.0, o.t)) : 0.0;
+        F.w = std::isfinite(o.w) ? std::min(1.0, std::max(0.0, o.w)) : 0.0;
+        F.bg = o.background;
+        F.color = {(float)o.color[0] * o.color[3] / 255.f, (float)o.color[1] * o.color[3] / 255.f,
+                   (float)o.color[2] * o.color[3] / 255.f, (float)o.color[3]};
+        F.hq = o.quality == MORPH_QUALITY_HIGH;
+        F.aa = !o.no_antialias;
+        morph_status s = frame_setup(F);
+        if (s != MORPH_OK) return s;
+        run_rows(F, rb, re, o.threads);
+        return MORPH_OK;
+    });
+}
+
+MORPH_API morph_status morph_render_deform(const morph_map *map, const morph_image *image, morph_image *out, morph_fill fill,
+                                           const morph_render_options *options, double *ms_inpaint) {
+    if (ms_inpaint) *ms_inpaint = 0;
+    if (!map) return MORPH_ERR_INVALID_ARGUMENT;
+    int is, os, bs = 0;
+    if (!image_ok(image, false, &is) || !image_ok(out, true, &os)) return MORPH_ERR_IMAGE;
+    if (out->width != image->width || out->height != image->height || out->channels != image->channels) return MORPH_ERR_IMAGE;
+    if (out->data == image->data) return MORPH_ERR_INVALID_ARGUMENT;
+    if (fill < MORPH_FILL_INPAINT || fill > MORPH_FILL_BACKGROUND) return MORPH_ERR_INVALID_ARGUMENT;
+    morph_render_options o;
+    std::memset(&o, 0, sizeof o);
+    if (options) o = *options;
+    if (fill == MORPH_FILL_BACKGROUND) {
+        if (!image_ok(o.background_image, false, &bs)) return MORPH_ERR_IMAGE;
+        if (o.background_image->width != out->width || o.background_image->height != out->height) return MORPH_ERR_IMAGE;
+    }
+    {
+        /* the buffers must not overlap */
+        const unsigned char *a0 = image->data, *a1 = a0 + (size_t)is * (image->height - 1) + (size_t)image->width * image->channels;
+        const unsigned char *b0 = out->data, *b1 = b0 + (size_t)os * (out->height - 1) + (size_t)out->width * out->channels;
+        if (a0 < b1 && b0 < a1) return MORPH_ERR_INVALID_ARGUMENT;
+    }
+    HookState hook = map->hook;
+    AllocScope scope(&hook);
+    return guarded(nullptr, [&]() {
+        int W = image->width, H = image->height, ch = image->channels;
+        double t = std::isfinite(o.t) && o.t > 0 ? std::min(1.0, o.t) : 1.0;
+        /* 1. the warped layer with coverage in alpha */
+        mvec<unsigned char> layer((size_t)W * H * 4, 0);
+        morph_image L = {layer.data(), W, H, W * 4, 4};
+        Frame F;
+        F.map = map;
+        F.src = view_of(image, is);
+        F.dst = F.src;
+        F.out = L.data;
+        F.ow = W;
+        F.oh = H;
+        F.ostride = W * 4;
+        F.och = 4;
+        F.t = t;
+        F.w = 0;
+        F.bg = MORPH_BG_TRANSPARENT;
+        F.hq = o.quality == MORPH_QUALITY_HIGH;
+        F.aa = !o.no_antialias;
+        F.deform = true;
+        morph_status s = frame_setup(F);
+        if (s != MORPH_OK) return s;
+        run_rows(F, 0, H, o.threads);
+        /* 2. the source region's coverage (its outline at t = 0) */
+        mvec<float> scov((size_t)W * H, 0.f);
+        {
+            Frame G;
+            G.map = map;
+            G.t = 0;
+            G.oh = H;
+            G.ow = W;
+            s = frame_setup(G);
+            if (s != MORPH_OK) return s;
+            BandScratch B;
+            for (int r0 = 0; r0 < H; r0 += kBand) {
+                int r1 = std::min(H, r0 + kBand), rows = r1 - r0;
+                B.acc.assign((size_t)rows * (W + 2), 0.0);
+                B.owner.assign((size_t)rows * W, -1);
+                const mvec<int> &ol = map->outline;
+                for (size_t i = 0; i < ol.size(); i += 3) {
+                    Vec2 a = G.pos[ol[i]], b = G.pos[ol[i + 1]];
+                    if (std::max(a.y, b.y) <= r0 || std::min(a.y, b.y) >= r1) continue;
+                    accumulate(a.x, a.y, b.x, b.y, r0, r1, W, B.acc.data(), B.owner.data(), 0);
+                }
+                for (int r = 0; r < rows; r++) {
+                    double run = 0;
+                    for (int x = 0; x < W; x++) {
+                        run += B.acc[(size_t)r * (W + 2) + x];
+                        scov[(size_t)(r0 + r) * W + x] = (float)std::min(1.0, std::fabs(run));
+                    }
+                }
+            }
+        }
+        /* 3. the base: the image, with the vacated area filled */
+        double tf = now_ms();
+        View img = view_of(image, is);
+        mvec<float> base((size_t)W * H * 4);
+        mvec<unsigned char> unknown((size_t)W * H, 0);
+        for (int y = 0; y < H; y++)
+            for (int x = 0; x < W; x++) {
+                size_t i = (size_t)y * W + x;
+                Px c = fetch(img, x, y);
+                const unsigned char *l = &layer[i * 4];
+                if (scov[i] > 1e-6f && l[3] < 255) unknown[i] = 1;
+                if (l[3] == 255) c = {(float)l[0], (float)l[1], (float)l[2], 255.f};
+                base[i * 4] = c.r;
+                base[i * 4 + 1] = c.g;
+                base[i * 4 + 2] = c.b;
+                base[i * 4 + 3] = c.a;
+            }
+        Px fillc = {(float)o.color[0] * o.color[3] / 255.f, (float)o.color[1] * o.color[3] / 255.f,
+                    (float)o.color[2] * o.color[3] / 255.f, (float)o.color[3]};
+        View bgv = fill == MORPH_FILL_BACKGROUND ? view_of(o.background_image, bs) : img;
+        if (fill == MORPH_FILL_INPAINT) {
+            inpaint(W, H, 4, unknown, base);
+        } else {
+            for (size_t i = 0; i < unknown.size(); i++) {
+                if (!unknown[i]) continue;
+                Px c = fill == MORPH_FILL_COLOR ? fillc
+                     : fill == MORPH_FILL_BACKGROUND ? fetch(bgv, (int)(i % W), (int)(i / W))
+                     : Px{0, 0, 0, 0};
+                base[i * 4] = c.r; base[i * 4 + 1] = c.g; base[i * 4 + 2] = c.b; base[i * 4 + 3] = c.a;
+            }
+        }
+        if (ms_inpaint) *ms_inpaint = now_ms() - tf;
+        /* 4. the warped layer over the base */
+        for (int y = 0; y < H; y++) {
+            unsigned char *orow = out->data + (size_t)y * os;
+            for (int x = 0; x < W; x++) {
+                size_t i = (size_t)y * W + x;
+                const unsigned char *l = &layer[i * 4];
+                float a = l[3] / 255.f, u = 1.f - a;
+                Px b = {base[i * 4], base[i * 4 + 1], base[i * 4 + 2], base[i * 4 + 3]};
+                Px c = {l[0] * a + b.r * u, l[1] * a + b.g * u, l[2] * a + b.b * u, l[3] + b.a * u};
+                if (!unknown[i] && l[3] == 0) {
+                    /* untouched: copy the input bytes exactly */
+                    std::memcpy(orow + (size_t)x * ch, image->data + (size_t)y * is + (size_t)x * ch, ch);
+                    continue;
+                }
+                store(orow + (size_t)x * ch, ch, c);
+            }
+        }
+        return MORPH_OK;
+    });
+}
+
+MORPH_API morph_status morph_mesh_export_size(const morph_map *map, int *num_vertices, int *num_triangles) {
+    if (!map) return MORPH_ERR_INVALID_ARGUMENT;
+    if (num_vertices) *num_vertices = (int)map->xy[0].size();
+    if (num_triangles) *num_triangles = (int)map->tri[0].size() / 3;
+    return MORPH_OK;
+}
+
+MORPH_API morph_status morph_mesh_export(const morph_map *map, double t, int src_w, int src_h, int dst_w, int dst_h,
+                                         float *positions, float *uv_src, float *uv_dst, int vertex_capacity,
+                                         uint32_t *indices, int triangle_capacity) {
+    if (!map) return MORPH_ERR_INVALID_ARGUMENT;
+    int nv = (int)map->xy[0].size(), nt = (int)map->tri[0].size() / 3;
+    if ((uv_src && (src_w <= 0 || src_h <= 0)) || (uv_dst && (dst_w <= 0 || dst_h <= 0))) return MORPH_ERR_INVALID_ARGUMENT;
+    if ((positions || uv_src || uv_dst) && vertex_capacity < nv) return MORPH_ERR_BUFFER_TOO_SMALL;
+    if (indices && triangle_capacity < nt) return MORPH_ERR_BUFFER_TOO_SMALL;
+    if (!std::isfinite(t)) t = 0;
+    t = std::min(1.0, std::max(0.0, t));
+    for (int i = 0; i < nv; i++) {
+        Vec2 a = map->xy[0][i], b = map->mapped[0][i];
+        Vec2 p = t >= 1 ? b : lerp(a, b, t);
+        if (positions) { positions[2 * i] = (float)p.x; positions[2 * i + 1] = (float)p.y; }
+        if (uv_src) { uv_src[2 * i] = (float)(a.x / src_w); uv_src[2 * i + 1] = (float)(a.y / src_h); }
+        if (uv_dst) { uv_dst[2 * i] = (float)(b.x / dst_w); uv_dst[2 * i + 1] = (float)(b.y / dst_h); }
+    }
+    if (indices)
+        for (int k = 0; k < 3 * nt; k++) indices[k] = (uint32_t)map->tri[0][k];
     return MORPH_OK;
 }
 

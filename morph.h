@@ -423,11 +423,13 @@ typedef enum morph_fill {
 } morph_fill;
 
 /* Renders a deformation (edit) of one image: the map's source side is the region before the
- * edit, its target side the region after it. out (same size as image, may not alias it) gets
- * the image outside both regions, the source region's pixels pulled through the inverse map
- * inside the target region, and the vacated area filled as fill says. options->t below 1
- * renders the edit part way (for an animation). ms_inpaint (may be NULL) receives the time
- * the fill solve took. */
+ * edit, its target side the region after it. out (same size and channel count as image, not
+ * aliasing it) gets the image outside both regions, the source region's pixels pulled through
+ * the inverse map inside the target region (anti-aliased outline), and the vacated area (inside
+ * the source region, outside the target region) filled as fill says. options->t in (0, 1)
+ * renders the edit part way, for an animation; 0 (the default) and 1 render the whole edit.
+ * options->w, background and row ranges are ignored here. ms_inpaint (may be NULL) receives the
+ * time the fill took. Allocates one image-sized scratch buffer per call. */
 MORPH_API morph_status morph_render_deform(const morph_map *map, const morph_image *image, morph_image *out,
                                            morph_fill fill, const morph_render_options *options, double *ms_inpaint);
 
