@@ -44,9 +44,15 @@ struct CliError {
 };
 
 std::string vformat(const char *fmt, va_list ap) {
-    char buf[1024];
-    std::vsnprintf(buf, sizeof buf, fmt, ap);
-    return buf;
+    va_list ap2;
+    va_copy(ap2, ap);
+    int n = std::vsnprintf(nullptr, 0, fmt, ap2);
+    va_end(ap2);
+    if (n <= 0) return std::string();
+    std::string s((size_t)n + 1, '\0');
+    std::vsnprintf(&s[0], s.size(), fmt, ap);
+    s.resize((size_t)n);
+    return s;
 }
 
 std::string format(const char *fmt, ...) __attribute__((format(printf, 1, 2)));
@@ -971,7 +977,7 @@ int cmd_mesh(int argc, char **argv) {
     std::vector<Tri> tris[2];
     std::vector<std::pair<int, int>> outline_edges[2]; // indices into pts of the side
     std::vector<double> pts[2];
-    int num_inverted = 0;
+    int num_inverted = 0, num_inverted_in_polygons = 0;
     if (b.map) {
         morph_map_info mi;
         morph_map_get_info(b.map.get(), &mi);
@@ -1011,6 +1017,10 @@ int cmd_mesh(int argc, char **argv) {
             bool inv = o[1] == 0 || o[1] != o[0];
             tris[1][t].inverted = inv;
             num_inverted += inv;
+            if (inv && !dense) {
+                auto pc = patch_count.find(patch[t]);
+                if (pc != patch_count.end() && pc->second > 1) ++num_inverted_in_polygons;
+            }
         }
         // outlines of polygon patches: edges whose two sides differ in patch, or have one side only
         std::unordered_map<uint64_t, std::pair<int, int>> edge; // -> (patch, count)
@@ -1092,18 +1102,41 @@ int cmd_mesh(int argc, char **argv) {
     svg.ox[1] = margin + (maxx[0] - svg.minx[0]) * svg.scale + 2 * margin;
     svg.oy = top;
     double width = svg.ox[1] + (maxx[1] - svg.minx[1]) * svg.scale + margin;
-    double height = top + std::max(maxy[0] - svg.miny[0], maxy[1] - svg.miny[1]) * svg.scale + margin;
+    double height = top + std::max(maxy[0] - svg.miny[0], maxy[1] - svg.miny[1]) * svg.scale + margin + 22;
 
     std::string &o = svg.body;
     o += format("<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"%.0f\" height=\"%.0f\" viewBox=\"0 0 %.0f %.0f\">\n",
                 width, height, width, height);
     o += "<rect width=\"100%\" height=\"100%\" fill=\"#ffffff\"/>\n";
+    std::string target_label =
+        folded ? format("target: %d folded triangle%s (%s)", num_inverted, num_inverted == 1 ? "" : "s",
+                        morph_status_string(b.status))
+               : format("target: %d inverted triangle%s", num_inverted, num_inverted == 1 ? "" : "s");
+    if (!folded && num_inverted_in_polygons)
+        target_label += format(", %d inside polygon patches", num_inverted_in_polygons);
     o += format("<g font-family=\"sans-serif\" font-size=\"14\" fill=\"#111\">"
                 "<text x=\"%.1f\" y=\"22\">source: %zu %s triangles</text>"
-                "<text x=\"%.1f\" y=\"22\">target: %d inverted%s</text></g>\n",
-                svg.ox[0], tris[0].size(), dense ? "dense" : "coarse", svg.ox[1], num_inverted,
-                folded ? format(" (%s)", morph_status_string(b.status)).c_str()
-                       : (b.map && !dense ? " before repair" : ""));
+                "<text x=\"%.1f\" y=\"22\">%s</text></g>\n",
+                svg.ox[0], tris[0].size(), dense ? "dense" : "coarse", svg.ox[1], target_label.c_str());
+    {
+        static const morph_kind kinds[] = {MORPH_BOUNDARY, MORPH_HOLE, MORPH_LOOP, MORPH_CIRCLE, MORPH_STROKE, MORPH_POINT};
+        static const char *names[] = {"boundary", "hole", "loop", "circle", "stroke", "point"};
+        double x = margin, y = height - 8;
+        o += "<g font-family=\"sans-serif\" font-size=\"12\">";
+        for (int i = 0; i < 6; ++i) {
+            o += format("<rect x=\"%.1f\" y=\"%.1f\" width=\"10\" height=\"10\" fill=\"%s\"/>"
+                        "<text x=\"%.1f\" y=\"%.1f\" fill=\"#333\">%s</text>",
+                        x, y - 9, kind_color(kinds[i]), x + 14, y, names[i]);
+            x += 24 + 7.2 * std::strlen(names[i]);
+        }
+        o += format("<rect x=\"%.1f\" y=\"%.1f\" width=\"10\" height=\"10\" fill=\"#ef4444\"/>"
+                    "<text x=\"%.1f\" y=\"%.1f\" fill=\"#333\">inverted</text>",
+                    x, y - 9, x + 14, y);
+        x += 24 + 7.2 * 8;
+        o += format("<rect x=\"%.1f\" y=\"%.1f\" width=\"10\" height=\"10\" fill=\"none\" stroke=\"#2563eb\" "
+                    "stroke-width=\"2\"/><text x=\"%.1f\" y=\"%.1f\" fill=\"#333\">polygon patch</text></g>\n",
+                    x, y - 9, x + 14, y);
+    }
     double lw = dense ? 0.3 : 0.6;
     for (int side = 0; side < 2; ++side) {
         std::string normal, inv;
