@@ -519,6 +519,7 @@ const char *kFramesHelp =
     "  --fps F                 GIF frame rate (default 25)\n"
     "  --hold S                GIF: seconds the first and last frames stay (default 0.6)\n"
     "  --strip FILE            also write a filmstrip PNG of 5 frames side by side\n"
+    "                          (at shape parameters 0, 1/4, 1/2, 3/4, 1)\n"
     "  --ease linear|smooth    how the shape parameter advances over the frames (default smooth)\n"
     "  --dissolve A,B          colour goes from source to target between shape parameters A and B\n"
     "                          (default 0,1)\n"
@@ -534,8 +535,8 @@ struct RenderSetup {
     double dis_a = 0, dis_b = 1;
     unsigned char gif_bg[3] = {255, 255, 255};
 
-    void at(double s) { // s in [0, 1]: position in the sequence
-        double t = ease(ease_kind, s);
+    void at(double s, bool eased) { // s in [0, 1]: position in the sequence
+        double t = eased ? ease(ease_kind, s) : s;
         ro.t = t;
         if (dis_b > dis_a) ro.w = std::min(1.0, std::max(0.0, (t - dis_a) / (dis_b - dis_a)));
         else ro.w = t < dis_a ? 0.0 : 1.0;
@@ -608,8 +609,8 @@ int cmd_frames(int argc, char **argv) {
     out.px.assign((size_t)W * (size_t)H * 4, 0);
     morph_image sv = src.view(), dv = dst.view(), ov = out.view();
 
-    auto render = [&](double s) {
-        rs.at(s);
+    auto render = [&](double s, bool eased) {
+        rs.at(s, eased);
         morph_status st = morph_render_frame(map.get(), &sv, &dv, &ov, &rs.ro);
         if (st < 0) bad_input("%s: rendering failed: %s", mp.c_str(), morph_status_string(st));
     };
@@ -628,7 +629,7 @@ int cmd_frames(int argc, char **argv) {
         Progress pr(quiet, "frame", n);
         for (int k = 0; k < n; ++k) {
             double t0 = now_ms();
-            render((double)k / (n - 1));
+            render((double)k / (n - 1), true);
             t_render += now_ms() - t0;
             if (!dir.empty()) write_png(format("%s/frame_%0*d.png", dir.c_str(), digits, k), out.px.data(), W, H);
             if (gif.open) gif.frame(out.px.data(), W, H, k == 0 || k == n - 1);
@@ -650,7 +651,7 @@ int cmd_frames(int argc, char **argv) {
         int sw = count * fw + (count - 1) * gap;
         std::vector<unsigned char> strip((size_t)sw * (size_t)fh * 4, 0), small((size_t)fw * (size_t)fh * 4);
         for (int k = 0; k < count; ++k) {
-            render((double)k / (count - 1));
+            render((double)k / (count - 1), false); // evenly spaced shape parameters, whatever the easing
             const unsigned char *px = out.px.data();
             if (fw != W) {
                 downscale(out.px.data(), W, H, small.data(), fw, fh);
@@ -725,8 +726,12 @@ int cmd_deform(int argc, char **argv) {
     out.px.assign(img.px.size(), 0);
     morph_image iv = img.view(), ov = out.view();
     auto render = [&](double t) {
-        rs.ro.t = t;
         double ms = 0;
+        if (t <= 0) { // before the edit; the library reads t = 0 as "the whole edit" (its zero default)
+            std::memcpy(out.px.data(), img.px.data(), img.px.size());
+            return ms;
+        }
+        rs.ro.t = t;
         morph_status st = morph_render_deform(map.get(), &iv, &ov, fill, &rs.ro, &ms);
         if (st < 0) bad_input("%s: rendering the edit failed: %s", mp.c_str(), morph_status_string(st));
         return ms;
@@ -811,7 +816,8 @@ int cmd_inspect(int argc, char **argv) {
         if (json) {
             std::string o = format("{\"status\": \"error\", \"code\": %d, \"error\": %s, \"message\": %s", (int)st,
                                    json_str(morph_status_string(st)).c_str(), json_str(line.c_str()).c_str());
-            if (d && d->line > 0) o += format(", \"line\": %d, \"column\": %d", d->line, d->column);
+            if (d && d->line > 0) o += format(", \"line\": %d", d->line);
+            if (d && d->line > 0 && d->column > 0) o += format(", \"column\": %d", d->column);
             if (d && d->constraint >= 0) o += format(", \"constraint\": %d", d->constraint);
             if (d && side_name(d->side)) o += format(", \"side\": \"%s\"", side_name(d->side));
             if (d && d->inverted_count > 0) o += format(", \"inverted_count\": %d", d->inverted_count);
