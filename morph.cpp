@@ -210,37 +210,53 @@ inline void two_prod(double a, double b, double &x, double &y) {
     y = std::fma(a, b, -x);
 }
 
-/* Expansions: arrays of non-overlapping doubles in increasing magnitude, zeros removed. */
-int exp_sum(int ea, const double *a, int eb, const double *b, double *h) {
-    /* Straightforward merge-free sum: add each component of b with grow-expansion. Sizes here
-     * are small (at most a few hundred), so the quadratic cost is irrelevant in the rare exact path. */
-    int n = 0;
-    for (int i = 0; i < ea; i++) h[n++] = a[i];
-    for (int j = 0; j < eb; j++) {
-        double q = b[j];
-        int m = 0;
-        for (int i = 0; i < n; i++) {
-            double s, e;
-            two_sum(q, h[i], s, e);
-            q = s;
-            if (e != 0.0) h[m++] = e;
+inline void fast_two_sum(double a, double b, double &x, double &y) {
+    x = a + b;
+    double bv = x - a;
+    y = b - bv;
+}
+
+/* Expansions: arrays of non-overlapping doubles in increasing magnitude, zeros removed
+ * (Shewchuk's fast_expansion_sum_zeroelim and scale_expansion_zeroelim, linear time). */
+int exp_sum(int ea, const double *e, int eb, const double *f, double *h) {
+    if (ea == 0) { std::memcpy(h, f, sizeof(double) * eb); return eb; }
+    if (eb == 0) { std::memcpy(h, e, sizeof(double) * ea); return ea; }
+    int i = 0, j = 0, n = 0;
+    double Q, Qn, hh;
+    double en = e[0], fn = f[0];
+    if ((fn > en) == (fn > -en)) { Q = en; i++; en = i < ea ? e[i] : 0; }
+    else { Q = fn; j++; fn = j < eb ? f[j] : 0; }
+    if (i < ea && j < eb) {
+        if ((fn > en) == (fn > -en)) { fast_two_sum(en, Q, Qn, hh); i++; en = i < ea ? e[i] : 0; }
+        else { fast_two_sum(fn, Q, Qn, hh); j++; fn = j < eb ? f[j] : 0; }
+        Q = Qn;
+        if (hh != 0.0) h[n++] = hh;
+        while (i < ea && j < eb) {
+            if ((fn > en) == (fn > -en)) { two_sum(Q, en, Qn, hh); i++; en = i < ea ? e[i] : 0; }
+            else { two_sum(Q, fn, Qn, hh); j++; fn = j < eb ? f[j] : 0; }
+            Q = Qn;
+            if (hh != 0.0) h[n++] = hh;
         }
-        if (q != 0.0) h[m++] = q;
-        n = m;
     }
+    while (i < ea) { two_sum(Q, en, Qn, hh); i++; en = i < ea ? e[i] : 0; Q = Qn; if (hh != 0.0) h[n++] = hh; }
+    while (j < eb) { two_sum(Q, fn, Qn, hh); j++; fn = j < eb ? f[j] : 0; Q = Qn; if (hh != 0.0) h[n++] = hh; }
+    if (Q != 0.0 || n == 0) h[n++] = Q;
     return n;
 }
 int exp_scale(int e, const double *a, double b, double *h) {
+    if (e == 0) return 0;
+    double Q, hh, p1, p0, sum;
+    two_prod(a[0], b, Q, hh);
     int n = 0;
-    for (int i = 0; i < e; i++) {
-        double p, pe;
-        two_prod(a[i], b, p, pe);
-        double t[2] = {pe, p};
-        double tmp[1024];
-        int m = exp_sum(n, h, 2, t, tmp);
-        std::memcpy(h, tmp, sizeof(double) * m);
-        n = m;
+    if (hh != 0.0) h[n++] = hh;
+    for (int i = 1; i < e; i++) {
+        two_prod(a[i], b, p1, p0);
+        two_sum(Q, p0, sum, hh);
+        if (hh != 0.0) h[n++] = hh;
+        fast_two_sum(p1, sum, Q, hh);
+        if (hh != 0.0) h[n++] = hh;
     }
+    if (Q != 0.0 || n == 0) h[n++] = Q;
     return n;
 }
 int exp_mul(int ea, const double *a, int eb, const double *b, double *h) {
@@ -259,22 +275,26 @@ inline int exp_sign(int e, const double *h) {
         if (h[i] != 0.0) return h[i] > 0 ? 1 : -1;
     return 0;
 }
-int exp_neg(int e, const double *a, double *h) {
-    for (int i = 0; i < e; i++) h[i] = -a[i];
-    return e;
+
+/* a - b as an expansion of one or two components */
+inline int diff_exp(double a, double b, double *e) {
+    double x, y;
+    two_diff(a, b, x, y);
+    if (y == 0.0) { e[0] = x; return x != 0.0 ? 1 : 0; }
+    e[0] = y;
+    e[1] = x;
+    return 2;
 }
 
 int orient_exact(Vec2 a, Vec2 b, Vec2 c) {
     double acx[2], acy[2], bcx[2], bcy[2];
-    two_diff(a.x, c.x, acx[1], acx[0]);
-    two_diff(a.y, c.y, acy[1], acy[0]);
-    two_diff(b.x, c.x, bcx[1], bcx[0]);
-    two_diff(b.y, c.y, bcy[1], bcy[0]);
-    double l[16], r[16], rn[16], s[32];
-    int nl = exp_mul(2, acx, 2, bcy, l);
-    int nr = exp_mul(2, acy, 2, bcx, r);
-    exp_neg(nr, r, rn);
-    int ns = exp_sum(nl, l, nr, rn, s);
+    int nacx = diff_exp(a.x, c.x, acx), nacy = diff_exp(a.y, c.y, acy);
+    int nbcx = diff_exp(b.x, c.x, bcx), nbcy = diff_exp(b.y, c.y, bcy);
+    double l[16], r[16], s[32];
+    int nl = exp_mul(nacx, acx, nbcy, bcy, l);
+    int nr = exp_mul(nacy, acy, nbcx, bcx, r);
+    for (int i = 0; i < nr; i++) r[i] = -r[i];
+    int ns = exp_sum(nl, l, nr, r, s);
     return exp_sign(ns, s);
 }
 
@@ -300,32 +320,29 @@ inline int orient(Vec2 a, Vec2 b, Vec2 c) {
 
 int incircle_exact(Vec2 a, Vec2 b, Vec2 c, Vec2 d) {
     double adx[2], ady[2], bdx[2], bdy[2], cdx[2], cdy[2];
-    two_diff(a.x, d.x, adx[1], adx[0]);
-    two_diff(a.y, d.y, ady[1], ady[0]);
-    two_diff(b.x, d.x, bdx[1], bdx[0]);
-    two_diff(b.y, d.y, bdy[1], bdy[0]);
-    two_diff(c.x, d.x, cdx[1], cdx[0]);
-    two_diff(c.y, d.y, cdy[1], cdy[0]);
+    int nadx = diff_exp(a.x, d.x, adx), nady = diff_exp(a.y, d.y, ady);
+    int nbdx = diff_exp(b.x, d.x, bdx), nbdy = diff_exp(b.y, d.y, bdy);
+    int ncdx = diff_exp(c.x, d.x, cdx), ncdy = diff_exp(c.y, d.y, cdy);
     /* lift_i = dx_i^2 + dy_i^2; cross_jk = dx_j dy_k - dx_k dy_j; det = sum lift_i cross_jk */
-    auto lift = [](const double *dx, const double *dy, double *out) {
+    auto lift = [](int nx, const double *dx, int ny, const double *dy, double *out) {
         double xx[8], yy[8];
-        int nx = exp_mul(2, dx, 2, dx, xx);
-        int ny = exp_mul(2, dy, 2, dy, yy);
-        return exp_sum(nx, xx, ny, yy, out);
+        int a = exp_mul(nx, dx, nx, dx, xx);
+        int b = exp_mul(ny, dy, ny, dy, yy);
+        return exp_sum(a, xx, b, yy, out);
     };
-    auto crs = [](const double *xj, const double *yk, const double *xk, const double *yj, double *out) {
-        double p[8], q[8], qn[8];
-        int np = exp_mul(2, xj, 2, yk, p);
-        int nq = exp_mul(2, xk, 2, yj, q);
-        exp_neg(nq, q, qn);
-        return exp_sum(np, p, nq, qn, out);
+    auto crs = [](int n1, const double *xj, int n2, const double *yk, int n3, const double *xk, int n4, const double *yj,
+                  double *out) {
+        double p[8], q[8];
+        int np = exp_mul(n1, xj, n2, yk, p);
+        int nq = exp_mul(n3, xk, n4, yj, q);
+        for (int i = 0; i < nq; i++) q[i] = -q[i];
+        return exp_sum(np, p, nq, q, out);
     };
     double la[16], lb[16], lc[16], cbc[16], cca[16], cab[16];
-    int nla = lift(adx, ady, la), nlb = lift(bdx, bdy, lb), nlc = lift(cdx, cdy, lc);
-    int nbc = crs(bdx, cdy, cdx, bdy, cbc);
-    int nca = crs(cdx, ady, adx, cdy, cca);
-    int nab = crs(adx, bdy, bdx, ady, cab);
-    static_assert(sizeof(double) == 8, "");
+    int nla = lift(nadx, adx, nady, ady, la), nlb = lift(nbdx, bdx, nbdy, bdy, lb), nlc = lift(ncdx, cdx, ncdy, cdy, lc);
+    int nbc = crs(nbdx, bdx, ncdy, cdy, ncdx, cdx, nbdy, bdy, cbc);
+    int nca = crs(ncdx, cdx, nady, ady, nadx, adx, ncdy, cdy, cca);
+    int nab = crs(nadx, adx, nbdy, bdy, nbdx, bdx, nady, ady, cab);
     double t1[512], t2[512], t3[512], s12[1024], s[1536];
     int n1 = exp_mul(nla, la, nbc, cbc, t1);
     int n2 = exp_mul(nlb, lb, nca, cca, t2);
@@ -803,7 +820,12 @@ struct Cdt {
     /* ---- building ---------------------------------------------------------------------- */
 
     morph_status build_points(const Vec2 *pts, int n, const CdtSettings &st, CdtResult &res) {
+        /* a Cdt may be reused (the target patches): start clean but keep the capacity */
         num_input = n;
+        num_duplicates = num_steiner = unrefined_small = unrefined_budget = 0;
+        overlaps.clear();
+        rng = SplitMix();
+        last = 0;
         double minx = 1e300, miny = 1e300, maxx = -1e300, maxy = -1e300;
         for (int i = 0; i < n; i++) {
             if (!std::isfinite(pts[i].x) || !std::isfinite(pts[i].y)) {
@@ -3204,6 +3226,7 @@ morph_status build_map(const morph_shape *src, const morph_shape *dst, const Bui
     bool disk = O.mode == MORPH_MAP_DISK;
     mvec<int> ring, local_of(nv, -1);
     LocalMesh Ls, Lt, Gs, Gt;
+    Cdt patch_cdt;
     for (int p = 0; p < np; p++) {
         const CoarsePatch &P = C.patches[p];
         /* boundary ring of dense seam vertices, counter-clockwise in the source */
@@ -3241,7 +3264,7 @@ morph_status build_map(const morph_shape *src, const morph_shape *dst, const Bui
         Lt.p.clear();
         Lt.tri.clear();
         {
-            Cdt T;
+            Cdt &T = patch_cdt;
             CdtSettings st;
             st.refine = true;
             st.freeze_segments = true;
@@ -5361,7 +5384,8 @@ MORPH_API morph_status morph_render_deform(const morph_map *map, const morph_ima
                 size_t i = (size_t)y * W + x;
                 Px c = fetch(img, x, y);
                 const unsigned char *l = &layer[i * 4];
-                if (scov[i] > 1e-6f && l[3] < 255) unknown[i] = 1;
+                /* vacated: more of the pixel was inside the source region than the target covers now */
+                if (scov[i] > l[3] * (1.f / 255.f) + 2e-3f) unknown[i] = 1;
                 if (l[3] == 255) c = {(float)l[0], (float)l[1], (float)l[2], 255.f};
                 base[i * 4] = c.r;
                 base[i * 4 + 1] = c.g;
