@@ -22,15 +22,15 @@ run() {
 }
 
 # 1. An object morph: a round cartoon face into a cat's head (outline, eyes as circles, nose
-#    point, mouth and brow strokes); outside the heads the two backgrounds cross-dissolve.
+#    point, mouth and brow strokes) on one shared background colour.
 run "$MORPH" frames "$D/sun.png" "$D/cat.png" "$D/heads.morph" -o "$OUT/heads/" -n 24 \
-    --gif "$OUT/heads.gif" --strip "$OUT/heads_strip.png" --ease smooth --background dissolve \
+    --gif "$OUT/heads.gif" --strip "$OUT/heads_strip.png" --ease linear --background 244,238,228 \
     --quality high --threads "$THREADS" --quiet
 
 # 2. A whole-picture morph: the cat's face into the astronaut's (eyes, pupils, brows, nose,
-#    mouth, cheeks, jaw and head outline); the colours change in the middle of the motion.
+#    mouth, cheeks, jaw and head outline).
 run "$MORPH" frames "$D/chelsea.png" "$D/astronaut_face.png" "$D/faces.morph" -o "$OUT/faces/" -n 30 \
-    --gif "$OUT/faces.gif" --strip "$OUT/faces_strip.png" --ease smooth --dissolve 0.2,0.8 \
+    --gif "$OUT/faces.gif" --strip "$OUT/faces_strip.png" --ease linear --dissolve 0.1,0.9 \
     --quality high --threads "$THREADS" --quiet
 
 # 3. An edit: the horse lowers its head and steps forward with a hind leg; the areas they leave are inpainted.

@@ -10,6 +10,9 @@ import pngio
 
 W = H = 320
 SS = 3  # supersampling per axis
+# Both pictures share one background colour, which demo.sh passes to `morph frames --background`,
+# so nothing of either object shows outside the morphing shape.
+BACKGROUND = (244, 238, 228)
 
 
 def smooth_closed(keys, sharp=(), n=8):
@@ -122,7 +125,7 @@ def features(g, x, y, skin, closed, iris, pupil_slit):
 
 def paint_sun(g, x, y, ins, closed):
     if not ins:
-        return (250, 242, 222)
+        return BACKGROUND
     r = math.hypot(x - 140, y - 140) / 150
     skin = mix((255, 215, 90), (235, 140, 40), min(r, 1.0))
     if (int(x / 14) + int(y / 14)) % 2 == 0 and math.hypot(x - 160, y - 172) > 60:
@@ -135,7 +138,7 @@ def paint_sun(g, x, y, ins, closed):
 
 def paint_cat(g, x, y, ins, closed):
     if not ins:
-        return (218, 232, 246)
+        return BACKGROUND
     r = math.hypot(x - 150, y - 150) / 150
     skin = mix((190, 190, 200), (110, 110, 130), min(r, 1.0))
     # tabby stripes: bands across the forehead and the cheeks

@@ -38,21 +38,35 @@ def draw(colour_of):
     return img
 
 
+BACKGROUND = (250, 245, 235)
+SMILE = [(50, 100), (80, 112), (110, 100)]
+LINE = [(50, 110), (110, 110)]
+
+
+def near_line(pts, x, y, width):
+    for (x0, y0), (x1, y1) in zip(pts, pts[1:]):
+        dx, dy = x1 - x0, y1 - y0
+        t = max(0.0, min(1.0, ((x - x0) * dx + (y - y0) * dy) / (dx * dx + dy * dy)))
+        if math.hypot(x - x0 - t * dx, y - y0 - t * dy) < width:
+            return True
+    return False
+
+
 def sun(x, y):
     r = math.hypot(x - 80, y - 80)
-    if math.hypot(x - 80, y - 60) < 8:
-        return (90, 40, 0)                    # the feature point: a dot above the centre
-    if r < 60:
-        return (255, 200 - int(r), 40) if int(x / 10) % 2 else (240, 160, 30)
-    return (250, 245, 235)
+    if r >= 60:
+        return BACKGROUND
+    if math.hypot(x - 80, y - 60) < 8 or near_line(SMILE, x, y, 2.5):
+        return (90, 40, 0)                    # the feature point (a dot) and the smile
+    return (255, 200 - int(r), 40) if int(x / 10) % 2 else (240, 160, 30)
 
 
 def box(x, y):
-    if abs(x - 80) < 50 and abs(y - 80) < 50:
-        if math.hypot(x - 80, y - 45) < 6:
-            return (20, 20, 90)               # its counterpart, high in the square
-        return (60, 120, 220) if int(y / 10) % 2 else (90, 160, 240)
-    return (235, 240, 250)
+    if abs(x - 80) >= 50 or abs(y - 80) >= 50:
+        return BACKGROUND
+    if math.hypot(x - 80, y - 45) < 6 or near_line(LINE, x, y, 2.5):
+        return (20, 20, 90)                   # their counterparts, placed differently
+    return (60, 120, 220) if int(y / 10) % 2 else (90, 160, 240)
 
 
 def main():
@@ -66,8 +80,8 @@ def main():
     dst.add(morph.BOUNDARY, [(80, 30), (130, 30), (130, 130), (30, 130), (30, 30)])
     src.add(morph.POINT, [(80, 60)])
     dst.add(morph.POINT, [(80, 45)])
-    src.add(morph.STROKE, [(50, 100), (80, 112), (110, 100)], samples=12)   # a smile ...
-    dst.add(morph.STROKE, [(50, 110), (110, 110)], samples=12)              # ... flattened
+    src.add(morph.STROKE, SMILE, samples=12)   # a smile ...
+    dst.add(morph.STROKE, LINE, samples=12)    # ... flattened
 
     try:
         m = morph.Map(src, dst, spacing=5)
@@ -80,7 +94,7 @@ def main():
         info["max_feature_error"], info["ms_total"]))
     print("the dot's centre (80, 60) goes to (%.2f, %.2f)" % m.map_point(80, 60))
 
-    frames = [m.render_frame(src_img, dst_img, t=k / 4, background=morph.BG_DISSOLVE, channels=3,
+    frames = [m.render_frame(src_img, dst_img, t=k / 4, background=morph.BG_COLOR, color=BACKGROUND, channels=3,
                              quality=morph.QUALITY_HIGH) for k in range(5)]
     strip = bytearray(5 * SIZE * SIZE * 3)
     for k, f in enumerate(frames):

@@ -199,12 +199,28 @@ class Rendering(unittest.TestCase):
         self.assertEqual(out.pixel(2, 2), (1, 2, 3))
 
     def test_identity_edit_changes_nothing(self):
+        # translucent pixels too: the edit replaces pixels, it does not composite them over the old
         m = self.identity_map()
         img = pattern(self.W, self.H, 4)
         out, ms = m.render_deform(img)
         self.assertGreaterEqual(ms, 0.0)
-        diff = max(abs(a - b) for a, b in zip(out.data, img.data))
-        self.assertLessEqual(diff, 1)
+        worst = max(range(len(img.data)), key=lambda i: abs(out.data[i] - img.data[i]))
+        px = worst // 4
+        self.assertLessEqual(abs(out.data[worst] - img.data[worst]), 1, "pixel %d,%d: %r became %r" % (
+            px % self.W, px // self.W, img.pixel(px % self.W, px // self.W), out.pixel(px % self.W, px // self.W)))
+
+    def test_identity_edit_leaves_the_outline_alone(self):
+        # an outline off the pixel grid: its pixels are partly inside both regions, partly outside
+        # both, and never vacated, so the fill colour must not show anywhere
+        box = [(10.3, 10.3), (30.7, 10.3), (30.7, 30.7), (10.3, 30.7)]
+        src, dst = morph.Shape(), morph.Shape()
+        src.add(morph.BOUNDARY, box)
+        dst.add(morph.BOUNDARY, box)
+        m = morph.Map(src, dst)
+        img = morph.Image(40, 40, 4, bytes([255]) * (40 * 40 * 4))
+        out, _ = m.render_deform(img, fill=morph.FILL_COLOR, color=(255, 0, 0, 255))
+        tinted = [(i // 4 % 40, i // 4 // 40) for i in range(0, len(out.data), 4) if out.data[i + 1] < 254]
+        self.assertEqual(tinted, [], "%d pixels took the fill colour, first %r" % (len(tinted), tinted[:1]))
 
     def test_bad_image(self):
         m = self.identity_map()
@@ -239,7 +255,10 @@ class Triangulation(unittest.TestCase):
             area += cross / 2
         self.assertAlmostEqual(area, 100.0 - 4.0, places=9)
         self.assertEqual(r["info"]["num_triangles"], len(r["triangles"]))
-        self.assertEqual(sum(sum(f) for f in r["constrained"]), 16)  # each of 8 segments seen from 2 sides
+        # the outside and the hole are removed, so each of the 8 segments borders one kept triangle
+        # (a segment split by the triangulation counts once per piece, hence at least 8)
+        self.assertGreaterEqual(sum(sum(f) for f in r["constrained"]), 8)
+        self.assertEqual(r["info"]["num_constrained_edges"], sum(sum(f) for f in r["constrained"]))
 
     def test_refinement_meets_the_angle_bound(self):
         r = morph.triangulate([(0, 0), (100, 0), (50, 80)], [(0, 1), (1, 2), (2, 0)], refine=True,
