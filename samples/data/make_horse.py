@@ -88,7 +88,9 @@ def block(kind, src, dst, out, note=""):
 
 def main():
     here = os.path.dirname(os.path.abspath(__file__))
-    src = tracer.outline(os.path.join(here, "horse.png"), 0.6, 0.08)
+    # Traced 3 px outside the silhouette (see outline.py): the edited parts take a margin of
+    # white along, so the inpainted area they leave is bordered by white.
+    src = tracer.outline(os.path.join(here, "horse.png"), 0.6, 0.5, grow=3)
     dst = list(src)
     for rod in (NECK, LEG):
         near = lambda q: min(range(len(src)), key=lambda i: math.hypot(src[i][0] - q[0], src[i][1] - q[1]))

@@ -1,8 +1,10 @@
 """Traces the outer outline of a dark object on a light ground (the 50% iso-line, by marching squares, in
 pixel coordinates with pixel centres at +0.5) and simplifies it (Douglas-Peucker).
 Usage: python3 outline.py IMAGE.png [tolerance_px [level]]  -> prints "x y" per line of the largest outline.
-A level below 0.5 puts the outline just outside the anti-aliased edge, so an edit carries the
-whole soft edge along instead of leaving a faint ghost of it behind."""
+A level below 0.5, or growing the object first by a few pixels, puts the outline outside the
+anti-aliased edge, so an edit carries the whole soft edge and a margin of the ground along: then
+nothing of the edge is left behind, and the area the part leaves is bordered by ground on every
+side, which is what its inpainting is made from."""
 import os
 import sys
 
@@ -85,13 +87,23 @@ def simplify(p, tol):
     return out
 
 
-def outline(path, tol=0.6, level=0.5):
+def grown(w, h, val, r):
+    """val dilated by a (2r+1)-pixel square (a max filter, rows then columns), as a function again."""
+    grid = [[val(i, j) for i in range(w)] for j in range(h)]
+    rows = [[max(row[max(0, i - r):i + r + 1]) for i in range(w)] for row in grid]
+    cols = [[max(rows[k][i] for k in range(max(0, j - r), min(h, j + r + 1))) for i in range(w)] for j in range(h)]
+    return lambda i, j: cols[j][i]
+
+
+def outline(path, tol=0.6, level=0.5, grow=0):
     w, h, ch, px = pngio.read_png(path)
     def ink(i, j):
         # A dark object on a light ground (the horse's PNG is opaque): darkness times alpha.
         q = (j * w + i) * ch
         dark = 1.0 - sum(px[q:q + min(ch, 3)]) / (255.0 * min(ch, 3))
         return dark * (px[q + 3] / 255.0 if ch == 4 else 1.0)
+    if grow:
+        ink = grown(w, h, ink, grow)
     loops = contours(w, h, ink, level)
     return simplify(max(loops, key=lambda p: abs(area(p))), tol)
 
