@@ -4,7 +4,8 @@
 set -e
 cd "$(dirname "$0")/.."
 
-MORPH=${MORPH:-build/morph}
+# BUILD is the build folder `make BUILD=...` used; MORPH names the tool directly.
+MORPH=${MORPH:-${BUILD:-build}/morph}
 OUT=${OUT:-out}
 D=samples/data
 THREADS=${THREADS:-2}
