@@ -335,13 +335,20 @@ struct Loaded {
     morph_file_info info;
 };
 
-Loaded load_morph(const std::string &path, int frame_w, int frame_h) {
+// A `frame` file without `size`, read without an image: inspect and mesh can be told the size.
+bool l_frame_size_missing(const morph_diagnostic &d) {
+    return std::strstr(d.message, ": frame: ") != nullptr && std::strstr(d.message, "size") != nullptr;
+}
+
+Loaded load_morph(const std::string &path, int frame_w, int frame_h, bool size_option = false) {
     morph_shape *s = nullptr, *d = nullptr;
     morph_file_info info;
     morph_diagnostic diag;
     morph_status st = morph_parse_file(path.c_str(), frame_w, frame_h, nullptr, &s, &d, &info, &diag);
     if (st != MORPH_OK) {
-        if (st == MORPH_ERR_PARSE) bad_input("%s:%s", path.c_str(), diag.message);
+        if (st == MORPH_ERR_PARSE)
+            bad_input("%s:%s%s", path.c_str(), diag.message,
+                      size_option && l_frame_size_missing(diag) ? " (here: --size W,H)" : "");
         if (diag.message[0]) bad_input("%s", diag.message);
         bad_input("%s: %s", path.c_str(), morph_status_string(st));
     }
@@ -835,6 +842,7 @@ int cmd_inspect(int argc, char **argv) {
         std::string line = st == MORPH_ERR_PARSE ? mp + ":" + diag.message
                            : diag.message[0]     ? std::string(diag.message)
                                                  : mp + ": " + morph_status_string(st);
+        if (st == MORPH_ERR_PARSE && l_frame_size_missing(diag)) line += " (here: --size W,H)";
         return report_error(st, line, &diag);
     }
     Loaded l;
@@ -970,7 +978,7 @@ int cmd_mesh(int argc, char **argv) {
     parse_size_opt(a, &fw, &fh);
     morph_map_options mo = map_options(a);
     const std::string &mp = a.pos[0];
-    Loaded l = load_morph(mp, fw, fh);
+    Loaded l = load_morph(mp, fw, fh, true);
     Built b = try_build(l, mo);
     bool folded = b.status == MORPH_ERR_FOLDOVER && b.diag.inverted_count > 0;
     if (b.status < 0 && !folded) bad_input("%s", diag_text(mp, b.status, b.diag).c_str());
@@ -1121,9 +1129,12 @@ int cmd_mesh(int argc, char **argv) {
     if (!folded && num_inverted_in_polygons)
         target_label += format(", %d inside polygon patches", num_inverted_in_polygons);
     o += format("<g font-family=\"sans-serif\" font-size=\"14\" fill=\"#111\">"
-                "<text x=\"%.1f\" y=\"22\">source: %zu %s triangles</text>"
+                "<text x=\"%.1f\" y=\"22\">%s</text>"
                 "<text x=\"%.1f\" y=\"22\">%s</text></g>\n",
-                svg.ox[0], tris[0].size(), dense ? "dense" : "coarse", svg.ox[1], target_label.c_str());
+                svg.ox[0],
+                b.map ? format("source: %zu %s triangles", tris[0].size(), dense ? "dense" : "coarse").c_str()
+                      : "source: constraints (no map was built)",
+                svg.ox[1], target_label.c_str());
     {
         static const morph_kind kinds[] = {MORPH_BOUNDARY, MORPH_HOLE, MORPH_LOOP, MORPH_CIRCLE, MORPH_STROKE, MORPH_POINT};
         static const char *names[] = {"boundary", "hole", "loop", "circle", "stroke", "point"};
