@@ -192,6 +192,21 @@ inline bool same(Vec2 a, Vec2 b) { return a.x == b.x && a.y == b.y; }
 const double kEps = 1.1102230246251565e-16; /* 2^-53 */
 const double kOrientBound = (3.0 + 16.0 * kEps) * kEps;
 const double kIncircleBound = (10.0 + 96.0 * kEps) * kEps;
+const double kTiny = 1e-280; /* below this the floating-point filters may have underflowed */
+
+/* Scales the components of expansions by one power of two so the largest is near 1: exact, and
+ * it keeps the products of the exact stage away from underflow and overflow. */
+void exp_normalize(double *const *e, const int *n, int count) {
+    double m = 0;
+    for (int i = 0; i < count; i++)
+        for (int k = 0; k < n[i]; k++) m = std::max(m, std::fabs(e[i][k]));
+    if (m == 0) return;
+    int ex;
+    std::frexp(m, &ex);
+    if (ex > -30 && ex < 30) return;
+    for (int i = 0; i < count; i++)
+        for (int k = 0; k < n[i]; k++) e[i][k] = std::ldexp(e[i][k], -ex);
+}
 
 inline void two_sum(double a, double b, double &x, double &y) {
     x = a + b;
@@ -290,6 +305,13 @@ int orient_exact(Vec2 a, Vec2 b, Vec2 c) {
     double acx[2], acy[2], bcx[2], bcy[2];
     int nacx = diff_exp(a.x, c.x, acx), nacy = diff_exp(a.y, c.y, acy);
     int nbcx = diff_exp(b.x, c.x, bcx), nbcy = diff_exp(b.y, c.y, bcy);
+    {
+        /* x and y scale separately: the determinant is bilinear in the two axes */
+        double *ex[2] = {acx, bcx}, *ey[2] = {acy, bcy};
+        int nx[2] = {nacx, nbcx}, ny[2] = {nacy, nbcy};
+        exp_normalize(ex, nx, 2);
+        exp_normalize(ey, ny, 2);
+    }
     double l[16], r[16], s[32];
     int nl = exp_mul(nacx, acx, nbcy, bcy, l);
     int nr = exp_mul(nacy, acy, nbcx, bcx, r);
@@ -310,8 +332,10 @@ inline int orient(Vec2 a, Vec2 b, Vec2 c) {
         if (detr >= 0) return det > 0 ? 1 : (det < 0 ? -1 : 0);
         sum = -detl - detr;
     } else {
+        if (std::fabs(detr) < kTiny) return orient_exact(a, b, c);
         return det > 0 ? 1 : (det < 0 ? -1 : 0);
     }
+    if (sum < kTiny) return orient_exact(a, b, c); /* products near underflow: the bound is void */
     double bound = kOrientBound * sum;
     if (det > bound) return 1;
     if (-det > bound) return -1;
@@ -323,6 +347,11 @@ int incircle_exact(Vec2 a, Vec2 b, Vec2 c, Vec2 d) {
     int nadx = diff_exp(a.x, d.x, adx), nady = diff_exp(a.y, d.y, ady);
     int nbdx = diff_exp(b.x, d.x, bdx), nbdy = diff_exp(b.y, d.y, bdy);
     int ncdx = diff_exp(c.x, d.x, cdx), ncdy = diff_exp(c.y, d.y, cdy);
+    {
+        double *e[6] = {adx, ady, bdx, bdy, cdx, cdy};
+        int n[6] = {nadx, nady, nbdx, nbdy, ncdx, ncdy};
+        exp_normalize(e, n, 6);
+    }
     /* lift_i = dx_i^2 + dy_i^2; cross_jk = dx_j dy_k - dx_k dy_j; det = sum lift_i cross_jk */
     auto lift = [](int nx, const double *dx, int ny, const double *dy, double *out) {
         double xx[8], yy[8];
@@ -367,7 +396,10 @@ inline int incircle(Vec2 a, Vec2 b, Vec2 c, Vec2 d) {
     double bound = kIncircleBound * perm;
     if (det > bound) return 1;
     if (-det > bound) return -1;
-    if (perm == 0.0) return 0;
+    if (perm < kTiny) {
+        if (adx == 0 && ady == 0) return 0;
+        return incircle_exact(a, b, c, d);
+    }
     return incircle_exact(a, b, c, d);
 }
 
@@ -480,7 +512,8 @@ struct Cdt {
     mvec<int> visit_mark;
     int visit_stamp = 0;
 
-    Vec2 out_xy(int v) const { return {P[v].x / scale + center.x, P[v].y / scale + center.y}; }
+    Vec2 out_xy(int v) const { return out_xy_of(P[v]); }
+    Vec2 out_xy_of(Vec2 p) const { return {p.x / scale + center.x, p.y / scale + center.y}; }
     Vec2 to_norm(Vec2 p) const { return {(p.x - center.x) * scale, (p.y - center.y) * scale}; }
 
     bool is_ghost(int t) const { return T[t].v[0] == kGhost || T[t].v[1] == kGhost || T[t].v[2] == kGhost; }
@@ -860,14 +893,39 @@ struct Cdt {
         vtri.assign(n, -1);
         T.clear(); cons.clear(); inside.clear(); dead.clear(); free_slots.clear(); visit_mark.clear();
         T.reserve(2 * (size_t)n + 8);
-        mvec<int> ord(n);
-        for (int i = 0; i < n; i++) ord[i] = i;
+        /* exact duplicates first: sorted by position, each merged into its lowest index */
+        {
+            mvec<int> byp(n);
+            for (int i = 0; i < n; i++) byp[i] = i;
+            std::sort(byp.begin(), byp.end(), [&](int x, int y) {
+                if (P[x].x != P[y].x) return P[x].x < P[y].x;
+                if (P[x].y != P[y].y) return P[x].y < P[y].y;
+                return x < y;
+            });
+            for (int i = 0; i < n;) {
+                int j = i + 1;
+                while (j < n && same(P[byp[j]], P[byp[i]])) j++;
+                for (int k = i + 1; k < j; k++) {
+                    if (st.reject_duplicates) {
+                        res.bad_point = std::max(byp[i], byp[k]);
+                        res.bad_a = std::min(byp[i], byp[k]);
+                        return MORPH_ERR_INVALID_ARGUMENT;
+                    }
+                    vertex_of_point[byp[k]] = byp[i];
+                    num_duplicates++;
+                }
+                i = j;
+            }
+        }
+        mvec<int> ord;
+        ord.reserve(n);
+        for (int i = 0; i < n; i++)
+            if (vertex_of_point[i] < 0) ord.push_back(i);
+        n = (int)ord.size();
+        if (n < 3) return MORPH_ERR_DEGENERATE_INPUT;
         order_points(ord);
         /* first non-degenerate triangle */
-        int a = ord[0], b = -1, c = -1;
-        for (int i = 1; i < n; i++)
-            if (!same(P[ord[i]], P[a])) { b = ord[i]; break; }
-        if (b < 0) return MORPH_ERR_DEGENERATE_INPUT;
+        int a = ord[0], b = ord[1], c = -1;
         for (int i = 1; i < n; i++)
             if (orient(P[a], P[b], P[ord[i]]) != 0) { c = ord[i]; break; }
         if (c < 0) return MORPH_ERR_DEGENERATE_INPUT;
@@ -883,16 +941,7 @@ struct Cdt {
                 int w = T[t].v[k];
                 if (w != kGhost && same(P[w], P[v])) dup = w;
             }
-            if (dup >= 0) {
-                if (st.reject_duplicates) {
-                    res.bad_point = v;
-                    res.bad_a = dup;
-                    return MORPH_ERR_INVALID_ARGUMENT;
-                }
-                vertex_of_point[v] = dup;
-                num_duplicates++;
-                continue;
-            }
+            if (dup >= 0) return MORPH_ERR_INTERNAL; /* duplicates were merged above */
             if (!insert_vertex(v, t)) return MORPH_ERR_INTERNAL;
             vertex_of_point[v] = v;
         }
@@ -901,6 +950,9 @@ struct Cdt {
 
     /* Adds a vertex at normalised position p lying on or near segment s (for splits). */
     int add_vertex(Vec2 p, int s, double t) {
+        /* snap to a position the output can represent, so that the mesh is valid in output
+         * coordinates too (they differ from the normalised ones by rounding otherwise) */
+        p = to_norm(out_xy_of(p));
         int v = (int)P.size();
         P.push_back(p);
         vseg.push_back(s);
@@ -968,14 +1020,20 @@ struct Cdt {
                     res.where = {X.x / scale + center.x, X.y / scale + center.y};
                     return MORPH_ERR_INTERSECTING_CONSTRAINTS;
                 }
-                /* the new vertex must lie strictly inside the quad around edge cd */
+                X = to_norm(out_xy_of(X));
+                /* a crossing that rounds onto an end of either segment: route through that vertex */
+                int snap = same(X, C) ? c : same(X, D) ? d : -1;
+                if (snap >= 0) {
+                    todo.push_back({snap, b});
+                    todo.push_back({a, snap});
+                    continue;
+                }
+                /* the new vertex must lie strictly inside the quad (c, e2, d, e1) around edge cd */
                 int u2 = T[t].n[kk];
                 int j = edge_index(u2, d, c);
                 int e1 = T[t].v[pv3(kk)], e2 = T[u2].v[pv3(j)];
-                bool okpos = orient(P[c], P[d], X) == 0 ? true : true;
-                (void)okpos;
-                if (!(orient(C, P[e1], X) > 0 || false) || orient(P[e1], D, X) <= 0 || orient(D, P[e2], X) <= 0 ||
-                    orient(P[e2], C, X) <= 0) {
+                if (e1 == kGhost || e2 == kGhost || orient(C, P[e2], X) <= 0 || orient(P[e2], D, X) <= 0 ||
+                    orient(D, P[e1], X) <= 0 || orient(P[e1], C, X) <= 0) {
                     /* rounded outside: fall back to the nearer endpoint of the crossed edge */
                     res.bad_a = other;
                     res.bad_b = s;
@@ -1487,7 +1545,7 @@ struct Cdt {
             if (skip_reason(t) == 1) unrefined_small++;
             else unrefined_budget++;
         }
-        return num_steiner >= max_steiner && unrefined_budget > 0 ? MORPH_PARTIAL : MORPH_OK;
+        return unrefined_budget > 0 ? MORPH_PARTIAL : MORPH_OK;
     }
 
     /* Computes the cavity of vertex v from t0 and tells whether v lies in the diametral circle
@@ -3788,7 +3846,7 @@ void render_band(const Frame &F, int r0, int r1, BandScratch &S) {
                 prow[i] = 1;
                 Px c = shade(F, tm, i + 0.5, y);
                 float cov = F.aa ? cv[i] : 1.f;
-                if (cov >= 1.f) {
+                if (cov >= 1.f || F.deform) {
                     store(orow + (size_t)i * F.och, F.och, c);
                 } else {
                     Px b = background_at(F, i, j, nullptr);
@@ -3811,6 +3869,10 @@ void render_band(const Frame &F, int r0, int r1, BandScratch &S) {
                 if (prow[x] || cv[x] <= 0.f || own[x] < 0) continue;
                 TriMap tm = tri_map(F, own[x]);
                 Px c = shade(F, tm, x + 0.5, r + 0.5);
+                if (F.deform) {
+                    store(orow + (size_t)x * F.och, F.och, c);
+                    continue;
+                }
                 Px b = background_at(F, x, r, nullptr);
                 float cov = cv[x], u = 1.f - cov;
                 store(orow + (size_t)x * F.och, F.och, {c.r * cov + b.r * u, c.g * cov + b.g * u, c.b * cov + b.b * u, c.a * cov + b.a * u});
@@ -3899,29 +3961,66 @@ void run_rows(const Frame &F, int r0, int r1, int threads) {
     for (auto &th : pool) th.join();
 }
 
+/* Exact coverage of every pixel by the intermediate shape at t (the outline's signed area). */
+morph_status coverage_map(const morph_map *map, double t, int W, int H, mvec<float> &cov) {
+    Frame G;
+    G.map = map;
+    G.t = t;
+    G.oh = H;
+    G.ow = W;
+    morph_status s = frame_setup(G);
+    if (s != MORPH_OK) return s;
+    cov.assign((size_t)W * H, 0.f);
+    mvec<double> acc;
+    mvec<int> owner;
+    const mvec<int> &ol = map->outline;
+    for (int r0 = 0; r0 < H; r0 += kBand) {
+        int r1 = std::min(H, r0 + kBand), rows = r1 - r0;
+        acc.assign((size_t)rows * (W + 2), 0.0);
+        owner.assign((size_t)rows * W, -1);
+        for (size_t i = 0; i < ol.size(); i += 3) {
+            Vec2 a = G.pos[ol[i]], b = G.pos[ol[i + 1]];
+            if (std::max(a.y, b.y) <= r0 || std::min(a.y, b.y) >= r1) continue;
+            accumulate(a.x, a.y, b.x, b.y, r0, r1, W, acc.data(), owner.data(), 0);
+        }
+        for (int r = 0; r < rows; r++) {
+            double run = 0;
+            for (int x = 0; x < W; x++) {
+                run += acc[(size_t)r * (W + 2) + x];
+                double c = std::fabs(run);
+                cov[(size_t)(r0 + r) * W + x] = (float)(c >= 1 - 1e-9 ? 1.0 : (c <= 1e-9 ? 0.0 : c));
+            }
+        }
+    }
+    return MORPH_OK;
+}
+
 /* ---- inpainting -------------------------------------------------------------------------- */
 
 /* Harmonic fill of the unknown pixels (mask 1) of a k-channel float image, by conjugate
  * gradients on the 5-point Laplacian, started from the solution of the same problem at half
  * resolution (cascadic), so the iteration count stays near constant in the hole size. */
 void inpaint(int W, int H, int k, const mvec<unsigned char> &mask, mvec<float> &val, int depth = 0) {
+    /* mask: 0 known (a boundary value), 1 unknown, 2 outside the problem (no flux across) */
     size_t N = 0;
-    for (unsigned char m : mask) N += m;
+    for (unsigned char m : mask) N += m == 1;
     if (N == 0) return;
     if (W >= 8 && H >= 8 && N > 256 && depth < 12) {
         int W2 = (W + 1) / 2, H2 = (H + 1) / 2;
-        mvec<unsigned char> m2((size_t)W2 * H2, 1);
+        mvec<unsigned char> m2((size_t)W2 * H2, 2);
         mvec<float> v2((size_t)W2 * H2 * k, 0.f);
         for (int y = 0; y < H2; y++)
             for (int x = 0; x < W2; x++) {
                 float s[4] = {0, 0, 0, 0};
                 int n = 0;
+                bool any_unknown = false;
                 for (int dy = 0; dy < 2; dy++)
                     for (int dx = 0; dx < 2; dx++) {
                         int X = 2 * x + dx, Y = 2 * y + dy;
                         if (X >= W || Y >= H) continue;
                         size_t i = (size_t)Y * W + X;
-                        if (mask[i]) continue;
+                        if (mask[i] == 1) any_unknown = true;
+                        if (mask[i] != 0) continue;
                         for (int c = 0; c < k; c++) s[c] += val[i * k + c];
                         n++;
                     }
@@ -3929,13 +4028,15 @@ void inpaint(int W, int H, int k, const mvec<unsigned char> &mask, mvec<float> &
                 if (n) {
                     m2[j] = 0;
                     for (int c = 0; c < k; c++) v2[j * k + c] = s[c] / n;
+                } else if (any_unknown) {
+                    m2[j] = 1;
                 }
             }
         inpaint(W2, H2, k, m2, v2, depth + 1);
         for (int y = 0; y < H; y++)
             for (int x = 0; x < W; x++) {
                 size_t i = (size_t)y * W + x;
-                if (!mask[i]) continue;
+                if (mask[i] != 1) continue;
                 size_t j = (size_t)(y / 2) * W2 + x / 2;
                 for (int c = 0; c < k; c++) val[i * k + c] = v2[j * k + c];
             }
@@ -3945,7 +4046,7 @@ void inpaint(int W, int H, int k, const mvec<unsigned char> &mask, mvec<float> &
     mvec<int> px;
     px.reserve(N);
     for (size_t i = 0; i < mask.size(); i++)
-        if (mask[i]) { id[i] = (int)px.size(); px.push_back((int)i); }
+        if (mask[i] == 1) { id[i] = (int)px.size(); px.push_back((int)i); }
     int n = (int)px.size();
     mvec<int> nb(4 * (size_t)n);
     mvec<float> diag(n), b((size_t)n * k, 0.f), x((size_t)n * k), r((size_t)n * k), z((size_t)n * k), p((size_t)n * k),
@@ -3956,9 +4057,9 @@ void inpaint(int W, int H, int k, const mvec<unsigned char> &mask, mvec<float> &
         int d = 0;
         for (int e = 0; e < 4; e++) {
             nb[4 * u + e] = -1;
-            if (cand[e] < 0) continue;
+            if (cand[e] < 0 || mask[cand[e]] == 2) continue;
             d++;
-            if (mask[cand[e]]) nb[4 * u + e] = id[cand[e]];
+            if (mask[cand[e]] == 1) nb[4 * u + e] = id[cand[e]];
             else
                 for (int c = 0; c < k; c++) b[(size_t)u * k + c] += val[(size_t)cand[e] * k + c];
         }
@@ -4936,7 +5037,7 @@ MORPH_API morph_status morph_triangulate(const morph_cdt_input *in, const morph_
             Vec2 p[3];
             for (int k = 0; k < 3; k++) {
                 int v = res->tris[3 * t + k];
-                p[k] = {res->xy[2 * v], res->xy[2 * v + 1]};
+                p[k] = cdt.P[v]; /* normalised: angles and areas without overflow or underflow */
             }
             for (int k = 0; k < 3; k++) {
                 if (res->con[3 * t + k] && (res->nbr[3 * t + k] < 0 || res->nbr[3 * t + k] > t)) ce++;
@@ -4944,7 +5045,7 @@ MORPH_API morph_status morph_triangulate(const morph_cdt_input *in, const morph_
                 double ang = std::atan2(std::fabs(cross(u, w)), dot(u, w)) * 180.0 / 3.14159265358979323846;
                 minang = std::min(minang, ang);
             }
-            maxar = std::max(maxar, std::fabs(Cdt::tri_area(p[0], p[1], p[2])));
+            maxar = std::max(maxar, std::fabs(Cdt::tri_area(p[0], p[1], p[2])) / cdt.scale / cdt.scale);
         }
         inf.num_constrained_edges = ce;
         inf.num_duplicates = cdt.num_duplicates;
@@ -5344,49 +5445,24 @@ MORPH_API morph_status morph_render_deform(const morph_map *map, const morph_ima
         morph_status s = frame_setup(F);
         if (s != MORPH_OK) return s;
         run_rows(F, 0, H, o.threads);
-        /* 2. the source region's coverage (its outline at t = 0) */
-        mvec<float> scov((size_t)W * H, 0.f);
-        {
-            Frame G;
-            G.map = map;
-            G.t = 0;
-            G.oh = H;
-            G.ow = W;
-            s = frame_setup(G);
-            if (s != MORPH_OK) return s;
-            BandScratch B;
-            for (int r0 = 0; r0 < H; r0 += kBand) {
-                int r1 = std::min(H, r0 + kBand), rows = r1 - r0;
-                B.acc.assign((size_t)rows * (W + 2), 0.0);
-                B.owner.assign((size_t)rows * W, -1);
-                const mvec<int> &ol = map->outline;
-                for (size_t i = 0; i < ol.size(); i += 3) {
-                    Vec2 a = G.pos[ol[i]], b = G.pos[ol[i + 1]];
-                    if (std::max(a.y, b.y) <= r0 || std::min(a.y, b.y) >= r1) continue;
-                    accumulate(a.x, a.y, b.x, b.y, r0, r1, W, B.acc.data(), B.owner.data(), 0);
-                }
-                for (int r = 0; r < rows; r++) {
-                    double run = 0;
-                    for (int x = 0; x < W; x++) {
-                        run += B.acc[(size_t)r * (W + 2) + x];
-                        scov[(size_t)(r0 + r) * W + x] = (float)std::min(1.0, std::fabs(run));
-                    }
-                }
-            }
-        }
-        /* 3. the base: the image, with the vacated area filled */
+        /* 2. coverage of the source region (t = 0) and of the edited region (t) */
+        mvec<float> scov, tcov;
+        s = coverage_map(map, 0.0, W, H, scov);
+        if (s == MORPH_OK) s = coverage_map(map, t, W, H, tcov);
+        if (s != MORPH_OK) return s;
+        /* 3. the base: the image, with the vacated area (more source than edited coverage) filled
+         * from the pixels outside both regions; the edited region is a no-flux wall for the fill */
         double tf = now_ms();
         View img = view_of(image, is);
         mvec<float> base((size_t)W * H * 4);
-        mvec<unsigned char> unknown((size_t)W * H, 0);
+        mvec<unsigned char> state((size_t)W * H, 0);
+        size_t vacated = 0;
         for (int y = 0; y < H; y++)
             for (int x = 0; x < W; x++) {
                 size_t i = (size_t)y * W + x;
                 Px c = fetch(img, x, y);
-                const unsigned char *l = &layer[i * 4];
-                /* vacated: more of the pixel was inside the source region than the target covers now */
-                if (scov[i] > l[3] * (1.f / 255.f) + 2e-3f) unknown[i] = 1;
-                if (l[3] == 255) c = {(float)l[0], (float)l[1], (float)l[2], 255.f};
+                if (scov[i] > tcov[i] + 2e-3f) { state[i] = 1; vacated++; }
+                else if (tcov[i] > 0.f) state[i] = 2;
                 base[i * 4] = c.r;
                 base[i * 4 + 1] = c.g;
                 base[i * 4 + 2] = c.b;
@@ -5396,10 +5472,10 @@ MORPH_API morph_status morph_render_deform(const morph_map *map, const morph_ima
                     (float)o.color[2] * o.color[3] / 255.f, (float)o.color[3]};
         View bgv = fill == MORPH_FILL_BACKGROUND ? view_of(o.background_image, bs) : img;
         if (fill == MORPH_FILL_INPAINT) {
-            inpaint(W, H, 4, unknown, base);
+            if (vacated) inpaint(W, H, 4, state, base);
         } else {
-            for (size_t i = 0; i < unknown.size(); i++) {
-                if (!unknown[i]) continue;
+            for (size_t i = 0; i < state.size(); i++) {
+                if (state[i] != 1) continue;
                 Px c = fill == MORPH_FILL_COLOR ? fillc
                      : fill == MORPH_FILL_BACKGROUND ? fetch(bgv, (int)(i % W), (int)(i / W))
                      : Px{0, 0, 0, 0};
@@ -5407,21 +5483,26 @@ MORPH_API morph_status morph_render_deform(const morph_map *map, const morph_ima
             }
         }
         if (ms_inpaint) *ms_inpaint = now_ms() - tf;
-        /* 4. the warped layer over the base */
+        /* 4. the warped pixels over the base, by the edited region's coverage */
+        View lv = {layer.data(), W, H, W * 4, 4};
         for (int y = 0; y < H; y++) {
             unsigned char *orow = out->data + (size_t)y * os;
             for (int x = 0; x < W; x++) {
                 size_t i = (size_t)y * W + x;
-                const unsigned char *l = &layer[i * 4];
-                float a = l[3] / 255.f, u = 1.f - a;
-                Px b = {base[i * 4], base[i * 4 + 1], base[i * 4 + 2], base[i * 4 + 3]};
-                Px c = {l[0] * a + b.r * u, l[1] * a + b.g * u, l[2] * a + b.b * u, l[3] + b.a * u};
-                if (!unknown[i] && l[3] == 0) {
-                    /* untouched: copy the input bytes exactly */
+                float a = tcov[i];
+                if (a <= 0.f && state[i] != 1) {
                     std::memcpy(orow + (size_t)x * ch, image->data + (size_t)y * is + (size_t)x * ch, ch);
                     continue;
                 }
-                store(orow + (size_t)x * ch, ch, c);
+                if (a >= 1.f) {
+                    if (ch == 4) std::memcpy(orow + (size_t)x * 4, &layer[i * 4], 4);
+                    else store(orow + (size_t)x * ch, ch, fetch(lv, x, y));
+                    continue;
+                }
+                Px l = fetch(lv, x, y);
+                float u = 1.f - a;
+                Px b = {base[i * 4], base[i * 4 + 1], base[i * 4 + 2], base[i * 4 + 3]};
+                store(orow + (size_t)x * ch, ch, {l.r * a + b.r * u, l.g * a + b.g * u, l.b * a + b.b * u, l.a * a + b.a * u});
             }
         }
         return MORPH_OK;
