@@ -10,6 +10,7 @@
 #include <algorithm>
 #include <atomic>
 #include <chrono>
+#include <cctype>
 #include <cinttypes>
 #include <climits>
 #include <cmath>
@@ -113,8 +114,26 @@ struct Input {
     const double *P(int i) const { return &pts[2 * (size_t)i]; }
 };
 
+// Writes the input in the peer-case text format (holes as trailing "hole x y" lines) into
+// $MORPH_TEST_DUMP/<name>.txt, so that a failing input of any size can be replayed.
+void dump_file(const Input &in) {
+    const char *dir = getenv("MORPH_TEST_DUMP");
+    if (!dir) return;
+    std::string name = in.name;
+    for (char &c : name)
+        if (!isalnum((unsigned char)c)) c = '_';
+    FILE *f = fopen((std::string(dir) + "/" + name + ".txt").c_str(), "w");
+    if (!f) return;
+    fprintf(f, "%d %d\n", in.np(), in.ns());
+    for (int i = 0; i < in.np(); ++i) fprintf(f, "%.17g %.17g\n", in.pts[2 * i], in.pts[2 * i + 1]);
+    for (int i = 0; i < in.ns(); ++i) fprintf(f, "%d %d\n", in.segs[2 * i], in.segs[2 * i + 1]);
+    for (size_t i = 0; i < in.holes.size() / 2; ++i) fprintf(f, "hole %.17g %.17g\n", in.holes[2 * i], in.holes[2 * i + 1]);
+    fclose(f);
+}
+
 std::string dump(const Input &in) {
     // The peer-case text format, so a failing input can be replayed as it is.
+    dump_file(in);
     std::ostringstream o;
     o << "\n--- input " << in.name << ": " << in.np() << " points, " << in.ns() << " segments, "
       << in.holes.size() / 2 << " holes\n";
@@ -444,12 +463,14 @@ struct Checker {
     std::vector<std::vector<int>> incident; // input segments with the vertex as an end
     std::set<std::pair<int, int>> covered;
     long lib_compared = 0;
+    int bad_found = 0;
 
     Checker(const Input &i, const Result &res, const Expect &ex) : in(i), r(res), e(ex) {}
 
     template <class... A> void fail(A &&...a) {
         if (errs.size() >= 6) return;
         std::ostringstream o;
+        o.precision(17);
         (o << ... << a);
         errs.push_back(o.str());
     }
@@ -701,10 +722,13 @@ struct Checker {
         if (e.euler != INT_MIN && chi != e.euler) fail("V - E + T = ", chi, ", expected ", e.euler);
         if (r.info.num_triangles != nt) fail("info triangle count");
 
-        // area
+        // Rounding of the long double triangle areas: they cancel badly on slivers of a wide input.
+        long double area_noise = 1e-18L * (long double)extent * extent * (nt + 1);
         if (!std::isnan(e.area)) {
-            long double want = e.area;
-            if (fabsl(area - want) > 1e-9L * fabsl(want))
+            // added boundary vertices are rounded to doubles: allow that much area change
+            long double want = e.area, slack = 1e-9L * fabsl(want) + area_noise;
+            if (r.info.num_steiner > 0) slack += (long double)tol * extent * (r.info.num_constrained_edges + 1);
+            if (fabsl(area - want) > slack)
                 fail("kept area ", (double)area, ", expected ", (double)want);
         }
 
@@ -712,12 +736,8 @@ struct Checker {
         if (e.hull) {
             std::vector<int> h = convex_hull(in);
             long double ha = 0;
-            for (size_t i = 0; i < h.size(); ++i) {
-                const double *p = in.P(h[i]), *q = in.P(h[(i + 1) % h.size()]);
-                ha += (long double)p[0] * q[1] - (long double)p[1] * q[0];
-            }
-            ha /= 2;
-            if (fabsl(area - ha) > 1e-9L * fabsl(ha))
+            for (size_t i = 1; i + 1 < h.size(); ++i) ha += tri_area(in.P(h[0]), in.P(h[i]), in.P(h[i + 1]));
+            if (fabsl(area - ha) > 1e-9L * fabsl(ha) + area_noise)
                 fail("triangles cover area ", (double)area, ", the convex hull has ", (double)ha);
             for (int i = 0; i < np; ++i)
                 if (!used[rep[i]]) fail("input point ", i, " is in no triangle");
@@ -809,7 +829,8 @@ struct Checker {
         }
         if (std::fabs(r.info.min_angle_deg - amin) > 1e-6)
             fail("info.min_angle_deg ", r.info.min_angle_deg, ", measured ", amin);
-        if (std::isfinite(amax) && std::fabs(r.info.max_area - amax) > 1e-9 * amax)
+        // morph computes areas in double: on slivers of a wide input that is all it can do
+        if (std::isfinite(amax) && std::fabs(r.info.max_area - amax) > 1e-9 * amax + 1e-15 * extent * extent)
             fail("info.max_area ", r.info.max_area, ", measured ", amax);
         if (e.min_angle > 0 || e.max_area > 0) {
             int excused = r.info.num_unrefined_small_angle + r.info.num_unrefined_budget;
@@ -817,8 +838,11 @@ struct Checker {
                 fail(bad, " triangles miss the bound (", e.min_angle, " deg, area ", e.max_area, "), only ", excused,
                      " reported (small angle ", r.info.num_unrefined_small_angle, ", budget ",
                      r.info.num_unrefined_budget, ")");
-            if ((r.status == MORPH_PARTIAL) != (r.info.num_unrefined_budget > 0))
-                fail("status ", (int)r.status, " with num_unrefined_budget ", r.info.num_unrefined_budget);
+            // MORPH_PARTIAL means a budget stopped refinement, so something must have stayed
+            // unrefined; the converse is not required (the minimum edge length is no budget).
+            if (r.status == MORPH_PARTIAL && r.info.num_unrefined_budget + r.info.num_unrefined_small_angle == 0)
+                fail("MORPH_PARTIAL with nothing reported unrefined");
+            bad_found = bad;
         } else if (r.status != MORPH_OK) {
             fail("status ", (int)r.status, " without refinement");
         }
@@ -960,24 +984,19 @@ std::vector<double> star(Rng &g, double cx, double cy, double r0, double r1, int
     return xy;
 }
 
-double poly_area(const std::vector<double> &xy) {
+// Shoelace sums as fans from the first vertex: no cancellation of large absolute coordinates.
+long double poly_area(const std::vector<double> &xy) {
     long double a = 0;
     size_t n = xy.size() / 2;
-    for (size_t i = 0; i < n; ++i) {
-        size_t j = (i + 1) % n;
-        a += (long double)xy[2 * i] * xy[2 * j + 1] - (long double)xy[2 * i + 1] * xy[2 * j];
-    }
-    return (double)(std::fabs(a) / 2);
+    for (size_t i = 1; i + 1 < n; ++i) a += tri_area(&xy[0], &xy[2 * i], &xy[2 * i + 2]);
+    return fabsl(a);
 }
 
-double hull_area(const Input &in) {
+long double hull_area(const Input &in) {
     std::vector<int> h = convex_hull(in);
     long double a = 0;
-    for (size_t i = 0; i < h.size(); ++i) {
-        const double *p = in.P(h[i]), *q = in.P(h[(i + 1) % h.size()]);
-        a += (long double)p[0] * q[1] - (long double)p[1] * q[0];
-    }
-    return (double)(a / 2);
+    for (size_t i = 1; i + 1 < h.size(); ++i) a += tri_area(in.P(h[0]), in.P(h[i]), in.P(h[i + 1]));
+    return a;
 }
 
 Input square_input(double x0, double y0, double x1, double y1) {
@@ -1212,7 +1231,7 @@ TEST_CASE("cdt row 05: huge offset, tiny extent") {
     for (size_t k = 0; k < ring.size(); ++k) in.seg(ring[k], ring[(k + 1) % ring.size()]);
     SegStats st = analyse(in);
     Result hr = hull_run(rep, in, st);
-    double A = hull_area(in);
+    long double A = hull_area(in);
     enclosed_run(rep, in, hr, A, 1);
     refined_run(rep, in, 25, 0, A, MORPH_REGION_ENCLOSED, 0, true);
     double cell = (in.P(1)[0] - in.P(0)[0]) * (in.P(20)[1] - in.P(0)[1]);
@@ -1281,7 +1300,8 @@ TEST_CASE("cdt row 07: near-duplicates 1e-17 apart stay distinct") {
     std::string err = check(in, r, e);
     if (err.empty() && (r.info.num_duplicates != 0 || r.nt() != 2 * in.np() - 4 - 2))
         err = "points were merged or dropped: " + std::to_string(r.nt()) + " triangles";
-    if (err.empty() && !(r.info.min_angle_deg > 0)) err = "min angle not positive";
+    if (err.empty() && !(r.info.min_angle_deg > 0))
+        err = "info.min_angle_deg " + std::to_string(r.info.min_angle_deg) + " for triangles of positive area";
     rep(in, "enclosed", err);
     CHECK(rep.failures == 0);
 }
@@ -1451,7 +1471,7 @@ TEST_CASE("cdt row 13: out-of-range and malformed arguments") {
 
     // null and negative arguments
     double pts[] = {0, 0, 1, 0, 0, 1};
-    int segs[] = {0, 1};
+    int segs[] = {0, 1, 1, 2, 2, 0};
     morph_cdt_input ci;
     memset(&ci, 0, sizeof ci);
     ci.points = pts;
@@ -1480,7 +1500,9 @@ TEST_CASE("cdt row 13: out-of-range and malformed arguments") {
     o.region = (morph_region_mode)7;
     CHECK(morph_triangulate(&ci, &o, &cdt, nullptr) == MORPH_ERR_INVALID_ARGUMENT);
     CHECK(cdt == nullptr);
-    // NULL options and NULL diag are allowed
+    // NULL options (enclosed region) and NULL diag are allowed
+    ci.segments = segs;
+    ci.num_segments = 3;
     REQUIRE(morph_triangulate(&ci, nullptr, &cdt, nullptr) == MORPH_OK);
     morph_cdt_info info;
     CHECK(morph_cdt_get_info(cdt, &info) == MORPH_OK);
@@ -1526,6 +1548,23 @@ TEST_CASE("cdt row 14: two constraints crossing properly") {
         else if ((s.seg_of[4] != 0 && s.seg_of[4] != 1) || std::fabs(s.t_of[4] - 0.5) > 1e-15)
             e2 = "origin of the crossing vertex: segment " + std::to_string(s.seg_of[4]) + ", t " + std::to_string(s.t_of[4]);
         rep(in, "split counts", e2);
+    }
+    // One constraint crossed by another that is given twice (once reversed), at a point that is
+    // not a double: one crossing, so one new vertex.
+    for (int reversed = 0; reversed < 2; ++reversed) {
+        Input d;
+        d.name = reversed ? "row14 crossing segment repeated reversed" : "row14 crossing segment repeated";
+        d.add(0, 0);
+        d.add(1, 3);
+        d.add(0, 1);
+        d.add(3, 0);
+        d.seg(0, 1);
+        d.seg(2, 3);
+        if (reversed) d.seg(3, 2);
+        else d.seg(2, 3);
+        Result r2 = hull_run(rep, d, analyse(d), 1);
+        if (r2.status == MORPH_OK && r2.info.num_steiner != 1)
+            rep(d, "counts", "one crossing point (0.3, 0.9), but " + std::to_string(r2.info.num_steiner) + " new vertices");
     }
     CHECK(rep.failures == 0);
 }
@@ -1627,6 +1666,22 @@ TEST_CASE("cdt row 17: three nearly concurrent constraints") {
         double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
         CHECK_MESSAGE(s < 60, "refinement near a near-concurrent crossing took " << s << " s");
     }
+    // Exactly concurrent at a point that is not a double: (0,0)-(2.5,0.5) crosses the
+    // overlapping pair (1.5,0)-(2,1) and (1.5,0)-(2.5,2) at (5/3, 1/3).
+    Input c;
+    c.name = "row17 overlapping pair crossed at (5/3, 1/3)";
+    c.add(0, 0);
+    c.add(2.5, 0.5);
+    c.add(1.5, 0);
+    c.add(2, 1);
+    c.add(2.5, 2);
+    c.add(0, 2);
+    c.seg(0, 1);
+    c.seg(2, 3);
+    c.seg(2, 4);
+    Result rc = hull_run(rep, c, analyse(c), 1);
+    if (rc.status == MORPH_OK && rc.info.num_steiner != 1)
+        rep(c, "counts", "one crossing point, but " + std::to_string(rc.info.num_steiner) + " new vertices");
     CHECK(rep.failures == 0);
 }
 
@@ -1902,7 +1957,7 @@ TEST_CASE("cdt row 26: circumcentres outside the domain or encroaching a segment
     Input in;
     in.name = "row26 flat pentagon";
     in.loop({0, 0, 10, 0, 10, 0.3, 5, 0.29, 0, 0.3});
-    double A = poly_area({0, 0, 10, 0, 10, 0.3, 5, 0.29, 0, 0.3});
+    long double A = poly_area({0, 0, 10, 0, 10, 0.3, 5, 0.29, 0, 0.3});
     Result h = hull_run(rep, in, analyse(in));
     enclosed_run(rep, in, h, A, 1);
     for (double ang : {20.0, 28.0, 33.0}) refined_run(rep, in, ang, 0, A, MORPH_REGION_ENCLOSED, 0, true);
@@ -2114,7 +2169,7 @@ TEST_CASE("cdt random: integer grids with random constraints") {
     Report rep;
     Rng g(101);
     int rejected = 0, split_runs = 0;
-    for (int it = 0; it < 1200; ++it) {
+    for (int it = 0; it < 2000; ++it) {
         Input in;
         in.name = "grid #" + std::to_string(it);
         int k = g.range(2, 18);
@@ -2150,7 +2205,7 @@ TEST_CASE("cdt random: points on circles") {
     Rng g(102);
     // exact lattice points of x^2 + y^2 = R^2 for radii with many representations
     const long radii[] = {25, 65, 325, 1105, 5525};
-    for (int it = 0; it < 250; ++it) {
+    for (int it = 0; it < 400; ++it) {
         Input in;
         in.name = "circle #" + std::to_string(it);
         bool exact = it % 2 == 0;
@@ -2297,7 +2352,7 @@ TEST_CASE("cdt random: constraints touching at vertices") {
 TEST_CASE("cdt random: holes touching the boundary") {
     Report rep;
     Rng g(106);
-    for (int it = 0; it < 300; ++it) {
+    for (int it = 0; it < 400; ++it) {
         Input in = square_input(0, 0, 10, 10);
         in.name = "touching holes #" + std::to_string(it);
         double removed = 0;
@@ -2343,7 +2398,7 @@ TEST_CASE("cdt random: holes touching the boundary") {
 TEST_CASE("cdt random: polygons with holes and islands in holes") {
     Report rep;
     Rng g(107);
-    for (int it = 0; it < 300; ++it) {
+    for (int it = 0; it < 400; ++it) {
         Input in;
         in.name = "nested #" + std::to_string(it);
         std::vector<double> outer = star(g, 0, 0, 8, 10, g.range(3, 50), g.uni());
@@ -2357,7 +2412,7 @@ TEST_CASE("cdt random: polygons with holes and islands in holes") {
         // each other when the vertex count is tiny; skip those inputs
         SegStats st = analyse(in);
         if (st.proper || st.overlaps) continue;
-        double want = poly_area(outer) - poly_area(lake) + poly_area(island);
+        long double want = poly_area(outer) - poly_area(lake) + poly_area(island);
         Result h = hull_run(rep, in, st);
         enclosed_run(rep, in, h, want, INT_MIN);
         // the lake removed by a seed instead, in hull mode
@@ -2393,7 +2448,7 @@ TEST_CASE("cdt random: polygons with holes and islands in holes") {
 TEST_CASE("cdt random: crossing segments split at their crossings") {
     Report rep;
     Rng g(108);
-    for (int it = 0; it < 300; ++it) {
+    for (int it = 0; it < 500; ++it) {
         Input in;
         in.name = "crossings #" + std::to_string(it);
         int m = g.range(2, 14);
@@ -2412,6 +2467,46 @@ TEST_CASE("cdt random: crossing segments split at their crossings") {
         if (it % 6 == 0) refined_run(rep, in, 25, 0, NAN, MORPH_REGION_HULL, 1);
     }
     MESSAGE(rep.runs << " runs");
+    CHECK(rep.failures == 0);
+}
+
+TEST_CASE("cdt random: quality refinement of polygons up to 34 degrees") {
+    Report rep;
+    Rng g(110);
+    const double bounds[] = {20, 25, 28, 28.6, 30, 33, 34};
+    int complete_required = 0;
+    for (int it = 0; it < 250; ++it) {
+        Input in;
+        in.name = "quality #" + std::to_string(it);
+        int n = g.range(3, 40);
+        double cx = g.sym() * 50, cy = g.sym() * 50;
+        std::vector<double> poly = star(g, cx, cy, 3 + 5 * g.uni(), 10, n, g.uni());
+        in.loop(poly);
+        // smallest interior angle of the outline (reflex corners are never small)
+        long double sa = 0;
+        for (int i = 1; i + 1 < n; ++i) sa += tri_area(&poly[0], &poly[2 * i], &poly[2 * i + 2]);
+        double min_in = 360;
+        for (int i = 0; i < n; ++i) {
+            const double *pv = &poly[2 * ((i + n - 1) % n)], *v = &poly[2 * i], *nx = &poly[2 * ((i + 1) % n)];
+            double ax = pv[0] - v[0], ay = pv[1] - v[1], bx = nx[0] - v[0], by = nx[1] - v[1];
+            double ang = std::atan2(std::fabs(ax * by - ay * bx), ax * bx + ay * by) * 57.29577951308232;
+            double turn = (v[0] - pv[0]) * (nx[1] - v[1]) - (v[1] - pv[1]) * (nx[0] - v[0]);
+            if ((turn > 0) == (sa > 0)) min_in = std::min(min_in, ang);
+        }
+        int extra = g.range(0, 40);
+        for (int k = 0; k < extra; ++k) in.add(cx + g.sym() * 2, cy + g.sym() * 2); // outside ones are cut away
+        double bound = bounds[g.below(7)];
+        double area = g.below(3) == 0 ? (double)fabsl(sa) / g.range(10, 400) : 0;
+        SegStats st = analyse(in);
+        if (st.proper) continue;
+        // Input angles of at least 60 degrees and a bound of at most 28 degrees: refinement must
+        // finish without exceptions (points close to each other only grade the mesh).
+        bool must_finish = min_in >= 60 && bound <= 28;
+        complete_required += must_finish;
+        refined_run(rep, in, bound, area, fabsl(sa), MORPH_REGION_ENCLOSED, 0, must_finish);
+    }
+    MESSAGE(rep.runs << " runs, " << complete_required << " had to finish completely");
+    CHECK(complete_required > 20);
     CHECK(rep.failures == 0);
 }
 
@@ -2521,6 +2616,39 @@ TEST_CASE("cdt peer cases: every input of ../shared/peer-cases/cdt") {
                          << ", enclosed counts compared " << compared_auto << ", refined " << refined);
     CHECK(compared_hull >= 15);
     CHECK(compared_auto >= 15);
+    CHECK(rep.failures == 0);
+}
+
+// Replays input files written by MORPH_TEST_DUMP (or any peer-format file): hull, enclosed and,
+// with MORPH_TEST_REPLAY_ANGLE, refined runs, all checked. Skipped unless MORPH_TEST_REPLAY lists
+// files (separated by ':').
+TEST_CASE("cdt replay: files named by $MORPH_TEST_REPLAY") {
+    const char *list = getenv("MORPH_TEST_REPLAY");
+    if (!list) return;
+    const char *ang = getenv("MORPH_TEST_REPLAY_ANGLE");
+    Report rep;
+    std::stringstream ss(list);
+    std::string path;
+    while (std::getline(ss, path, ':')) {
+        PeerFile f = read_peer(path);
+        if (!f.ok) {
+            FAIL_CHECK("cannot read " << path);
+            continue;
+        }
+        std::ifstream rest(path);
+        std::string line;
+        while (std::getline(rest, line))
+            if (line.rfind("hole ", 0) == 0) {
+                double x, y;
+                if (sscanf(line.c_str() + 5, "%lf %lf", &x, &y) == 2) f.in.hole(x, y);
+            }
+        SegStats st = analyse(f.in);
+        Result h = hull_run(rep, f.in, st, st.proper > 0);
+        if (f.in.ns() > 0 && run(f.in, opts(MORPH_REGION_ENCLOSED)).status != MORPH_ERR_NO_INTERIOR)
+            enclosed_run(rep, f.in, h, NAN, INT_MIN, st.proper > 0);
+        if (ang) refined_run(rep, f.in, atof(ang), 0, NAN, MORPH_REGION_ENCLOSED, st.proper > 0);
+        MESSAGE(path << ": " << f.in.np() << " points, " << f.in.ns() << " segments, " << st.proper << " crossings");
+    }
     CHECK(rep.failures == 0);
 }
 

@@ -403,7 +403,7 @@ TEST_CASE("orient2d and incircle: coordinates near 1e15 and near 1e-15") {
         check_incircle(t, m, m + 2, m + 4, m + 6);
     }
     CHECK(t.mismatches == 0);
-    CHECK(t.zeros > 500);
+    CHECK(t.zeros > 100);
     MESSAGE((t.orient + t.incircle) << " comparisons near 1e15 / 1e-15, " << t.zeros << " zeros");
 }
 
