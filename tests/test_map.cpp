@@ -468,7 +468,7 @@ int check_orientation(const Dense &D, const char *what) {
                         fmt(D.p(t, 2)) + " maps to " + fmt(D.q(t, 0)) + " " + fmt(D.q(t, 1)) + " " + fmt(D.q(t, 2));
         }
     }
-    INFO(what << ": " << first);
+    INFO(std::string(what) << ": " << first);
     CHECK_MESSAGE(zero == 0, "degenerate dense triangles: " << zero);
     CHECK_MESSAGE(std::min(pos, neg) == 0, "mixed winding: " << pos << " vs " << neg);
     CHECK_MESSAGE(inverted == 0, "dense triangles inverted when carried over: " << inverted << " of " << D.nt);
@@ -479,7 +479,7 @@ int check_orientation(const Dense &D, const char *what) {
 // directions; an edge used once lies on the shape's outline; no vertex lies on (or within
 // 1e-6 of) the inside of an edge it is not an end of; no two vertices coincide.
 void check_conformity(const Dense &D, const Coarse &C, bool dst, const char *what) {
-    INFO(what);
+    INFO(std::string(what));
     Edges E(D.tri);
     int over = 0, same_dir = 0, open_inside = 0, tj_exact = 0, tj_near = 0, dup = 0, degenerate_idx = 0;
     std::string first;
@@ -561,7 +561,7 @@ double tri_area(V a, V b, V c) { return 0.5 * cross(b - a, c - a); }
 // carried over they fill the other side's region exactly once (with no inversions, a degree-one
 // cover: a bijection).
 void check_area(const Dense &D, const Coarse &C, bool dst, const char *what) {
-    INFO(what);
+    INFO(std::string(what));
     double coarse_own = 0, coarse_other = 0;
     for (int t = 0; t < C.nt; ++t) {
         int a = C.tri[3 * t], b = C.tri[3 * t + 1], c = C.tri[3 * t + 2];
@@ -1061,7 +1061,8 @@ const NamedShape kShapes[] = {
 TEST_CASE("map guarantees on the test shapes, gentle target, both modes") {
     for (const NamedShape &ns : kShapes) {
         for (int mode = 0; mode < 2; ++mode) {
-            CAPTURE(ns.name);
+            std::string shape_name = ns.name;
+            CAPTURE(shape_name);
             CAPTURE(mode);
             Pair p = apply(ns.make(), gentle);
             morph_map_options o{};
@@ -1081,7 +1082,8 @@ TEST_CASE("map guarantees at a fine spacing and a coarse one") {
     for (double sp : spacings) {
         for (const char *which : {"hole", "bunny ears", "junctions"}) {
             CAPTURE(sp);
-            CAPTURE(which);
+            std::string shape_name = which;
+            CAPTURE(shape_name);
             Pair p;
             for (const NamedShape &ns : kShapes)
                 if (std::strcmp(ns.name, which) == 0) p = ns.make();
@@ -1090,7 +1092,9 @@ TEST_CASE("map guarantees at a fine spacing and a coarse one") {
             o.spacing = sp;
             MapH m;
             morph_diagnostic d;
-            REQUIRE_MESSAGE(build(p, &o, m, &d) == MORPH_OK, d.message);
+            morph_status st = build(p, &o, m, &d);
+            CHECK_MESSAGE(st == MORPH_OK, d.message);
+            if (st != MORPH_OK) continue;
             check_all(m.m, p, nullptr, sp);
         }
     }
@@ -1101,7 +1105,8 @@ TEST_CASE("similarity targets are reproduced") {
     for (const NamedShape &ns : kShapes) {
         Pair p = apply(ns.make(), sim);
         for (int mode = 0; mode < 2; ++mode) {
-            CAPTURE(ns.name);
+            std::string shape_name = ns.name;
+            CAPTURE(shape_name);
             CAPTURE(mode);
             morph_map_options o{};
             o.mode = (morph_map_mode)mode;
@@ -1120,10 +1125,11 @@ TEST_CASE("similarity targets are reproduced") {
                     if (ntri[D.patch[t]] > 1)
                         for (int j = 0; j < 3; ++j) in_poly[D.tri[3 * t + j]] = 1;
                 double mx = 0, sum = 0, mx_tri = 0, mx_poly = 0, sum_poly = 0;
-                int npoly = 0;
+                int npoly = 0, worst = 0;
                 for (int v = 0; v < D.nv; ++v) {
                     V expect = side == 0 ? sim(D.xy[v]) : sim.inv(D.xy[v]);
                     double e = dist(D.mapped[v], expect);
+                    if (e > mx) worst = v;
                     mx = std::max(mx, e);
                     sum += e;
                     if (in_poly[v]) {
@@ -1134,8 +1140,12 @@ TEST_CASE("similarity targets are reproduced") {
                         mx_tri = std::max(mx_tri, e);
                 }
                 double mean = sum / D.nv;
-                MESSAGE(ns.name << " mode " << mode << " side " << side << ": max " << mx << " mean " << mean
-                                << " (triangular patches max " << mx_tri << ", polygon patches max " << mx_poly << ")");
+                const std::vector<V> &smp = side ? k.C.d : k.C.s;
+                double to_sample = 1e300;
+                for (V q : smp) to_sample = std::min(to_sample, dist(q, D.xy[worst]));
+                MESSAGE(std::string(ns.name) << " mode " << mode << " side " << side << ": max " << mx << " mean " << mean
+                                << " (triangular patches max " << mx_tri << ", polygon patches max " << mx_poly
+                                << "); worst at " << fmt(D.xy[worst]) << ", " << to_sample << " px from the nearest sample");
                 CHECK(mx <= 0.5);
                 CHECK(mean <= 0.1);
                 if (mode == MORPH_MAP_DIRECT) {
@@ -1356,7 +1366,7 @@ Poly square(double x0, double y0, double x1, double y1) { return {{x0, y0}, {x1,
 void expect_fail(const Attempt &a, morph_status st, int constraint, int side) {
     INFO("message: " << a.diag.message);
     REQUIRE(a.add_status == MORPH_OK);
-    CHECK_MESSAGE(a.status == st, "got " << morph_status_string(a.status) << ", expected " << morph_status_string(st));
+    CHECK_MESSAGE(a.status == st, "got " << std::string(morph_status_string(a.status)) << ", expected " << std::string(morph_status_string(st)));
     if (constraint >= 0) CHECK(a.diag.constraint == constraint);
     if (side >= 0) CHECK(a.diag.side == side);
 }

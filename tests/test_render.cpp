@@ -131,7 +131,7 @@ morph_status build(const Pair &p, const morph_map_options *o, MapH &out) {
     morph_status st = morph_map_build(s, d, o, &out.m, &diag);
     morph_shape_destroy(s);
     morph_shape_destroy(d);
-    INFO("build: " << morph_status_string(st) << ": " << diag.message);
+    INFO("build: " << std::string(morph_status_string(st)) << ": " << diag.message);
     CHECK(st == MORPH_OK);
     return st;
 }
@@ -174,8 +174,8 @@ Region region_of(const Pair &p, bool dst) {
 
 // An image with guard bytes before and after it and in the padding of every row.
 struct Img {
-    static const int G = 64;
-    static const unsigned char kGuard = 0xA5;
+    static constexpr int G = 64;
+    static constexpr unsigned char kGuard = 0xA5;
     int w = 0, h = 0, c = 0, stride = 0;
     std::vector<unsigned char> buf;
     Img() = default;
@@ -238,6 +238,29 @@ double bilinear(const Img &im, double x, double y, int ch) {
 
 V centre(int x, int y) { return {x + 0.5, y + 0.5}; }
 
+// Area of the pixel square (x, y) inside a convex polygon: the square clipped by each edge.
+double square_coverage(const Poly &convex, int x, int y) {
+    Poly q = {{(double)x, (double)y}, {x + 1.0, (double)y}, {x + 1.0, y + 1.0}, {(double)x, y + 1.0}};
+    double area = 0;
+    for (size_t i = 0; i < convex.size(); ++i) area += cross(convex[i], convex[(i + 1) % convex.size()]);
+    double s = area > 0 ? 1 : -1;
+    for (size_t i = 0; i < convex.size() && !q.empty(); ++i) {
+        V a = convex[i], b = convex[(i + 1) % convex.size()];
+        auto side = [&](V p) { return s * cross(b - a, p - a); };
+        Poly r;
+        for (size_t j = 0; j < q.size(); ++j) {
+            V p = q[j], n = q[(j + 1) % q.size()];
+            double sp = side(p), sn = side(n);
+            if (sp >= 0) r.push_back(p);
+            if ((sp >= 0) != (sn >= 0)) r.push_back(p + (sp / (sp - sn)) * (n - p));
+        }
+        q = r;
+    }
+    double c = 0;
+    for (size_t i = 0; i < q.size(); ++i) c += cross(q[i], q[(i + 1) % q.size()]);
+    return std::fabs(c) / 2;
+}
+
 morph_render_options ropts(double t, double w, morph_background bg = MORPH_BG_TRANSPARENT) {
     morph_render_options o;
     std::memset(&o, 0, sizeof o);
@@ -285,17 +308,26 @@ Pair blob_pair(const std::function<V(V)> &f, bool exact = false) {
     return apply(p, f);
 }
 
-Pair frame_pair(int W, int H) {
+// The whole image rectangle as the boundary, with features moving inside. With `crossing`,
+// two points' straight paths meet at t = 0.5, so the intermediate mesh must fold there.
+Pair frame_pair(int W, int H, bool crossing) {
     Pair p;
     p.add(MORPH_BOUNDARY, {{0, 0}, {(double)W, 0}, {(double)W, (double)H}, {0, (double)H}});
     p.add(MORPH_POINT, {{100, 100}});
     p.add(MORPH_POINT, {{100, 156}});
     p.add(MORPH_STROKE, {{60, 200}, {120, 215}, {190, 205}});
-    p.c[1].dst = {{156, 156}};  // the two points' straight paths meet at t = 0.5
-    p.c[2].dst = {{156, 100}};
+    if (crossing) {
+        p.c[1].dst = {{156, 156}};
+        p.c[2].dst = {{156, 100}};
+    } else {
+        p.c[1].dst = {{140, 90}};
+        p.c[2].dst = {{110, 150}};
+    }
     p.c[3].dst = {{70, 210}, {125, 200}, {195, 215}};
     return p;
 }
+
+bool is_one_of(morph_status s, std::initializer_list<morph_status> l) { return std::find(l.begin(), l.end(), s) != l.end(); }
 
 double psnr(double mse) { return mse > 0 ? 10 * std::log10(255.0 * 255.0 / mse) : 99; }
 
@@ -441,17 +473,14 @@ TEST_CASE("render: backgrounds outside the shape") {
     }
 }
 
-TEST_CASE("render: a map covering the whole image writes every pixel") {
-    const int W = 256, H = 256;
-    Pair p = frame_pair(W, H);
-    MapH m;
-    REQUIRE(build(p, nullptr, m) == MORPH_OK);
+namespace {
+
+// Renders a whole-image map at several t with the output's alpha at 0 beforehand and
+// MORPH_BG_KEEP: a pixel missed (a crack) stays transparent, one blended twice at a shared edge
+// or covered partly gets an alpha below 255.
+void check_every_pixel_once(const morph_map *map, int W, int H) {
     Img A = texture(W, H, 4, 8), B = texture(W, H, 4, 9);
     morph_image a = A.view(), b = B.view();
-    int inverted_mid = morph_map_inverted_at(m.m, 0.5);
-    MESSAGE("frame map: inverted intermediate triangles at t = 0.5: " << inverted_mid);
-    // the two points meet at t = 0.5, so the intermediate mesh cannot be an embedding there
-    CHECK(inverted_mid > 0);
     const double ts[] = {0, 0.25, 0.5, 0.75, 1};
     for (double t : ts) {
         for (int aa = 0; aa < 2; ++aa) {
@@ -461,7 +490,7 @@ TEST_CASE("render: a map covering the whole image writes every pixel") {
             morph_image o = out.view();
             morph_render_options ro = ropts(t, t, MORPH_BG_KEEP);
             ro.no_antialias = aa;
-            REQUIRE(morph_render_frame(m.m, &a, &b, &o, &ro) == MORPH_OK);
+            REQUIRE(morph_render_frame(map, &a, &b, &o, &ro) == MORPH_OK);
             CHECK(out.guards_ok());
             int not_opaque = 0;
             std::string first;
@@ -478,6 +507,26 @@ TEST_CASE("render: a map covering the whole image writes every pixel") {
             }
         }
     }
+}
+
+}  // namespace
+
+TEST_CASE("render: a map covering the whole image writes every pixel") {
+    Pair p = frame_pair(256, 256, false);
+    MapH m;
+    REQUIRE(build(p, nullptr, m) == MORPH_OK);
+    check_every_pixel_once(m.m, 256, 256);
+}
+
+TEST_CASE("render: a folded intermediate frame still writes every pixel") {
+    Pair p = frame_pair(256, 256, true);
+    MapH m;
+    REQUIRE(build(p, nullptr, m) == MORPH_OK);
+    int inverted_mid = morph_map_inverted_at(m.m, 0.5);
+    MESSAGE("crossing points: inverted intermediate triangles at t = 0.5: " << inverted_mid);
+    // the two points meet at t = 0.5, so the intermediate mesh cannot be an embedding there
+    CHECK(inverted_mid > 0);
+    check_every_pixel_once(m.m, 256, 256);
 }
 
 TEST_CASE("render: exact coverage of the outline, premultiplied alpha, no fringes") {
@@ -540,10 +589,36 @@ TEST_CASE("render: exact coverage of the outline, premultiplied alpha, no fringe
         int bad = 0;
         for (int y = 0; y < 256; ++y)
             for (int x = 0; x < 256; ++x) {
+                if (y == 60) continue;  // centres on the top edge: the tie rule decides
                 bool in = x + 0.5 > 50.25 && x + 0.5 < 150.75 && y + 0.5 > 60.5 && y + 0.5 < 170.25;
                 bad += out.px(x, y)[3] != (in ? 255 : 0);
             }
         CHECK_MESSAGE(bad == 0, bad << " pixels wrong with a hard outline");
+    }
+    {
+        // a rotated hexagon: coverage by clipping the pixel square against it
+        Poly hex = circle_poly({128.3, 127.7}, 60, 6, 0.3);
+        Pair h;
+        h.add(MORPH_BOUNDARY, hex).opt.exact = 1;
+        MapH mh;
+        REQUIRE(build(h, nullptr, mh) == MORPH_OK);
+        Img out(256, 256, 4, 0, 0);
+        morph_image o = out.view();
+        morph_render_options ro = ropts(0, 0);
+        REQUIRE(morph_render_frame(mh.m, &a, &a, &o, &ro) == MORPH_OK);
+        int bad = 0, partial = 0;
+        std::string first;
+        for (int y = 0; y < 256; ++y)
+            for (int x = 0; x < 256; ++x) {
+                double c = square_coverage(hex, x, y);
+                partial += c > 0 && c < 1;
+                if (std::fabs(out.px(x, y)[3] - 255 * c) > 1.0 && !bad++)
+                    first = "pixel " + std::to_string(x) + "," + std::to_string(y) + " alpha " +
+                            std::to_string(out.px(x, y)[3]) + " for coverage " + std::to_string(c);
+            }
+        INFO(first);
+        CHECK(partial > 300);
+        CHECK_MESSAGE(bad == 0, bad << " of " << partial << " outline pixels of a hexagon off their exact coverage");
     }
     {
         // premultiplied resampling: transparent red pixels must not tint their opaque blue neighbours
@@ -577,7 +652,8 @@ TEST_CASE("render: exact coverage of the outline, premultiplied alpha, no fringe
 TEST_CASE("render: the high-quality mode averages where the map shrinks") {
     Pair p;
     p.add(MORPH_BOUNDARY, circle_poly({128, 128}, 100, 64));
-    p = apply(p, [](V v) { return V{128 + 0.25 * (v.x - 128), 128 + 0.25 * (v.y - 128)}; });
+    const double k = 1 / 3.7;  // not a whole number of source pixels per output pixel, so single samples alias
+    p = apply(p, [&](V v) { return V{128 + k * (v.x - 128), 128 + k * (v.y - 128)}; });
     MapH m;
     REQUIRE(build(p, nullptr, m) == MORPH_OK);
     Img A(256, 256, 1, 0, 0);
@@ -594,11 +670,12 @@ TEST_CASE("render: the high-quality mode averages where the map shrinks") {
         double worst = 0;
         for (int y = 108; y < 148; ++y)
             for (int x = 108; x < 148; ++x)
-                if (dist(centre(x, y), {128, 128}) < 20) worst = std::max(worst, std::fabs(out.px(x, y)[0] - 127.5));
+                if (dist(centre(x, y), {128, 128}) < 22) worst = std::max(worst, std::fabs(out.px(x, y)[0] - 127.5));
         spread[q] = worst;
     }
-    MESSAGE("checkerboard shrunk 4x: largest deviation from grey, fast " << spread[0] << ", high " << spread[1]);
+    MESSAGE("checkerboard shrunk 3.7x: largest deviation from grey, fast " << spread[0] << ", high " << spread[1]);
     CHECK(spread[1] <= 16);
+    CHECK(spread[1] < spread[0]);  // the test itself: single samples do alias here
 }
 
 TEST_CASE("render: grey sources expand into RGB and RGBA") {
@@ -820,11 +897,12 @@ TEST_CASE("render: the exported mesh drawn by a reference rasterizer matches the
 
 TEST_CASE("render: inverted intermediate triangles are counted") {
     const int W = 256, H = 256;
-    Pair cross_pair = frame_pair(W, H);
-    Pair sim_pair = blob_pair(Sim::make({128, 128}, 60, 1.1, {0, 0}));
-    for (int k = 0; k < 2; ++k) {
+    const Pair pairs[3] = {frame_pair(W, H, true), blob_pair(Sim::make({128, 128}, 60, 1.1, {0, 0})),
+                           frame_pair(W, H, false)};
+    for (int k = 0; k < 3; ++k) {
+        CAPTURE(k);
         MapH m;
-        REQUIRE(build(k ? sim_pair : cross_pair, nullptr, m) == MORPH_OK);
+        if (build(pairs[k], nullptr, m) != MORPH_OK) continue;
         CHECK(morph_map_inverted_at(m.m, 0) == 0);
         CHECK(morph_map_inverted_at(m.m, 1) == 0);
         CHECK(morph_map_inverted_at(m.m, -3) == 0);
@@ -858,8 +936,8 @@ TEST_CASE("render: inverted intermediate triangles are counted") {
             any += mine;
             if ((mine > 0) != (lib > 0)) ++disagree;
         }
+        if (k == 0) CHECK(any > 0);  // the crossing points meet
         if (k == 1) CHECK(any == 0);  // a similarity path never inverts
-        else CHECK(any > 0);
         CHECK_MESSAGE(disagree == 0, "morph_map_inverted_at and the dense mesh disagree on whether anything inverts at "
                                          << disagree << " of 33 values of t");
     }
@@ -1082,14 +1160,15 @@ TEST_CASE("render: unusable images and arguments get their status and write noth
         {"rows negative", [](morph_image &, morph_image &, morph_image &, morph_render_options &r) { r.row_begin = -5, r.row_end = 50; }, {ARG}},
     };
     for (const Case &c : cases) {
-        CAPTURE(c.what);
+        std::string case_name = c.what;
+        CAPTURE(case_name);
         Img out(256, 256, 4, 8, 42);
         Img before = out;
         morph_image s = A.view(), d = B.view(), o = out.view();
         morph_render_options ro = ropts(0.5, 0.5);
         c.edit(s, d, o, ro);
         morph_status st = morph_render_frame(m.m, &s, &d, &o, &ro);
-        INFO("status " << morph_status_string(st));
+        INFO("status " << std::string(morph_status_string(st)));
         CHECK(std::find(c.ok.begin(), c.ok.end(), st) != c.ok.end());
         CHECK(out.buf == before.buf);
     }
@@ -1127,9 +1206,10 @@ TEST_CASE("render: unusable images and arguments get their status and write noth
         Img out(256, 256, 4, 0, 42);
         morph_image o = out.view();
         CHECK(morph_render_frame(nullptr, &s, &d, &o, nullptr) == ARG);
-        CHECK(morph_render_frame(m.m, nullptr, &d, &o, nullptr) == ARG);
-        CHECK(morph_render_frame(m.m, &s, nullptr, &o, nullptr) == ARG);
-        CHECK(morph_render_frame(m.m, &s, &d, nullptr, nullptr) == ARG);
+        // a null view pointer: a null pointer argument or an unusable view (the header allows both)
+        CHECK(is_one_of(morph_render_frame(m.m, nullptr, &d, &o, nullptr), {ARG, IMG}));
+        CHECK(is_one_of(morph_render_frame(m.m, &s, nullptr, &o, nullptr), {ARG, IMG}));
+        CHECK(is_one_of(morph_render_frame(m.m, &s, &d, nullptr, nullptr), {ARG, IMG}));
         CHECK(morph_render_frame(m.m, &s, &d, &o, nullptr) == MORPH_OK);  // NULL options: defaults
     }
     {
@@ -1148,8 +1228,8 @@ TEST_CASE("render: unusable images and arguments get their status and write noth
         st = morph_render_deform(m.m, &s, &o, MORPH_FILL_BACKGROUND, &ro, nullptr);
         CHECK((st == IMG || st == ARG));
         CHECK(morph_render_deform(nullptr, &s, &o, MORPH_FILL_INPAINT, &ro, nullptr) == ARG);
-        CHECK(morph_render_deform(m.m, nullptr, &o, MORPH_FILL_INPAINT, &ro, nullptr) == ARG);
-        CHECK(morph_render_deform(m.m, &s, nullptr, MORPH_FILL_INPAINT, &ro, nullptr) == ARG);
+        CHECK(is_one_of(morph_render_deform(m.m, nullptr, &o, MORPH_FILL_INPAINT, &ro, nullptr), {ARG, IMG}));
+        CHECK(is_one_of(morph_render_deform(m.m, &s, nullptr, MORPH_FILL_INPAINT, &ro, nullptr), {ARG, IMG}));
         morph_image bad = s;
         bad.channels = 2;
         st = morph_render_deform(m.m, &bad, &o, MORPH_FILL_INPAINT, &ro, nullptr);
@@ -1159,7 +1239,7 @@ TEST_CASE("render: unusable images and arguments get their status and write noth
     {
         int nv = 0, nt = 0;
         CHECK(morph_mesh_export_size(nullptr, &nv, &nt) == ARG);
-        CHECK(morph_mesh_export_size(m.m, nullptr, &nt) == ARG);
+        CHECK(is_one_of(morph_mesh_export_size(m.m, nullptr, &nt), {ARG, MORPH_OK}));  // the header leaves NULL counts open
         REQUIRE(morph_mesh_export_size(m.m, &nv, &nt) == MORPH_OK);
         std::vector<float> pos(2 * nv), us(2 * nv), ud(2 * nv);
         std::vector<uint32_t> idx(3 * nt);

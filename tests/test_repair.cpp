@@ -618,39 +618,43 @@ std::string describe(const Pair &p) {
 
 // Builds a pair expected to be valid: it must map, fold-free, features exact.
 void expect_maps(const Pair &p, const char *what) {
-    INFO(what);
+    INFO(std::string(what));
     std::string why;
     REQUIRE_MESSAGE(valid_pair(p, &why), "the test's own pair is invalid: " << why);
     MapH m;
     morph_diagnostic d;
     morph_status st = build(p, nullptr, m, &d);
     INFO("diag: " << d.message);
-    REQUIRE(st == MORPH_OK);
+    CHECK(st == MORPH_OK);
+    if (st != MORPH_OK) return;  // a check, not a requirement: the other pairs still run
     Coarse C = get_coarse(m.m);
     Verdict v = judge(m.m, C);
     check_verdict(v);
     CHECK(C.info.inverted_dense == 0);
-    MESSAGE(what << ": inverted_coarse " << C.info.inverted_coarse << ", by layer " << C.info.repaired_by_layer[0]
+    MESSAGE(std::string(what) << ": inverted_coarse " << C.info.inverted_coarse << ", by layer " << C.info.repaired_by_layer[0]
                  << "/" << C.info.repaired_by_layer[1] << "/" << C.info.repaired_by_layer[2] << "/"
                  << C.info.repaired_by_layer[3] << "/" << C.info.repaired_by_layer[4]);
 }
 
 // Builds a pair with no feature-preserving bijection: one of the statuses, no map, a diagnostic.
 void expect_refused(const Pair &p, std::initializer_list<morph_status> ok, int constraint, const char *what) {
-    INFO(what);
+    INFO(std::string(what));
     for (int no_repair = 0; no_repair < 2; ++no_repair) {
         morph_map_options o{};
         o.no_repair = no_repair;
         MapH m;
         morph_diagnostic d;
         morph_status st = build(p, &o, m, &d);
-        INFO("no_repair " << no_repair << ", status " << morph_status_string(st) << ", diag: " << d.message);
-        CHECK(std::find(ok.begin(), ok.end(), st) != ok.end());
+        INFO("no_repair " << no_repair << ", status " << std::string(morph_status_string(st)) << ", diag: " << d.message);
+        // without repair the fold-over may be found before the topology (L0 is a repair layer)
+        bool allowed = std::find(ok.begin(), ok.end(), st) != ok.end() || (no_repair && st == MORPH_ERR_FOLDOVER);
+        CHECK(allowed);
         CHECK(m.m == nullptr);
         if (st < 0) {
             CHECK(d.status == st);
             CHECK(std::strlen(d.message) > 0);
-            if (constraint >= 0) CHECK((d.constraint == constraint || d.other_constraint == constraint));
+            if (constraint >= 0 && st != MORPH_ERR_FOLDOVER)
+                CHECK((d.constraint == constraint || d.other_constraint == constraint));
         }
     }
 }
@@ -714,7 +718,7 @@ TEST_CASE("repair: a generated corpus of folding pairs all maps") {
         }
         if (st0 != MORPH_ERR_FOLDOVER) {
             ++unexpected;
-            CHECK_MESSAGE(false, "valid pair refused without repair: " << morph_status_string(st0) << ": " << d0.message
+            CHECK_MESSAGE(false, "valid pair refused without repair: " << std::string(morph_status_string(st0)) << ": " << d0.message
                                                                        << " | " << describe(p));
             continue;
         }
@@ -730,7 +734,7 @@ TEST_CASE("repair: a generated corpus of folding pairs all maps") {
         auto a1 = std::chrono::steady_clock::now();
         morph_status st = build(p, &o, m, &d);
         ms_repair += std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - a1).count();
-        CHECK_MESSAGE(st == MORPH_OK, "folding pair not repaired: " << morph_status_string(st) << ": " << d.message
+        CHECK_MESSAGE(st == MORPH_OK, "folding pair not repaired: " << std::string(morph_status_string(st)) << ": " << d.message
                                                                     << " | spacing " << o.spacing << " | " << describe(p));
         if (st != MORPH_OK) continue;
         ++built;
