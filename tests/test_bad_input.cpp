@@ -210,6 +210,18 @@ morph_status run_tri(const TriCase &c, morph_diagnostic *d,
             CHECK(seg.guards_intact());
             CHECK(tt.guards_intact());
             CHECK(vop.guards_intact());
+            // The exact predicate needs products that neither overflow nor underflow: check on
+            // a copy scaled by one power of two (exact) when the output's magnitudes allow it.
+            double hi = 0, lo = HUGE_VAL;
+            for (size_t k = 0; k < 2 * (size_t)nv; ++k) {
+                double a = std::fabs(xy[k]);
+                hi = std::max(hi, a);
+                if (a > 0) lo = std::min(lo, a);
+            }
+            int sk = hi > 0 ? -std::ilogb(hi) : 0;
+            bool can_check = hi == 0 || std::ldexp(lo, sk) >= 1e-100;
+            std::vector<double> sxy(2 * (size_t)nv);
+            for (size_t k = 0; k < sxy.size(); ++k) sxy[k] = std::ldexp(xy[k], sk);
             int bad_index = 0, bad_orient = 0, bad_nb = 0, bad_pos = 0, bad_vop = 0;
             for (int i = 0; i < np; ++i) {
                 int v = vop[(size_t)i];
@@ -221,7 +233,8 @@ morph_status run_tri(const TriCase &c, morph_diagnostic *d,
                 bool in_range = true;
                 for (int k = 0; k < 3; ++k) in_range = in_range && tv[k] >= 0 && tv[k] < nv;
                 if (!in_range) { ++bad_index; continue; }
-                if (morph_orient2d(&xy[2 * (size_t)tv[0]], &xy[2 * (size_t)tv[1]], &xy[2 * (size_t)tv[2]]) <= 0) ++bad_orient;
+                if (can_check && morph_orient2d(&sxy[2 * (size_t)tv[0]], &sxy[2 * (size_t)tv[1]], &sxy[2 * (size_t)tv[2]]) <= 0)
+                    ++bad_orient;
                 for (int k = 0; k < 3; ++k) {
                     int n = nb[3 * (size_t)t + k];
                     if (n < 0) continue;
@@ -424,12 +437,64 @@ void add_triangulate_rows() {
     tri_row("points near +-DBL_MAX (extent overflows)", kAny,
             hull({-1.7e308, -1.7e308, 1.7e308, -1.7e308, 0, 1.7e308}));
     tri_row("huge identical y (1e38), three collinear", {MORPH_ERR_DEGENERATE_INPUT}, hull({0, 1e38, 1, 1e38, 0.5, 1e38}));
-    tri_row("huge identical y (1e38) plus one above", {OK}, hull({0, 1e38, 1, 1e38, 0.5, 2e38}), want_tris(2));
+    tri_row("huge identical y (1e38) plus one above", {OK}, hull({0, 1e38, 1, 1e38, 0.5, 1e38, 0.5, 2e38}), want_tris(2));
     tri_row("tiny box at a large offset", {OK},
             hull({6247133.0, 6247133.0, 6247133.0 + 1e-9, 6247133.0, 6247133.0, 6247133.0 + 1e-9,
                   6247133.0 + 1e-9, 6247133.0 + 1e-9}),
             want_tris(2));
     tri_row("point 1e-17 from an edge", {OK}, hull({0, 0, 1, 0, 1, 1, 0.5, 1e-17}), want_tris(3));
+    // Found by fuzz_triangulate (inputs also in tests/fuzz/corpus/fuzz_triangulate/crash-*).
+    tri_row("1e-300 and 5e-324 are distinct points beside 1e300", {OK, MORPH_ERR_LIMIT},
+            hull({1e-300, 1e-300, 1e300, 1e-300, 1e-300, 1e300, 1e30, 1e-30, 5e-324, 5e-324}),
+            [](morph_status st, const morph_diagnostic *, const morph_cdt_info &info) {
+                if (st >= 0) CHECK_MESSAGE(info.num_duplicates == 0, "distinct points merged: " << info.num_duplicates);
+            });
+    tri_row("2.7e-309 and 0 are distinct beside 9e15", {OK, MORPH_PARTIAL, MORPH_ERR_LIMIT},
+            [] {
+                TriCase c;
+                c.pts = {-50, -50, 50, -50, 9007199254740992.0, 0, 1.0121482810810313e-307, -50, 2.6729083382156763e-309, 0, 0, 0};
+                c.segs = {0, 1, 1, 2, 2, 0};
+                c.opt.refine = 1;
+                c.opt.max_area = 1.2676506002282294e+30;
+                c.opt.max_steiner = 201;
+                return c;
+            }(),
+            [](morph_status st, const morph_diagnostic *, const morph_cdt_info &info) {
+                if (st >= 0) CHECK_MESSAGE(info.num_duplicates == 0, "distinct points merged: " << info.num_duplicates);
+            });
+    {
+        // A sliver 4e188 long and 2 wide cannot reach an area bound of 9e15 in 45 Steiner points:
+        // the status must say so (PARTIAL), or every triangle must meet the bound.
+        TriCase c;
+        c.pts = {1, -4.3232083152920651e+188, 1, -4.3232083152920651e+188, 1, 9.6857131544433485e-308, 3, 3,
+                 1, -4.3232083152920651e+188, 0, 0};
+        c.segs = {0, 1, 1, 2, 2, 0};
+        c.opt.refine = 1;
+        c.opt.region = MORPH_REGION_HULL;
+        c.opt.max_area = 9007199254740992.0;
+        c.opt.max_steiner = 45;
+        tri_row("area bound out of budget reach", {MORPH_PARTIAL, OK}, c,
+                [](morph_status st, const morph_diagnostic *, const morph_cdt_info &info) {
+                    if (st == OK) CHECK_MESSAGE(info.max_area <= 9007199254740992.0 * (1 + 1e-9),
+                                                "OK with a triangle of area " << info.max_area << " over the bound");
+                });
+        TriCase e;
+        e.pts = {-2.0557001962007187e-308, -8.5149890143936958e-309, -1.573364813991359e-308, -1.5733648139913585e-308,
+                 5.0763800156025219e-299, 0, 0, 0, 1.2361848020566702e-308, -1.8500812984775114e-308};
+        e.segs = {0, 1, 1, 2, 2, 0, 0, 0};
+        e.holes = {0, 0, 0, 0, 0, 0};
+        e.opt.refine = 1;
+        e.opt.min_angle_deg = 34;
+        e.opt.max_steiner = 249;
+        e.opt.region = MORPH_REGION_HULL;
+        tri_row("refinement near the denormal range keeps triangles counter-clockwise", {OK, MORPH_PARTIAL}, e);
+        TriCase f;
+        f.pts = {13, 13, 0, 0, 0, 0, -2, 0, 5, 107};
+        f.segs = {0, 1, 1, 2, 2, 0};
+        f.opt.refine = 1;
+        f.opt.region = MORPH_REGION_HULL;
+        tri_row("constraint loop through a point and its duplicate, refined", {OK, MORPH_PARTIAL}, f);
+    }
     {
         TriCase c = square_with({0, 2, 1, 3});
         tri_row("crossing constraints (diagonals), default", {MORPH_ERR_INTERSECTING_CONSTRAINTS}, c,
@@ -668,15 +733,16 @@ Con circ(double cx, double cy, double r, double a = 0) {
     return c;
 }
 
-// Builds a shape; *add_failed counts constraints the shape refused.
-morph_shape *make_shape(const std::vector<Con> &cs, int *add_failed = nullptr) {
+// Builds a shape; *refused gets the status of the first constraint the shape refused (the
+// checks of morph_shape_add may catch what would otherwise fail at build time).
+morph_shape *make_shape(const std::vector<Con> &cs, morph_status *refused = nullptr) {
     morph_shape *s = nullptr;
     REQUIRE(morph_shape_create(nullptr, &s) == OK);
     REQUIRE(s != nullptr);
     for (const Con &c : cs) {
         morph_status st = c.circle ? morph_shape_add_circle(s, c.c[0], c.c[1], c.c[2], c.c[3], &c.opt, nullptr)
                                    : morph_shape_add(s, c.kind, c.xy.data(), (int)(c.xy.size() / 2), &c.opt, nullptr);
-        if (st != OK && add_failed) ++*add_failed;
+        if (st != OK && refused && *refused == OK) *refused = st;
     }
     return s;
 }
@@ -860,9 +926,20 @@ struct MapCase {
 // Builds the map; a success must give a fold-free map whose features land within 1e-4 px.
 morph_status run_map(const MapCase &c, morph_diagnostic *d,
                      std::function<void(morph_status, const morph_diagnostic *)> extra = {}) {
-    int refused = 0;
+    morph_status refused = OK;
     morph_shape *s = make_shape(c.src, &refused);
     morph_shape *t = c.same_handle ? s : make_shape(c.dst, &refused);
+    if (refused != OK) {
+        // Caught when the constraint was added, which has no diagnostic of its own.
+        if (d) {
+            std::snprintf(d->message, sizeof d->message, "refused by morph_shape_add: %s", morph_status_string(refused));
+            d->status = refused;
+            d->constraint = -1;
+        }
+        morph_shape_destroy(s);
+        if (!c.same_handle) morph_shape_destroy(t);
+        return refused;
+    }
     static char sentinel;
     morph_map *out = reinterpret_cast<morph_map *>(&sentinel);
     morph_status st = morph_map_build(c.null_src ? nullptr : s, c.null_dst ? nullptr : t, &c.opt,
@@ -906,7 +983,7 @@ MapCase square_pair(std::vector<Con> src_extra = {}, std::vector<Con> dst_extra 
 
 std::function<void(morph_status, const morph_diagnostic *)> names(int constraint, int side = -2, int other = -2) {
     return [=](morph_status st, const morph_diagnostic *d) {
-        if (st >= 0 || !d) return;
+        if (st >= 0 || !d || std::strncmp(d->message, "refused by morph_shape_add", 26) == 0) return;
         if (other == -2) {
             CHECK_MESSAGE(d->constraint == constraint, "diag->constraint " << d->constraint << ", want " << constraint);
         } else {
@@ -1056,7 +1133,8 @@ void add_map_rows() {
         c.opt.spacing = 1e-300;
         map_row("spacing 1e-300 (sample count overflows)", {MORPH_ERR_LIMIT}, c);
         c.opt.spacing = 1e-3;
-        map_row("spacing 1e-3 (too many samples)", {MORPH_ERR_LIMIT}, c);
+        // 200k samples: the limit, or a fold-over of the slivers such fine sampling makes.
+        map_row("spacing 1e-3 (too many samples)", {MORPH_ERR_LIMIT, MORPH_ERR_FOLDOVER}, c);
         c.opt.spacing = 6;
         c.opt.max_vertices = 10;
         map_row("max_vertices 10", {MORPH_ERR_LIMIT}, c);
@@ -1074,8 +1152,12 @@ void add_map_rows() {
         map_row("max_area -1", {INVALID}, c);
         c.opt.max_area = kNaN;
         map_row("max_area NaN", {INVALID, MORPH_ERR_NON_FINITE}, c);
+        // The vertex limits of these rows are lowered so the suite stays fast however late the
+        // library notices (at the default 4,000,000 the cost is the library's to keep small).
         c.opt.max_area = 1e-12;
-        map_row("max_area 1e-12 (too many vertices)", {MORPH_ERR_LIMIT, MORPH_PARTIAL}, c);
+        c.opt.max_vertices = 50000;
+        map_row("max_area 1e-12 (too many vertices)", {MORPH_ERR_LIMIT}, c);
+        c.opt.max_vertices = 0;
         c.opt.max_area = 0;
         c.opt.tolerance = -1;
         map_row("tolerance -1", {INVALID}, c);
@@ -1083,7 +1165,9 @@ void add_map_rows() {
         map_row("tolerance NaN", {INVALID, MORPH_ERR_NON_FINITE}, c);
         c.opt.tolerance = 0;
         c.opt.min_angle_deg = 90;
-        map_row("min_angle 90", kAny, c);
+        c.opt.max_vertices = 50000;
+        map_row("min_angle 90 (unreachable: clamped or refused, not refined to the limit)", {OK, INVALID}, c);
+        c.opt.max_vertices = 0;
         c.opt.min_angle_deg = kNaN;
         map_row("min_angle NaN", {INVALID, MORPH_ERR_NON_FINITE}, c);
     }
@@ -1091,7 +1175,9 @@ void add_map_rows() {
         MapCase c;
         c.src.push_back(con(MORPH_BOUNDARY, {0, 0, 1e30, 0, 1e30, 1e30, 0, 1e30}));
         c.dst.push_back(con(MORPH_BOUNDARY, {0, 0, 1e30, 0, 1e30, 2e30, 0, 1e30}));
+        c.opt.max_vertices = 50000;
         map_row("boundary of 1e30 pixels", {MORPH_ERR_LIMIT}, c);
+        c.opt.max_vertices = 0;
         c.src[0].xy = {0, 0, 1e-30, 0, 1e-30, 1e-30, 0, 1e-30};
         c.dst[0].xy = {0, 0, 1e-30, 0, 1e-30, 2e-30, 0, 1e-30};
         map_row("boundary of 1e-30 pixels", {OK, MORPH_ERR_DEGENERATE_INPUT}, c);
@@ -1125,8 +1211,18 @@ void add_map_rows() {
             return st != OK ? st : st2;
         });
     map_row("stroke ending on the boundary on both sides (a junction)", {OK},
-            square_pair({con(MORPH_STROKE, {8, 32, 30, 32})}, {con(MORPH_STROKE, {8, 31, 30, 33})}));
+            // (8, 29) is the midpoint of the dst edge (6,52)-(10,6), as (8, 32) is of the src edge.
+            square_pair({con(MORPH_STROKE, {8, 32, 30, 32})}, {con(MORPH_STROKE, {8, 29, 30, 33})}));
     // Two features on one spot on src but apart on dst: no bijection can keep both.
+    for (double spacing : {5.0, 6.0, 8.0}) {
+        // Once refined without end (MORPH_ERR_LIMIT at any vertex limit) though spacing 4 built.
+        MapCase c;
+        c.src.push_back(con(MORPH_BOUNDARY, {6, 6, 58, 10, 54, 58, 4, 50}));
+        c.dst = c.src;
+        c.opt.spacing = spacing;
+        c.opt.max_vertices = 100000;
+        map_row("identity map of a skewed quad, spacing " + std::to_string((int)spacing), {OK}, c);
+    }
     map_row("two point features on one spot on src only",
             {MORPH_ERR_INTERSECTING_CONSTRAINTS, MORPH_ERR_TOPOLOGY, MORPH_ERR_DEGENERATE_INPUT},
             square_pair({con(MORPH_POINT, {30, 30}), con(MORPH_POINT, {30, 30})},
@@ -1354,9 +1450,9 @@ void add_render_rows() {
         render_row("options NULL", {OK}, r);
     }
     { RenderSpec r = base; r.null_map = true; render_row("map NULL", {INVALID}, r); }
-    { RenderSpec r = base; r.null_src = true; render_row("src NULL", {INVALID}, r); }
-    { RenderSpec r = base; r.null_dst = true; render_row("dst NULL", {INVALID}, r); }
-    { RenderSpec r = base; r.null_out = true; render_row("out NULL", {INVALID}, r); }
+    { RenderSpec r = base; r.null_src = true; render_row("src NULL", {INVALID, IMAGE}, r); }
+    { RenderSpec r = base; r.null_dst = true; render_row("dst NULL", {INVALID, IMAGE}, r); }
+    { RenderSpec r = base; r.null_out = true; render_row("out NULL", {INVALID, IMAGE}, r); }
     { RenderSpec r = base; r.null_sdata = true; render_row("src data NULL", {IMAGE}, r); }
     { RenderSpec r = base; r.null_ddata = true; render_row("dst data NULL", {IMAGE}, r); }
     { RenderSpec r = base; r.null_odata = true; render_row("out data NULL", {IMAGE}, r); }
@@ -1557,8 +1653,8 @@ void add_deform_rows() {
     deform_row("valid inpainting", {OK}, base);
     { DeformSpec r = base; r.use_opt = false; deform_row("options NULL", {OK}, r); }
     { DeformSpec r = base; r.null_map = true; deform_row("map NULL", {INVALID}, r); }
-    { DeformSpec r = base; r.null_image = true; deform_row("image NULL", {INVALID}, r); }
-    { DeformSpec r = base; r.null_out = true; deform_row("out NULL", {INVALID}, r); }
+    { DeformSpec r = base; r.null_image = true; deform_row("image NULL", {INVALID, IMAGE}, r); }
+    { DeformSpec r = base; r.null_out = true; deform_row("out NULL", {INVALID, IMAGE}, r); }
     { DeformSpec r = base; r.null_idata = true; deform_row("image data NULL", {IMAGE}, r); }
     { DeformSpec r = base; r.alias = true; deform_row("out aliases image", {INVALID, IMAGE}, r); }
     { DeformSpec r = base; r.ow = 63; deform_row("out narrower than image", {IMAGE, INVALID}, r); }

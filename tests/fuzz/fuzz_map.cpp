@@ -17,11 +17,23 @@
 #include <vector>
 
 #ifndef FUZZ_FAIL
-#define FUZZ_FAIL(msg)                                        \
-    do {                                                      \
-        std::fprintf(stderr, "invariant failed: %s\n", msg);  \
-        __builtin_trap();                                     \
-    } while (0)
+#include <cstdlib>
+// An invariant failure traps, unless FUZZ_IGNORE (comma-separated substrings) names it: that
+// lets a run look past a known failure for new ones.
+static void fuzz_fail(const char *msg) {
+    const char *ign = std::getenv("FUZZ_IGNORE");
+    while (ign && *ign) {
+        const char *end = std::strchr(ign, ',');
+        size_t len = end ? (size_t)(end - ign) : std::strlen(ign);
+        for (const char *m = msg; len && *m; ++m)
+            if (std::strncmp(m, ign, len) == 0) return;
+        if (!end) break;
+        ign = end + 1;
+    }
+    std::fprintf(stderr, "invariant failed: %s\n", msg);
+    __builtin_trap();
+}
+#define FUZZ_FAIL(msg) fuzz_fail(msg)
 #endif
 
 namespace fuzz_map {

@@ -16,11 +16,23 @@
 #include <vector>
 
 #ifndef FUZZ_FAIL
-#define FUZZ_FAIL(msg)                                        \
-    do {                                                      \
-        std::fprintf(stderr, "invariant failed: %s\n", msg);  \
-        __builtin_trap();                                     \
-    } while (0)
+#include <cstdlib>
+// An invariant failure traps, unless FUZZ_IGNORE (comma-separated substrings) names it: that
+// lets a run look past a known failure for new ones.
+static void fuzz_fail(const char *msg) {
+    const char *ign = std::getenv("FUZZ_IGNORE");
+    while (ign && *ign) {
+        const char *end = std::strchr(ign, ',');
+        size_t len = end ? (size_t)(end - ign) : std::strlen(ign);
+        for (const char *m = msg; len && *m; ++m)
+            if (std::strncmp(m, ign, len) == 0) return;
+        if (!end) break;
+        ign = end + 1;
+    }
+    std::fprintf(stderr, "invariant failed: %s\n", msg);
+    __builtin_trap();
+}
+#define FUZZ_FAIL(msg) fuzz_fail(msg)
 #endif
 
 namespace fuzz_render {
@@ -48,9 +60,9 @@ const morph_map *the_map() {
     morph_shape *s = nullptr, *d = nullptr;
     morph_shape_create(nullptr, &s);
     morph_shape_create(nullptr, &d);
-    const double bs[] = {6, 6, 58, 10, 54, 58, 4, 50}, bd[] = {8, 4, 60, 8, 58, 60, 2, 54};
-    const double ss[] = {16, 30, 30, 34, 46, 28}, sd[] = {14, 26, 32, 36, 48, 30};
-    const double ps[] = {30, 16}, pd[] = {34, 18};
+    const double bs[] = {8, 8, 56, 8, 56, 56, 8, 56}, bd[] = {10, 6, 58, 12, 54, 58, 6, 52};
+    const double ss[] = {16, 30, 30, 34, 46, 28}, sd[] = {15, 28, 31, 35, 47, 29};
+    const double ps[] = {30, 16}, pd[] = {33, 17};
     morph_shape_add(s, MORPH_BOUNDARY, bs, 4, nullptr, nullptr);
     morph_shape_add(d, MORPH_BOUNDARY, bd, 4, nullptr, nullptr);
     morph_shape_add(s, MORPH_STROKE, ss, 3, nullptr, nullptr);
@@ -58,9 +70,9 @@ const morph_map *the_map() {
     morph_shape_add(s, MORPH_POINT, ps, 1, nullptr, nullptr);
     morph_shape_add(d, MORPH_POINT, pd, 1, nullptr, nullptr);
     morph_shape_add_circle(s, 36, 46, 5, 0, nullptr, nullptr);
-    morph_shape_add_circle(d, 30, 44, 6, 20, nullptr, nullptr);
+    morph_shape_add_circle(d, 34, 46, 5.5, 10, nullptr, nullptr);
     morph_map_options o{};
-    o.spacing = 5;
+    o.spacing = 6;
     if (morph_map_build(s, d, &o, &map, nullptr) != MORPH_OK) map = nullptr;
     morph_shape_destroy(s);
     morph_shape_destroy(d);

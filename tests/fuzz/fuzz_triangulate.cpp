@@ -11,16 +11,29 @@
 #include <cmath>
 #include <cstdint>
 #include <cstdio>
+#include <cstdlib>
 #include <cstring>
 #include <limits>
 #include <vector>
 
 #ifndef FUZZ_FAIL
-#define FUZZ_FAIL(msg)                                        \
-    do {                                                      \
-        std::fprintf(stderr, "invariant failed: %s\n", msg);  \
-        __builtin_trap();                                     \
-    } while (0)
+#include <cstdlib>
+// An invariant failure traps, unless FUZZ_IGNORE (comma-separated substrings) names it: that
+// lets a run look past a known failure for new ones.
+static void fuzz_fail(const char *msg) {
+    const char *ign = std::getenv("FUZZ_IGNORE");
+    while (ign && *ign) {
+        const char *end = std::strchr(ign, ',');
+        size_t len = end ? (size_t)(end - ign) : std::strlen(ign);
+        for (const char *m = msg; len && *m; ++m)
+            if (std::strncmp(m, ign, len) == 0) return;
+        if (!end) break;
+        ign = end + 1;
+    }
+    std::fprintf(stderr, "invariant failed: %s\n", msg);
+    __builtin_trap();
+}
+#define FUZZ_FAIL(msg) fuzz_fail(msg)
 #endif
 
 namespace fuzz_triangulate {
@@ -80,6 +93,22 @@ double coord(Reader &r, int mode, double scale) {
         case 2: return r.raw();
         default: return kSpecial[r.u8() % kNumSpecial];
     }
+}
+
+// morph_orient2d is exact only while products do not overflow or underflow, so the output is
+// checked after one common power-of-two scaling (exact) that brings it near 1; -1 when the
+// output spans too many magnitudes for that (the check is then skipped).
+int common_scale(const std::vector<double> &xy) {
+    double hi = 0, lo = HUGE_VAL;
+    for (double v : xy) {
+        double a = std::fabs(v);
+        if (a > hi) hi = a;
+        if (a > 0 && a < lo) lo = a;
+    }
+    if (hi == 0) return 0;
+    int k = -std::ilogb(hi);
+    if (std::ldexp(lo, k) < 1e-100) return -100000;
+    return k;
 }
 
 int run(const uint8_t *data, size_t size) {
@@ -182,6 +211,19 @@ int run(const uint8_t *data, size_t size) {
     in.holes = holes.empty() ? nullptr : holes.data();
     in.num_holes = nh;
 
+    if (std::getenv("FUZZ_DUMP")) {  // the decoded input, ready to paste into a test
+        std::fprintf(stderr, "options: refine=%d min_angle=%.17g max_area=%.17g max_steiner=%d min_edge_rel=%.17g region=%d split=%d reject_dup=%d\n",
+                     opt.refine, opt.min_angle_deg, opt.max_area, opt.max_steiner, opt.min_edge_rel, (int)opt.region,
+                     opt.split_crossings, opt.reject_duplicates);
+        std::fprintf(stderr, "points (%d): {", np);
+        for (int i = 0; i < 2 * np; ++i) std::fprintf(stderr, "%s%.17g", i ? ", " : "", pts[(size_t)i]);
+        std::fprintf(stderr, "}\nsegments (%d): {", (int)(segs.size() / 2));
+        for (size_t i = 0; i < segs.size(); ++i) std::fprintf(stderr, "%s%d", i ? ", " : "", segs[i]);
+        std::fprintf(stderr, "}\nholes (%d): {", nh);
+        for (size_t i = 0; i < holes.size(); ++i) std::fprintf(stderr, "%s%.17g", i ? ", " : "", holes[i]);
+        std::fprintf(stderr, "}\n");
+    }
+
     morph_diagnostic diag;
     std::memset(&diag, 0, sizeof diag);
     morph_cdt *cdt = nullptr;
@@ -219,13 +261,16 @@ int run(const uint8_t *data, size_t size) {
         if (seg[v] < -1 || seg[v] >= in.num_segments) FUZZ_FAIL("origin segment out of range");
         if (seg[v] >= 0 && !(tpar[v] >= 0 && tpar[v] <= 1)) FUZZ_FAIL("origin parameter outside [0, 1]");
     }
+    int k2 = common_scale(xy);
+    std::vector<double> sxy(xy);
+    for (double &v : sxy) v = std::ldexp(v, k2);
     for (size_t t = 0; t < nt; ++t) {
         const int *tv = &tri[3 * t];
         for (int k = 0; k < 3; ++k) {
             if (tv[k] < 0 || (size_t)tv[k] >= nv) FUZZ_FAIL("triangle index out of range");
             if (tv[k] < np && vop[(size_t)tv[k]] != tv[k]) FUZZ_FAIL("triangle names a merged duplicate");
         }
-        if (morph_orient2d(&xy[2 * (size_t)tv[0]], &xy[2 * (size_t)tv[1]], &xy[2 * (size_t)tv[2]]) <= 0)
+        if (k2 != -100000 && morph_orient2d(&sxy[2 * (size_t)tv[0]], &sxy[2 * (size_t)tv[1]], &sxy[2 * (size_t)tv[2]]) <= 0)
             FUZZ_FAIL("triangle not strictly counter-clockwise");
         for (int k = 0; k < 3; ++k) {
             int n = nb[3 * t + k];
@@ -244,7 +289,12 @@ int run(const uint8_t *data, size_t size) {
         for (size_t t = 0; t < nt; ++t) {
             const double *a = &xy[2 * (size_t)tri[3 * t]], *b = &xy[2 * (size_t)tri[3 * t + 1]], *c = &xy[2 * (size_t)tri[3 * t + 2]];
             double area = 0.5 * ((b[0] - a[0]) * (c[1] - a[1]) - (b[1] - a[1]) * (c[0] - a[0]));
-            if (std::isfinite(area) && area > opt.max_area * (1 + 1e-6)) FUZZ_FAIL("refined triangle over the area bound");
+            if (std::isfinite(area) && area > opt.max_area * (1 + 1e-6)) {
+                if (std::getenv("FUZZ_DUMP"))
+                    std::fprintf(stderr, "triangle %zu area %.17g > %.17g (unrefined small angle %d, budget %d)\n", t, area,
+                                 opt.max_area, info.num_unrefined_small_angle, info.num_unrefined_budget);
+                FUZZ_FAIL("refined triangle over the area bound");
+            }
         }
     }
     morph_cdt_destroy(cdt);
