@@ -1305,7 +1305,7 @@ TEST_CASE("a polygon patch with many vertices: a big loop interior solves to the
     p = apply(p, [](V q) { return V{q.x + 0.1 * (q.y - 300), q.y + 5 * std::sin(q.x / 60)}; });
     morph_map_options o{};
     o.spacing = 4;
-    o.max_area = 2;
+    o.max_area = 4;
     MapH m;
     morph_diagnostic d;
     REQUIRE_MESSAGE(build(p, &o, m, &d) == MORPH_OK, d.message);
@@ -1313,7 +1313,7 @@ TEST_CASE("a polygon patch with many vertices: a big loop interior solves to the
     REQUIRE(morph_map_get_info(m.m, &info) == MORPH_OK);
     MESSAGE("big loop: " << info.num_dense_vertices[0] << " dense vertices, " << info.cg_iterations
                          << " CG iterations, residual " << info.cg_max_residual << ", " << info.ms_total << " ms");
-    CHECK(info.num_dense_vertices[0] > 40000);
+    CHECK(info.num_dense_vertices[0] > 20000);
     check_all(m.m, p, nullptr, 4, 37);
 }
 

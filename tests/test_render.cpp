@@ -165,6 +165,17 @@ struct Region {
     }
 };
 
+// classify() at every pixel centre of a W x H image, computed once.
+struct ClassGrid {
+    int w, h;
+    std::vector<signed char> c;
+    ClassGrid(const Region &r, double margin, int W, int H) : w(W), h(H), c((size_t)W * H) {
+        for (int y = 0; y < H; ++y)
+            for (int x = 0; x < W; ++x) c[(size_t)y * W + x] = (signed char)r.classify({x + 0.5, y + 0.5}, margin);
+    }
+    int operator()(int x, int y) const { return c[(size_t)y * w + x]; }
+};
+
 Region region_of(const Pair &p, bool dst) {
     Region r;
     for (const Con &c : p.c)
@@ -341,8 +352,8 @@ TEST_CASE("render: an identity map reproduces the images exactly inside the shap
         Pair p = blob_pair([](V v) { return v; }, exact);
         MapH m;
         REQUIRE(build(p, nullptr, m) == MORPH_OK);
-        Region R = region_of(p, false);
         double margin = exact ? 0.75 : 1.5;  // a pixel's whole square is inside past sqrt(2)/2
+        ClassGrid R(region_of(p, false), margin, 256, 256);
         Img A = texture(256, 256, 3, 1), B = texture(256, 256, 3, 2);
         for (int oc : {3, 4}) {
             for (int q = 0; q < 2; ++q) {
@@ -359,14 +370,14 @@ TEST_CASE("render: an identity map reproduces the images exactly inside the shap
                     REQUIRE(morph_render_frame(m.m, &a, &b, &o, &ro) == MORPH_OK);
                     CHECK(out.guards_ok());
                     const Img &ref = v[1] == 0 ? A : B;
-                    Diff d = compare(out, ref, 3, [&](int x, int y) { return R.classify(centre(x, y), margin) == 1; });
+                    Diff d = compare(out, ref, 3, [&](int x, int y) { return R(x, y) == 1; });
                     INFO(d.first);
                     CHECK_MESSAGE(d.n == 0, d.n << " pixels differ inside the shape, by up to " << d.max);
                     if (oc == 4) {
                         int not_opaque = 0, outside_not_clear = 0;
                         for (int y = 0; y < 256; ++y)
                             for (int x = 0; x < 256; ++x) {
-                                int c = R.classify(centre(x, y), margin);
+                                int c = R(x, y);
                                 if (c == 1 && out.px(x, y)[3] != 255) ++not_opaque;
                                 if (c == -1 && (out.px(x, y)[0] | out.px(x, y)[1] | out.px(x, y)[2] | out.px(x, y)[3]))
                                     ++outside_not_clear;
@@ -1020,7 +1031,8 @@ TEST_CASE("deform: the vacated area is filled as asked") {
     p = apply(p, [](V v) { return V{v.x + 60, v.y}; });
     MapH m;
     REQUIRE(build(p, nullptr, m) == MORPH_OK);
-    Region RS = region_of(p, false), RD = region_of(p, true);
+    ClassGrid RS(region_of(p, false), 2, 256, 256), RD(region_of(p, true), 2, 256, 256);
+    ClassGrid RS0(region_of(p, false), 0, 256, 256), RD0(region_of(p, true), 0, 256, 256);
     Img A = texture(256, 256, 3, 18, 60, 190);
     for (int y = 0; y < 256; ++y)
         for (int x = 0; x < 256; ++x)
@@ -1028,7 +1040,7 @@ TEST_CASE("deform: the vacated area is filled as asked") {
                 for (int k = 0; k < 3; ++k) A.px(x, y)[k] = 255;
     morph_image a = A.view();
     auto vacated = [&](int x, int y) {
-        return RS.classify(centre(x, y), 2) == 1 && RD.classify(centre(x, y), 2) == -1;
+        return RS(x, y) == 1 && RD(x, y) == -1;
     };
     int nvac = 0;
     for (int y = 0; y < 256; ++y)
@@ -1049,7 +1061,7 @@ TEST_CASE("deform: the vacated area is filled as asked") {
         int off = 0, worst = 0;
         for (int y = 0; y < 256; ++y)
             for (int x = 0; x < 256; ++x)
-                if (RD.classify(centre(x, y), 2) == 1)
+                if (RD(x, y) == 1)
                     for (int k = 0; k < 3; ++k) {
                         int d = std::abs(out.px(x, y)[k] - A.px(x - 60, y)[k]);
                         worst = std::max(worst, d);
@@ -1086,8 +1098,7 @@ TEST_CASE("deform: the vacated area is filled as asked") {
         // the surrounding pixels: not vacated, within 6 px of a vacated one
         std::vector<char> vac(256 * 256, 0);
         for (int y = 0; y < 256; ++y)
-            for (int x = 0; x < 256; ++x) vac[y * 256 + x] = vacated(x, y) || (RS.classify(centre(x, y), 0) == 1 &&
-                                                                              RD.classify(centre(x, y), 0) == -1);
+            for (int x = 0; x < 256; ++x) vac[y * 256 + x] = vacated(x, y) || (RS0(x, y) == 1 && RD0(x, y) == -1);
         int lo[3] = {255, 255, 255}, hi[3] = {0, 0, 0};
         for (int y = 0; y < 256; ++y)
             for (int x = 0; x < 256; ++x) {
