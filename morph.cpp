@@ -886,6 +886,14 @@ struct Cdt {
         scale = std::ldexp(1.0, -e);
         P.resize(n);
         for (int i = 0; i < n; i++) P[i] = to_norm(pts[i]);
+        /* the normalisation must be exact (a subnormal scaled down loses bits): else work raw */
+        for (int i = 0; i < n; i++)
+            if (!same(out_xy_of(P[i]), pts[i])) {
+                center = {0, 0};
+                scale = 1.0;
+                for (int j = 0; j < n; j++) P[j] = pts[j];
+                break;
+            }
         vertex_of_point.assign(n, -1);
         vseg.assign(n, -1);
         vt.assign(n, 0.0);
@@ -1229,37 +1237,34 @@ struct Cdt {
      * (overlaps counted); kept = odd depth; hull mode keeps all real ones. Then hole seeds. */
     morph_status classify(bool hull, const Vec2 *holes, int nh) {
         int nt = (int)T.size();
+        /* depth = fewest bounding segments crossed from the outside, an edge shared by k
+         * bounding segments counting k (overlapping outlines); kept = odd depth */
         mvec<int> depth(nt, -1);
-        mvec<int> cur, nxt;
+        mvec<mvec<int>> bucket(1);
         for (int t = 0; t < nt; t++)
-            if (!dead[t] && is_ghost(t)) { depth[t] = 0; cur.push_back(t); }
-        int d = 0;
-        while (!cur.empty()) {
-            /* flood at depth d without crossing bounding segments */
-            mvec<int> st(cur.begin(), cur.end());
+            if (!dead[t] && is_ghost(t)) { depth[t] = 0; bucket[0].push_back(t); }
+        mvec<int> st;
+        for (size_t d = 0; d < bucket.size(); d++) {
+            st.assign(bucket[d].begin(), bucket[d].end());
             while (!st.empty()) {
                 int t = st.back();
                 st.pop_back();
+                if (depth[t] != (int)d) continue;
                 for (int k = 0; k < 3; k++) {
                     int u = T[t].n[k];
                     int c = cons[3 * t + k];
-                    if (depth[u] >= 0) continue;
-                    int crossings = 0;
-                    if (c >= 0) crossings = (seg_bounding[c] ? 1 : 0) + edge_extra(T[t].v[k], T[t].v[nx3(k)]);
-                    bool wall = crossings & 1;
-                    if (!wall) {
-                        depth[u] = d;
-                        st.push_back(u);
-                    } else {
-                        nxt.push_back(u);
+                    int w = 0;
+                    if (c >= 0) w = (seg_bounding[c] ? 1 : 0) + edge_extra(T[t].v[k], T[t].v[nx3(k)]);
+                    int nd = (int)d + w;
+                    if (depth[u] >= 0 && depth[u] <= nd) continue;
+                    depth[u] = nd;
+                    if (w == 0) st.push_back(u);
+                    else {
+                        if ((int)bucket.size() <= nd) bucket.resize(nd + 1);
+                        bucket[nd].push_back(u);
                     }
                 }
             }
-            cur.clear();
-            d++;
-            for (int u : nxt)
-                if (depth[u] < 0) { depth[u] = d; cur.push_back(u); }
-            nxt.clear();
         }
         for (int t = 0; t < nt; t++) {
             if (dead[t]) continue;
@@ -1451,17 +1456,24 @@ struct Cdt {
             frac = d / len;
             if (!ia && ib) frac = 1.0 - frac;
         }
-        Vec2 X = lerp(P[a], P[b], frac);
-        if (same(X, P[a]) || same(X, P[b])) return false;
-        int v = add_vertex(X, s, param_on(s, X));
-        if ((int)start_of.size() < (int)P.size() + 1) start_of.resize(P.size() + 1, -1);
-        if (!insert_vertex(v, t, t, k)) {
+        /* A split point rounds a hair off its segment; next to a sliver (two nearly collinear
+         * subsegments) that can leave it outside, so a few nearby positions are tried. */
+        static const double nudge[6] = {0, 0.03, -0.03, 0.07, -0.07, 0.11};
+        for (int tries = 0; tries < 6; tries++) {
+            double f = std::min(0.9, std::max(0.1, frac + nudge[tries]));
+            Vec2 X = lerp(P[a], P[b], f);
+            if (same(X, P[a]) || same(X, P[b])) return false;
+            int v = add_vertex(X, s, 0.0);
+            vt[v] = param_on(s, P[v]);
+            if ((int)start_of.size() < (int)P.size() + 1) start_of.resize(P.size() + 1, -1);
+            if (insert_vertex(v, t, t, k)) {
+                num_steiner++;
+                push_tris_of(v);
+                return true;
+            }
             pop_vertex();
-            return false;
         }
-        num_steiner++;
-        push_tris_of(v);
-        return true;
+        return false;
     }
 
     morph_status refine(const CdtSettings &st) {
@@ -2179,7 +2191,12 @@ bool sample_shapes(const morph_shape *src, const morph_shape *dst, double spacin
         }
         if (k == MORPH_CIRCLE) {
             double Ls = 2 * kPi * cs.circle[2], Ld = 2 * kPi * cd.circle[2];
-            int n = cs.opt.samples >= 3 ? cs.opt.samples : std::max(8, (int)std::ceil(std::max(Ls, Ld) / h));
+            double want_n = std::ceil(std::max(Ls, Ld) / h);
+            if (!(want_n < (1 << 26))) {
+                fail(E, MORPH_ERR_LIMIT, i, -1, "circle %d would need %g samples at spacing %g", i, want_n, h);
+                return false;
+            }
+            int n = cs.opt.samples >= 3 ? cs.opt.samples : std::max(8, (int)want_n);
             for (int m = 0; m < n; m++) {
                 double as = cs.circle[3] * kPi / 180 + 2 * kPi * m / n, ad = cd.circle[3] * kPi / 180 + 2 * kPi * m / n;
                 ch.push_back(emit({cs.circle[0] + cs.circle[2] * std::cos(as), cs.circle[1] + cs.circle[2] * std::sin(as)},
@@ -2268,8 +2285,19 @@ bool sample_shapes(const morph_shape *src, const morph_shape *dst, double spacin
             int sum = 0;
             for (int pc = 0; pc < pieces; pc++) {
                 if (want > 0) count[pc] = std::max(1, (int)std::floor(want * len[pc] / (total > 0 ? total : 1)));
-                else count[pc] = std::max(1, (int)std::ceil(len[pc] / h - 1e-9));
+                else {
+                    double c = std::ceil(len[pc] / h - 1e-9);
+                    if (!(c < (1 << 26))) {
+                        fail(E, MORPH_ERR_LIMIT, i, -1, "%s %d would need %g samples at spacing %g", kind_name(k), i, c, h);
+                        return false;
+                    }
+                    count[pc] = std::max(1, (int)c);
+                }
                 sum += count[pc];
+                if (sum > (1 << 26)) {
+                    fail(E, MORPH_ERR_LIMIT, i, -1, "%s %d needs more than 2^26 samples", kind_name(k), i);
+                    return false;
+                }
             }
             mvec<double> rest(len);
             while (want > 0 && sum < want) {
@@ -3187,7 +3215,7 @@ morph_status build_map(const morph_shape *src, const morph_shape *dst, const Bui
             diag_set(diag, s, "dense triangulation failed: %s", morph_status_string(s));
             return s;
         }
-        if (s == MORPH_PARTIAL) {
+        if (s == MORPH_PARTIAL && D.num_steiner >= st.max_steiner) {
             diag_set(diag, MORPH_ERR_LIMIT, "the dense mesh needs more than %d vertices; raise max_vertices or the area bound",
                      O.max_vertices);
             return MORPH_ERR_LIMIT;
@@ -3316,24 +3344,44 @@ morph_status build_map(const morph_shape *src, const morph_shape *dst, const Bui
             }
         }
         for (int v : sverts) Ls.p.push_back(sxy[v]);
-        /* target patch mesh: CDT of the mapped ring, refined without touching the ring */
+        /* Target patch mesh. Its boundary is the mapped ring and it adds no boundary vertex.
+         * A triangular patch takes the CDT of the ring and of the affine images of the source
+         * patch's interior points (Delaunay in the target, the same vertex count, and for a
+         * similarity the very same mesh, so the disk maps agree exactly); a polygon patch is
+         * refined on its own inside its frozen ring. */
         mvec<Vec2> tring(nring);
         for (int i = 0; i < nring; i++) tring[i] = smap[ring[i]];
         Lt.p.clear();
         Lt.tri.clear();
+        Affine Fwd, Inv;
+        if (!P.polygon) {
+            Vec2 a0 = S.s[P.corners[0]], a1 = S.s[P.corners[1]], a2 = S.s[P.corners[2]];
+            Vec2 b0 = S.d[P.corners[0]], b1 = S.d[P.corners[1]], b2 = S.d[P.corners[2]];
+            Fwd = affine_from(a0, a1, a2, b0, b1, b2);
+            Inv = affine_from(b0, b1, b2, a0, a1, a2);
+        }
         {
             Cdt &T = patch_cdt;
             CdtSettings st;
-            st.refine = true;
-            st.freeze_segments = true;
-            st.min_angle_deg = O.min_angle;
-            st.max_area = O.max_area;
-            st.max_steiner = std::max(16, 4 * (int)sverts.size() + 64);
+            mvec<Vec2> tp(tring.begin(), tring.end());
+            if (!P.polygon) {
+                for (size_t i = nring; i < sverts.size(); i++) tp.push_back(Fwd.apply(Ls.p[i]));
+            } else {
+                st.refine = true;
+                st.freeze_segments = true;
+                st.min_angle_deg = O.min_angle;
+                st.max_area = O.max_area;
+                st.max_steiner = std::max(16, 4 * (int)sverts.size() + 64);
+            }
             mvec<int> rs(2 * (size_t)nring);
             for (int i = 0; i < nring; i++) { rs[2 * i] = i; rs[2 * i + 1] = (i + 1) % nring; }
             CdtResult r;
-            morph_status s = cdt_run(T, tring.data(), nring, rs.data(), nring, nullptr, nullptr, 0, st, r);
-            if ((s != MORPH_OK && s != MORPH_PARTIAL) || T.num_duplicates > 0) {
+            morph_status s = cdt_run(T, tp.data(), (int)tp.size(), rs.data(), nring, nullptr, nullptr, 0, st, r);
+            bool ok = (s == MORPH_OK || s == MORPH_PARTIAL) && T.num_duplicates == 0;
+            for (int v = 0; ok && v < nring; v++)
+                if (T.vseg.size() > (size_t)v && T.vseg[v] >= 0) ok = false;
+            if (ok && !P.polygon && (int)T.P.size() != (int)tp.size()) ok = false; /* a point fell on the ring */
+            if (!ok) {
                 for (int v : sverts) local_of[v] = -1;
                 diag_set(diag, MORPH_ERR_FOLDOVER, "target patch %d could not be triangulated (%s)", p, morph_status_string(s));
                 if (diag) diag->index = p;
@@ -3343,19 +3391,40 @@ morph_status build_map(const morph_shape *src, const morph_shape *dst, const Bui
             T.extract(tt, nullptr, nullptr, nullptr);
             Lt.tri = tt;
             Lt.p.resize(T.P.size());
-            for (size_t v = 0; v < T.P.size(); v++) Lt.p[v] = v < (size_t)nring ? tring[v] : T.out_xy((int)v);
+            for (size_t v = 0; v < T.P.size(); v++) Lt.p[v] = v < tp.size() ? tp[v] : T.out_xy((int)v);
         }
         int nlt = (int)Lt.p.size();
         mvec<Vec2> tsrc(nlt); /* source position of each target-patch vertex */
         mvec<Vec2> sdst(sverts.size()); /* target position of each source-patch vertex */
         for (int i = 0; i < nring; i++) { tsrc[i] = sxy[ring[i]]; sdst[i] = smap[ring[i]]; }
+        bool done = false;
         if (!P.polygon && !disk) {
-            Vec2 a0 = S.s[P.corners[0]], a1 = S.s[P.corners[1]], a2 = S.s[P.corners[2]];
-            Vec2 b0 = S.d[P.corners[0]], b1 = S.d[P.corners[1]], b2 = S.d[P.corners[2]];
-            Affine F = affine_from(a0, a1, a2, b0, b1, b2), G = affine_from(b0, b1, b2, a0, a1, a2);
-            for (size_t i = nring; i < sverts.size(); i++) sdst[i] = F.apply(Ls.p[i]);
-            for (int i = nring; i < nlt; i++) tsrc[i] = G.apply(Lt.p[i]);
-        } else {
+            for (size_t i = nring; i < sverts.size(); i++) sdst[i] = Lt.p[i]; /* = Fwd(source point) */
+            for (int i = nring; i < nlt; i++) tsrc[i] = i < (int)sverts.size() ? Ls.p[i] : Inv.apply(Lt.p[i]);
+            done = true;
+        } else if (!disk) {
+            /* direct mode, polygon patch: the harmonic map straight onto the other side's polygon
+             * (linear precision: exact for affine targets); kept only when no triangle folds,
+             * since a non-convex target voids Tutte's guarantee */
+            double ts = now_ms();
+            mvec<char> fs(sverts.size(), 0), ft(nlt, 0);
+            mvec<Vec2> ps(Ls.p.begin(), Ls.p.end()), pt(Lt.p.begin(), Lt.p.end());
+            for (int i = 0; i < nring; i++) { fs[i] = 1; ps[i] = tring[i]; ft[i] = 1; pt[i] = Ls.p[i]; }
+            harmonic(Ls, fs, ps, O.tol, ctx.solve);
+            harmonic(Lt, ft, pt, O.tol, ctx.solve);
+            ctx.t_solve += now_ms() - ts;
+            bool fold = false;
+            for (size_t k = 0; k + 2 < Ls.tri.size() && !fold; k += 3)
+                if (orient(ps[Ls.tri[k]], ps[Ls.tri[k + 1]], ps[Ls.tri[k + 2]]) <= 0) fold = true;
+            for (size_t k = 0; k + 2 < Lt.tri.size() && !fold; k += 3)
+                if (orient(pt[Lt.tri[k]], pt[Lt.tri[k + 1]], pt[Lt.tri[k + 2]]) <= 0) fold = true;
+            if (!fold) {
+                for (size_t i = nring; i < sverts.size(); i++) sdst[i] = ps[i];
+                for (int i = nring; i < nlt; i++) tsrc[i] = pt[i];
+                done = true;
+            }
+        }
+        if (!done) {
             /* disk maps: g for the target patch, h o f for the source patch, same rim angles */
             mvec<double> ang;
             ring_angles(tring, ang);
@@ -4725,6 +4794,8 @@ static void fail_simple(morph_diagnostic *diag, morph_status st, const char *msg
 morph_status morph_parse(const char *text, size_t len, int frame_w, int frame_h, const morph_allocator *allocator,
                          morph_shape **src, morph_shape **dst, morph_file_info *info, morph_diagnostic *diag) {
     namespace D = morph_parse_detail;
+    HookState parse_hook = make_hook(allocator);
+    AllocScope parse_scope(&parse_hook);
     if (src) *src = nullptr;
     if (dst) *dst = nullptr;
     if (info) std::memset(info, 0, sizeof *info);
@@ -4822,6 +4893,7 @@ morph_status morph_parse_file(const char *path, int frame_w, int frame_h, const 
         /* Where the file has a size, refuse at once and read it in one go. */
         if (std::fseek(f, 0, SEEK_END) == 0) {
             long sz = std::ftell(f);
+            if (sz == std::numeric_limits<long>::max()) sz = -1; /* a directory or a device: no size */
             if (sz > 0 && (unsigned long)sz > (unsigned long)limit) {
                 std::fclose(f);
                 char why[96];
@@ -4940,6 +5012,11 @@ MORPH_API morph_status morph_triangulate(const morph_cdt_input *in, const morph_
     morph_cdt_options o;
     std::memset(&o, 0, sizeof o);
     if (opt) o = *opt;
+    if (o.max_steiner < 0 || !(o.max_area >= 0) || !(o.min_angle_deg >= 0) || !(o.min_edge_rel >= 0) ||
+        !std::isfinite(o.max_area) || !std::isfinite(o.min_angle_deg) || !std::isfinite(o.min_edge_rel)) {
+        diag_set(diag, MORPH_ERR_INVALID_ARGUMENT, "morph_triangulate: negative or non-finite option");
+        return MORPH_ERR_INVALID_ARGUMENT;
+    }
     if (o.region != MORPH_REGION_ENCLOSED && o.region != MORPH_REGION_HULL) {
         diag_set(diag, MORPH_ERR_INVALID_ARGUMENT, "morph_triangulate: unknown region mode %d", (int)o.region);
         return MORPH_ERR_INVALID_ARGUMENT;
@@ -5042,10 +5119,16 @@ MORPH_API morph_status morph_triangulate(const morph_cdt_input *in, const morph_
             for (int k = 0; k < 3; k++) {
                 if (res->con[3 * t + k] && (res->nbr[3 * t + k] < 0 || res->nbr[3 * t + k] > t)) ce++;
                 Vec2 u = p[nx3(k)] - p[k], w = p[pv3(k)] - p[k];
-                double ang = std::atan2(std::fabs(cross(u, w)), dot(u, w)) * 180.0 / 3.14159265358979323846;
+                double c1, c0, d1, d0;
+                two_prod(u.x, w.y, c1, c0);
+                two_prod(u.y, w.x, d1, d0);
+                double cr = (c1 - d1) + (c0 - d0); /* the cross product without cancellation loss */
+                double ang = std::atan2(std::fabs(cr), dot(u, w)) * 180.0 / 3.14159265358979323846;
                 minang = std::min(minang, ang);
             }
-            maxar = std::max(maxar, std::fabs(Cdt::tri_area(p[0], p[1], p[2])) / cdt.scale / cdt.scale);
+            Vec2 q[3];
+            for (int k = 0; k < 3; k++) q[k] = {res->xy[2 * res->tris[3 * t + k]], res->xy[2 * res->tris[3 * t + k] + 1]};
+            maxar = std::max(maxar, std::fabs(Cdt::tri_area(q[0], q[1], q[2])));
         }
         inf.num_constrained_edges = ce;
         inf.num_duplicates = cdt.num_duplicates;
@@ -5250,7 +5333,7 @@ MORPH_API morph_status morph_map_build(const morph_shape *src, const morph_shape
     BuildOptions B;
     B.spacing = o.spacing > 0 ? o.spacing : 8.0;
     B.max_area = o.max_area > 0 ? o.max_area : B.spacing * B.spacing;
-    B.min_angle = o.min_angle_deg > 0 ? std::min(o.min_angle_deg, 34.0) : 25.0;
+    B.min_angle = o.min_angle_deg > 0 ? std::min(o.min_angle_deg, 30.0) : 25.0;
     B.tol = o.tolerance > 0 ? o.tolerance : 1e-10;
     B.mode = o.mode;
     B.no_repair = o.no_repair != 0;
@@ -5331,8 +5414,7 @@ MORPH_API morph_status morph_map_point(const morph_map *map, morph_side from, do
 
 MORPH_API int morph_map_inverted_at(const morph_map *map, double t) {
     if (!map) return -1;
-    if (!(t >= 0)) t = 0;
-    if (t > 1) t = 1;
+    t = t >= 1 ? 1.0 : (t > 0 ? t : 0.0);
     int n = 0;
     const mvec<int> &tri = map->tri[0];
     for (size_t i = 0; i < tri.size() / 3; i++) {
@@ -5383,8 +5465,8 @@ MORPH_API morph_status morph_render_frame(const morph_map *map, const morph_imag
         F.oh = out->height;
         F.ostride = os;
         F.och = out->channels;
-        F.t = std::isfinite(o.t) ? std::min(1.0, std::max(0.0, o.t)) : 0.0;
-        F.w = std::isfinite(o.w) ? std::min(1.0, std::max(0.0, o.w)) : 0.0;
+        F.t = o.t >= 1 ? 1.0 : (o.t > 0 ? o.t : 0.0); /* NaN -> 0, +inf -> 1 */
+        F.w = o.w >= 1 ? 1.0 : (o.w > 0 ? o.w : 0.0);
         F.bg = o.background;
         F.color = {(float)o.color[0] * o.color[3] / 255.f, (float)o.color[1] * o.color[3] / 255.f,
                    (float)o.color[2] * o.color[3] / 255.f, (float)o.color[3]};
@@ -5524,8 +5606,7 @@ MORPH_API morph_status morph_mesh_export(const morph_map *map, double t, int src
     if ((uv_src && (src_w <= 0 || src_h <= 0)) || (uv_dst && (dst_w <= 0 || dst_h <= 0))) return MORPH_ERR_INVALID_ARGUMENT;
     if ((positions || uv_src || uv_dst) && vertex_capacity < nv) return MORPH_ERR_BUFFER_TOO_SMALL;
     if (indices && triangle_capacity < nt) return MORPH_ERR_BUFFER_TOO_SMALL;
-    if (!std::isfinite(t)) t = 0;
-    t = std::min(1.0, std::max(0.0, t));
+    t = t >= 1 ? 1.0 : (t > 0 ? t : 0.0);
     for (int i = 0; i < nv; i++) {
         Vec2 a = map->xy[0][i], b = map->mapped[0][i];
         Vec2 p = t >= 1 ? b : lerp(a, b, t);
