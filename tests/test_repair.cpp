@@ -716,7 +716,9 @@ TEST_CASE("repair: a generated corpus of folding pairs all maps") {
             CHECK(C.info.inverted_coarse == 0);
             continue;
         }
-        if (st0 != MORPH_ERR_FOLDOVER) {
+        if (st0 != MORPH_ERR_FOLDOVER || d0.inverted_count <= 0) {
+            // a fold-over status must come with the inverted triangles; without any, the
+            // copied mesh did not fold and a valid pair was refused
             ++unexpected;
             CHECK_MESSAGE(false, "valid pair refused without repair: " << std::string(morph_status_string(st0)) << ": " << d0.message
                                                                        << " | " << describe(p));
@@ -726,7 +728,6 @@ TEST_CASE("repair: a generated corpus of folding pairs all maps") {
         per_type[seed % 3]++;
         CHECK(m0.m == nullptr);
         CHECK(d0.status == MORPH_ERR_FOLDOVER);
-        CHECK(d0.inverted_count > 0);
         // with repair
         o.no_repair = 0;
         MapH m;
