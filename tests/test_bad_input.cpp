@@ -40,6 +40,8 @@ using Pts = std::vector<double>;
 using Segs = std::vector<int>;
 using Statuses = std::vector<morph_status>;
 
+// Invalid enum values are passed in range of the enum's C++ representation (0 .. 2^31-1): a
+// negative one is undefined behaviour in C++ before the library can look at it.
 const Statuses kAny = {};  // no status promised: only no crash, guards intact, valid output on success
 const morph_status OK = MORPH_OK;
 const morph_status INVALID = MORPH_ERR_INVALID_ARGUMENT;
@@ -361,8 +363,8 @@ void add_triangulate_rows() {
         TriCase c = hull({0, 0, 1, 0, 0, 1});
         c.opt.region = (morph_region_mode)2;
         tri_row("region mode 2", {INVALID}, c);
-        c.opt.region = (morph_region_mode)-1;
-        tri_row("region mode -1", {INVALID}, c);
+        c.opt.region = (morph_region_mode)0x7FFFFFFE;
+        tri_row("region mode 0x7FFFFFFE", {INVALID}, c);
     }
     {
         TriCase c = square_with();
@@ -811,7 +813,7 @@ void add_shape_rows() {
     shape_add_row("point with 2 points", {INVALID, MORPH_ERR_TOO_FEW_POINTS, MORPH_ERR_MISMATCH}, MORPH_POINT, {20, 20, 30, 30});
     shape_add_row("kind MORPH_CIRCLE", {INVALID}, MORPH_CIRCLE, {20, 20, 30, 30, 20, 30});
     shape_add_row("kind 6", {INVALID}, (morph_kind)6, {20, 20, 30, 30, 20, 30});
-    shape_add_row("kind -1", {INVALID}, (morph_kind)-1, {20, 20, 30, 30, 20, 30});
+    shape_add_row("kind 1000", {INVALID}, (morph_kind)1000, {20, 20, 30, 30, 20, 30});
     shape_add_row("kind INT_MAX", {INVALID}, (morph_kind)0x7FFFFFFE, {20, 20, 30, 30, 20, 30});
     shape_add_row("NaN x", {MORPH_ERR_NON_FINITE}, MORPH_STROKE, {20, 20, kNaN, 30});
     shape_add_row("+Inf y", {MORPH_ERR_NON_FINITE}, MORPH_STROKE, {20, kInf, 30, 30});
@@ -884,7 +886,7 @@ void add_shape_rows() {
     row_nodiag("shape_get exact capacity", {OK}, with_shape([](morph_shape *s) {
         Guarded<double> xy(8);
         Guarded<double> circle(4);
-        morph_kind k = (morph_kind)-1;
+        morph_kind k = (morph_kind)77;
         int n = -1;
         morph_status st = morph_shape_get(s, 0, &k, &n, xy.data(), 4, circle.data(), nullptr);
         CHECK(xy.guards_intact());
@@ -897,7 +899,7 @@ void add_shape_rows() {
     row_nodiag("shape_get a circle", {OK}, with_shape([](morph_shape *s) {
         Guarded<double> circle(4);
         Guarded<double> xy(2);
-        morph_kind k = (morph_kind)-1;
+        morph_kind k = (morph_kind)77;
         int n = -1;
         morph_status st = morph_shape_get(s, 1, &k, &n, xy.data(), 1, circle.data(), nullptr);
         CHECK(k == MORPH_CIRCLE);
@@ -1143,8 +1145,8 @@ void add_map_rows() {
         c.opt.max_vertices = 0;
         c.opt.mode = (morph_map_mode)2;
         map_row("mode 2", {INVALID}, c);
-        c.opt.mode = (morph_map_mode)-1;
-        map_row("mode -1", {INVALID}, c);
+        c.opt.mode = (morph_map_mode)0x7FFFFFFE;
+        map_row("mode 0x7FFFFFFE", {INVALID}, c);
         c.opt.mode = MORPH_MAP_DISK;
         map_row("disk mode (valid)", {OK}, c);
         c.opt.mode = MORPH_MAP_DIRECT;
@@ -1352,7 +1354,7 @@ void add_map_accessor_rows() {
         CHECK(xy.unchanged());
         return st;
     });
-    for (int side : {2, -1, 1000}) {
+    for (int side : {2, 1000, 0x7FFFFFFE}) {
         row_nodiag("map_copy_dense side " + std::to_string(side), {INVALID}, [side] {
             Guarded<double> xy(16);
             morph_status st = morph_map_copy_dense(g_fx->map, (morph_side)side, xy.data(), nullptr, nullptr, nullptr);
@@ -1521,7 +1523,7 @@ void add_render_rows() {
         render_row("tiny and odd image sizes with padded stride", {OK}, r);
     }
     { RenderSpec r = base; r.opt.background = (morph_background)5; render_row("background 5", {INVALID}, r); }
-    { RenderSpec r = base; r.opt.background = (morph_background)-1; render_row("background -1", {INVALID}, r); }
+    { RenderSpec r = base; r.opt.background = (morph_background)0x7FFFFFFE; render_row("background 0x7FFFFFFE", {INVALID}, r); }
     { RenderSpec r = base; r.opt.quality = (morph_quality)2; render_row("quality 2", {INVALID}, r); }
     { RenderSpec r = base; r.opt.background = MORPH_BG_IMAGE; render_row("BG_IMAGE without an image", {INVALID, IMAGE}, r); }
     {
@@ -1667,7 +1669,7 @@ void add_deform_rows() {
     { DeformSpec r = base; r.ic = 2; r.oc = 2; deform_row("2 channels", {IMAGE}, r); }
     { DeformSpec r = base; r.iw = 0; r.ow = 0; deform_row("zero width", {IMAGE}, r); }
     { DeformSpec r = base; r.fill = (morph_fill)4; deform_row("fill 4", {INVALID}, r); }
-    { DeformSpec r = base; r.fill = (morph_fill)-1; deform_row("fill -1", {INVALID}, r); }
+    { DeformSpec r = base; r.fill = (morph_fill)0x7FFFFFFE; deform_row("fill 0x7FFFFFFE", {INVALID}, r); }
     { DeformSpec r = base; r.fill = MORPH_FILL_BACKGROUND; deform_row("fill background without one", {INVALID, IMAGE}, r); }
     {
         DeformSpec r = base;

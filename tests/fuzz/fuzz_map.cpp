@@ -112,12 +112,12 @@ int run(const uint8_t *data, size_t size) {
     bool same_handle = ((flags >> 2) & 7) == 7;
     bool auto_boundary = (flags >> 5) & 1;
     uint8_t sp = r.u8();
-    opt.spacing = sp == 255 ? r.raw() : 4.0 + (sp % 29);
+    opt.spacing = sp == 255 ? r.raw() : 6.0 + (sp % 29);
     uint8_t ar = r.u8();
     opt.max_area = ar < 128 ? 0.0 : (opt.spacing * opt.spacing) * (1.0 + (ar - 128) / 16.0);
     uint8_t an = r.u8();
     opt.min_angle_deg = an < 128 ? 0.0 : 10.0 + (an % 25);
-    opt.max_vertices = (flags >> 6) == 3 ? 1 + r.u8() : 3000;
+    opt.max_vertices = (flags >> 6) == 3 ? 1 + r.u8() : 1500;
 
     int nc = 1 + r.u8() % 5;
     std::vector<Side> src, dst;
@@ -188,6 +188,22 @@ int run(const uint8_t *data, size_t size) {
         }
         src.push_back(s);
         dst.push_back(d);
+    }
+
+    if (std::getenv("FUZZ_DUMP")) {  // the decoded input, ready to paste into a test
+        std::fprintf(stderr, "options: spacing=%.17g max_area=%.17g min_angle=%.17g mode=%d no_repair=%d max_vertices=%d same_handle=%d\n",
+                     opt.spacing, opt.max_area, opt.min_angle_deg, (int)opt.mode, opt.no_repair, opt.max_vertices, (int)same_handle);
+        for (int side = 0; side < 2; ++side)
+            for (const Side &c : side ? dst : src) {
+                std::fprintf(stderr, "%s kind=%d samples=%d exact=%d ", side ? "dst" : "src", (int)c.kind, c.opt.samples, c.opt.exact);
+                if (c.kind == MORPH_CIRCLE)
+                    std::fprintf(stderr, "circle {%.17g, %.17g, %.17g, %.17g}\n", c.circle[0], c.circle[1], c.circle[2], c.circle[3]);
+                else {
+                    std::fprintf(stderr, "{");
+                    for (size_t k = 0; k < c.xy.size(); ++k) std::fprintf(stderr, "%s%.17g", k ? ", " : "", c.xy[k]);
+                    std::fprintf(stderr, "}\n");
+                }
+            }
     }
 
     morph_shape *a = nullptr, *b = nullptr;

@@ -96,15 +96,16 @@ void make_image(Reader &r, Image &im, bool allow_null) {
     int ch = c % 6;                                    // 0 .. 5
     if ((c >> 3) == 31) w = 0x7FFFFFF0;                // sizes that overflow int arithmetic
     long long row = (long long)w * ch;
-    int stride;
+    long long st;
     switch (s & 7) {
-        case 0: case 1: case 2: stride = 0; break;
-        case 3: stride = (int)row + (s >> 3); break;        // padded
-        case 4: stride = (int)row - 1 - (s >> 5); break;    // short
-        case 5: stride = -(int)row; break;                   // negative
-        case 6: stride = (int)(int8_t)r.u8() * 4; break;
-        default: stride = (int)row + 64 * (s >> 3); break;
+        case 0: case 1: case 2: st = 0; break;
+        case 3: st = row + (s >> 3); break;        // padded
+        case 4: st = row - 1 - (s >> 5); break;    // short
+        case 5: st = -row; break;                  // negative
+        case 6: st = (int)(int8_t)r.u8() * 4; break;
+        default: st = row + 64 * (s >> 3); break;
     }
+    int stride = (int)(st > 0x7FFFFFFF ? 0x7FFFFFFF : st < -0x7FFFFFFF ? -0x7FFFFFFF : st);
     im.v.width = w;
     im.v.height = h;
     im.v.channels = ch;
@@ -163,7 +164,7 @@ int run(const uint8_t *data, size_t size) {
     opt.t = param(r);
     opt.w = param(r);
     uint8_t bg = r.u8();
-    opt.background = (morph_background)(bg % 6 == 5 ? (bg & 0x80 ? -1 : 5) : bg % 6);
+    opt.background = (morph_background)(bg % 6 == 5 ? (bg & 0x80 ? 0x7FFFFFFE : 5) : bg % 6);
     for (unsigned char &c : opt.color) c = r.u8();
     uint8_t q = r.u8();
     opt.quality = (morph_quality)(q % 3);
