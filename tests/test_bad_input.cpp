@@ -1225,6 +1225,31 @@ void add_map_rows() {
         c.opt.max_vertices = 100000;
         map_row("identity map of a skewed quad, spacing " + std::to_string((int)spacing), {OK}, c);
     }
+    {
+        // A blob outline morphing into a rotated, reshaped blob, alone or with one stroke: valid
+        // input that once failed (fold-overs left unrepaired at spacing 8.4; refinement past
+        // 4,000,000 vertices at spacing 5 where ~20,000 are expected).
+        auto blob = [](bool target) {
+            Pts b;
+            for (int i = 0; i < 96; ++i) {
+                double a = 2 * M_PI * i / 96;
+                double r = 380 * (1 + 0.12 * std::sin(3 * a) + (target ? 0.08 * std::cos(5 * a) : 0.05 * std::cos(2 * a)));
+                b.push_back(512 + r * std::cos(a + (target ? 0.08 : 0)));
+                b.push_back(512 + r * std::sin(a + (target ? 0.08 : 0)));
+            }
+            return b;
+        };
+        MapCase c;
+        c.src.push_back(con(MORPH_BOUNDARY, blob(false)));
+        c.dst.push_back(con(MORPH_BOUNDARY, blob(true)));
+        c.opt.spacing = 8.4;
+        c.opt.max_vertices = 200000;
+        map_row("blob outline morph, spacing 8.4", {OK}, c);
+        c.src.push_back(con(MORPH_STROKE, {512 - 114, 512 + 160, 512 + 114, 512 + 152}));
+        c.dst.push_back(con(MORPH_STROKE, {512 - 114, 512 + 160, 512 + 137, 512 + 114}));
+        c.opt.spacing = 5;
+        map_row("blob outline with a stroke, spacing 5", {OK}, c);
+    }
     map_row("two point features on one spot on src only",
             {MORPH_ERR_INTERSECTING_CONSTRAINTS, MORPH_ERR_TOPOLOGY, MORPH_ERR_DEGENERATE_INPUT},
             square_pair({con(MORPH_POINT, {30, 30}), con(MORPH_POINT, {30, 30})},

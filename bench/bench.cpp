@@ -1,0 +1,624 @@
+// morph benchmarks: one machine-readable line per figure,
+//   bench name=<name> size=<n> median_ms=<x> min_ms=<y> reps=<k> ns_per_item=<z> [key=value ...]
+// Figures: Delaunay and boundary-constrained CDT of uniform random points (the inputs of
+// ../shared/peers: mt19937_64 seed 12345), Delaunay refinement of the 5-pointed star, map builds
+// from ~500 to ~1M dense vertices with per-stage times, a 1024x1024 RGBA morph frame on 1 and 2
+// threads, and a 1024x1024 deformation with inpainting. Memory figures come from a counting
+// allocator passed through the library's hook (peak and held live bytes). peer_* keys quote the
+// CGAL/OpenCV figures measured on this machine (../shared/peers/RESULTS.md, default allocator).
+//
+// Environment: MORPH_BENCH_QUICK=1 runs a fast subset; MORPH_BENCH_ONLY=dt,cdt,refine,map,render,deform
+// selects figures. A figure repeats while it has fewer than 5 reps (3 at 1M) or less than 0.3 s in
+// total, and stops at 6 s once it has 3 reps.
+#include "morph.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdint>
+#include <cstdio>
+#include <cstdlib>
+#include <cstring>
+#include <functional>
+#include <random>
+#include <string>
+#include <vector>
+
+namespace {
+
+bool g_quick = false;
+std::string g_only;
+
+bool wanted(const char *name) {
+    if (g_only.empty()) return true;
+    std::string list = "," + g_only + ",";
+    return list.find("," + std::string(name) + ",") != std::string::npos;
+}
+
+double now_ms() {
+    return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now().time_since_epoch()).count();
+}
+
+struct Stats {
+    double median = 0, min = 0;
+    int reps = 0;
+};
+
+// run() returns its own time in ms (so untimed setup can live inside it); between() runs
+// untimed after each rep.
+Stats measure(const std::function<double()> &run, const std::function<void()> &between, int min_reps) {
+    std::vector<double> t;
+    double total = 0;
+    for (;;) {
+        double ms = run();
+        between();
+        t.push_back(ms);
+        total += ms;
+        int n = (int)t.size();
+        if (n >= min_reps && total >= 300) break;
+        if (n >= 3 && total >= 6000) break;
+        if (total >= 15000) break;
+        if (g_quick && n >= 3 && total >= 100) break;
+    }
+    std::vector<double> s = t;
+    std::sort(s.begin(), s.end());
+    Stats r;
+    r.reps = (int)s.size();
+    r.min = s.front();
+    r.median = s.size() % 2 ? s[s.size() / 2] : 0.5 * (s[s.size() / 2 - 1] + s[s.size() / 2]);
+    return r;
+}
+
+double median_of(std::vector<double> v) {
+    if (v.empty()) return 0;
+    std::sort(v.begin(), v.end());
+    return v.size() % 2 ? v[v.size() / 2] : 0.5 * (v[v.size() / 2 - 1] + v[v.size() / 2]);
+}
+
+// Live and peak bytes of everything the library allocates through the hook.
+struct PeakHook {
+    size_t live = 0, peak = 0, calls = 0;
+    static void *alloc(void *u, size_t n) {
+        PeakHook *h = static_cast<PeakHook *>(u);
+        size_t *p = static_cast<size_t *>(std::malloc(n + 16));
+        if (!p) return nullptr;
+        p[0] = n;
+        h->live += n;
+        h->calls++;
+        if (h->live > h->peak) h->peak = h->live;
+        return p + 2;
+    }
+    static void free(void *u, void *q) {
+        if (!q) return;
+        PeakHook *h = static_cast<PeakHook *>(u);
+        size_t *p = static_cast<size_t *>(q) - 2;
+        h->live -= p[0];
+        std::free(p);
+    }
+    morph_allocator hook() { return morph_allocator{&PeakHook::alloc, &PeakHook::free, this}; }
+    void reset() {
+        peak = live;
+        calls = 0;
+    }
+};
+
+long vm_hwm_kb() {
+    FILE *f = std::fopen("/proc/self/status", "r");
+    if (!f) return -1;
+    char line[256];
+    long kb = -1;
+    while (std::fgets(line, sizeof line, f))
+        if (std::strncmp(line, "VmHWM:", 6) == 0) kb = std::atol(line + 6);
+    std::fclose(f);
+    return kb;
+}
+
+void line(const char *name, long long size, const Stats &s, double ns_per_item, const std::string &extra) {
+    std::printf("bench name=%s size=%lld median_ms=%.4g min_ms=%.4g reps=%d ns_per_item=%.4g%s%s\n", name, size, s.median, s.min,
+                s.reps, ns_per_item, extra.empty() ? "" : " ", extra.c_str());
+    std::fflush(stdout);
+}
+
+std::string kv(const char *k, double v) {
+    char b[96];
+    std::snprintf(b, sizeof b, "%s=%.4g", k, v);
+    return b;
+}
+std::string kvi(const char *k, long long v) {
+    char b[96];
+    std::snprintf(b, sizeof b, "%s=%lld", k, v);
+    return b;
+}
+std::string join(std::initializer_list<std::string> parts) {
+    std::string s;
+    for (const std::string &p : parts)
+        if (!p.empty()) s += (s.empty() ? "" : " ") + p;
+    return s;
+}
+
+void fail(const char *what, morph_status st, const morph_diagnostic *d) {
+    std::printf("bench name=%s error=%d message=\"%s\"\n", what, (int)st, d ? d->message : morph_status_string(st));
+    std::fflush(stdout);
+}
+
+// ---------------------------------------------------------------------------------------------
+// Triangulation inputs, as ../shared/peers/cdt_bench.cpp makes them.
+
+double u01(std::mt19937_64 &g) { return (double)(g() >> 11) * (1.0 / 9007199254740992.0); }
+
+std::vector<double> random_points(long long n) {
+    std::mt19937_64 g(12345);
+    std::vector<double> p((size_t)(2 * n));
+    for (long long i = 0; i < n; ++i) {
+        p[2 * (size_t)i] = u01(g);
+        p[2 * (size_t)i + 1] = u01(g);
+    }
+    return p;
+}
+
+void append_polygon(std::vector<double> &p, std::vector<int> &segs, long long n) {
+    long long m = std::llround(std::sqrt((double)n)) * 4;
+    for (long long i = 0; i < m; ++i) {
+        double t = 2 * M_PI * (double)i / (double)m, r = 0.35 * (1.0 + 0.1 * std::sin(7 * t));
+        p.push_back(0.5 + r * std::cos(t));
+        p.push_back(0.5 + r * std::sin(t));
+        segs.push_back((int)(n + i));
+        segs.push_back((int)(n + (i + 1) % m));
+    }
+}
+
+struct TriResult {
+    morph_status st = MORPH_ERR_INTERNAL;
+    morph_cdt_info info{};
+};
+
+TriResult triangulate_once(const std::vector<double> &pts, const std::vector<int> &segs, const morph_cdt_options &o,
+                           double *ms) {
+    morph_cdt_input in{};
+    in.points = pts.data();
+    in.num_points = (int)(pts.size() / 2);
+    in.segments = segs.empty() ? nullptr : segs.data();
+    in.num_segments = (int)(segs.size() / 2);
+    morph_cdt *c = nullptr;
+    morph_diagnostic d{};
+    double t0 = now_ms();
+    TriResult r;
+    r.st = morph_triangulate(&in, &o, &c, &d);
+    if (ms) *ms = now_ms() - t0;
+    if (r.st >= 0) morph_cdt_get_info(c, &r.info);
+    else
+        fail("triangulate", r.st, &d);
+    morph_cdt_destroy(c);
+    return r;
+}
+
+// Peak and held hook bytes of one (untimed) run, per output vertex.
+void cdt_memory(const std::vector<double> &pts, const std::vector<int> &segs, morph_cdt_options o, double *peak_bpv,
+                double *held_bpv) {
+    PeakHook h;
+    morph_allocator a = h.hook();
+    o.allocator = &a;
+    morph_cdt_input in{};
+    in.points = pts.data();
+    in.num_points = (int)(pts.size() / 2);
+    in.segments = segs.empty() ? nullptr : segs.data();
+    in.num_segments = (int)(segs.size() / 2);
+    morph_cdt *c = nullptr;
+    *peak_bpv = *held_bpv = -1;
+    if (morph_triangulate(&in, &o, &c, nullptr) < 0) return;
+    morph_cdt_info i{};
+    morph_cdt_get_info(c, &i);
+    *peak_bpv = (double)h.peak / i.num_vertices;
+    *held_bpv = (double)h.live / i.num_vertices;
+    morph_cdt_destroy(c);
+}
+
+void bench_triangulation(bool constrained) {
+    const long long sizes[] = {1000, 10000, 100000, 1000000};
+    const double peer_dt[] = {0.227, 7.45, 85.7, 950}, peer_cdt[] = {0.471, 9.10, 99.8, 1116};
+    for (int k = 0; k < 4; ++k) {
+        long long n = sizes[k];
+        if (g_quick && n > 10000) break;
+        std::vector<double> pts = random_points(n);
+        std::vector<int> segs;
+        if (constrained) append_polygon(pts, segs, n);
+        morph_cdt_options o{};
+        o.region = MORPH_REGION_HULL;  // as CGAL keeps it: the whole hull
+        TriResult last;
+        Stats s = measure(
+            [&] {
+                double ms = 0;
+                last = triangulate_once(pts, segs, o, &ms);
+                return ms;
+            },
+            [] {}, n >= 1000000 ? 3 : 5);
+        if (last.st < 0) return;
+        double peak = 0, held = 0;
+        cdt_memory(pts, segs, o, &peak, &held);
+        line(constrained ? "cdt" : "dt", n, s, s.median * 1e6 / (double)n,
+             join({kvi("vertices", last.info.num_vertices), kvi("triangles", last.info.num_triangles),
+                   constrained ? kvi("constraint_vertices", (long long)segs.size() / 2) : "",
+                   kv("peak_bytes_per_vertex", peak), kv("held_bytes_per_vertex", held),
+                   kv("peer_cgal_ms", constrained ? peer_cdt[k] : peer_dt[k]),
+                   constrained ? kv("peer_cgal_bytes_per_vertex", 165.0 * 1048576 / 1004000) : ""}));
+    }
+}
+
+// ---------------------------------------------------------------------------------------------
+// Refinement of the star of ../shared/peers/mesh_bench.cpp.
+
+std::vector<double> star() {
+    const int corners = 10, per_side = 20;
+    std::vector<double> c, p;
+    for (int i = 0; i < corners; ++i) {
+        double t = M_PI / 2 + 2 * M_PI * i / corners, r = (i % 2 == 0) ? 1.0 : 0.45;
+        c.push_back(r * std::cos(t));
+        c.push_back(r * std::sin(t));
+    }
+    for (int i = 0; i < corners; ++i) {
+        int j = (i + 1) % corners;
+        for (int k = 0; k < per_side; ++k) {
+            double s = (double)k / per_side;
+            p.push_back(c[2 * i] + s * (c[2 * j] - c[2 * i]));
+            p.push_back(c[2 * i + 1] + s * (c[2 * j + 1] - c[2 * i + 1]));
+        }
+    }
+    return p;
+}
+
+void bench_refine() {
+    std::vector<double> pts = star();
+    std::vector<int> segs;
+    int nb = (int)(pts.size() / 2);
+    for (int i = 0; i < nb; ++i) {
+        segs.push_back(i);
+        segs.push_back((i + 1) % nb);
+    }
+    morph_cdt_options o{};
+    o.refine = 1;
+    o.min_angle_deg = 20.7;  // CGAL's B = 0.125
+    // vertices ~ c / max_area: c from one calibration run at ~10k.
+    o.max_area = 1.3225 / 10000 * 1.0;
+    double ms = 0;
+    TriResult cal = triangulate_once(pts, segs, o, &ms);
+    if (cal.st < 0) return;
+    double c = cal.info.num_vertices * o.max_area;
+    const long long targets[] = {1000, 10000, 100000, 1000000};
+    const double peer_us[] = {2.10, 2.68, 4.31, 11.9};
+    for (int k = 0; k < 4; ++k) {
+        long long target = targets[k];
+        if (g_quick && target > 10000) break;
+        o.max_area = c / (double)target;
+        o.max_steiner = (int)std::min<long long>(4 * target + 100000, 100000000);
+        TriResult last;
+        Stats s = measure(
+            [&] {
+                double t = 0;
+                last = triangulate_once(pts, segs, o, &t);
+                return t;
+            },
+            [] {}, target >= 1000000 ? 3 : 5);
+        if (last.st < 0) return;
+        double peak = 0, held = 0;
+        if (target <= 100000 || !g_quick) cdt_memory(pts, segs, o, &peak, &held);
+        double us_per_vertex = s.median * 1e3 / last.info.num_vertices;
+        line("refine", target, s, us_per_vertex * 1e3,
+             join({kvi("vertices", last.info.num_vertices), kvi("triangles", last.info.num_triangles),
+                   kv("us_per_vertex", us_per_vertex), kv("min_angle_deg", last.info.min_angle_deg),
+                   kv("max_area", o.max_area), kvi("status", last.st), kvi("unrefined_small_angle", last.info.num_unrefined_small_angle),
+                   kv("peak_bytes_per_vertex", peak), kv("peer_cgal_us_per_vertex", peer_us[k])}));
+    }
+}
+
+// ---------------------------------------------------------------------------------------------
+// Maps: a blob outline with strokes, a point and a loop, in a 1024x1024 frame. The target is an
+// affine image of the source (stretched, sheared, moved): every coarse triangle keeps its
+// orientation, so the figures time the pipeline, not the fold-over repair.
+
+void blob_shape(morph_shape *s, bool target, double cx, double cy, double R) {
+    auto map = [&](double x, double y, double *o) {
+        if (!target) {
+            o[0] = x;
+            o[1] = y;
+            return;
+        }
+        double dx = x - cx, dy = y - cy;
+        o[0] = cx + 12 + 1.08 * dx + 0.10 * dy;
+        o[1] = cy - 8 + 0.05 * dx + 0.93 * dy;
+    };
+    auto add = [&](morph_kind kind, std::vector<double> p) {
+        for (size_t i = 0; i < p.size(); i += 2) map(p[i], p[i + 1], &p[i]);
+        morph_shape_add(s, kind, p.data(), (int)(p.size() / 2), nullptr, nullptr);
+    };
+    const int n = 96;
+    std::vector<double> b;
+    for (int i = 0; i < n; ++i) {
+        double a = 2 * M_PI * i / n, r = R * (1 + 0.12 * std::sin(3 * a) + 0.05 * std::cos(2 * a));
+        b.push_back(cx + r * std::cos(a));
+        b.push_back(cy + r * std::sin(a));
+    }
+    add(MORPH_BOUNDARY, b);
+    double k = R / 100;
+    add(MORPH_STROKE, {cx - 50 * k, cy - 22 * k, cx, cy - 30 * k, cx + 50 * k, cy - 22 * k});
+    add(MORPH_STROKE, {cx - 30 * k, cy + 42 * k, cx + 30 * k, cy + 40 * k});
+    add(MORPH_STROKE, {cx + 55 * k, cy + 5 * k, cx + 66 * k, cy + 25 * k});
+    add(MORPH_POINT, {cx + 10 * k, cy + 10 * k});
+    std::vector<double> loop;
+    for (int i = 0; i < 8; ++i) {
+        double a = 2 * M_PI * i / 8;
+        loop.push_back(cx - 42 * k + 12 * k * std::cos(a));
+        loop.push_back(cy + 8 * k + 12 * k * std::sin(a));
+    }
+    add(MORPH_LOOP, loop);
+}
+
+struct Pair {
+    morph_shape *src = nullptr, *dst = nullptr;
+    Pair(double cx, double cy, double R) {
+        morph_shape_create(nullptr, &src);
+        morph_shape_create(nullptr, &dst);
+        blob_shape(src, false, cx, cy, R);
+        blob_shape(dst, true, cx, cy, R);
+    }
+    ~Pair() {
+        morph_shape_destroy(src);
+        morph_shape_destroy(dst);
+    }
+};
+
+// A map's resolution: the sample spacing along the constraints and the dense area bound (0 =
+// the library's default, 4 spacing^2).
+struct Res {
+    double spacing, max_area;
+};
+
+morph_map *build_map(const Pair &p, Res r, morph_map_info *info, double *ms, const morph_allocator *a = nullptr) {
+    morph_map_options o{};
+    o.spacing = r.spacing;
+    o.max_area = r.max_area;
+    o.allocator = a;
+    morph_map *m = nullptr;
+    morph_diagnostic d{};
+    double t0 = now_ms();
+    morph_status st = morph_map_build(p.src, p.dst, &o, &m, &d);
+    if (ms) *ms = now_ms() - t0;
+    if (st != MORPH_OK) {
+        char what[96];
+        std::snprintf(what, sizeof what, "map_build spacing_px=%.4g max_area=%.4g", r.spacing, r.max_area);
+        fail(what, st, &d);
+        return nullptr;
+    }
+    if (info) morph_map_get_info(m, info);
+    return m;
+}
+
+// The resolution that gives about `target` dense source vertices. Small maps come from the
+// spacing alone (vertices ~ 1/spacing^2); larger ones keep a 20 px spacing (fine sampling of
+// long outlines makes sliver coarse triangles, which is not what these figures time) and
+// lower the area bound (vertices ~ 1/max_area).
+Res resolution_for(const Pair &p, long long target) {
+    Res r = target <= 2000 ? Res{12, 0} : Res{20, 100};
+    for (int it = 0; it < 4; ++it) {
+        morph_map_info i{};
+        morph_map *m = build_map(p, r, &i, nullptr);
+        if (!m) return r;
+        morph_map_destroy(m);
+        double ratio = (double)i.num_dense_vertices[0] / (double)target;
+        if (std::fabs(ratio - 1) < 0.1) break;
+        if (target <= 2000)
+            r.spacing *= std::sqrt(ratio);
+        else
+            r.max_area *= ratio;
+        if (target >= 1000000 && it == 0) {
+            // One cheap probe at 1/10 of the size, then extrapolate: a 1M probe costs a rep.
+            break;
+        }
+    }
+    return r;
+}
+
+void bench_map() {
+    Pair p(512, 512, 380);
+    const long long targets[] = {500, 10000, 100000, 1000000};
+    double ms_100k = 0;
+    Res r100k{20, 0};
+    for (long long target : targets) {
+        if (g_quick && target > 10000) break;
+        if (target == 1000000 && ms_100k * 12 > 10000) {
+            std::printf("bench name=map_build size=1000000 skipped=1 reason=\"100k took %.0f ms, 1M would exceed 10 s\"\n", ms_100k);
+            continue;
+        }
+        Res r = target == 1000000 ? Res{20, r100k.max_area / 10} : resolution_for(p, target);
+        if (target == 100000) r100k = r;
+        std::vector<morph_map_info> infos;
+        Stats st = measure(
+            [&] {
+                morph_map_info i{};
+                double ms = 0;
+                morph_map *mm = build_map(p, r, &i, &ms);
+                if (mm) {
+                    infos.push_back(i);
+                    morph_map_destroy(mm);
+                }
+                return ms;
+            },
+            [] {}, target >= 1000000 ? 3 : 5);
+        if (infos.empty()) continue;
+        if (target == 100000) ms_100k = st.median;
+        std::vector<double> samp, coarse, dense, solve, comp;
+        for (const morph_map_info &i : infos) {
+            samp.push_back(i.ms_sampling);
+            coarse.push_back(i.ms_coarse);
+            dense.push_back(i.ms_dense);
+            solve.push_back(i.ms_solve);
+            comp.push_back(i.ms_compose);
+        }
+        const morph_map_info &i = infos.back();
+        PeakHook h;
+        double peak_bpv = -1;
+        if (target <= 100000) {
+            morph_allocator a = h.hook();
+            morph_map *mm = build_map(p, r, nullptr, nullptr, &a);
+            if (mm) {
+                peak_bpv = (double)h.peak / (i.num_dense_vertices[0] + i.num_dense_vertices[1]);
+                morph_map_destroy(mm);
+            }
+        }
+        long long nv = i.num_dense_vertices[0];
+        const char *goal = target <= 500 ? "1" : target <= 10000 ? "20" : target >= 1000000 ? "3000" : "";
+        line("map_build", target, st, st.median * 1e6 / (double)nv,
+             join({kvi("dense_vertices_src", nv), kvi("dense_vertices_dst", i.num_dense_vertices[1]), kv("spacing_px", r.spacing),
+                   kv("max_area_px2", r.max_area), kvi("samples", i.num_samples), kvi("patches", i.num_patches),
+                   kv("ms_sampling", median_of(samp)), kv("ms_coarse", median_of(coarse)), kv("ms_dense", median_of(dense)),
+                   kv("ms_solve", median_of(solve)), kv("ms_compose", median_of(comp)), kvi("cg_iterations", i.cg_iterations),
+                   kv("bytes_per_dense_vertex", (double)i.bytes / (double)(i.num_dense_vertices[0] + i.num_dense_vertices[1])),
+                   peak_bpv >= 0 ? kv("peak_bytes_per_dense_vertex", peak_bpv) : "", kv("conformal_mean", i.conformal_mean),
+                   kv("max_feature_error_px", i.max_feature_error), *goal ? std::string("goal_ms=") + goal : ""}));
+    }
+}
+
+// ---------------------------------------------------------------------------------------------
+// Rendering and deformation at 1024x1024.
+
+std::vector<unsigned char> photo_like(int w, int h, unsigned seed) {
+    // Smooth shading, edges and fine texture, so sampling does real work on every channel.
+    std::vector<unsigned char> v((size_t)w * h * 4);
+    std::mt19937 g(seed);
+    for (int y = 0; y < h; ++y)
+        for (int x = 0; x < w; ++x) {
+            unsigned char *p = &v[((size_t)y * w + x) * 4];
+            int edge = ((x / 64 + y / 48) & 1) * 40;
+            p[0] = (unsigned char)((x * 255 / w + edge + (g() & 15)) & 255);
+            p[1] = (unsigned char)((y * 255 / h + (g() & 15)) & 255);
+            p[2] = (unsigned char)(((x + y) * 200 / (w + h) + edge) & 255);
+            p[3] = 255;
+        }
+    return v;
+}
+
+void bench_render() {
+    const int W = 1024, H = 1024;
+    Pair p(512, 512, 420);
+    morph_map_info info{};
+    morph_map *m = build_map(p, resolution_for(p, 10000), &info, nullptr);
+    if (!m) return;
+    std::vector<unsigned char> a = photo_like(W, H, 1), b = photo_like(W, H, 2), out((size_t)W * H * 4, 1);
+    morph_image ia{a.data(), W, H, 0, 4}, ib{b.data(), W, H, 0, 4}, io{out.data(), W, H, 0, 4};
+    double mpix = (double)W * H / 1e6;
+    double single = 0;
+    struct Variant {
+        const char *name;
+        int threads;
+        morph_quality q;
+    };
+    for (Variant v : {Variant{"render", 1, MORPH_QUALITY_FAST}, Variant{"render", 2, MORPH_QUALITY_FAST},
+                      Variant{"render_high", 1, MORPH_QUALITY_HIGH}}) {
+        morph_render_options o{};
+        o.t = 0.5;
+        o.w = 0.5;
+        o.threads = v.threads;
+        o.quality = v.q;
+        morph_status st = MORPH_OK;
+        // The output buffer is allocated and touched once, outside the timing: a fresh 4 MiB
+        // buffer per frame costs ~9 ms of page faults on this machine.
+        Stats r = measure(
+            [&] {
+                double t0 = now_ms();
+                st = morph_render_frame(m, &ia, &ib, &io, &o);
+                return now_ms() - t0;
+            },
+            [] {}, g_quick ? 5 : 20);
+        if (st != MORPH_OK) {
+            fail(v.name, st, nullptr);
+            break;
+        }
+        if (v.threads == 1 && v.q == MORPH_QUALITY_FAST) single = r.median;
+        line(v.name, (long long)W * H, r, r.median * 1e6 / ((double)W * H),
+             join({kvi("threads", v.threads), kv("mpixel_per_s", mpix / (r.median / 1000)), kvi("map_dense_vertices", info.num_dense_vertices[0]),
+                   v.threads == 2 && single > 0 ? kv("speedup", single / r.median) : "", kv("peer_opencv_remap_ms", 3.47),
+                   kv("peer_opencv_warpaffine_morph_ms", 22.2), kv("inverted_at_t", morph_map_inverted_at(m, 0.5))}));
+    }
+    morph_map_destroy(m);
+}
+
+void bench_deform() {
+    const int W = 1024, H = 1024;
+    // The edit: the blob moves right and shrinks, leaving a vacated crescent to inpaint.
+    morph_shape *src = nullptr, *dst = nullptr;
+    morph_shape_create(nullptr, &src);
+    morph_shape_create(nullptr, &dst);
+    std::vector<double> bs, bd;
+    for (int i = 0; i < 64; ++i) {
+        double a = 2 * M_PI * i / 64, r = 260 * (1 + 0.1 * std::sin(3 * a));
+        bs.push_back(480 + r * std::cos(a));
+        bs.push_back(512 + r * std::sin(a));
+        bd.push_back(560 + 0.85 * r * std::cos(a));
+        bd.push_back(500 + 0.85 * r * std::sin(a));
+    }
+    morph_shape_add(src, MORPH_BOUNDARY, bs.data(), 64, nullptr, nullptr);
+    morph_shape_add(dst, MORPH_BOUNDARY, bd.data(), 64, nullptr, nullptr);
+    double ss[] = {400, 500, 560, 520}, sd[] = {500, 490, 630, 505};
+    morph_shape_add(src, MORPH_STROKE, ss, 2, nullptr, nullptr);
+    morph_shape_add(dst, MORPH_STROKE, sd, 2, nullptr, nullptr);
+    morph_map_options mo{};
+    mo.spacing = 10;
+    morph_map *m = nullptr;
+    morph_diagnostic d{};
+    morph_status st = morph_map_build(src, dst, &mo, &m, &d);
+    if (st != MORPH_OK) {
+        fail("deform", st, &d);
+        morph_shape_destroy(src);
+        morph_shape_destroy(dst);
+        return;
+    }
+    morph_map_info info{};
+    morph_map_get_info(m, &info);
+    std::vector<unsigned char> img = photo_like(W, H, 3), out((size_t)W * H * 4, 1);
+    morph_image ii{img.data(), W, H, 0, 4}, io{out.data(), W, H, 0, 4};
+    for (int threads : {1, 2}) {
+        morph_render_options o{};
+        o.t = 1;
+        o.threads = threads;
+        std::vector<double> inpaint;
+        Stats r = measure(
+            [&] {
+                double ms_in = 0, t0 = now_ms();
+                st = morph_render_deform(m, &ii, &io, MORPH_FILL_INPAINT, &o, &ms_in);
+                double t = now_ms() - t0;
+                inpaint.push_back(ms_in);
+                return t;
+            },
+            [] {}, 5);
+        if (st != MORPH_OK) {
+            fail("deform", st, nullptr);
+            break;
+        }
+        line("deform", (long long)W * H, r, r.median * 1e6 / ((double)W * H),
+             join({kvi("threads", threads), kv("ms_inpaint", median_of(inpaint)), kvi("map_dense_vertices", info.num_dense_vertices[0])}));
+    }
+    morph_map_destroy(m);
+    morph_shape_destroy(src);
+    morph_shape_destroy(dst);
+}
+
+}  // namespace
+
+int main() {
+    const char *q = std::getenv("MORPH_BENCH_QUICK");
+    g_quick = q && *q && *q != '0';
+    const char *only = std::getenv("MORPH_BENCH_ONLY");
+    if (only) g_only = only;
+    std::printf("# morph %d bench%s; peer_* figures from ../shared/peers/RESULTS.md (default allocator, 1 thread)\n",
+                morph_version(), g_quick ? " (quick)" : "");
+    std::fflush(stdout);
+    double t0 = now_ms();
+    if (wanted("dt")) bench_triangulation(false);
+    if (wanted("cdt")) bench_triangulation(true);
+    if (wanted("refine")) bench_refine();
+    if (wanted("map")) bench_map();
+    if (wanted("render")) bench_render();
+    if (wanted("deform")) bench_deform();
+    std::printf("bench name=total size=0 median_ms=%.0f min_ms=0 reps=1 ns_per_item=0 vm_hwm_mb=%.1f\n", now_ms() - t0,
+                vm_hwm_kb() / 1024.0);
+    return 0;
+}
