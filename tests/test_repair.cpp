@@ -684,7 +684,7 @@ TEST_CASE("repair: a generated corpus of folding pairs all maps") {
     auto t0 = std::chrono::steady_clock::now();
     bool out_of_time = false;
     for (uint64_t seed = 1; kept < want && attempts < max_attempts; ++seed) {
-        if (std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count() > 40) {
+        if (std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count() > 30) {
             out_of_time = true;
             break;
         }
