@@ -231,7 +231,7 @@ endif
 
 demo: all
 	@[ -f samples/demo.sh ] || { echo "morph: samples/demo.sh not found" >&2; exit 1; }
-	sh samples/demo.sh
+	BUILD=$(BUILD) sh samples/demo.sh
 
 install: lib
 	install -d $(DESTDIR)$(PREFIX)/include $(DESTDIR)$(PREFIX)/lib

@@ -830,7 +830,9 @@ struct Checker {
         if (std::fabs(r.info.min_angle_deg - amin) > 1e-6)
             fail("info.min_angle_deg ", r.info.min_angle_deg, ", measured ", amin);
         // morph computes areas in double: on slivers of a wide input that is all it can do
-        if (std::isfinite(amax) && std::fabs(r.info.max_area - amax) > 1e-9 * amax + 1e-15 * extent * extent)
+        // (a double cannot be closer than its spacing: 2^-1074 in the subnormal range)
+        if (std::isfinite(amax) &&
+            std::fabs(r.info.max_area - amax) > 1e-9 * amax + 1e-15 * extent * extent + 2 * 4.9406564584124654e-324)
             fail("info.max_area ", r.info.max_area, ", measured ", amax);
         if (e.min_angle > 0 || e.max_area > 0) {
             int excused = r.info.num_unrefined_small_angle + r.info.num_unrefined_budget;
@@ -951,9 +953,13 @@ void enclosed_run(Report &rep, const Input &in, const Result &hull, long double 
 }
 
 void refined_run(Report &rep, const Input &in, double angle, double max_area, long double want_area, int region, int split = 0,
-                 bool expect_complete = false) {
+                 bool expect_complete = false, int max_steiner = 0) {
     morph_cdt_options o = refine_opts(angle, max_area, region, split);
+    o.max_steiner = max_steiner;
     Result r = run(in, o);
+    if (getenv("MORPH_TEST_SLOW") && r.ms > atof(getenv("MORPH_TEST_SLOW")))
+        MESSAGE(in.name << ": refinement at " << angle << " deg took " << r.ms << " ms, " << r.info.num_steiner
+                        << " vertices added, " << status_text(r));
     Expect e;
     e.border_constrained = region == MORPH_REGION_ENCLOSED;
     e.hull = region == MORPH_REGION_HULL && in.holes.empty();
@@ -1809,23 +1815,44 @@ TEST_CASE("cdt row 20: constraints that enclose nothing") {
 
 TEST_CASE("cdt row 21: a thin slit") {
     Report rep;
+    // The slit is cut out of the square: the kept region has no small angle (the tip is a
+    // reflex corner), only a small local feature size near the slit; refinement must finish.
     Input in;
     in.name = "row21 square with a 2e-4 wide V slit";
     in.loop({0, 0, 1, 0, 1, 1, 0.5001, 1, 0.5, 0.5, 0.4999, 1, 0, 1});
-    double A = 1 - 0.5 * 2e-4 * 0.5;
+    long double A = 1 - (long double)tri_area(in.P(5), in.P(4), in.P(3));
     Result h = hull_run(rep, in, analyse(in));
     enclosed_run(rep, in, h, A, 1);
-    for (double ang : {20.0, 25.0, 30.0}) {
-        Result r = run(in, refine_opts(ang));
-        Expect e;
-        e.border_constrained = true;
-        e.split = true;
-        e.area = A;
-        e.min_angle = ang;
-        std::string err = check(in, r, e);
-        if (err.empty() && r.info.num_unrefined_small_angle == 0)
-            err = "the slit's 0.023 degree tip must be reported as a small input angle";
-        rep(in, "refined", err);
+    for (double ang : {20.0, 25.0, 28.0}) refined_run(rep, in, ang, 0, A, MORPH_REGION_ENCLOSED, 0, true);
+    refined_run(rep, in, 20, 0.001, A, MORPH_REGION_ENCLOSED, 0, true);
+    // The slit itself as the region (a 0.023 degree needle), and as an island inside the slit
+    // square: its tip angle cannot be improved and must be reported.
+    Input needle;
+    needle.name = "row21 the slit as a needle";
+    needle.loop({0.4999, 1, 0.5, 0.5, 0.5001, 1});
+    Input both = in;
+    both.name = "row21 square with a slit, the slit filled by a second loop on the same edges";
+    both.loop({0.4999, 1, 0.5, 0.5, 0.5001, 1});
+    for (Input *x : {&needle, &both}) {
+        // (in `both` the slit is enclosed once, by its own loop: kept, so the whole square is)
+        long double want = x == &needle ? fabsl(tri_area(needle.P(0), needle.P(1), needle.P(2))) : 1.0L;
+        for (double ang : {20.0, 30.0}) {
+            Result r = run(*x, refine_opts(ang));
+            Expect e;
+            e.border_constrained = true;
+            e.split = true;
+            e.area = want;
+            e.min_angle = ang;
+            std::string err = check(*x, r, e);
+            if (err.empty() && x == &needle && r.info.num_unrefined_small_angle == 0)
+                err = "the needle's 0.023 degree tip must be reported as a small input angle (small " +
+                      std::to_string(r.info.num_unrefined_small_angle) + ", budget " +
+                      std::to_string(r.info.num_unrefined_budget) + ")";
+            if (err.empty() && x == &needle && r.info.min_angle_deg > 0.0230)
+                err = "a triangle at the tip keeps the input angle, yet the smallest angle is " +
+                      std::to_string(r.info.min_angle_deg);
+            rep(*x, "refined " + std::to_string((int)ang), err);
+        }
     }
     CHECK(rep.failures == 0);
 }
@@ -2503,7 +2530,8 @@ TEST_CASE("cdt random: quality refinement of polygons up to 34 degrees") {
         // finish without exceptions (points close to each other only grade the mesh).
         bool must_finish = min_in >= 60 && bound <= 28;
         complete_required += must_finish;
-        refined_run(rep, in, bound, area, fabsl(sa), MORPH_REGION_ENCLOSED, 0, must_finish);
+        // (above about 30 degrees refinement need not end: a budget keeps the test quick)
+        refined_run(rep, in, bound, area, fabsl(sa), MORPH_REGION_ENCLOSED, 0, must_finish, 20000);
     }
     MESSAGE(rep.runs << " runs, " << complete_required << " had to finish completely");
     CHECK(complete_required > 20);
