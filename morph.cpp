@@ -2737,6 +2737,15 @@ uint64_t ukey(int a, int b) {
     return ((uint64_t)(uint32_t)a << 32) | (uint32_t)b;
 }
 
+/* A coarse target triangle the dense meshes can use: positive, and not so flat that the
+ * rounding of its seam points could fold it (area above 1e-9 of its longest edge squared). */
+bool target_fine(const Sampled &S, const mvec<int> &tris, int t) {
+    Vec2 a = S.d[tris[3 * t]], b = S.d[tris[3 * t + 1]], c = S.d[tris[3 * t + 2]];
+    if (orient(a, b, c) <= 0) return false;
+    double l = std::max(dot(b - a, b - a), std::max(dot(c - b, c - b), dot(a - c, a - c)));
+    return 0.5 * cross(b - a, c - a) > 1e-9 * l;
+}
+
 /* Inverted or degenerate coarse target triangles (outside polygon patches). */
 int count_inverted(const Coarse &C, const Sampled &S, mvec<int> *list) {
     int n = 0;
@@ -2778,12 +2787,84 @@ morph_status coarse_cdt(const Sampled &S, int side, Cdt &cdt, mvec<int> &segs, m
 
 /* Groups the coarse triangles into patches: each loop's inside (when it holds nothing else) is
  * one polygon patch; every other triangle is its own patch. Then lists the coarse edges. */
+/* The boundary cycle of a set of coarse triangles forming a disk with every vertex on its
+ * boundary (counter-clockwise in the source); empty if it is not one simple cycle. */
+mvec<int> region_cycle(const mvec<int> &tris, const mvec<int> &region) {
+    mvec<std::pair<uint64_t, int>> de;
+    for (int t : region)
+        for (int k = 0; k < 3; k++) de.push_back({ukey(tris[3 * t + k], tris[3 * t + nx3(k)]), 3 * t + k});
+    std::sort(de.begin(), de.end());
+    mvec<std::pair<int, int>> out; /* boundary edges a -> b */
+    for (size_t i = 0; i < de.size();) {
+        size_t j = i;
+        while (j < de.size() && de[j].first == de[i].first) j++;
+        if (j - i == 1) {
+            int t = de[i].second / 3, k = de[i].second % 3;
+            out.push_back({tris[3 * t + k], tris[3 * t + nx3(k)]});
+        }
+        i = j;
+    }
+    std::sort(out.begin(), out.end());
+    mvec<int> cyc;
+    if (out.empty()) return cyc;
+    for (size_t i = 1; i < out.size(); i++)
+        if (out[i].first == out[i - 1].first) return cyc; /* a pinch */
+    int start = out[0].first, v = start;
+    for (size_t n = 0; n <= out.size(); n++) {
+        cyc.push_back(v);
+        auto it = std::lower_bound(out.begin(), out.end(), std::make_pair(v, -1));
+        if (it == out.end() || it->first != v) { cyc.clear(); return cyc; }
+        v = it->second;
+        if (v == start) break;
+    }
+    if (cyc.size() != out.size()) cyc.clear();
+    return cyc;
+}
+
+/* Is the polygon simple (exact tests, O(n^2); regions are small)? */
+bool polygon_simple(const mvec<Vec2> &p) {
+    size_t n = p.size();
+    for (size_t i = 0; i < n; i++)
+        for (size_t j = i + 1; j < n; j++) {
+            Vec2 a = p[i], b = p[(i + 1) % n], c = p[j], d = p[(j + 1) % n];
+            bool adjacent = j == i + 1 || (i == 0 && j == n - 1);
+            int r = seg_intersect(a, b, c, d);
+            if (!r) continue;
+            if (adjacent) {
+                /* consecutive edges meet only at their shared vertex (no fold back) */
+                Vec2 shared = j == i + 1 ? b : a, x = j == i + 1 ? a : b, y = j == i + 1 ? d : c;
+                if (orient(shared, x, y) == 0 && dot(x - shared, y - shared) > 0) return false;
+                continue;
+            }
+            return false;
+        }
+    return true;
+}
+
 void make_patches(const Sampled &S, const mvec<int> &tris, const mvec<int> &con_seg, const mvec<int> &seg_owner,
-                  const mvec<char> &bounding, Coarse &C) {
+                  const mvec<char> &bounding, Coarse &C, const mvec<int> *forced = nullptr) {
     int nt = (int)tris.size() / 3;
     C.tri = tris;
     C.tri_patch.assign(nt, -1);
     C.patches.clear();
+    if (forced) {
+        /* repaired regions become polygon patches */
+        int nr = 0;
+        for (int t = 0; t < nt; t++) nr = std::max(nr, (*forced)[t] + 1);
+        for (int r = 0; r < nr; r++) {
+            mvec<int> region;
+            for (int t = 0; t < nt; t++)
+                if ((*forced)[t] == r) region.push_back(t);
+            mvec<int> cyc = region_cycle(tris, region);
+            if (cyc.empty()) continue;
+            int pid = (int)C.patches.size();
+            CoarsePatch P;
+            P.polygon = true;
+            P.corners = cyc;
+            C.patches.push_back(P);
+            for (int t : region) C.tri_patch[t] = pid;
+        }
+    }
     /* adjacency by edge keys */
     mvec<std::pair<uint64_t, int>> ek;
     for (int t = 0; t < nt; t++)
@@ -2814,6 +2895,7 @@ void make_patches(const Sampled &S, const mvec<int> &tris, const mvec<int> &con_
         if (signed_area(rp) < 0) std::reverse(ring.begin(), ring.end());
         int t0 = find_dir(ring[0], ring[1]);
         if (t0 < 0 || C.tri_patch[t0] >= 0) continue;
+        bool taken = false;
         /* flood inside without crossing constraints; reject if it meets another constraint or vertex */
         mvec<char> on_ring(S.s.size(), 0);
         for (int id : ring) on_ring[id] = 1;
@@ -2838,7 +2920,9 @@ void make_patches(const Sampled &S, const mvec<int> &tris, const mvec<int> &con_
                 if (!seen[u]) { seen[u] = 1; st.push_back(u); }
             }
         }
-        if (!ok || (int)region.size() != m - 2) continue;
+        for (int t : region)
+            if (C.tri_patch[t] >= 0) taken = true;
+        if (!ok || taken || (int)region.size() != m - 2) continue;
         int pid = (int)C.patches.size();
         CoarsePatch P;
         P.polygon = true;
@@ -2874,6 +2958,120 @@ void make_patches(const Sampled &S, const mvec<int> &tris, const mvec<int> &con_
         }
         i = j;
     }
+}
+
+/* L2: grows a region from each inverted target triangle across unconstrained edges, adding
+ * only triangles that share exactly one edge with it and bring a new vertex (so it stays a disk
+ * with every vertex on its rim, no feature inside), until its target rim is a simple polygon
+ * with the source's orientation and no rim vertex is a branch point (the target angles around
+ * it sum to 2 pi). The region is then mapped as one polygon patch, a bijection by the disk maps.
+ * Returns the number of inverted triangles absorbed; region ids in `region_of`. */
+int grow_polygon_patches(const Sampled &S, const mvec<int> &tris, const mvec<int> &con_seg, const mvec<int> &existing_patch,
+                         const mvec<char> &in_polygon, mvec<int> &region_of, int max_region) {
+    int nt = (int)tris.size() / 3;
+    (void)existing_patch;
+    region_of.assign(nt, -1);
+    mvec<std::pair<uint64_t, int>> ek;
+    for (int t = 0; t < nt; t++)
+        for (int k = 0; k < 3; k++) ek.push_back({ukey(tris[3 * t + k], tris[3 * t + nx3(k)]), 3 * t + k});
+    std::sort(ek.begin(), ek.end());
+    mvec<int> nb(3 * (size_t)nt, -1);
+    for (size_t i = 0; i + 1 < ek.size(); i++)
+        if (ek[i].first == ek[i + 1].first) {
+            nb[ek[i].second] = ek[i + 1].second / 3;
+            nb[ek[i + 1].second] = ek[i].second / 3;
+            i++;
+        }
+    /* triangles around each vertex, for the branch-point test */
+    int nsmp = (int)S.s.size();
+    mvec<int> vstart(nsmp + 1, 0), vlist(3 * (size_t)nt);
+    for (int i = 0; i < 3 * nt; i++) vstart[tris[i] + 1]++;
+    for (int v = 0; v < nsmp; v++) vstart[v + 1] += vstart[v];
+    {
+        mvec<int> fill(vstart.begin(), vstart.end() - 1);
+        for (int i = 0; i < 3 * nt; i++) vlist[fill[tris[i]]++] = i / 3;
+    }
+    mvec<char> on_outline(nsmp, 0);
+    for (int t = 0; t < nt; t++)
+        for (int k = 0; k < 3; k++)
+            if (nb[3 * t + k] < 0) on_outline[tris[3 * t + k]] = on_outline[tris[3 * t + nx3(k)]] = 1;
+    auto inverted = [&](int t) { return !target_fine(S, tris, t); };
+    auto angle_at = [&](Vec2 o, Vec2 a, Vec2 b) { /* counter-clockwise angle from a to b around o */
+        double x = std::atan2(cross(a - o, b - o), dot(a - o, b - o));
+        return x < 0 ? x + 2 * kPi : x;
+    };
+    int absorbed = 0, nreg = 0;
+    for (int seed = 0; seed < nt; seed++) {
+        if (region_of[seed] >= 0 || in_polygon[seed] || !inverted(seed)) continue;
+        mvec<int> R;
+        R.push_back(seed);
+        mvec<char> inR(nt, 0), vonR(nsmp, 0);
+        inR[seed] = 1;
+        for (int k = 0; k < 3; k++) vonR[tris[3 * seed + k]] = 1;
+        bool accepted = false;
+        for (int iter = 0; iter < max_region && !accepted; iter++) {
+            mvec<int> cyc = region_cycle(tris, R);
+            bool ok = !cyc.empty();
+            mvec<Vec2> tp;
+            if (ok) {
+                for (int v : cyc) tp.push_back(S.d[v]);
+                ok = signed_area(tp) > 0 && polygon_simple(tp);
+            }
+            for (int t : R)
+                if (!ok) break;
+            if (ok) {
+                /* branch points: at an inner rim vertex the target angles must close up to 2 pi */
+                for (size_t i = 0; i < cyc.size() && ok; i++) {
+                    int v = cyc[i];
+                    if (on_outline[v]) continue;
+                    Vec2 o = S.d[v], prev = S.d[cyc[(i + cyc.size() - 1) % cyc.size()]], next = S.d[cyc[(i + 1) % cyc.size()]];
+                    double sum = angle_at(o, next, prev); /* the polygon's interior angle */
+                    for (int q = vstart[v]; q < vstart[v + 1]; q++) {
+                        int t = vlist[q];
+                        if (inR[t]) continue;
+                        if (inverted(t) || in_polygon[t]) { ok = false; break; }
+                        int k = tris[3 * t] == v ? 0 : (tris[3 * t + 1] == v ? 1 : 2);
+                        sum += angle_at(o, S.d[tris[3 * t + nx3(k)]], S.d[tris[3 * t + pv3(k)]]);
+                    }
+                    if (ok && std::fabs(sum - 2 * kPi) > 1e-6) ok = false;
+                }
+            }
+            if (ok) { accepted = true; break; }
+            /* grow: an inverted candidate first, else the first valid one */
+            int pick = -1;
+            bool pick_inv = false;
+            for (int t : R)
+                for (int k = 0; k < 3; k++) {
+                    int u = nb[3 * t + k];
+                    if (u < 0 || inR[u] || in_polygon[u] || region_of[u] >= 0 || con_seg[3 * t + k] >= 0) continue;
+                    int shared = 0;
+                    for (int j = 0; j < 3; j++) {
+                        int w = nb[3 * u + j];
+                        if (w >= 0 && inR[w]) shared++;
+                    }
+                    if (shared != 1) continue;
+                    int third = -1;
+                    for (int j = 0; j < 3; j++) {
+                        int w = nb[3 * u + j];
+                        if (w >= 0 && inR[w]) third = tris[3 * u + pv3(j)];
+                    }
+                    if (third < 0 || vonR[third]) continue;
+                    bool inv = inverted(u);
+                    if (pick < 0 || (inv && !pick_inv)) { pick = u; pick_inv = inv; }
+                }
+            if (pick < 0) break;
+            R.push_back(pick);
+            inR[pick] = 1;
+            for (int k = 0; k < 3; k++) vonR[tris[3 * pick + k]] = 1;
+        }
+        if (!accepted) continue;
+        for (int t : R) {
+            if (inverted(t)) absorbed++;
+            region_of[t] = nreg;
+        }
+        nreg++;
+    }
+    return absorbed;
 }
 
 /* L1: greedy flips of unconstrained coarse edges that stay valid in the source and reduce
@@ -2966,6 +3164,97 @@ void singular_values(double a, double b, double c, double d, double &s1, double 
     double Q = std::sqrt(E * E + H * H), R = std::sqrt(F * F + G * G);
     s1 = Q + R;
     s2 = std::fabs(Q - R);
+}
+
+/* The centroid of the kernel of a vertex's star: the points from which every opposite edge
+ * (a, b) is seen counter-clockwise. Half-plane clipping of a box; false when it is empty. */
+bool star_kernel_point(const mvec<std::pair<Vec2, Vec2>> &opp, Vec2 &out) {
+    double minx = 1e300, miny = 1e300, maxx = -1e300, maxy = -1e300;
+    for (auto &e : opp) {
+        minx = std::min(minx, std::min(e.first.x, e.second.x)); maxx = std::max(maxx, std::max(e.first.x, e.second.x));
+        miny = std::min(miny, std::min(e.first.y, e.second.y)); maxy = std::max(maxy, std::max(e.first.y, e.second.y));
+    }
+    mvec<Vec2> poly = {{minx, miny}, {maxx, miny}, {maxx, maxy}, {minx, maxy}}, next;
+    for (auto &e : opp) {
+        Vec2 a = e.first, b = e.second;
+        next.clear();
+        for (size_t i = 0; i < poly.size(); i++) {
+            Vec2 p = poly[i], q = poly[(i + 1) % poly.size()];
+            double sp = cross(b - a, p - a), sq = cross(b - a, q - a);
+            if (sp > 0) next.push_back(p);
+            if ((sp > 0) != (sq > 0) && sp != sq) next.push_back(lerp(p, q, sp / (sp - sq)));
+        }
+        poly.swap(next);
+        if (poly.size() < 3) return false;
+    }
+    double A = 0;
+    Vec2 c = {0, 0};
+    for (size_t i = 0; i < poly.size(); i++) {
+        Vec2 p = poly[i], q = poly[(i + 1) % poly.size()];
+        double w = cross(p, q);
+        A += w;
+        c = c + w * (p + q);
+    }
+    if (!(std::fabs(A) > 0)) return false;
+    out = (1.0 / (3.0 * A)) * c;
+    return std::isfinite(out.x) && std::isfinite(out.y);
+}
+
+/* Local untangling of a patch's vertex map (see its use): a free vertex of a folded triangle
+ * moves to the kernel of its star, where all its triangles are positive; when that kernel is
+ * empty its free neighbours move first. Only moves that lower the fold count are kept. */
+void untangle(const LocalMesh &m, int nfixed, mvec<Vec2> &pos) {
+    int nv = (int)m.p.size(), nt = (int)m.tri.size() / 3;
+    auto folded = [&](int t) { return orient(pos[m.tri[3 * t]], pos[m.tri[3 * t + 1]], pos[m.tri[3 * t + 2]]) <= 0; };
+    int bad = 0;
+    for (int t = 0; t < nt; t++) bad += folded(t);
+    if (bad == 0) return;
+    mvec<int> vs(nv + 1, 0), vl(3 * (size_t)nt);
+    for (int i = 0; i < 3 * nt; i++) vs[m.tri[i] + 1]++;
+    for (int v = 0; v < nv; v++) vs[v + 1] += vs[v];
+    {
+        mvec<int> fill(vs.begin(), vs.end() - 1);
+        for (int i = 0; i < 3 * nt; i++) vl[fill[m.tri[i]]++] = i / 3;
+    }
+    mvec<std::pair<Vec2, Vec2>> opp;
+    auto try_move = [&](int v) -> bool {
+        if (v < nfixed) return false;
+        opp.clear();
+        int before = 0;
+        for (int q = vs[v]; q < vs[v + 1]; q++) {
+            int u = vl[q];
+            before += folded(u);
+            int k = m.tri[3 * u] == v ? 0 : (m.tri[3 * u + 1] == v ? 1 : 2);
+            opp.push_back({pos[m.tri[3 * u + nx3(k)]], pos[m.tri[3 * u + pv3(k)]]});
+        }
+        Vec2 c;
+        if (!star_kernel_point(opp, c)) return false;
+        Vec2 old = pos[v];
+        pos[v] = c;
+        int after = 0;
+        for (int q = vs[v]; q < vs[v + 1]; q++) after += folded(vl[q]);
+        if (after < before) { bad -= before - after; return true; }
+        pos[v] = old;
+        return false;
+    };
+    for (int round = 0; round < 100 && bad > 0; round++) {
+        bool moved = false;
+        for (int t = 0; t < nt; t++) {
+            if (!folded(t)) continue;
+            for (int k = 0; k < 3 && folded(t); k++) {
+                int v = m.tri[3 * t + k];
+                if (try_move(v)) { moved = true; continue; }
+                /* its neighbours first */
+                for (int q = vs[v]; q < vs[v + 1]; q++) {
+                    int u = vl[q];
+                    for (int j = 0; j < 3; j++)
+                        if (m.tri[3 * u + j] != v && try_move(m.tri[3 * u + j])) moved = true;
+                }
+                if (try_move(v)) moved = true;
+            }
+        }
+        if (!moved) break;
+    }
 }
 
 /* Arc-length angles of a closed ring of points, starting at index 0. */
@@ -3164,6 +3453,24 @@ morph_status build_map(const morph_shape *src, const morph_shape *dst, const Bui
             }
         }
     }
+    int unfit = 0;
+    for (size_t t = 0; t < C.tri.size() / 3; t++)
+        if (!C.patches[C.tri_patch[t]].polygon && !target_fine(S, C.tri, (int)t)) unfit++;
+    if (!O.no_repair && unfit > 0) {
+        /* L2: polygon patches around what still folds */
+        mvec<char> in_poly(ctris.size() / 3, 0);
+        for (size_t t = 0; t < ctris.size() / 3; t++) in_poly[t] = C.patches[C.tri_patch[t]].polygon;
+        mvec<int> region_of;
+        int fixed = grow_polygon_patches(S, ctris, ccon, C.tri_patch, in_poly, region_of, 256);
+        if (fixed > 0) {
+            Coarse C4;
+            make_patches(S, ctris, ccon, seg_owner, bounding, C4, &region_of);
+            C4.inverted_before = C.inverted_before;
+            for (int l = 0; l < 5; l++) C4.fixed_by[l] = C.fixed_by[l];
+            C4.fixed_by[2] = fixed;
+            C = C4;
+        }
+    }
     inv_list.clear();
     int still = count_inverted(C, S, &inv_list);
     if (still > 0) {
@@ -3312,6 +3619,25 @@ morph_status build_map(const morph_shape *src, const morph_shape *dst, const Bui
     bool disk = O.mode == MORPH_MAP_DISK;
     mvec<int> ring, local_of(nv, -1);
     LocalMesh Ls, Lt, Gs, Gt;
+    /* a patch that cannot be meshed in the target is reported like a fold: its triangles */
+    auto list_patch = [&](morph_diagnostic *dg, int p) {
+        if (!dg) return;
+        dg->index = p;
+        int n = 0;
+        for (int t = 0; t < (int)C.tri.size() / 3; t++) {
+            if (C.tri_patch[t] != p) continue;
+            if (n < MORPH_DIAG_MAX_TRIANGLES) {
+                dg->inverted[n].triangle = t;
+                for (int k = 0; k < 3; k++) {
+                    dg->inverted[n].samples[k] = C.tri[3 * t + k];
+                    dg->inverted[n].xy[2 * k] = S.d[C.tri[3 * t + k]].x;
+                    dg->inverted[n].xy[2 * k + 1] = S.d[C.tri[3 * t + k]].y;
+                }
+            }
+            n++;
+        }
+        dg->inverted_count = n;
+    };
     Cdt patch_cdt;
     for (int p = 0; p < np; p++) {
         const CoarsePatch &P = C.patches[p];
@@ -3381,17 +3707,31 @@ morph_status build_map(const morph_shape *src, const morph_shape *dst, const Bui
             for (int v = 0; ok && v < nring; v++)
                 if (T.vseg.size() > (size_t)v && T.vseg[v] >= 0) ok = false;
             if (ok && !P.polygon && (int)T.P.size() != (int)tp.size()) ok = false; /* a point fell on the ring */
-            if (!ok) {
+            if (ok) {
+                mvec<int> tt;
+                T.extract(tt, nullptr, nullptr, nullptr);
+                Lt.tri = tt;
+                Lt.p.resize(T.P.size());
+                for (size_t v = 0; v < T.P.size(); v++) Lt.p[v] = v < tp.size() ? tp[v] : T.out_xy((int)v);
+            } else if (!P.polygon) {
+                /* a sliver whose mapped ring rounds into itself: the affine image of the source
+                 * patch mesh is still a valid mesh of the target triangle */
+                Lt.p.assign(tp.begin(), tp.end());
+                Lt.tri = Ls.tri;
+                for (size_t k = 0; k + 2 < Lt.tri.size() && ok == false; k += 3)
+                    if (orient(Lt.p[Lt.tri[k]], Lt.p[Lt.tri[k + 1]], Lt.p[Lt.tri[k + 2]]) <= 0) ok = true; /* = folded */
+                if (ok) {
+                    for (int v : sverts) local_of[v] = -1;
+                    diag_set(diag, MORPH_ERR_FOLDOVER, "target patch %d is too flat to mesh (%s)", p, morph_status_string(s));
+                    list_patch(diag, p);
+                    return MORPH_ERR_FOLDOVER;
+                }
+            } else {
                 for (int v : sverts) local_of[v] = -1;
-                diag_set(diag, MORPH_ERR_FOLDOVER, "target patch %d could not be triangulated (%s)", p, morph_status_string(s));
-                if (diag) diag->index = p;
+                diag_set(diag, MORPH_ERR_FOLDOVER, "target patch %d could not be meshed (%s)", p, morph_status_string(s));
+                list_patch(diag, p);
                 return MORPH_ERR_FOLDOVER;
             }
-            mvec<int> tt;
-            T.extract(tt, nullptr, nullptr, nullptr);
-            Lt.tri = tt;
-            Lt.p.resize(T.P.size());
-            for (size_t v = 0; v < T.P.size(); v++) Lt.p[v] = v < tp.size() ? tp[v] : T.out_xy((int)v);
         }
         int nlt = (int)Lt.p.size();
         mvec<Vec2> tsrc(nlt); /* source position of each target-patch vertex */
@@ -3402,8 +3742,8 @@ morph_status build_map(const morph_shape *src, const morph_shape *dst, const Bui
             for (size_t i = nring; i < sverts.size(); i++) sdst[i] = Lt.p[i]; /* = Fwd(source point) */
             for (int i = nring; i < nlt; i++) tsrc[i] = i < (int)sverts.size() ? Ls.p[i] : Inv.apply(Lt.p[i]);
             done = true;
-        } else if (!disk) {
-            /* direct mode, polygon patch: the harmonic map straight onto the other side's polygon
+        } else {
+            /* polygon patch: the harmonic map straight onto the other side's polygon
              * (linear precision: exact for affine targets); kept only when no triangle folds,
              * since a non-convex target voids Tutte's guarantee */
             double ts = now_ms();
@@ -3418,10 +3758,18 @@ morph_status build_map(const morph_shape *src, const morph_shape *dst, const Bui
                 if (orient(ps[Ls.tri[k]], ps[Ls.tri[k + 1]], ps[Ls.tri[k + 2]]) <= 0) fold = true;
             for (size_t k = 0; k + 2 < Lt.tri.size() && !fold; k += 3)
                 if (orient(pt[Lt.tri[k]], pt[Lt.tri[k + 1]], pt[Lt.tri[k + 2]]) <= 0) fold = true;
-            if (!fold) {
+            if (!fold && !disk) {
                 for (size_t i = nring; i < sverts.size(); i++) sdst[i] = ps[i];
                 for (int i = nring; i < nlt; i++) tsrc[i] = pt[i];
                 done = true;
+            } else if (!fold) {
+                /* disk mode: g is taken on that image of the source mesh (a valid mesh of the
+                 * target polygon), so an affine target is reproduced by the composite too */
+                Lt.p.assign(ps.begin(), ps.end());
+                Lt.tri = Ls.tri;
+                nlt = (int)Lt.p.size();
+                tsrc.assign(nlt, {0, 0});
+                for (int i = 0; i < nring; i++) tsrc[i] = sxy[ring[i]];
             }
         }
         if (!done) {
@@ -3453,6 +3801,25 @@ morph_status build_map(const morph_shape *src, const morph_shape *dst, const Bui
                 int t = Gs.locate(Gt.p[i], hint, b);
                 hint = t;
                 tsrc[i] = b[0] * Ls.p[Gs.tri[3 * t]] + b[1] * Ls.p[Gs.tri[3 * t + 1]] + b[2] * Ls.p[Gs.tri[3 * t + 2]];
+            }
+        }
+        /* The composite is bijective, but its vertex samples joined by straight edges can fold
+         * where it bends sharply inside one source triangle. Such vertices are relaxed toward
+         * the average of their neighbours (a local Tutte step), seam vertices never moving,
+         * and a move is kept only when it lowers the number of folded triangles around. */
+        if (P.polygon) untangle(Ls, nring, sdst);
+        /* A polygon patch's target mesh becomes the image of its source mesh when that image
+         * is a valid triangulation (checked exactly): both directions are then the same
+         * piecewise-linear map, inverse to each other vertex for vertex. */
+        if (P.polygon) {
+            bool valid = true;
+            for (size_t k = 0; k + 2 < Ls.tri.size() && valid; k += 3)
+                if (orient(sdst[Ls.tri[k]], sdst[Ls.tri[k + 1]], sdst[Ls.tri[k + 2]]) <= 0) valid = false;
+            if (valid) {
+                Lt.p.assign(sdst.begin(), sdst.end());
+                Lt.tri = Ls.tri;
+                nlt = (int)Lt.p.size();
+                tsrc.assign(Ls.p.begin(), Ls.p.end());
             }
         }
         for (size_t i = nring; i < sverts.size(); i++) smap[sverts[i]] = sdst[i];
