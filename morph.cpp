@@ -3516,6 +3516,15 @@ morph_status build_map(const morph_shape *src, const morph_shape *dst, const Bui
         st.min_angle_deg = O.min_angle;
         st.max_area = O.max_area;
         st.max_steiner = std::max(1, O.max_vertices - ns);
+        /* never split below a fiftieth of the spacing: small angles between coarse edges then
+         * cost a bounded number of vertices instead of a cascade */
+        double minx = 1e300, miny = 1e300, maxx = -1e300, maxy = -1e300;
+        for (auto &q : S.s) {
+            minx = std::min(minx, q.x); maxx = std::max(maxx, q.x);
+            miny = std::min(miny, q.y); maxy = std::max(maxy, q.y);
+        }
+        double ext = std::max(maxx - minx, maxy - miny);
+        if (ext > 0) st.min_edge_rel = std::max(1e-9, 0.02 * O.spacing / ext);
         CdtResult r;
         morph_status s = cdt_run(D, S.s.data(), ns, dseg.data(), ne, dbound.data(), nullptr, 0, st, r);
         if (s != MORPH_OK && s != MORPH_PARTIAL) {
