@@ -23,11 +23,20 @@
 #include <string>
 #include <vector>
 
+#include <csignal>
+
+#include <sys/wait.h>
+#include <unistd.h>
+
 // The fuzz targets are compiled in as libraries so their stored inputs (seeds and every input
-// that once crashed) replay here as regression tests, with invariant failures reported as test
-// failures instead of traps.
+// that once crashed) replay here as regression tests. Each input runs in a forked child, so one
+// that still crashes the library fails its check instead of ending the test run; invariant
+// failures are collected as text and reported by the parent.
+namespace fuzz_replay {
+std::string failures;
+}
 #define FUZZ_NO_ENTRY 1
-#define FUZZ_FAIL(msg) FAIL_CHECK(msg)
+#define FUZZ_FAIL(msg) (fuzz_replay::failures += std::string(msg) + "; ")
 #include "fuzz/fuzz_map.cpp"
 #include "fuzz/fuzz_render.cpp"
 #include "fuzz/fuzz_triangulate.cpp"
@@ -480,6 +489,17 @@ void add_triangulate_rows() {
                     if (st == OK) CHECK_MESSAGE(info.max_area <= 9007199254740992.0 * (1 + 1e-9),
                                                 "OK with a triangle of area " << info.max_area << " over the bound");
                 });
+        TriCase c2;
+        c2.pts = {4, 0, 0, 0, -41, 18, 1000000000000001, -1.0000000000000001e+300, -41, 18, 11, 0};
+        c2.segs = {0, 1, 1, 2, 2, 0};
+        c2.opt = c.opt;
+        c2.opt.max_steiner = 100;
+        tri_row("area bound beside an edge below the minimum length", {MORPH_PARTIAL, OK}, c2,
+                [](morph_status st, const morph_diagnostic *, const morph_cdt_info &info) {
+                    if (st == OK) CHECK_MESSAGE(info.max_area <= 9007199254740992.0 * (1 + 1e-9),
+                                                "OK with a triangle of area " << info.max_area << " over the bound");
+                    if (st == MORPH_PARTIAL) CHECK(info.num_unrefined_budget + info.num_unrefined_small_angle > 0);
+                });
         TriCase e;
         e.pts = {-2.0557001962007187e-308, -8.5149890143936958e-309, -1.573364813991359e-308, -1.5733648139913585e-308,
                  5.0763800156025219e-299, 0, 0, 0, 1.2361848020566702e-308, -1.8500812984775114e-308};
@@ -490,6 +510,23 @@ void add_triangulate_rows() {
         e.opt.max_steiner = 249;
         e.opt.region = MORPH_REGION_HULL;
         tri_row("refinement near the denormal range keeps triangles counter-clockwise", {OK, MORPH_PARTIAL}, e);
+        TriCase g;
+        g.pts = {-2.0557001962007187e-308, -8.5149890143936958e-309, -1.573364813991359e-308, -1.5733648139913585e-308,
+                 8.2283273079292979e-121, -1, 0, 0, 0, 0};
+        g.segs = {0, 1, 1, 2, 2, 0};
+        g.opt.refine = 1;
+        g.opt.min_angle_deg = 34;
+        g.opt.max_area = 0.0009765625;
+        g.opt.max_steiner = 249;
+        g.opt.region = MORPH_REGION_HULL;
+        // Once read T[u].v[-2] in the encroachment test (an edge missing from its neighbour).
+        tri_row("refinement of a sliver with denormal corners", {OK, MORPH_PARTIAL, MORPH_ERR_LIMIT}, g);
+        TriCase h;
+        h.pts = {1.0590251025212172e-311, 0, 0, 0, 0, 10, -128, 0, -1.8014398509481984e+17, 10, 1, 0, 10, -20};
+        h.segs = {0, 1, 1, 2, 2, 0};
+        // Once walked from a stale vertex triangle (index -2): a segment from a denormal point
+        // to the origin, beside a point 1.8e17 away.
+        tri_row("segment from a denormal point to the origin, wide extent", {OK, MORPH_ERR_LIMIT, MORPH_ERR_NO_INTERIOR}, h);
         TriCase f;
         f.pts = {13, 13, 0, 0, 0, 0, -2, 0, 5, 107};
         f.segs = {0, 1, 1, 2, 2, 0};
@@ -2041,8 +2078,34 @@ int replay_dir(const std::string &name, F run) {
     for (const std::string &f : files) {
         std::ifstream in(f, std::ios::binary);
         std::vector<unsigned char> bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
-        INFO("fuzz input ", f);
-        run(bytes.data(), bytes.size());
+        int fds[2];
+        REQUIRE(pipe(fds) == 0);
+        std::fflush(stdout);
+        std::fflush(stderr);
+        pid_t pid = fork();
+        REQUIRE(pid >= 0);
+        if (pid == 0) {
+            for (int sig : {SIGABRT, SIGSEGV, SIGFPE, SIGILL, SIGBUS}) std::signal(sig, SIG_DFL);
+            close(fds[0]);
+            fuzz_replay::failures.clear();
+            run(bytes.data(), bytes.size());
+            const std::string &r = fuzz_replay::failures;
+            if (write(fds[1], r.data(), r.size()) < 0) _exit(3);
+            close(fds[1]);
+            _exit(0);
+        }
+        close(fds[1]);
+        std::string text;
+        char buf[512];
+        ssize_t k;
+        while ((k = read(fds[0], buf, sizeof buf)) > 0) text.append(buf, (size_t)k);
+        close(fds[0]);
+        int status = 0;
+        waitpid(pid, &status, 0);
+        if (WIFSIGNALED(status))
+            FAIL_CHECK("fuzz input " << f << " crashed the library (signal " << WTERMSIG(status) << ")");
+        else
+            CHECK_MESSAGE(text.empty(), "fuzz input " << f << ": " << text);
     }
     return (int)files.size();
 }
