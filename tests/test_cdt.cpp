@@ -62,6 +62,25 @@ int xincircle(const double *a, const double *b, const double *c, const double *d
 
 int sgn(int v) { return (v > 0) - (v < 0); }
 
+// Number of inputs of a randomized test: n, halved under the sanitizers (whose job is memory
+// and threading errors, which fewer inputs show as well), times $MORPH_TEST_SCALE if set.
+int scaled(int n) {
+    static const double f = [] {
+        const char *e = getenv("MORPH_TEST_SCALE");
+        double s = 1.0;
+#if defined(__SANITIZE_ADDRESS__) || defined(__SANITIZE_THREAD__)
+        s = 0.5;
+#elif defined(__has_feature)
+#if __has_feature(address_sanitizer) || __has_feature(thread_sanitizer)
+        s = 0.5;
+#endif
+#endif
+        if (e && atof(e) > 0) s = atof(e);
+        return s;
+    }();
+    return std::max(1, (int)(n * f));
+}
+
 struct Rng {
     uint64_t s;
     explicit Rng(uint64_t seed) : s(seed * 0x9E3779B97F4A7C15ull + 12345) {}
@@ -1578,7 +1597,7 @@ TEST_CASE("cdt row 14: two constraints crossing properly") {
 TEST_CASE("cdt row 15: crossings of nearly parallel constraints") {
     Report rep;
     Rng g(15);
-    for (int it = 0; it < 300; ++it) {
+    for (int it = 0; it < scaled(300); ++it) {
         Input in;
         in.name = "row15 #" + std::to_string(it);
         double eps = std::ldexp(1.0, -g.range(20, 52));
@@ -2196,7 +2215,7 @@ TEST_CASE("cdt random: integer grids with random constraints") {
     Report rep;
     Rng g(101);
     int rejected = 0, split_runs = 0;
-    for (int it = 0; it < 2000; ++it) {
+    for (int it = 0; it < scaled(2000); ++it) {
         Input in;
         in.name = "grid #" + std::to_string(it);
         int k = g.range(2, 18);
@@ -2223,7 +2242,7 @@ TEST_CASE("cdt random: integer grids with random constraints") {
         }
     }
     MESSAGE(rep.runs << " runs, " << rejected << " inputs with crossings, " << split_runs << " split runs");
-    CHECK(rejected > 100);
+    CHECK(rejected > scaled(2000) / 20);
     CHECK(rep.failures == 0);
 }
 
@@ -2232,7 +2251,7 @@ TEST_CASE("cdt random: points on circles") {
     Rng g(102);
     // exact lattice points of x^2 + y^2 = R^2 for radii with many representations
     const long radii[] = {25, 65, 325, 1105, 5525};
-    for (int it = 0; it < 400; ++it) {
+    for (int it = 0; it < scaled(400); ++it) {
         Input in;
         in.name = "circle #" + std::to_string(it);
         bool exact = it % 2 == 0;
@@ -2290,7 +2309,7 @@ TEST_CASE("cdt random: points on circles") {
 TEST_CASE("cdt random: clustered points") {
     Report rep;
     Rng g(103);
-    for (int it = 0; it < 200; ++it) {
+    for (int it = 0; it < scaled(200); ++it) {
         Input in;
         in.name = "clusters #" + std::to_string(it);
         int c = g.range(1, 5);
@@ -2319,7 +2338,7 @@ TEST_CASE("cdt random: clustered points") {
 TEST_CASE("cdt random: long thin constraints with points hugging them") {
     Report rep;
     Rng g(104);
-    for (int it = 0; it < 200; ++it) {
+    for (int it = 0; it < scaled(200); ++it) {
         Input in;
         in.name = "thin #" + std::to_string(it);
         int m = g.range(1, 6);
@@ -2354,7 +2373,7 @@ TEST_CASE("cdt random: long thin constraints with points hugging them") {
 TEST_CASE("cdt random: constraints touching at vertices") {
     Report rep;
     Rng g(105);
-    for (int it = 0; it < 200; ++it) {
+    for (int it = 0; it < scaled(200); ++it) {
         Input in;
         in.name = "wheel #" + std::to_string(it);
         int n = g.range(3, 40);
@@ -2379,7 +2398,7 @@ TEST_CASE("cdt random: constraints touching at vertices") {
 TEST_CASE("cdt random: holes touching the boundary") {
     Report rep;
     Rng g(106);
-    for (int it = 0; it < 400; ++it) {
+    for (int it = 0; it < scaled(400); ++it) {
         Input in = square_input(0, 0, 10, 10);
         in.name = "touching holes #" + std::to_string(it);
         double removed = 0;
@@ -2425,7 +2444,7 @@ TEST_CASE("cdt random: holes touching the boundary") {
 TEST_CASE("cdt random: polygons with holes and islands in holes") {
     Report rep;
     Rng g(107);
-    for (int it = 0; it < 400; ++it) {
+    for (int it = 0; it < scaled(400); ++it) {
         Input in;
         in.name = "nested #" + std::to_string(it);
         std::vector<double> outer = star(g, 0, 0, 8, 10, g.range(3, 50), g.uni());
@@ -2475,7 +2494,7 @@ TEST_CASE("cdt random: polygons with holes and islands in holes") {
 TEST_CASE("cdt random: crossing segments split at their crossings") {
     Report rep;
     Rng g(108);
-    for (int it = 0; it < 500; ++it) {
+    for (int it = 0; it < scaled(500); ++it) {
         Input in;
         in.name = "crossings #" + std::to_string(it);
         int m = g.range(2, 14);
@@ -2502,7 +2521,7 @@ TEST_CASE("cdt random: quality refinement of polygons up to 34 degrees") {
     Rng g(110);
     const double bounds[] = {20, 25, 28, 28.6, 30, 33, 34};
     int complete_required = 0;
-    for (int it = 0; it < 250; ++it) {
+    for (int it = 0; it < scaled(250); ++it) {
         Input in;
         in.name = "quality #" + std::to_string(it);
         int n = g.range(3, 40);
@@ -2534,7 +2553,7 @@ TEST_CASE("cdt random: quality refinement of polygons up to 34 degrees") {
         refined_run(rep, in, bound, area, fabsl(sa), MORPH_REGION_ENCLOSED, 0, must_finish, 20000);
     }
     MESSAGE(rep.runs << " runs, " << complete_required << " had to finish completely");
-    CHECK(complete_required > 20);
+    CHECK(complete_required > scaled(250) / 12);
     CHECK(rep.failures == 0);
 }
 
