@@ -1576,17 +1576,20 @@ TEST_CASE("cdt row 14: two constraints crossing properly") {
     }
     // One constraint crossed by another that is given twice (once reversed), at a point that is
     // not a double: one crossing, so one new vertex.
-    for (int reversed = 0; reversed < 2; ++reversed) {
+    for (int variant = 0; variant < 3; ++variant) {
         Input d;
-        d.name = reversed ? "row14 crossing segment repeated reversed" : "row14 crossing segment repeated";
+        const char *names[] = {"row14 crossing segment repeated", "row14 crossing segment repeated reversed",
+                               "row14 first segment repeated after the crossing one"};
+        d.name = names[variant];
         d.add(0, 0);
         d.add(1, 3);
         d.add(0, 1);
         d.add(3, 0);
         d.seg(0, 1);
         d.seg(2, 3);
-        if (reversed) d.seg(3, 2);
-        else d.seg(2, 3);
+        if (variant == 0) d.seg(2, 3);
+        else if (variant == 1) d.seg(3, 2);
+        else d.seg(0, 1);
         Result r2 = hull_run(rep, d, analyse(d), 1);
         if (r2.status == MORPH_OK && r2.info.num_steiner != 1)
             rep(d, "counts", "one crossing point (0.3, 0.9), but " + std::to_string(r2.info.num_steiner) + " new vertices");
