@@ -292,6 +292,59 @@ void tri_row(const std::string &name, Statuses expect, TriCase c,
     row("triangulate: " + name, std::move(expect), [cp, extra](morph_diagnostic *d) { return run_tri(*cp, d, extra); });
 }
 
+// For inputs that once took the library down (out-of-bounds reads found by the fuzzer): the
+// call runs in a forked child so a relapse fails this row instead of ending the test run
+// (sanitizer builds abort on the first report). The output checks of run_tri are not repeated.
+void tri_row_isolated(const std::string &name, Statuses expect, TriCase c) {
+    auto cp = std::make_shared<TriCase>(std::move(c));
+    row("triangulate: " + name, std::move(expect), [cp](morph_diagnostic *d) {
+        int fds[2];
+        REQUIRE(pipe(fds) == 0);
+        std::fflush(stdout);
+        std::fflush(stderr);
+        pid_t pid = fork();
+        REQUIRE(pid >= 0);
+        if (pid == 0) {
+            for (int sig : {SIGABRT, SIGSEGV, SIGFPE, SIGILL, SIGBUS}) std::signal(sig, SIG_DFL);
+            close(fds[0]);
+            morph_cdt_input in{};
+            in.points = cp->pts.data();
+            in.num_points = (int)(cp->pts.size() / 2);
+            in.segments = cp->segs.data();
+            in.num_segments = (int)(cp->segs.size() / 2);
+            in.holes = cp->holes.empty() ? nullptr : cp->holes.data();
+            in.num_holes = (int)(cp->holes.size() / 2);
+            morph_cdt *out = nullptr;
+            morph_diagnostic dd{};
+            morph_status st = morph_triangulate(&in, &cp->opt, &out, &dd);
+            morph_cdt_destroy(out);
+            if (write(fds[1], &st, sizeof st) < 0 || write(fds[1], &dd, sizeof dd) < 0) _exit(3);
+            close(fds[1]);
+            _exit(0);
+        }
+        close(fds[1]);
+        morph_status st = (morph_status)-999;
+        morph_diagnostic dd{};
+        bool got = read(fds[0], &st, sizeof st) == (ssize_t)sizeof st && read(fds[0], &dd, sizeof dd) == (ssize_t)sizeof dd;
+        close(fds[0]);
+        int status = 0;
+        waitpid(pid, &status, 0);
+        if (WIFSIGNALED(status) || !got || WEXITSTATUS(status) != 0) {
+            if (WIFSIGNALED(status))
+                FAIL_CHECK("the call crashed (signal " << WTERMSIG(status) << ")");
+            else
+                FAIL_CHECK("the call ended the process (exit status " << WEXITSTATUS(status) << ", a sanitizer report?)");
+            if (d) {
+                std::snprintf(d->message, sizeof d->message, "crashed");
+                d->status = st;
+            }
+            return st;
+        }
+        if (d) *d = dd;
+        return st;
+    });
+}
+
 void add_triangulate_rows() {
     {
         TriCase c = hull({0, 0, 1, 0, 0, 1});
@@ -520,13 +573,13 @@ void add_triangulate_rows() {
         g.opt.max_steiner = 249;
         g.opt.region = MORPH_REGION_HULL;
         // Once read T[u].v[-2] in the encroachment test (an edge missing from its neighbour).
-        tri_row("refinement of a sliver with denormal corners", {OK, MORPH_PARTIAL, MORPH_ERR_LIMIT}, g);
+        tri_row_isolated("refinement of a sliver with denormal corners", {OK, MORPH_PARTIAL, MORPH_ERR_LIMIT}, g);
         TriCase h;
         h.pts = {1.0590251025212172e-311, 0, 0, 0, 0, 10, -128, 0, -1.8014398509481984e+17, 10, 1, 0, 10, -20};
         h.segs = {0, 1, 1, 2, 2, 0};
         // Once walked from a stale vertex triangle (index -2): a segment from a denormal point
         // to the origin, beside a point 1.8e17 away.
-        tri_row("segment from a denormal point to the origin, wide extent", {OK, MORPH_ERR_LIMIT, MORPH_ERR_NO_INTERIOR}, h);
+        tri_row_isolated("segment from a denormal point to the origin, wide extent", {OK, MORPH_ERR_LIMIT, MORPH_ERR_NO_INTERIOR}, h);
         TriCase f;
         f.pts = {13, 13, 0, 0, 0, 0, -2, 0, 5, 107};
         f.segs = {0, 1, 1, 2, 2, 0};
@@ -2104,6 +2157,8 @@ int replay_dir(const std::string &name, F run) {
         waitpid(pid, &status, 0);
         if (WIFSIGNALED(status))
             FAIL_CHECK("fuzz input " << f << " crashed the library (signal " << WTERMSIG(status) << ")");
+        else if (WEXITSTATUS(status) != 0)
+            FAIL_CHECK("fuzz input " << f << " ended the process (exit status " << WEXITSTATUS(status) << ", a sanitizer report?)");
         else
             CHECK_MESSAGE(text.empty(), "fuzz input " << f << ": " << text);
     }
