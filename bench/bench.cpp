@@ -9,7 +9,8 @@
 //
 // Environment: MORPH_BENCH_QUICK=1 runs a fast subset; MORPH_BENCH_ONLY=dt,cdt,refine,map,render,deform
 // selects figures. A figure repeats while it has fewer than 5 reps (3 at 1M) or less than 0.3 s in
-// total, and stops at 6 s once it has 3 reps.
+// total, and stops at 6 s once it has 3 reps. cpu_ms is the median process CPU time of the timed
+// call (all threads): for single-threaded figures on a loaded machine it is the steadier number.
 #include "morph.h"
 
 #include <algorithm>
@@ -19,6 +20,7 @@
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
+#include <ctime>
 #include <functional>
 #include <random>
 #include <string>
@@ -39,18 +41,29 @@ double now_ms() {
     return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now().time_since_epoch()).count();
 }
 
+// Process CPU time: on this shared 2-core machine the wall time of a single-threaded call
+// includes waiting for the core, the CPU time does not.
+double cpu_now_ms() {
+    timespec ts;
+    clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &ts);
+    return ts.tv_sec * 1e3 + ts.tv_nsec / 1e6;
+}
+double g_last_cpu_ms = 0;  // CPU time of the last timed region
+
 struct Stats {
-    double median = 0, min = 0;
+    double median = 0, min = 0, cpu_median = 0;
     int reps = 0;
 };
 
 // run() returns its own time in ms (so untimed setup can live inside it); between() runs
 // untimed after each rep.
 Stats measure(const std::function<double()> &run, const std::function<void()> &between, int min_reps) {
-    std::vector<double> t;
+    std::vector<double> t, cpu;
     double total = 0;
     for (;;) {
+        g_last_cpu_ms = 0;
         double ms = run();
+        cpu.push_back(g_last_cpu_ms);
         between();
         t.push_back(ms);
         total += ms;
@@ -66,6 +79,8 @@ Stats measure(const std::function<double()> &run, const std::function<void()> &b
     r.reps = (int)s.size();
     r.min = s.front();
     r.median = s.size() % 2 ? s[s.size() / 2] : 0.5 * (s[s.size() / 2 - 1] + s[s.size() / 2]);
+    std::sort(cpu.begin(), cpu.end());
+    r.cpu_median = cpu.size() % 2 ? cpu[cpu.size() / 2] : 0.5 * (cpu[cpu.size() / 2 - 1] + cpu[cpu.size() / 2]);
     return r;
 }
 
@@ -114,8 +129,8 @@ long vm_hwm_kb() {
 }
 
 void line(const char *name, long long size, const Stats &s, double ns_per_item, const std::string &extra) {
-    std::printf("bench name=%s size=%lld median_ms=%.4g min_ms=%.4g reps=%d ns_per_item=%.4g%s%s\n", name, size, s.median, s.min,
-                s.reps, ns_per_item, extra.empty() ? "" : " ", extra.c_str());
+    std::printf("bench name=%s size=%lld median_ms=%.4g min_ms=%.4g reps=%d ns_per_item=%.4g cpu_ms=%.4g%s%s\n", name, size,
+                s.median, s.min, s.reps, ns_per_item, s.cpu_median, extra.empty() ? "" : " ", extra.c_str());
     std::fflush(stdout);
 }
 
@@ -181,10 +196,11 @@ TriResult triangulate_once(const std::vector<double> &pts, const std::vector<int
     in.num_segments = (int)(segs.size() / 2);
     morph_cdt *c = nullptr;
     morph_diagnostic d{};
-    double t0 = now_ms();
+    double t0 = now_ms(), c0 = cpu_now_ms();
     TriResult r;
     r.st = morph_triangulate(&in, &o, &c, &d);
     if (ms) *ms = now_ms() - t0;
+    g_last_cpu_ms = cpu_now_ms() - c0;
     if (r.st >= 0) morph_cdt_get_info(c, &r.info);
     else
         fail("triangulate", r.st, &d);
@@ -379,9 +395,10 @@ morph_map *build_map(const Pair &p, Res r, morph_map_info *info, double *ms, con
     o.allocator = a;
     morph_map *m = nullptr;
     morph_diagnostic d{};
-    double t0 = now_ms();
+    double t0 = now_ms(), c0 = cpu_now_ms();
     morph_status st = morph_map_build(p.src, p.dst, &o, &m, &d);
     if (ms) *ms = now_ms() - t0;
+    g_last_cpu_ms = cpu_now_ms() - c0;
     if (st != MORPH_OK) {
         char what[96];
         std::snprintf(what, sizeof what, "map_build spacing_px=%.4g max_area=%.4g", r.spacing, r.max_area);
@@ -523,8 +540,9 @@ void bench_render() {
         // buffer per frame costs ~9 ms of page faults on this machine.
         Stats r = measure(
             [&] {
-                double t0 = now_ms();
+                double t0 = now_ms(), c0 = cpu_now_ms();
                 st = morph_render_frame(m, &ia, &ib, &io, &o);
+                g_last_cpu_ms = cpu_now_ms() - c0;
                 return now_ms() - t0;
             },
             [] {}, g_quick ? 5 : 20);
@@ -582,9 +600,10 @@ void bench_deform() {
         std::vector<double> inpaint;
         Stats r = measure(
             [&] {
-                double ms_in = 0, t0 = now_ms();
+                double ms_in = 0, t0 = now_ms(), c0 = cpu_now_ms();
                 st = morph_render_deform(m, &ii, &io, MORPH_FILL_INPAINT, &o, &ms_in);
                 double t = now_ms() - t0;
+                g_last_cpu_ms = cpu_now_ms() - c0;
                 inpaint.push_back(ms_in);
                 return t;
             },
