@@ -169,7 +169,7 @@ TEST_CASE("alloc: morph_triangulate fails cleanly at every allocation") {
     REQUIRE(morph_cdt_get_info(ref, &ri) == MORPH_OK);
     morph_cdt_destroy(ref);
     CHECK(c.live_count() == 0);
-    int oom = 0, ok = 0, wrong = 0;
+    int oom = 0, ok = 0;
     for (long n = 1; n <= total; ++n) {
         c.arm(n);
         static char sentinel;
@@ -189,7 +189,6 @@ TEST_CASE("alloc: morph_triangulate fails cleanly at every allocation") {
             morph_cdt_info i{};
             CHECK(morph_cdt_get_info(out, &i) == MORPH_OK);
             bool same = i.num_vertices == ri.num_vertices && i.num_triangles == ri.num_triangles;
-            wrong += !same;
             CHECK_MESSAGE(same, "an optional allocation's failure changed the result");
             morph_cdt_destroy(out);
         }
