@@ -754,15 +754,27 @@ struct Cdt {
         last = t;
     }
 
+    /* A live triangle incident to vertex a: vtri[a] when it is still one (it always should be;
+     * the scan is a guard against a stale entry ever being followed). */
+    int tri_of(int a) const {
+        int t = a >= 0 && a < (int)vtri.size() ? vtri[a] : -1;
+        if (t >= 0 && t < (int)T.size() && !dead[t] && vindex(t, a) >= 0) return t;
+        for (int u = 0; u < (int)T.size(); u++)
+            if (!dead[u] && vindex(u, a) >= 0) return u;
+        return -1;
+    }
+
     /* Rotation around vertex a: the triangle across the edge entering a. */
     int next_around(int t, int a) const {
         int k = vindex(t, a);
+        if (k < 0) return t;
         return T[t].n[pv3(k)];
     }
 
     /* Finds the triangle with directed edge (a, b); -1 if the edge does not exist. */
     int find_edge(int a, int b, int *kout) const {
-        int t0 = vtri[a], t = t0;
+        int t0 = tri_of(a), t = t0;
+        if (t0 < 0) return -1;
         size_t guard = 0;
         do {
             int k = vindex(t, a);
@@ -1028,7 +1040,29 @@ struct Cdt {
                     res.where = {X.x / scale + center.x, X.y / scale + center.y};
                     return MORPH_ERR_INTERSECTING_CONSTRAINTS;
                 }
-                X = to_norm(out_xy_of(X));
+                /* candidates: the crossing computed along either segment, and their midpoint;
+                 * the first that lies strictly inside the quad around the crossed edge is used */
+                Vec2 cand[3];
+                {
+                    double den2 = cross(D - C, B - A);
+                    double v2 = den2 != 0 ? cross(A - C, B - A) / den2 : 0.5;
+                    cand[0] = to_norm(out_xy_of(X));
+                    cand[1] = to_norm(out_xy_of(lerp(C, D, v2)));
+                    cand[2] = to_norm(out_xy_of(0.5 * (X + lerp(C, D, v2))));
+                }
+                int u2q = T[t].n[kk];
+                int jq = edge_index(u2q, d, c);
+                int q1 = T[t].v[pv3(kk)], q2 = T[u2q].v[pv3(jq)];
+                X = cand[0];
+                if (q1 != kGhost && q2 != kGhost)
+                    for (int ci = 0; ci < 3; ci++) {
+                        Vec2 Y = cand[ci];
+                        if (orient(C, P[q2], Y) > 0 && orient(P[q2], D, Y) > 0 && orient(D, P[q1], Y) > 0 &&
+                            orient(P[q1], C, Y) > 0) {
+                            X = Y;
+                            break;
+                        }
+                    }
                 /* a crossing that rounds onto an end of either segment: route through that vertex */
                 int snap = same(X, C) ? c : same(X, D) ? d : -1;
                 if (snap >= 0) {
@@ -1086,11 +1120,13 @@ struct Cdt {
     morph_status walk_segment(int a, int b, mvec<std::pair<int, int>> &crossed, int &stop_vertex) {
         Vec2 A = P[a], B = P[b];
         /* find the triangle around a that the ray ab enters */
-        int t0 = vtri[a], t = t0;
+        int t0 = tri_of(a), t = t0;
+        if (t0 < 0) return MORPH_ERR_INTERNAL;
         int found = -1;
         size_t guard = 0;
         do {
             int k = vindex(t, a);
+            if (k < 0) return MORPH_ERR_INTERNAL;
             int u = T[t].v[nx3(k)], w = T[t].v[pv3(k)];
             if (u != kGhost && w != kGhost) {
                 int ou = orient(A, B, P[u]), ow = orient(A, B, P[w]);
@@ -1104,6 +1140,7 @@ struct Cdt {
         if (found < 0) return MORPH_ERR_INTERNAL;
         t = found;
         int k = vindex(t, a);
+        if (k < 0) return MORPH_ERR_INTERNAL;
         int ke = nx3(k); /* edge (u, w) opposite a */
         size_t g2 = 0;
         for (;;) {
@@ -1112,6 +1149,7 @@ struct Cdt {
             int u = T[t].n[ke];
             int p = T[t].v[ke], q = T[t].v[nx3(ke)]; /* p right of ab, q left */
             int j = edge_index(u, q, p);
+            if (j < 0) return MORPH_ERR_INTERNAL;
             int x = T[u].v[pv3(j)];
             if (x == b) return MORPH_OK;
             if (x == kGhost) return MORPH_ERR_INTERNAL;
@@ -1428,7 +1466,8 @@ struct Cdt {
 
     void push_tris_of(int v) {
         /* queue the bad triangles around v */
-        int t0 = vtri[v], t = t0;
+        int t0 = tri_of(v), t = t0;
+        if (t0 < 0) return;
         size_t guard = 0;
         do {
             if (!is_ghost(t) && inside[t] && is_bad(t)) badq.push_back({t, T[t].v[0], T[t].v[1], T[t].v[2]});
@@ -1483,6 +1522,7 @@ struct Cdt {
         double sn = std::sin(ang * 3.14159265358979323846 / 180.0);
         bad_ratio2 = ang > 0 ? 1.0 / (4.0 * sn * sn) : 1e300;
         area_bound = st.max_area > 0 ? st.max_area * scale * scale : 0;
+        if (st.max_area > 0 && !(area_bound > 0)) area_bound = std::numeric_limits<double>::denorm_min(); /* underflowed */
         min_len = (st.min_edge_rel > 0 ? st.min_edge_rel : 1e-9);
         frozen = st.freeze_segments;
         int max_steiner = st.max_steiner > 0 ? st.max_steiner : 16 * (num_input + (int)seg.size() / 2) + 100000;
@@ -2076,7 +2116,7 @@ bool sample_shapes(const morph_shape *src, const morph_shape *dst, double spacin
             double best = 1e300;
             int who = -1;
             for (int j = 0; j < nc; j++) {
-                if (j == i || !kind_bounding(S.kind[j])) continue;
+                if (j == i || !kind_closed(S.kind[j])) continue; /* outlines, holes and loops bound regions */
                 if (point_in_poly(poly[side][j].p, probe) == 1) {
                     double a = std::fabs(signed_area(poly[side][j].p));
                     if (a < best) { best = a; who = j; }
@@ -2085,7 +2125,7 @@ bool sample_shapes(const morph_shape *src, const morph_shape *dst, double spacin
             inner[side] = who;
         }
         if (inner[0] != inner[1]) {
-            fail(E, MORPH_ERR_TOPOLOGY, i, 1, "%s %d lies in a different region in the target (inside constraint %d, not %d)",
+            fail(E, MORPH_ERR_TOPOLOGY, i, 1, "%s %d lies in a different region in the target (innermost enclosing constraint %d, not %d)",
                  kind_name(S.kind[i]), i, inner[1], inner[0]);
             E.c2 = inner[1];
             return false;
@@ -2751,7 +2791,7 @@ int count_inverted(const Coarse &C, const Sampled &S, mvec<int> *list) {
     int n = 0;
     for (int t = 0; t < (int)C.tri.size() / 3; t++) {
         if (C.patches[C.tri_patch[t]].polygon) continue;
-        if (orient(S.d[C.tri[3 * t]], S.d[C.tri[3 * t + 1]], S.d[C.tri[3 * t + 2]]) <= 0) {
+        if (!target_fine(S, C.tri, t)) {
             n++;
             if (list) list->push_back(t);
         }
@@ -3016,9 +3056,13 @@ int grow_polygon_patches(const Sampled &S, const mvec<int> &tris, const mvec<int
             if (ok) {
                 for (int v : cyc) tp.push_back(S.d[v]);
                 ok = signed_area(tp) > 0 && polygon_simple(tp);
+                /* no spikes: the rounding of seam points along an edge could cross the next one */
+                for (size_t i = 0; i < cyc.size() && ok; i++) {
+                    size_t n = cyc.size();
+                    double a = angle_at(tp[i], tp[(i + 1) % n], tp[(i + n - 1) % n]);
+                    if (a < 1e-3 || a > 2 * kPi - 1e-3) ok = false;
+                }
             }
-            for (int t : R)
-                if (!ok) break;
             if (ok) {
                 /* branch points: at an inner rim vertex the target angles must close up to 2 pi */
                 for (size_t i = 0; i < cyc.size() && ok; i++) {
@@ -3437,6 +3481,27 @@ morph_status build_map(const morph_shape *src, const morph_shape *dst, const Bui
                 bool valid = true;
                 for (size_t t = 0; t < tt.size() / 3 && valid; t++)
                     if (orient(S.s[tt[3 * t]], S.s[tt[3 * t + 1]], S.s[tt[3 * t + 2]]) <= 0) valid = false;
+                /* positive triangles can still overlap around a branch point: angles must close to 2 pi */
+                if (valid) {
+                    mvec<double> sum(S.s.size(), 0.0);
+                    mvec<std::pair<uint64_t, int>> ek2;
+                    for (size_t t = 0; t < tt.size() / 3; t++)
+                        for (int k = 0; k < 3; k++) {
+                            int v = tt[3 * t + k];
+                            Vec2 o = S.s[v], a = S.s[tt[3 * t + nx3(k)]], b = S.s[tt[3 * t + pv3(k)]];
+                            sum[v] += std::atan2(cross(a - o, b - o), dot(a - o, b - o));
+                            ek2.push_back({ukey(tt[3 * t + k], tt[3 * t + nx3(k)]), 0});
+                        }
+                    std::sort(ek2.begin(), ek2.end());
+                    mvec<char> rim(S.s.size(), 0);
+                    for (size_t i = 0; i < ek2.size(); i++) {
+                        bool single = (i == 0 || ek2[i - 1].first != ek2[i].first) &&
+                                      (i + 1 == ek2.size() || ek2[i + 1].first != ek2[i].first);
+                        if (single) rim[ek2[i].first >> 32] = rim[ek2[i].first & 0xffffffffu] = 1;
+                    }
+                    for (size_t v = 0; v < S.s.size() && valid; v++)
+                        if (!rim[v] && sum[v] != 0 && std::fabs(sum[v] - 2 * kPi) > 1e-6) valid = false;
+                }
                 if (valid && tt.size() == ctris.size()) {
                     mvec<int> con3;
                     rebuild_con(tt, con3);
@@ -3695,7 +3760,27 @@ morph_status build_map(const morph_shape *src, const morph_shape *dst, const Bui
             Fwd = affine_from(a0, a1, a2, b0, b1, b2);
             Inv = affine_from(b0, b1, b2, a0, a1, a2);
         }
-        {
+        /* A polygon patch first tries the harmonic map straight onto the target polygon (linear
+         * precision: exact for affine targets). It is kept only if no triangle folds (a
+         * non-convex target voids Tutte's guarantee); its image is then the target mesh. */
+        bool direct_ok = false;
+        mvec<Vec2> ps;
+        if (P.polygon) {
+            double ts = now_ms();
+            mvec<char> fs(sverts.size(), 0);
+            ps.assign(Ls.p.begin(), Ls.p.end());
+            for (int i = 0; i < nring; i++) { fs[i] = 1; ps[i] = tring[i]; }
+            harmonic(Ls, fs, ps, O.tol, ctx.solve);
+            ctx.t_solve += now_ms() - ts;
+            direct_ok = true;
+            for (size_t k = 0; k + 2 < Ls.tri.size() && direct_ok; k += 3)
+                if (orient(ps[Ls.tri[k]], ps[Ls.tri[k + 1]], ps[Ls.tri[k + 2]]) <= 0) direct_ok = false;
+            if (direct_ok) {
+                Lt.p = ps;
+                Lt.tri = Ls.tri;
+            }
+        }
+        if (!direct_ok) {
             Cdt &T = patch_cdt;
             CdtSettings st;
             mvec<Vec2> tp(tring.begin(), tring.end());
@@ -3751,35 +3836,10 @@ morph_status build_map(const morph_shape *src, const morph_shape *dst, const Bui
             for (size_t i = nring; i < sverts.size(); i++) sdst[i] = Lt.p[i]; /* = Fwd(source point) */
             for (int i = nring; i < nlt; i++) tsrc[i] = i < (int)sverts.size() ? Ls.p[i] : Inv.apply(Lt.p[i]);
             done = true;
-        } else {
-            /* polygon patch: the harmonic map straight onto the other side's polygon
-             * (linear precision: exact for affine targets); kept only when no triangle folds,
-             * since a non-convex target voids Tutte's guarantee */
-            double ts = now_ms();
-            mvec<char> fs(sverts.size(), 0), ft(nlt, 0);
-            mvec<Vec2> ps(Ls.p.begin(), Ls.p.end()), pt(Lt.p.begin(), Lt.p.end());
-            for (int i = 0; i < nring; i++) { fs[i] = 1; ps[i] = tring[i]; ft[i] = 1; pt[i] = Ls.p[i]; }
-            harmonic(Ls, fs, ps, O.tol, ctx.solve);
-            harmonic(Lt, ft, pt, O.tol, ctx.solve);
-            ctx.t_solve += now_ms() - ts;
-            bool fold = false;
-            for (size_t k = 0; k + 2 < Ls.tri.size() && !fold; k += 3)
-                if (orient(ps[Ls.tri[k]], ps[Ls.tri[k + 1]], ps[Ls.tri[k + 2]]) <= 0) fold = true;
-            for (size_t k = 0; k + 2 < Lt.tri.size() && !fold; k += 3)
-                if (orient(pt[Lt.tri[k]], pt[Lt.tri[k + 1]], pt[Lt.tri[k + 2]]) <= 0) fold = true;
-            if (!fold && !disk) {
-                for (size_t i = nring; i < sverts.size(); i++) sdst[i] = ps[i];
-                for (int i = nring; i < nlt; i++) tsrc[i] = pt[i];
-                done = true;
-            } else if (!fold) {
-                /* disk mode: g is taken on that image of the source mesh (a valid mesh of the
-                 * target polygon), so an affine target is reproduced by the composite too */
-                Lt.p.assign(ps.begin(), ps.end());
-                Lt.tri = Ls.tri;
-                nlt = (int)Lt.p.size();
-                tsrc.assign(nlt, {0, 0});
-                for (int i = 0; i < nring; i++) tsrc[i] = sxy[ring[i]];
-            }
+        } else if (direct_ok && !disk) {
+            for (size_t i = nring; i < sverts.size(); i++) sdst[i] = ps[i];
+            for (int i = nring; i < nlt; i++) tsrc[i] = Ls.p[i];
+            done = true;
         }
         if (!done) {
             /* disk maps: g for the target patch, h o f for the source patch, same rim angles */
@@ -4152,7 +4212,17 @@ Px background_at(const Frame &F, int x, int y, const unsigned char *cur) {
 
 /* Adds the signed area of edge (x0,y0)->(x1,y1) to the accumulation rows of a band. */
 void accumulate(double x0, double y0, double x1, double y1, int r0, int r1, int W, double *acc, int *owner, int tri) {
-    if (y0 == y1) return;
+    if (y0 == y1) {
+        /* no area, but the pixels it runs through are partly covered: they need its triangle */
+        int r = (int)std::floor(y0);
+        for (int rr = (y0 == r ? r - 1 : r); rr <= r; rr++) {
+            if (rr < r0 || rr >= r1) continue;
+            int c0 = std::max(0, (int)std::floor(std::min(x0, x1))), c1 = std::min(W - 1, (int)std::floor(std::max(x0, x1)));
+            int *orow = owner + (size_t)(rr - r0) * W;
+            for (int c = c0; c <= c1; c++) orow[c] = tri;
+        }
+        return;
+    }
     double dir = y1 > y0 ? 1.0 : -1.0;
     if (y0 > y1) { std::swap(x0, x1); std::swap(y0, y1); }
     int ra = std::max(r0, (int)std::floor(y0)), rb = std::min(r1 - 1, (int)std::ceil(y1) - 1);
@@ -4374,36 +4444,42 @@ morph_status frame_setup(Frame &F) {
     return MORPH_OK;
 }
 
-void run_rows(const Frame &F, int r0, int r1, int threads) {
+/* Renders rows [r0, r1), on up to `threads` threads. An allocation failure in a worker is
+ * caught there (an exception may not leave a thread) and reported as out of memory. */
+morph_status run_rows(const Frame &F, int r0, int r1, int threads) {
     if (threads <= 1 || r1 - r0 < 2 * kBand) {
         render_rows(F, r0, r1);
-        return;
+        return MORPH_OK;
     }
     int nb = (r1 - r0 + kBand - 1) / kBand;
     threads = std::min(threads, std::min(nb, 64));
     std::atomic<int> next(0);
+    std::atomic<bool> failed(false);
     const HookState *hook = t_alloc;
     auto work = [&]() {
         AllocScope scope(hook);
-        BandScratch S;
-        for (;;) {
-            int b = next.fetch_add(1);
-            if (b >= nb) break;
-            int a = r0 + b * kBand;
-            /* bands aligned to absolute multiples of kBand: snap */
-            int start = (a / kBand) * kBand;
-            (void)start;
-            int e = std::min(a + kBand, r1);
-            render_rows(F, a, e);
+        try {
+            for (;;) {
+                int b = next.fetch_add(1);
+                if (b >= nb || failed.load()) break;
+                int a = r0 + b * kBand;
+                int e = std::min(a + kBand, r1);
+                render_rows(F, a, e);
+            }
+        } catch (...) {
+            failed.store(true);
         }
     };
     std::vector<std::thread> pool;
     try {
+        pool.reserve(threads);
         for (int i = 1; i < threads; i++) pool.emplace_back(work);
     } catch (...) {
+        /* fewer threads than asked: the calling thread does the rest */
     }
     work();
     for (auto &th : pool) th.join();
+    return failed.load() ? MORPH_ERR_OUT_OF_MEMORY : MORPH_OK;
 }
 
 /* Exact coverage of every pixel by the intermediate shape at t (the outline's signed area). */
@@ -5388,6 +5464,7 @@ MORPH_API morph_status morph_triangulate(const morph_cdt_input *in, const morph_
     morph_cdt_options o;
     std::memset(&o, 0, sizeof o);
     if (opt) o = *opt;
+    if (o.min_angle_deg < 0) o.min_angle_deg = 0; /* a negative bound asks for nothing: the default */
     if (o.max_steiner < 0 || !(o.max_area >= 0) || !(o.min_angle_deg >= 0) || !(o.min_edge_rel >= 0) ||
         !std::isfinite(o.max_area) || !std::isfinite(o.min_angle_deg) || !std::isfinite(o.min_edge_rel)) {
         diag_set(diag, MORPH_ERR_INVALID_ARGUMENT, "morph_triangulate: negative or non-finite option");
@@ -5850,8 +5927,7 @@ MORPH_API morph_status morph_render_frame(const morph_map *map, const morph_imag
         F.aa = !o.no_antialias;
         morph_status s = frame_setup(F);
         if (s != MORPH_OK) return s;
-        run_rows(F, rb, re, o.threads);
-        return MORPH_OK;
+        return run_rows(F, rb, re, o.threads);
     });
 }
 
@@ -5902,7 +5978,8 @@ MORPH_API morph_status morph_render_deform(const morph_map *map, const morph_ima
         F.deform = true;
         morph_status s = frame_setup(F);
         if (s != MORPH_OK) return s;
-        run_rows(F, 0, H, o.threads);
+        s = run_rows(F, 0, H, o.threads);
+        if (s != MORPH_OK) return s;
         /* 2. coverage of the source region (t = 0) and of the edited region (t) */
         mvec<float> scov, tcov;
         s = coverage_map(map, 0.0, W, H, scov);

@@ -1004,7 +1004,9 @@ TEST_CASE("deform: a similarity edit matches an independent inverse similarity")
     }
 }
 
-TEST_CASE("deform: t = 0 leaves the image as it is") {
+// The deformation's t: 0 (the all-zero default) means the whole edit, as 1 does; a t just
+// above 0 renders the edit barely started, which leaves the image as it is.
+TEST_CASE("deform: t = 0 is the whole edit, a tiny t leaves the image as it is") {
     Pair p;
     p.add(MORPH_BOUNDARY, blob({120, 128}, 45, 48));
     p = apply(p, [](V v) { return V{v.x + 30, v.y - 10}; });
@@ -1012,15 +1014,21 @@ TEST_CASE("deform: t = 0 leaves the image as it is") {
     REQUIRE(build(p, nullptr, m) == MORPH_OK);
     Img A = texture(256, 256, 4, 17);
     morph_image a = A.view();
-    Img out(256, 256, 4, 0, 0);
-    morph_image o = out.view();
-    morph_render_options ro = ropts(0, 0);
-    REQUIRE(morph_render_deform(m.m, &a, &o, MORPH_FILL_INPAINT, &ro, nullptr) == MORPH_OK);
+    Img out0(256, 256, 4, 0, 0), out1(256, 256, 4, 0, 0), outs(256, 256, 4, 0, 0);
+    morph_image o0 = out0.view(), o1 = out1.view(), os = outs.view();
+    morph_render_options r0 = ropts(0, 0), r1 = ropts(1, 0), rs = ropts(1e-9, 0);
+    REQUIRE(morph_render_deform(m.m, &a, &o0, MORPH_FILL_INPAINT, &r0, nullptr) == MORPH_OK);
+    REQUIRE(morph_render_deform(m.m, &a, &o1, MORPH_FILL_INPAINT, &r1, nullptr) == MORPH_OK);
+    REQUIRE(morph_render_deform(m.m, &a, &os, MORPH_FILL_INPAINT, &rs, nullptr) == MORPH_OK);
+    Diff same = compare(out0, out1, 4, [](int, int) { return true; });
+    CHECK_MESSAGE(same.n == 0, "t = 0 and t = 1 differ: " << same.first);
+    Diff moved = compare(out1, A, 4, [](int, int) { return true; });
+    CHECK_MESSAGE(moved.n > 1000, "the whole edit changed only " << moved.n << " pixels");
     Region R = region_of(p, false);
-    Diff inner = compare(out, A, 4, [&](int x, int y) { return R.classify(centre(x, y), 1.5) != 0; });
-    Diff all = compare(out, A, 4, [](int, int) { return true; });
-    CHECK_MESSAGE(inner.n == 0, "t = 0 changed the image away from the outline: " << inner.first);
-    CHECK_MESSAGE(all.max <= 1, "t = 0 changed outline pixels by " << all.max);
+    Diff inner = compare(outs, A, 4, [&](int x, int y) { return R.classify(centre(x, y), 1.5) != 0; });
+    Diff all = compare(outs, A, 4, [](int, int) { return true; });
+    CHECK_MESSAGE(inner.n == 0, "a barely started edit changed the image away from the outline: " << inner.first);
+    CHECK_MESSAGE(all.max <= 1, "a barely started edit changed outline pixels by " << all.max);
 }
 
 TEST_CASE("deform: the vacated area is filled as asked") {
