@@ -3835,6 +3835,22 @@ morph_status build_map(const morph_shape *src, const morph_shape *dst, const Bui
         if (!P.polygon && !disk) {
             for (size_t i = nring; i < sverts.size(); i++) sdst[i] = Lt.p[i]; /* = Fwd(source point) */
             for (int i = nring; i < nlt; i++) tsrc[i] = i < (int)sverts.size() ? Ls.p[i] : Inv.apply(Lt.p[i]);
+            /* a target-Delaunay sliver against the rim can flip when carried back (the rim is
+             * linear along the coarse edges, the inside affine): then the target mesh is the
+             * affine image of the source patch mesh itself */
+            bool flips = false;
+            for (size_t k = 0; k + 2 < Lt.tri.size() && !flips; k += 3)
+                if (orient(tsrc[Lt.tri[k]], tsrc[Lt.tri[k + 1]], tsrc[Lt.tri[k + 2]]) <= 0) flips = true;
+            if (flips && nlt == (int)sverts.size()) {
+                bool ok_img = true;
+                for (size_t k = 0; k + 2 < Ls.tri.size() && ok_img; k += 3)
+                    if (orient(sdst[Ls.tri[k]], sdst[Ls.tri[k + 1]], sdst[Ls.tri[k + 2]]) <= 0) ok_img = false;
+                if (ok_img) {
+                    Lt.p.assign(sdst.begin(), sdst.end());
+                    Lt.tri = Ls.tri;
+                    tsrc.assign(Ls.p.begin(), Ls.p.end());
+                }
+            }
             done = true;
         } else if (direct_ok && !disk) {
             for (size_t i = nring; i < sverts.size(); i++) sdst[i] = ps[i];
