@@ -46,7 +46,7 @@ SAN_ENV := ASAN_OPTIONS=detect_leaks=1 UBSAN_OPTIONS=halt_on_error=1:print_stack
 TSAN_CXX ?= $(shell command -v clang++ >/dev/null 2>&1 && echo clang++ || echo g++)
 TSAN_CC ?= $(if $(findstring clang,$(TSAN_CXX)),clang,gcc)
 # Address-space randomisation of recent kernels can collide with TSan's fixed shadow layout.
-TSAN_RUN := $(shell command -v setarch >/dev/null 2>&1 && setarch $$(uname -m) -R true 2>/dev/null && echo setarch $$(uname -m) -R)
+TSAN_RUN = $(shell command -v setarch >/dev/null 2>&1 && setarch $$(uname -m) -R true 2>/dev/null && echo setarch $$(uname -m) -R)
 
 FUZZ_CXX ?= clang++
 FUZZ_FLAGS := -std=c++17 -g -O1 -fno-sanitize-recover=all
