@@ -1809,6 +1809,41 @@ TEST_CASE("cdt row 19: holes, islands in holes, touching boundaries, hole seeds"
     CHECK(rep.failures == 0);
 }
 
+TEST_CASE("cdt row 19b: a plate with a grid of holes, some sharing edges") {
+    Report rep;
+    Input in = square_input(0, 0, 20, 20);
+    in.name = "row19b plate with 8x8 holes";
+    double removed = 0;
+    std::vector<std::pair<double, double>> centres;
+    for (int j = 0; j < 8; ++j) {
+        double y0 = 1.5 + 2.2 * j, right = 0;
+        for (int i = 0; i < 8; ++i) {
+            // column 3 starts where column 2 ends: the two loops share an edge
+            double x0 = i == 3 ? right : 1.5 + 2.2 * i, w = i == 2 ? 1.2 : 1.0;
+            right = x0 + w;
+            in.loop({x0, y0, right, y0, right, y0 + 1, x0, y0 + 1});
+            removed += w;
+            centres.push_back({x0 + w / 2, y0 + 0.5});
+        }
+    }
+    SegStats st = analyse(in);
+    CHECK(st.proper == 0);
+    CHECK(st.overlaps == 8);
+    Result h = hull_run(rep, in, st);
+    enclosed_run(rep, in, h, 400 - removed);
+    refined_run(rep, in, 30, 0, 400 - removed, MORPH_REGION_ENCLOSED, 0, true);
+    refined_run(rep, in, 25, 0.05, 400 - removed, MORPH_REGION_ENCLOSED, 0, true);
+    // the same holes removed by seeds, in hull mode
+    Input s = in;
+    s.name += ", seeds";
+    for (auto &c : centres) s.hole(c.first, c.second);
+    Result rs = run(s, opts(MORPH_REGION_HULL));
+    Expect es;
+    es.area = 400 - removed;
+    rep(s, "hull with 64 seeds", check(s, rs, es));
+    CHECK(rep.failures == 0);
+}
+
 TEST_CASE("cdt row 20: constraints that enclose nothing") {
     Report rep;
     Input in;
