@@ -1225,8 +1225,11 @@ void add_map_rows() {
         c.opt.spacing = 1e-300;
         map_row("spacing 1e-300 (sample count overflows)", {MORPH_ERR_LIMIT}, c);
         c.opt.spacing = 1e-3;
-        // 200k samples: the limit, or a fold-over of the slivers such fine sampling makes.
-        map_row("spacing 1e-3 (too many samples)", {MORPH_ERR_LIMIT, MORPH_ERR_FOLDOVER}, c);
+        // 200k samples over a lowered vertex limit (at the default 4,000,000 the library first
+        // builds the coarse mesh, which once took 45 s before failing).
+        c.opt.max_vertices = 50000;
+        map_row("spacing 1e-3 (too many samples)", {MORPH_ERR_LIMIT}, c);
+        c.opt.max_vertices = 0;
         c.opt.spacing = 6;
         c.opt.max_vertices = 10;
         map_row("max_vertices 10", {MORPH_ERR_LIMIT}, c);
