@@ -1779,7 +1779,7 @@ void add_deform_rows() {
     { DeformSpec r = base; r.alias = true; deform_row("out aliases image", {INVALID, IMAGE}, r); }
     { DeformSpec r = base; r.ow = 63; deform_row("out narrower than image", {IMAGE, INVALID}, r); }
     { DeformSpec r = base; r.oh = 65; deform_row("out taller than image", {IMAGE, INVALID}, r); }
-    { DeformSpec r = base; r.oc = 3; deform_row("out RGB, image RGBA", {OK, IMAGE}, r); }
+    { DeformSpec r = base; r.oc = 3; deform_row("out RGB, image RGBA (channel counts must match)", {IMAGE}, r); }
     { DeformSpec r = base; r.ic = 1; r.oc = 1; deform_row("grey image", {OK}, r); }
     { DeformSpec r = base; r.is = 100; deform_row("image stride short", {IMAGE}, r); }
     { DeformSpec r = base; r.os = 255; deform_row("out stride short", {IMAGE}, r); }
