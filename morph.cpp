@@ -320,6 +320,22 @@ int orient_exact(Vec2 a, Vec2 b, Vec2 c) {
     return exp_sign(ns, s);
 }
 
+/* The orientation determinant itself, from its exact expansion (for figures, not decisions):
+ * accurate even where a, b and c are far closer to each other than to the origin. */
+double orient_value(Vec2 a, Vec2 b, Vec2 c) {
+    double acx[2], acy[2], bcx[2], bcy[2];
+    int nacx = diff_exp(a.x, c.x, acx), nacy = diff_exp(a.y, c.y, acy);
+    int nbcx = diff_exp(b.x, c.x, bcx), nbcy = diff_exp(b.y, c.y, bcy);
+    double l[16], r[16], s[32];
+    int nl = exp_mul(nacx, acx, nbcy, bcy, l);
+    int nr = exp_mul(nacy, acy, nbcx, bcx, r);
+    for (int i = 0; i < nr; i++) r[i] = -r[i];
+    int ns = exp_sum(nl, l, nr, r, s);
+    double v = 0;
+    for (int i = 0; i < ns; i++) v += s[i];
+    return v;
+}
+
 inline int orient(Vec2 a, Vec2 b, Vec2 c) {
     double detl = (a.x - c.x) * (b.y - c.y);
     double detr = (a.y - c.y) * (b.x - c.x);
@@ -5588,10 +5604,7 @@ MORPH_API morph_status morph_triangulate(const morph_cdt_input *in, const morph_
             for (int k = 0; k < 3; k++) {
                 if (res->con[3 * t + k] && (res->nbr[3 * t + k] < 0 || res->nbr[3 * t + k] > t)) ce++;
                 Vec2 u = p[nx3(k)] - p[k], w = p[pv3(k)] - p[k];
-                double c1, c0, d1, d0;
-                two_prod(u.x, w.y, c1, c0);
-                two_prod(u.y, w.x, d1, d0);
-                double cr = (c1 - d1) + (c0 - d0); /* the cross product without cancellation loss */
+                double cr = orient_value(p[k], p[nx3(k)], p[pv3(k)]); /* no cancellation loss */
                 double ang = std::atan2(std::fabs(cr), dot(u, w)) * 180.0 / 3.14159265358979323846;
                 minang = std::min(minang, ang);
             }
