@@ -1343,6 +1343,39 @@ void add_map_rows() {
         c.opt.spacing = 5;
         map_row("blob outline with a stroke, spacing 5", {OK}, c);
     }
+    {
+        // The same kind of blob with an octagonal loop inside, the target an affine image of the
+        // source (x stretched 8%, sheared): valid, yet fold-overs were left unrepaired at
+        // spacings of 12 px and below.
+        auto affine = [](Pts p, bool target) {
+            if (target)
+                for (size_t i = 0; i < p.size(); i += 2) {
+                    double dx = p[i] - 512, dy = p[i + 1] - 512;
+                    p[i] = 512 + 12 + 1.08 * dx + 0.10 * dy;
+                    p[i + 1] = 512 - 8 + 0.05 * dx + 0.93 * dy;
+                }
+            return p;
+        };
+        Pts b, loop;
+        for (int i = 0; i < 96; ++i) {
+            double a = 2 * M_PI * i / 96, r = 380 * (1 + 0.12 * std::sin(3 * a) + 0.05 * std::cos(2 * a));
+            b.push_back(512 + r * std::cos(a));
+            b.push_back(512 + r * std::sin(a));
+        }
+        for (int i = 0; i < 8; ++i) {
+            double a = 2 * M_PI * i / 8;
+            loop.push_back(512 - 159.6 + 45.6 * std::cos(a));
+            loop.push_back(512 + 30.4 + 45.6 * std::sin(a));
+        }
+        MapCase c;
+        c.src = {con(MORPH_BOUNDARY, affine(b, false)), con(MORPH_LOOP, affine(loop, false))};
+        c.dst = {con(MORPH_BOUNDARY, affine(b, true)), con(MORPH_LOOP, affine(loop, true))};
+        c.opt.max_vertices = 200000;
+        for (double spacing : {12.0, 8.0}) {
+            c.opt.spacing = spacing;
+            map_row("blob with a loop under an affine target, spacing " + std::to_string((int)spacing), {OK}, c);
+        }
+    }
     map_row("two point features on one spot on src only",
             {MORPH_ERR_INTERSECTING_CONSTRAINTS, MORPH_ERR_TOPOLOGY, MORPH_ERR_DEGENERATE_INPUT},
             square_pair({con(MORPH_POINT, {30, 30}), con(MORPH_POINT, {30, 30})},
