@@ -134,6 +134,16 @@ void hook_delete(T *p) {
     hook_free(p);
 }
 
+/* A C caller may store any int in an enum field; read it as an int before comparing (an out
+ * of range value in a C++ enum is undefined behaviour). */
+template <class E>
+int enum_int(E e) {
+    static_assert(sizeof(E) == sizeof(int), "enums are int-sized");
+    int v;
+    std::memcpy(&v, &e, sizeof v);
+    return v;
+}
+
 double now_ms() {
     using namespace std::chrono;
     return duration<double, std::milli>(steady_clock::now().time_since_epoch()).count();
@@ -5502,7 +5512,7 @@ MORPH_API morph_status morph_triangulate(const morph_cdt_input *in, const morph_
         diag_set(diag, MORPH_ERR_INVALID_ARGUMENT, "morph_triangulate: negative or non-finite option");
         return MORPH_ERR_INVALID_ARGUMENT;
     }
-    if (o.region != MORPH_REGION_ENCLOSED && o.region != MORPH_REGION_HULL) {
+    if (enum_int(o.region) != MORPH_REGION_ENCLOSED && enum_int(o.region) != MORPH_REGION_HULL) {
         diag_set(diag, MORPH_ERR_INVALID_ARGUMENT, "morph_triangulate: unknown region mode %d", (int)o.region);
         return MORPH_ERR_INVALID_ARGUMENT;
     }
@@ -5686,7 +5696,7 @@ morph_status guarded(morph_diagnostic *diag, F &&f) {
     }
 }
 
-bool valid_kind(morph_kind k) { return k >= MORPH_BOUNDARY && k <= MORPH_POINT; }
+bool valid_kind(morph_kind k) { return enum_int(k) >= MORPH_BOUNDARY && enum_int(k) <= MORPH_POINT; }
 
 } /* namespace */
 
@@ -5803,7 +5813,7 @@ MORPH_API morph_status morph_map_build(const morph_shape *src, const morph_shape
     morph_map_options o;
     std::memset(&o, 0, sizeof o);
     if (options) o = *options;
-    if (o.mode != MORPH_MAP_DIRECT && o.mode != MORPH_MAP_DISK) {
+    if (enum_int(o.mode) != MORPH_MAP_DIRECT && enum_int(o.mode) != MORPH_MAP_DISK) {
         diag_set(diag, MORPH_ERR_INVALID_ARGUMENT, "morph_map_build: unknown mode %d", (int)o.mode);
         return MORPH_ERR_INVALID_ARGUMENT;
     }
@@ -5868,7 +5878,7 @@ MORPH_API morph_status morph_map_copy_coarse(const morph_map *map, double *src_x
 
 MORPH_API morph_status morph_map_copy_dense(const morph_map *map, morph_side side, double *xy, int *triangles,
                                             double *mapped, int *patch) {
-    if (!map || (side != MORPH_SRC && side != MORPH_DST)) return MORPH_ERR_INVALID_ARGUMENT;
+    if (!map || (enum_int(side) != MORPH_SRC && enum_int(side) != MORPH_DST)) return MORPH_ERR_INVALID_ARGUMENT;
     int s = side == MORPH_SRC ? 0 : 1;
     for (size_t i = 0; i < map->xy[s].size(); i++) {
         if (xy) { xy[2 * i] = map->xy[s][i].x; xy[2 * i + 1] = map->xy[s][i].y; }
@@ -5881,7 +5891,7 @@ MORPH_API morph_status morph_map_copy_dense(const morph_map *map, morph_side sid
 
 MORPH_API morph_status morph_map_point(const morph_map *map, morph_side from, double x, double y, double *out_x,
                                        double *out_y) {
-    if (!map || !out_x || !out_y || (from != MORPH_SRC && from != MORPH_DST)) return MORPH_ERR_INVALID_ARGUMENT;
+    if (!map || !out_x || !out_y || (enum_int(from) != MORPH_SRC && enum_int(from) != MORPH_DST)) return MORPH_ERR_INVALID_ARGUMENT;
     if (!std::isfinite(x) || !std::isfinite(y)) return MORPH_ERR_NON_FINITE;
     int s = from == MORPH_SRC ? 0 : 1;
     double b[3];
@@ -5923,8 +5933,8 @@ MORPH_API morph_status morph_render_frame(const morph_map *map, const morph_imag
     morph_render_options o;
     std::memset(&o, 0, sizeof o);
     if (options) o = *options;
-    if (o.background < MORPH_BG_TRANSPARENT || o.background > MORPH_BG_KEEP || o.quality < MORPH_QUALITY_FAST ||
-        o.quality > MORPH_QUALITY_HIGH || o.threads < 0)
+    if (enum_int(o.background) < MORPH_BG_TRANSPARENT || enum_int(o.background) > MORPH_BG_KEEP ||
+        enum_int(o.quality) < MORPH_QUALITY_FAST || enum_int(o.quality) > MORPH_QUALITY_HIGH || o.threads < 0)
         return MORPH_ERR_INVALID_ARGUMENT;
     if (o.background == MORPH_BG_IMAGE) {
         if (!image_ok(o.background_image, false, &bs)) return MORPH_ERR_IMAGE;
@@ -5968,7 +5978,7 @@ MORPH_API morph_status morph_render_deform(const morph_map *map, const morph_ima
     if (!image_ok(image, false, &is) || !image_ok(out, true, &os)) return MORPH_ERR_IMAGE;
     if (out->width != image->width || out->height != image->height || out->channels != image->channels) return MORPH_ERR_IMAGE;
     if (out->data == image->data) return MORPH_ERR_INVALID_ARGUMENT;
-    if (fill < MORPH_FILL_INPAINT || fill > MORPH_FILL_BACKGROUND) return MORPH_ERR_INVALID_ARGUMENT;
+    if (enum_int(fill) < MORPH_FILL_INPAINT || enum_int(fill) > MORPH_FILL_BACKGROUND) return MORPH_ERR_INVALID_ARGUMENT;
     morph_render_options o;
     std::memset(&o, 0, sizeof o);
     if (options) o = *options;

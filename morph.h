@@ -119,7 +119,8 @@ typedef struct morph_diagnostic {
 } morph_diagnostic;
 
 /* An allocator hook. alloc returns NULL on failure; free accepts NULL. Either field NULL means
- * both are malloc/free. user is passed back unchanged. */
+ * both are malloc/free. user is passed back unchanged. A render with threads > 1 calls the hook
+ * from several threads at once, so it must then be thread-safe. */
 typedef struct morph_allocator {
     void *(*alloc)(void *user, size_t size);
     void (*free)(void *user, void *ptr);
@@ -369,7 +370,8 @@ MORPH_API int morph_map_inverted_at(const morph_map *map, double t);
  * ========================================================================================== */
 
 /* An 8-bit image view; the caller owns the pixels. stride is in bytes between rows (0 means
- * width * channels); channels is 1 (grey), 3 (RGB) or 4 (RGBA, straight alpha). */
+ * width * channels, at most 2^31 - 1); channels is 1 (grey), 3 (RGB) or 4 (RGBA, straight
+ * alpha). Width and height are at most 32768; larger views get MORPH_ERR_IMAGE. */
 typedef struct morph_image {
     unsigned char *data;
     int width, height;
