@@ -3984,10 +3984,14 @@ morph_status build_map(const morph_shape *src, const morph_shape *dst, const Bui
     }
     int inv = 0;
     double area_s = 0, area_t = 0;
+    mvec<char> bad_patch(np, 0);
     for (int s = 0; s < 2; s++)
         for (size_t t = 0; t < M->tri[s].size() / 3; t++) {
             const int *v = &M->tri[s][3 * t];
-            if (orient(M->mapped[s][v[0]], M->mapped[s][v[1]], M->mapped[s][v[2]]) <= 0) inv++;
+            if (orient(M->mapped[s][v[0]], M->mapped[s][v[1]], M->mapped[s][v[2]]) <= 0) {
+                inv++;
+                bad_patch[M->patch[s][t]] = 1;
+            }
             if (s == 0) {
                 area_s += 0.5 * cross(M->xy[0][v[1]] - M->xy[0][v[0]], M->xy[0][v[2]] - M->xy[0][v[0]]);
                 area_t += 0.5 * cross(M->mapped[0][v[1]] - M->mapped[0][v[0]], M->mapped[0][v[2]] - M->mapped[0][v[0]]);
@@ -4045,6 +4049,23 @@ morph_status build_map(const morph_shape *src, const morph_shape *dst, const Bui
     M->spacing = O.spacing;
     if (inv > 0) {
         diag_set(diag, MORPH_ERR_FOLDOVER, "%d dense triangles invert after mapping", inv);
+        if (diag) {
+            /* the coarse triangles of the patches that fold: where a sketching UI should look */
+            int n = 0;
+            for (int t = 0; t < (int)C.tri.size() / 3; t++) {
+                if (!bad_patch[C.tri_patch[t]]) continue;
+                if (n < MORPH_DIAG_MAX_TRIANGLES) {
+                    diag->inverted[n].triangle = t;
+                    for (int k = 0; k < 3; k++) {
+                        diag->inverted[n].samples[k] = C.tri[3 * t + k];
+                        diag->inverted[n].xy[2 * k] = S.d[C.tri[3 * t + k]].x;
+                        diag->inverted[n].xy[2 * k + 1] = S.d[C.tri[3 * t + k]].y;
+                    }
+                }
+                n++;
+            }
+            diag->inverted_count = n;
+        }
         return MORPH_ERR_FOLDOVER;
     }
     return MORPH_OK;
