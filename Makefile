@@ -29,6 +29,8 @@ BUILD ?= build
 PREFIX ?= /usr/local
 FUZZ_SECONDS ?= 60
 FUZZ_TIMEOUT ?= 25
+# A fixed seed makes a fuzz run repeatable (FUZZ_SEED=0 lets libFuzzer pick one).
+FUZZ_SEED ?= 1
 
 # Appended to every compile and link line; the sanitizer builds set it.
 XFLAGS ?=
@@ -202,8 +204,8 @@ fuzz: fuzz-deps
 	  corpus=$(BUILD)/fuzz/corpus/$$n; mkdir -p $$corpus $(BUILD)/fuzz/artifacts; \
 	  if [ -d tests/fuzz/corpus/$$n ]; then cp -R tests/fuzz/corpus/$$n/. $$corpus/; fi; \
 	  dict=; if [ -f tests/fuzz/$$n.dict ]; then dict=-dict=tests/fuzz/$$n.dict; fi; \
-	  echo "$(BUILD)/fuzz/$$n -max_total_time=$(FUZZ_SECONDS) -timeout=$(FUZZ_TIMEOUT) $$dict $$corpus"; \
-	  $(BUILD)/fuzz/$$n -max_total_time=$(FUZZ_SECONDS) -timeout=$(FUZZ_TIMEOUT) -print_final_stats=1 \
+	  echo "$(BUILD)/fuzz/$$n -max_total_time=$(FUZZ_SECONDS) -timeout=$(FUZZ_TIMEOUT) -seed=$(FUZZ_SEED) $$dict $$corpus"; \
+	  $(BUILD)/fuzz/$$n -max_total_time=$(FUZZ_SECONDS) -timeout=$(FUZZ_TIMEOUT) -seed=$(FUZZ_SEED) -print_final_stats=1 \
 	    -artifact_prefix=$(BUILD)/fuzz/artifacts/$$n- $$dict $$corpus || exit 1; \
 	done
 endif

@@ -1616,10 +1616,18 @@ struct Cdt {
             pop_vertex();
             if (enc_t >= 0 && split_segment(enc_t, enc_k, max_steiner)) badq.push_back(bt);
         }
-        /* count what stayed unrefined, and why */
+        /* count what stayed unrefined, and why; the area bound is checked again in output units,
+         * where a normalised area may have underflowed (an input spanning 1e300 with small parts) */
         unrefined_small = unrefined_budget = 0;
         for (int t = 0; t < (int)T.size(); t++) {
-            if (dead[t] || !inside[t] || is_ghost(t) || !is_bad(t)) continue;
+            if (dead[t] || !inside[t] || is_ghost(t)) continue;
+            bool bad = is_bad(t);
+            if (!bad && st.max_area > 0) {
+                Vec2 a = out_xy(T[t].v[0]), b = out_xy(T[t].v[1]), c = out_xy(T[t].v[2]);
+                double ar = 0.5 * std::fabs(orient_value(a, b, c));
+                if (!(ar <= st.max_area)) bad = true;
+            }
+            if (!bad) continue;
             if (skip_reason(t) == 1) unrefined_small++;
             else unrefined_budget++;
         }
