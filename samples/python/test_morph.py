@@ -199,14 +199,22 @@ class Rendering(unittest.TestCase):
         self.assertEqual(out.pixel(2, 2), (1, 2, 3))
 
     def test_identity_edit_changes_nothing(self):
-        # translucent pixels too: the edit replaces pixels, it does not composite them over the old
+        # translucent pixels too: the edit replaces pixels, it does not composite them over the
+        # old. Colours are compared premultiplied by alpha: a fully transparent pixel carries no
+        # colour, and the library works in premultiplied alpha.
         m = self.identity_map()
         img = pattern(self.W, self.H, 4)
         out, ms = m.render_deform(img)
         self.assertGreaterEqual(ms, 0.0)
-        worst = max(range(len(img.data)), key=lambda i: abs(out.data[i] - img.data[i]))
+
+        def premul(d, i):
+            c = i - i % 4
+            a = d[c + 3]
+            return a if i % 4 == 3 else d[i] * a / 255.0
+
+        worst = max(range(len(img.data)), key=lambda i: abs(premul(out.data, i) - premul(img.data, i)))
         px = worst // 4
-        self.assertLessEqual(abs(out.data[worst] - img.data[worst]), 1, "pixel %d,%d: %r became %r" % (
+        self.assertLessEqual(abs(premul(out.data, worst) - premul(img.data, worst)), 1.01, "pixel %d,%d: %r became %r" % (
             px % self.W, px // self.W, img.pixel(px % self.W, px // self.W), out.pixel(px % self.W, px // self.W)))
 
     def test_identity_edit_leaves_the_outline_alone(self):
