@@ -134,15 +134,6 @@ void hook_delete(T *p) {
     hook_free(p);
 }
 
-/* Frees a handle with the hook it was made with (copied out first: it lives inside the handle). */
-template <class H>
-void destroy_handle(H *h) {
-    if (!h) return;
-    HookState hook = h->hook;
-    AllocScope scope(&hook);
-    hook_delete(h);
-}
-
 /* A C caller may store any int in an enum field; read it as an int before comparing (an out
  * of range value in a C++ enum is undefined behaviour). */
 template <class E>
@@ -5682,7 +5673,12 @@ MORPH_API morph_status morph_triangulate(const morph_cdt_input *in, const morph_
     }
 }
 
-MORPH_API void morph_cdt_destroy(morph_cdt *cdt) { destroy_handle(cdt); }
+MORPH_API void morph_cdt_destroy(morph_cdt *cdt) {
+    if (!cdt) return;
+    HookState h = cdt->hook;
+    AllocScope scope(&h);
+    hook_delete(cdt);
+}
 
 MORPH_API morph_status morph_cdt_get_info(const morph_cdt *cdt, morph_cdt_info *info) {
     if (!cdt || !info) return MORPH_ERR_INVALID_ARGUMENT;
@@ -5748,7 +5744,12 @@ MORPH_API morph_status morph_shape_create(const morph_allocator *allocator, morp
     });
 }
 
-MORPH_API void morph_shape_destroy(morph_shape *shape) { destroy_handle(shape); }
+MORPH_API void morph_shape_destroy(morph_shape *shape) {
+    if (!shape) return;
+    HookState h = shape->hook;
+    AllocScope scope(&h);
+    hook_delete(shape);
+}
 
 static morph_status shape_append(morph_shape *shape, ShapeConstraint &&c, int *index) {
     AllocScope scope(&shape->hook);
@@ -5879,7 +5880,12 @@ MORPH_API morph_status morph_map_build(const morph_shape *src, const morph_shape
     return MORPH_OK;
 }
 
-MORPH_API void morph_map_destroy(morph_map *map) { destroy_handle(map); }
+MORPH_API void morph_map_destroy(morph_map *map) {
+    if (!map) return;
+    HookState h = map->hook;
+    AllocScope scope(&h);
+    hook_delete(map);
+}
 
 MORPH_API morph_status morph_map_get_info(const morph_map *map, morph_map_info *info) {
     if (!map || !info) return MORPH_ERR_INVALID_ARGUMENT;

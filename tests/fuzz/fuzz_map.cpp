@@ -16,11 +16,41 @@
 #include <cstring>
 #include <vector>
 
-#include "fuzz_common.h"
+#ifndef FUZZ_FAIL
+#include <cstdlib>
+// An invariant failure traps, unless FUZZ_IGNORE (comma-separated substrings) names it: that
+// lets a run look past a known failure for new ones.
+static void fuzz_fail(const char *msg) {
+    const char *ign = std::getenv("FUZZ_IGNORE");
+    while (ign && *ign) {
+        const char *end = std::strchr(ign, ',');
+        size_t len = end ? (size_t)(end - ign) : std::strlen(ign);
+        for (const char *m = msg; len && *m; ++m)
+            if (std::strncmp(m, ign, len) == 0) return;
+        if (!end) break;
+        ign = end + 1;
+    }
+    std::fprintf(stderr, "invariant failed: %s\n", msg);
+    __builtin_trap();
+}
+#define FUZZ_FAIL(msg) fuzz_fail(msg)
+#endif
 
 namespace fuzz_map {
 
-using fuzz_common::Reader;
+struct Reader {
+    const uint8_t *p;
+    size_t n, i = 0;
+    Reader(const uint8_t *data, size_t size) : p(data), n(size) {}
+    uint8_t u8() { return i < n ? p[i++] : 0; }
+    double raw() {
+        uint8_t b[8];
+        for (uint8_t &x : b) x = u8();
+        double d;
+        std::memcpy(&d, b, 8);
+        return d;
+    }
+};
 
 bool crash_only() {
     static int v = -1;
