@@ -3470,6 +3470,26 @@ morph_status build_map(const morph_shape *src, const morph_shape *dst, const Bui
         }
         cdt.extract(ctris, nullptr, nullptr, &ccon);
     }
+    /* Validation saw the drawn curves; a coarse sampling cuts corners, and a feature near a corner
+     * can end up outside the sampled outline (or inside a sampled hole). Such a sample is in no
+     * inside triangle, and the map could not reach it. */
+    {
+        mvec<char> used(ns, 0);
+        for (int v : ctris) used[v] = 1;
+        for (int c = 0; c < S.nc; c++)
+            for (int k = S.chain_start[c]; k < S.chain_start[c + 1]; k++) {
+                int i = S.chain[k];
+                if (used[i]) continue;
+                BuildError F;
+                fail(F, MORPH_ERR_OUTSIDE_SHAPE, c, 0,
+                     "%s %d (src) at (%g, %g) is outside the outline once sampled every %g px: lower the spacing or give "
+                     "the outline more samples",
+                     kind_name(S.kind[c]), c, S.s[i].x, S.s[i].y, O.spacing);
+                F.where = S.s[i];
+                fill_error(diag, F, &S);
+                return F.st;
+            }
+    }
     /* constrained coarse edges by key, for repairs that change the connectivity */
     mvec<std::pair<uint64_t, int>> ckey;
     for (size_t i = 0; i < segs.size() / 2; i++) ckey.push_back({ukey(segs[2 * i], segs[2 * i + 1]), (int)i});
