@@ -44,6 +44,15 @@
 #include <utility>
 #include <vector>
 
+/* SSE2 (every x86-64 CPU has it) for the render inner loop; other targets use the scalar path,
+ * which computes the same integers. MORPH_NO_SIMD turns it off. */
+#if !defined(MORPH_NO_SIMD) && (defined(__SSE2__) || defined(_M_X64) || (defined(_M_IX86_FP) && _M_IX86_FP >= 2))
+#include <emmintrin.h>
+#define MORPH_SSE2 1
+#else
+#define MORPH_SSE2 0
+#endif
+
 namespace {
 
 /* ============================================================================================
@@ -4301,8 +4310,13 @@ Px background_at(const Frame &F, int x, int y, const unsigned char *cur) {
     }
 }
 
+const double kCoverageScale = 4294967296.0;
+
+/* An area in 2^-32 px^2 units: integer sums are exact, so a closed outline adds up to whole pixels. */
+inline long long to_area(double a) { return std::llround(a * kCoverageScale); }
+
 /* Adds the signed area of edge (x0,y0)->(x1,y1) to the accumulation rows of a band. */
-void accumulate(double x0, double y0, double x1, double y1, int r0, int r1, int W, double *acc, int *owner, int tri) {
+void accumulate(double x0, double y0, double x1, double y1, int r0, int r1, int W, long long *acc, int *owner, int tri) {
     if (y0 == y1) {
         /* no area, but the pixels it runs through are partly covered: they need its triangle */
         int r = (int)std::floor(y0);
@@ -4322,7 +4336,7 @@ void accumulate(double x0, double y0, double x1, double y1, int r0, int r1, int 
         double ya = std::max(y0, (double)r), yb = std::min(y1, (double)r + 1);
         if (yb <= ya) continue;
         double xa = x0 + (ya - y0) * dxdy, xb = x0 + (yb - y0) * dxdy;
-        double *row = acc + (size_t)(r - r0) * (W + 2);
+        long long *row = acc + (size_t)(r - r0) * (W + 2);
         int *orow = owner + (size_t)(r - r0) * W;
         double dy = (yb - ya) * dir;
         double lo = std::min(xa, xb), hi = std::max(xa, xb);
@@ -4330,10 +4344,11 @@ void accumulate(double x0, double y0, double x1, double y1, int r0, int r1, int 
         if (c0 == c1 || hi - lo < 1e-12) {
             int c = c0;
             double f = 0.5 * (xa + xb) - c;
-            if (c < 0) row[0] += dy;
+            if (c < 0) row[0] += to_area(dy);
             else if (c < W) {
-                row[c] += dy * (1 - f);
-                row[c + 1] += dy * f;
+                long long whole = to_area(dy), part = to_area(dy * f);
+                row[c] += whole - part;
+                row[c + 1] += part;
                 orow[c] = tri;
             }
             continue;
@@ -4344,31 +4359,311 @@ void accumulate(double x0, double y0, double x1, double y1, int r0, int r1, int 
             double u0 = std::max(lo, (double)c), u1 = std::min(hi, (double)c + 1);
             if (u1 <= u0) continue;
             double d = (u1 - u0) * slope;
-            if (c < 0) { row[0] += d; continue; }
+            if (c < 0) { row[0] += to_area(d); continue; }
             if (c >= W) continue;
             double f = 0.5 * (u0 + u1) - c;
-            row[c] += d * (1 - f);
-            row[c + 1] += d * f;
+            long long whole = to_area(d), part = to_area(d * f);
+            row[c] += whole - part;
+            row[c + 1] += part;
             orow[c] = tri;
         }
     }
 }
 
+/* ---- the fixed-point span path ---------------------------------------------------------
+ * Within a triangle the source point is affine in the pixel position, so along a span it is
+ * stepped in 32.32 fixed point; the bilinear weights are its fraction rounded to 8 bits. Colours
+ * are premultiplied RGBA8 packed in a uint32 (R in the low byte) and interpolated two channels
+ * per multiply. Positions with a zero fraction give the pixel itself, exactly. */
+
+#if defined(__GNUC__) || defined(__clang__)
+#define MORPH_HOT_INLINE inline __attribute__((always_inline))
+#else
+#define MORPH_HOT_INLINE inline
+#endif
+
+MORPH_HOT_INLINE uint32_t premultiply(uint32_t c) {
+    uint32_t a = c >> 24;
+    if (a == 255) return c;
+    auto mul = [a](uint32_t v) {
+        uint32_t x = v * a + 128;
+        return (x + (x >> 8)) >> 8; /* round(v * a / 255) */
+    };
+    return mul(c & 255) | mul((c >> 8) & 255) << 8 | mul((c >> 16) & 255) << 16 | a << 24;
+}
+
+template <int CH>
+MORPH_HOT_INLINE uint32_t load_px(const unsigned char *p) {
+    if (CH == 4) return premultiply((uint32_t)p[0] | (uint32_t)p[1] << 8 | (uint32_t)p[2] << 16 | (uint32_t)p[3] << 24);
+    if (CH == 3) return (uint32_t)p[0] | (uint32_t)p[1] << 8 | (uint32_t)p[2] << 16 | 0xFF000000u;
+    return (uint32_t)p[0] * 0x010101u | 0xFF000000u;
+}
+
+/* (1 - f/256) a + (f/256) b per channel, rounded; f in [0, 256]. */
+MORPH_HOT_INLINE uint32_t lerp_px(uint32_t a, uint32_t b, uint32_t f) {
+    uint32_t g = 256 - f;
+    uint32_t rb = (((a & 0x00FF00FFu) * g + (b & 0x00FF00FFu) * f + 0x00800080u) >> 8) & 0x00FF00FFu;
+    uint32_t ag = (((a >> 8) & 0x00FF00FFu) * g + ((b >> 8) & 0x00FF00FFu) * f + 0x00800080u) & 0xFF00FF00u;
+    return rb | ag;
+}
+
+struct FixedImage {
+    const unsigned char *data;
+    long long w1, h1; /* last column and row */
+    size_t stride;
+};
+
+/* U, V: the sample position minus half a pixel, in 32.32 fixed point. Edges are clamped. */
+template <int CH>
+MORPH_HOT_INLINE uint32_t bilinear_fixed(const FixedImage &im, long long U, long long V) {
+    long long ur = U + (1ll << 23), vr = V + (1ll << 23);
+    long long xi = ur >> 32, yi = vr >> 32;
+    uint32_t fx = (uint32_t)(ur >> 24) & 255u, fy = (uint32_t)(vr >> 24) & 255u;
+    size_t x0 = (size_t)std::max(0ll, std::min(im.w1, xi)), x1 = (size_t)std::max(0ll, std::min(im.w1, xi + 1));
+    size_t y0 = (size_t)std::max(0ll, std::min(im.h1, yi)), y1 = (size_t)std::max(0ll, std::min(im.h1, yi + 1));
+    const unsigned char *r0 = im.data + y0 * im.stride, *r1 = im.data + y1 * im.stride;
+    uint32_t top = lerp_px(load_px<CH>(r0 + x0 * CH), load_px<CH>(r0 + x1 * CH), fx);
+    uint32_t bot = lerp_px(load_px<CH>(r1 + x0 * CH), load_px<CH>(r1 + x1 * CH), fx);
+    return lerp_px(top, bot, fy);
+}
+
+struct SpanArgs {
+    FixedImage src, dst;
+    long long su, sv, sdu, sdv, du, dv, ddu, ddv; /* start and step, source and target */
+    uint32_t wq;                                    /* colour weight of the target, /256 */
+    int n;
+};
+
+/* MODE 0: source only; 1: target only; 2: mixed at wq. */
+template <int CS, int CD, int MODE>
+void span_colors(const SpanArgs &A, uint32_t *out) {
+    long long su = A.su, sv = A.sv, du = A.du, dv = A.dv;
+    for (int k = 0; k < A.n; k++) {
+        uint32_t c;
+        if (MODE == 0) c = bilinear_fixed<CS>(A.src, su, sv);
+        else if (MODE == 1) c = bilinear_fixed<CD>(A.dst, du, dv);
+        else c = lerp_px(bilinear_fixed<CS>(A.src, su, sv), bilinear_fixed<CD>(A.dst, du, dv), A.wq);
+        out[k] = c;
+        su += A.sdu;
+        sv += A.sdv;
+        du += A.ddu;
+        dv += A.ddv;
+    }
+}
+
+#if MORPH_SSE2
+/* [lo lo lo lo hi hi hi hi] in 16-bit lanes. */
+MORPH_HOT_INLINE __m128i weights2(uint32_t lo, uint32_t hi) {
+    __m128i v = _mm_cvtsi32_si128((int)(lo | hi << 16));
+    v = _mm_unpacklo_epi16(v, v);
+    return _mm_unpacklo_epi32(v, v);
+}
+
+/* Where a sample's 2x2 neighbourhood lies inside the image, its two rows are two 8-byte loads. */
+struct Tap {
+    const unsigned char *row0, *row1;
+    uint32_t fx, fy;
+    bool inner;
+};
+
+MORPH_HOT_INLINE Tap tap_of(const FixedImage &im, long long U, long long V) {
+    long long ur = U + (1ll << 23), vr = V + (1ll << 23);
+    long long xi = ur >> 32, yi = vr >> 32;
+    Tap t;
+    t.fx = (uint32_t)(ur >> 24) & 255u;
+    t.fy = (uint32_t)(vr >> 24) & 255u;
+    t.inner = (unsigned long long)xi < (unsigned long long)im.w1 && (unsigned long long)yi < (unsigned long long)im.h1;
+    size_t off = t.inner ? (size_t)yi * im.stride + (size_t)xi * 4 : 0;
+    t.row0 = im.data + off;
+    t.row1 = t.row0 + (t.inner ? im.stride : 0);
+    return t;
+}
+
+/* All four alpha bytes of two 2-pixel rows are 255 (so premultiplying changes nothing). */
+MORPH_HOT_INLINE bool opaque_pair(__m128i a, __m128i b) {
+    int m = _mm_movemask_epi8(_mm_cmpeq_epi8(_mm_unpacklo_epi64(a, b), _mm_set1_epi8((char)-1)));
+    return (m & 0x8888) == 0x8888;
+}
+
+/* RGBA sources, the two samples of a pixel side by side in one register: source in the low
+ * four lanes, target in the high four; the same integer steps as lerp_px. */
+void span_colors_sse2_mix(const SpanArgs &A, uint32_t *out) {
+    const __m128i zero = _mm_setzero_si128(), half = _mm_set1_epi16(128);
+    const __m128i mix = weights2(256 - A.wq, A.wq);
+    long long su = A.su, sv = A.sv, du = A.du, dv = A.dv;
+    for (int k = 0; k < A.n; k++, su += A.sdu, sv += A.sdv, du += A.ddu, dv += A.ddv) {
+        Tap ts = tap_of(A.src, su, sv), td = tap_of(A.dst, du, dv);
+        __m128i s0, s1, d0, d1;
+        if (ts.inner && td.inner) {
+            s0 = _mm_loadl_epi64((const __m128i *)(const void *)ts.row0);
+            s1 = _mm_loadl_epi64((const __m128i *)(const void *)ts.row1);
+            d0 = _mm_loadl_epi64((const __m128i *)(const void *)td.row0);
+            d1 = _mm_loadl_epi64((const __m128i *)(const void *)td.row1);
+        }
+        if (!ts.inner || !td.inner || !opaque_pair(s0, s1) || !opaque_pair(d0, d1)) {
+            out[k] = lerp_px(bilinear_fixed<4>(A.src, su, sv), bilinear_fixed<4>(A.dst, du, dv), A.wq);
+            continue;
+        }
+        __m128i ws = weights2(256 - ts.fx, ts.fx), wd = weights2(256 - td.fx, td.fx);
+        __m128i hs0 = _mm_mullo_epi16(_mm_unpacklo_epi8(s0, zero), ws), hs1 = _mm_mullo_epi16(_mm_unpacklo_epi8(s1, zero), ws);
+        __m128i hd0 = _mm_mullo_epi16(_mm_unpacklo_epi8(d0, zero), wd), hd1 = _mm_mullo_epi16(_mm_unpacklo_epi8(d1, zero), wd);
+        __m128i top = _mm_add_epi16(_mm_unpacklo_epi64(hs0, hd0), _mm_unpackhi_epi64(hs0, hd0));
+        __m128i bot = _mm_add_epi16(_mm_unpacklo_epi64(hs1, hd1), _mm_unpackhi_epi64(hs1, hd1));
+        top = _mm_srli_epi16(_mm_add_epi16(top, half), 8);
+        bot = _mm_srli_epi16(_mm_add_epi16(bot, half), 8);
+        __m128i wy0 = weights2(256 - ts.fy, 256 - td.fy), wy1 = weights2(ts.fy, td.fy);
+        __m128i v = _mm_add_epi16(_mm_add_epi16(_mm_mullo_epi16(top, wy0), _mm_mullo_epi16(bot, wy1)), half);
+        v = _mm_srli_epi16(v, 8);
+        __m128i m = _mm_mullo_epi16(v, mix);
+        m = _mm_add_epi16(_mm_add_epi16(m, _mm_srli_si128(m, 8)), half);
+        m = _mm_srli_epi16(m, 8);
+        out[k] = (uint32_t)_mm_cvtsi128_si32(_mm_packus_epi16(m, m));
+    }
+}
+
+/* One RGBA source: the two rows of the neighbourhood side by side. */
+template <bool TARGET>
+void span_colors_sse2_one(const SpanArgs &A, uint32_t *out) {
+    const __m128i zero = _mm_setzero_si128(), half = _mm_set1_epi16(128);
+    const FixedImage &im = TARGET ? A.dst : A.src;
+    long long u = TARGET ? A.du : A.su, v = TARGET ? A.dv : A.sv;
+    long long du = TARGET ? A.ddu : A.sdu, dv = TARGET ? A.ddv : A.sdv;
+    for (int k = 0; k < A.n; k++, u += du, v += dv) {
+        Tap t = tap_of(im, u, v);
+        __m128i r0, r1;
+        if (t.inner) {
+            r0 = _mm_loadl_epi64((const __m128i *)(const void *)t.row0);
+            r1 = _mm_loadl_epi64((const __m128i *)(const void *)t.row1);
+        }
+        if (!t.inner || !opaque_pair(r0, r1)) {
+            out[k] = bilinear_fixed<4>(im, u, v);
+            continue;
+        }
+        __m128i wx = weights2(256 - t.fx, t.fx);
+        __m128i h0 = _mm_mullo_epi16(_mm_unpacklo_epi8(r0, zero), wx), h1 = _mm_mullo_epi16(_mm_unpacklo_epi8(r1, zero), wx);
+        __m128i tb = _mm_add_epi16(_mm_unpacklo_epi64(h0, h1), _mm_unpackhi_epi64(h0, h1)); /* [top | bottom] */
+        tb = _mm_srli_epi16(_mm_add_epi16(tb, half), 8);
+        __m128i m = _mm_mullo_epi16(tb, weights2(256 - t.fy, t.fy));
+        m = _mm_add_epi16(_mm_add_epi16(m, _mm_srli_si128(m, 8)), half);
+        m = _mm_srli_epi16(m, 8);
+        out[k] = (uint32_t)_mm_cvtsi128_si32(_mm_packus_epi16(m, m));
+    }
+}
+#endif
+
+using SpanFn = void (*)(const SpanArgs &, uint32_t *);
+
+template <int CS, int CD>
+SpanFn span_fn_mode(int mode) {
+    return mode == 0 ? span_colors<CS, CD, 0> : mode == 1 ? span_colors<CS, CD, 1> : span_colors<CS, CD, 2>;
+}
+
+template <int CS>
+SpanFn span_fn_dst(int cd, int mode) {
+    return cd == 4 ? span_fn_mode<CS, 4>(mode) : cd == 3 ? span_fn_mode<CS, 3>(mode) : span_fn_mode<CS, 1>(mode);
+}
+
+SpanFn span_fn(int cs, int cd, int mode) {
+#if MORPH_SSE2
+    if (mode == 0 && cs == 4) return span_colors_sse2_one<false>;
+    if (mode == 1 && cd == 4) return span_colors_sse2_one<true>;
+    if (mode == 2 && cs == 4 && cd == 4) return span_colors_sse2_mix;
+#endif
+    return cs == 4 ? span_fn_dst<4>(cd, mode) : cs == 3 ? span_fn_dst<3>(cd, mode) : span_fn_dst<1>(cd, mode);
+}
+
+inline Px unpack(uint32_t c) {
+    return {(float)(c & 255), (float)((c >> 8) & 255), (float)((c >> 16) & 255), (float)(c >> 24)};
+}
+
+inline void store_packed(unsigned char *p, int ch, uint32_t c) {
+    uint32_t r = c & 255, g = (c >> 8) & 255, b = (c >> 16) & 255, a = c >> 24;
+    if (ch == 4) {
+        if (a != 255) {
+            if (a == 0) { p[0] = p[1] = p[2] = p[3] = 0; return; }
+            r = std::min(255u, (r * 255 + a / 2) / a);
+            g = std::min(255u, (g * 255 + a / 2) / a);
+            b = std::min(255u, (b * 255 + a / 2) / a);
+        }
+        p[0] = (unsigned char)r;
+        p[1] = (unsigned char)g;
+        p[2] = (unsigned char)b;
+        p[3] = (unsigned char)a;
+    } else if (ch == 3) {
+        p[0] = (unsigned char)r;
+        p[1] = (unsigned char)g;
+        p[2] = (unsigned char)b;
+    } else {
+        p[0] = (unsigned char)((77 * r + 150 * g + 29 * b + 128) >> 8);
+    }
+}
+
+/* Fixed-point start and step of x -> m[0] x + m[1] y + m[2] - 0.5 along a span of n pixels
+ * from pixel centre (x, y); false when the positions are too far out for 32.32. */
+inline long long round_half_away(double v) { return (long long)(v >= 0 ? v + 0.5 : v - 0.5); }
+
+bool fixed_span(const double *m, double x, double y, int n, long long &u, long long &du) {
+    const double lim = 1 << 28, scale = 4294967296.0;
+    double a = m[0] * x + m[1] * y + m[2] - 0.5, e = a + m[0] * n;
+    if (!(std::fabs(a) < lim) || !(std::fabs(e) < lim) || !(std::fabs(m[0]) < lim)) return false;
+    u = round_half_away(a * scale);
+    du = round_half_away(m[0] * scale);
+    return true;
+}
+
+inline long long floor_div(long long a, long long b) { /* b > 0 */
+    long long q = a / b;
+    return (a % b != 0 && a < 0) ? q - 1 : q;
+}
+
 struct BandScratch {
-    mvec<double> acc;
+    mvec<long long> acc; /* signed area, 2^-32 px^2 units, then prefix sums along each row */
     mvec<int> owner;
     mvec<unsigned char> painted;
-    mvec<float> cov;
+    mvec<uint32_t> span;
 };
+
+/* Coverage of pixel x from the prefix-summed accumulation row, clamped to [0, 1]. */
+inline float coverage_at(const long long *row, int x) {
+    double c = std::fabs((double)row[x]) * (1.0 / kCoverageScale);
+    return (float)(c >= 1 - 1e-9 ? 1.0 : (c <= 1e-9 ? 0.0 : c));
+}
+
+/* Pixels i of row py (1/256 px units) whose centre passes edge q of the triangle: the edge
+ * function E = C - ey px, px = 256 i + 128, must be >= 0 on top-left edges and > 0 elsewhere.
+ * The limit is estimated in floating point and settled by the exact integer test. */
+inline void clip_span(long long ex, long long ey, double inv_ey, long long X, long long Y, bool tl, long long py, int &sx0,
+                      int &sx1) {
+    long long c = ex * (py - Y) + ey * X;
+    long long d = tl ? c : c - 1; /* need ey * px <= d */
+    auto ok = [&](long long i) { return ey * ((i << 8) + 128) <= d; };
+    if (ey == 0) {
+        if (d < 0) sx1 = sx0 - 1;
+        return;
+    }
+    double est = ((double)d * inv_ey - 128.0) * (1.0 / 256.0); /* the tests below settle rounding */
+    long long lo = (long long)sx0 - 1, hi = (long long)sx1 + 1;
+    long long i = est < (double)lo ? lo : (est > (double)hi ? hi : (long long)est);
+    if (ey > 0) { /* ok for i <= limit: find the last ok pixel */
+        while (i >= sx0 && !ok(i)) i--;
+        while (i + 1 <= sx1 && ok(i + 1)) i++;
+        if (i < sx1) sx1 = (int)std::max<long long>(i, lo);
+    } else { /* ok for i >= limit: find the first ok pixel */
+        i++;
+        while (i <= sx1 && !ok(i)) i++;
+        while (i - 1 >= sx0 && ok(i - 1)) i--;
+        if (i > sx0) sx0 = (int)std::min<long long>(i, hi);
+    }
+}
 
 /* Renders rows [r0, r1) of one band. */
 void render_band(const Frame &F, int r0, int r1, BandScratch &S) {
     const morph_map *M = F.map;
     int W = F.ow, rows = r1 - r0;
-    S.acc.assign((size_t)rows * (W + 2), 0.0);
+    S.acc.assign((size_t)rows * (W + 2), 0);
     S.owner.assign((size_t)rows * W, -1);
     S.painted.assign((size_t)rows * W, 0);
-    S.cov.assign((size_t)rows * W, 0.f);
+    if (S.span.size() < (size_t)W) S.span.resize((size_t)W);
     const mvec<int> &ol = M->outline;
     for (size_t i = 0; i < ol.size(); i += 3) {
         Vec2 a = F.pos[ol[i]], b = F.pos[ol[i + 1]];
@@ -4376,21 +4671,16 @@ void render_band(const Frame &F, int r0, int r1, BandScratch &S) {
         accumulate(a.x, a.y, b.x, b.y, r0, r1, W, S.acc.data(), S.owner.data(), ol[i + 2]);
     }
     for (int r = 0; r < rows; r++) {
-        double run = 0;
-        const double *row = &S.acc[(size_t)r * (W + 2)];
-        float *cv = &S.cov[(size_t)r * W];
-        for (int x = 0; x < W; x++) {
-            run += row[x];
-            double c = std::fabs(run);
-            cv[x] = (float)(c >= 1 - 1e-9 ? 1.0 : (c <= 1e-9 ? 0.0 : c));
-        }
+        long long run = 0, *row = &S.acc[(size_t)r * (W + 2)];
+        for (int x = 0; x < W; x++) row[x] = run += row[x];
     }
-    /* background first */
-    for (int r = r0; r < r1; r++) {
-        unsigned char *orow = F.out + (size_t)r * F.ostride;
-        if (F.bg == MORPH_BG_KEEP) continue;
-        for (int x = 0; x < W; x++) store(orow + (size_t)x * F.och, F.och, background_at(F, x, r, nullptr));
-    }
+    uint32_t wq = (uint32_t)std::max(0.0, std::min(256.0, std::round(F.w * 256.0)));
+    int mode = wq == 0 ? 0 : (wq == 256 ? 1 : 2);
+    SpanFn colors = span_fn(F.src.ch, F.dst.ch, mode);
+    SpanArgs A;
+    A.src = {F.src.data, (long long)F.src.w - 1, (long long)F.src.h - 1, (size_t)F.src.stride};
+    A.dst = {F.dst.data, (long long)F.dst.w - 1, (long long)F.dst.h - 1, (size_t)F.dst.stride};
+    A.wq = wq;
     /* triangles of this band */
     int band = r0 / kBand;
     for (int k = F.band_start[band]; k < F.band_start[band + 1]; k++) {
@@ -4410,53 +4700,48 @@ void render_band(const Frame &F, int r0, int r1, BandScratch &S) {
         TriMap tm = tri_map(F, t);
         /* edge functions E_k(p) = (X[k+1]-X[k])*(py-Y[k]) - (Y[k+1]-Y[k])*(px-X[k]) >= 0 inside (raw orientation) */
         long long ex[3], ey[3];
+        double inv_ey[3];
         bool tl[3];
         for (int q = 0; q < 3; q++) {
             int n = nx3(q);
             ex[q] = X[n] - X[q];
             ey[q] = Y[n] - Y[q];
+            inv_ey[q] = ey[q] != 0 ? 1.0 / (double)ey[q] : 0.0;
             /* ties go to edges with dy > 0, or dy == 0 and dx < 0 (one of the two triangles of an edge) */
             tl[q] = ey[q] > 0 || (ey[q] == 0 && ex[q] < 0);
         }
         for (int j = j0; j <= j1; j++) {
             long long py = ((long long)j << 8) + 128;
-            /* span of the row: solve each edge for x; keep a conservative integer range then test */
             int sx0 = i0, sx1 = i1;
-            for (int q = 0; q < 3; q++) {
-                /* E(px) = ex*(py - Y) - ey*(px - X) ; linear in px with slope -ey */
-                long long c = ex[q] * (py - Y[q]) + ey[q] * X[q];
-                if (ey[q] > 0) { /* E >= 0  <=>  px <= c / ey */
-                    long long lim = c / ey[q] + 1;
-                    int ii = (int)std::min<long long>(sx1, ((lim - 128) >> 8) + 1);
-                    sx1 = std::min(sx1, ii);
-                } else if (ey[q] < 0) { /* px >= c / ey */
-                    long long lim = c / ey[q] - 1;
-                    int ii = (int)std::max<long long>(sx0, ((lim - 128) >> 8) - 1);
-                    sx0 = std::max(sx0, ii);
-                }
-            }
-            if (sx0 < i0) sx0 = i0;
-            if (sx1 > i1) sx1 = i1;
+            for (int q = 0; q < 3; q++) clip_span(ex[q], ey[q], inv_ey[q], X[q], Y[q], tl[q], py, sx0, sx1);
+            if (sx0 > sx1) continue;
             unsigned char *orow = F.out + (size_t)j * F.ostride;
             unsigned char *prow = &S.painted[(size_t)(j - r0) * W];
-            const float *cv = &S.cov[(size_t)(j - r0) * W];
+            const long long *crow = &S.acc[(size_t)(j - r0) * (W + 2)];
+            const int *orow_owner = &S.owner[(size_t)(j - r0) * W];
             double y = j + 0.5;
+            int n = sx1 - sx0 + 1;
+            bool fixed = tm.nsub <= 1;
+            if (fixed) {
+                A.n = n;
+                fixed = fixed_span(&tm.s[0], sx0 + 0.5, y, n, A.su, A.sdu) && fixed_span(&tm.s[3], sx0 + 0.5, y, n, A.sv, A.sdv) &&
+                        fixed_span(&tm.d[0], sx0 + 0.5, y, n, A.du, A.ddu) && fixed_span(&tm.d[3], sx0 + 0.5, y, n, A.dv, A.ddv);
+                if (fixed) colors(A, S.span.data());
+            }
             for (int i = sx0; i <= sx1; i++) {
-                long long px = ((long long)i << 8) + 128;
-                bool in = true;
-                for (int q = 0; q < 3 && in; q++) {
-                    long long e = ex[q] * (py - Y[q]) - ey[q] * (px - X[q]);
-                    if (e < 0 || (e == 0 && !tl[q])) in = false;
-                }
-                if (!in || prow[i]) continue;
+                if (prow[i]) continue;
                 prow[i] = 1;
-                Px c = shade(F, tm, i + 0.5, y);
-                float cov = F.aa ? cv[i] : 1.f;
+                /* a pixel the outline does not pass through is wholly inside */
+                float cov = F.aa && orow_owner[i] >= 0 ? coverage_at(crow, i) : 1.f;
+                if (fixed && (cov >= 1.f || F.deform)) {
+                    store_packed(orow + (size_t)i * F.och, F.och, S.span[(size_t)(i - sx0)]);
+                    continue;
+                }
+                Px c = fixed ? unpack(S.span[(size_t)(i - sx0)]) : shade(F, tm, i + 0.5, y);
                 if (cov >= 1.f || F.deform) {
                     store(orow + (size_t)i * F.och, F.och, c);
                 } else {
                     Px b = background_at(F, i, j, nullptr);
-                    if (F.bg != MORPH_BG_KEEP && !F.deform) b = background_at(F, i, j, nullptr);
                     float u = 1.f - cov;
                     store(orow + (size_t)i * F.och, F.och,
                           {c.r * cov + b.r * u, c.g * cov + b.g * u, c.b * cov + b.b * u, c.a * cov + b.a * u});
@@ -4464,31 +4749,39 @@ void render_band(const Frame &F, int r0, int r1, BandScratch &S) {
             }
         }
     }
-    /* outline pixels whose centre is outside every triangle */
-    if (F.aa) {
-        for (int r = r0; r < r1; r++) {
-            unsigned char *orow = F.out + (size_t)r * F.ostride;
-            const unsigned char *prow = &S.painted[(size_t)(r - r0) * W];
-            const float *cv = &S.cov[(size_t)(r - r0) * W];
-            const int *own = &S.owner[(size_t)(r - r0) * W];
-            for (int x = 0; x < W; x++) {
-                if (prow[x] || cv[x] <= 0.f || own[x] < 0) continue;
-                TriMap tm = tri_map(F, own[x]);
-                Px c = shade(F, tm, x + 0.5, r + 0.5);
-                if (F.deform) {
-                    store(orow + (size_t)x * F.och, F.och, c);
-                    continue;
-                }
-                Px b = background_at(F, x, r, nullptr);
-                float cov = cv[x], u = 1.f - cov;
-                store(orow + (size_t)x * F.och, F.och, {c.r * cov + b.r * u, c.g * cov + b.g * u, c.b * cov + b.b * u, c.a * cov + b.a * u});
+    /* the pixels no triangle painted: the outline's own where it grazes them, else background */
+    bool flat_bg = F.bg == MORPH_BG_TRANSPARENT || F.bg == MORPH_BG_COLOR || (F.bg == MORPH_BG_IMAGE && !F.have_bg);
+    unsigned char flat[4] = {0, 0, 0, 0};
+    if (flat_bg) store(flat, F.och, background_at(F, 0, 0, nullptr));
+    for (int r = r0; r < r1; r++) {
+        unsigned char *orow = F.out + (size_t)r * F.ostride;
+        const unsigned char *prow = &S.painted[(size_t)(r - r0) * W];
+        const long long *crow = &S.acc[(size_t)(r - r0) * (W + 2)];
+        const int *own = &S.owner[(size_t)(r - r0) * W];
+        for (int x = 0; x < W; x++) {
+            if (prow[x]) continue;
+            float cov = F.aa && own[x] >= 0 ? coverage_at(crow, x) : 0.f;
+            unsigned char *o = orow + (size_t)x * F.och;
+            if (cov <= 0.f) {
+                if (F.bg == MORPH_BG_KEEP) continue;
+                if (flat_bg) for (int q = 0; q < F.och; q++) o[q] = flat[q];
+                else store(o, F.och, background_at(F, x, r, nullptr));
+                continue;
             }
+            TriMap tm = tri_map(F, own[x]);
+            Px c = shade(F, tm, x + 0.5, r + 0.5);
+            if (F.deform) {
+                store(o, F.och, c);
+                continue;
+            }
+            Px b = background_at(F, x, r, nullptr);
+            float u = 1.f - cov;
+            store(o, F.och, {c.r * cov + b.r * u, c.g * cov + b.g * u, c.b * cov + b.b * u, c.a * cov + b.a * u});
         }
     }
 }
 
-void render_rows(const Frame &F, int r0, int r1) {
-    BandScratch S;
+void render_rows(const Frame &F, int r0, int r1, BandScratch &S) {
     for (int b = (r0 / kBand) * kBand; b < r1; b += kBand) {
         int a = std::max(b, r0), e = std::min(b + kBand, r1);
         if (a < e) render_band(F, a, e, S);
@@ -4505,7 +4798,8 @@ morph_status frame_setup(Frame &F) {
         Vec2 p = lerp(M->xy[0][i], M->mapped[0][i], F.t);
         if (F.t >= 1) p = M->mapped[0][i];
         F.pos[i] = p;
-        if (!(std::fabs(p.x) < (1 << 22)) || !(std::fabs(p.y) < (1 << 22))) return MORPH_ERR_LIMIT;
+        /* 2^21 px keeps the 1/256-px edge functions' products within 64 bits */
+        if (!(std::fabs(p.x) < (1 << 21)) || !(std::fabs(p.y) < (1 << 21))) return MORPH_ERR_LIMIT;
         F.fx[2 * i] = std::llround(p.x * 256.0);
         F.fx[2 * i + 1] = std::llround(p.y * 256.0);
     }
@@ -4539,7 +4833,8 @@ morph_status frame_setup(Frame &F) {
  * caught there (an exception may not leave a thread) and reported as out of memory. */
 morph_status run_rows(const Frame &F, int r0, int r1, int threads) {
     if (threads <= 1 || r1 - r0 < 2 * kBand) {
-        render_rows(F, r0, r1);
+        BandScratch S;
+        render_rows(F, r0, r1, S);
         return MORPH_OK;
     }
     int nb = (r1 - r0 + kBand - 1) / kBand;
@@ -4550,12 +4845,13 @@ morph_status run_rows(const Frame &F, int r0, int r1, int threads) {
     auto work = [&]() {
         AllocScope scope(hook);
         try {
+            BandScratch S; /* one per thread: scratch of a band's size is mapped and faulted in afresh if freed */
             for (;;) {
                 int b = next.fetch_add(1);
                 if (b >= nb || failed.load()) break;
                 int a = r0 + b * kBand;
                 int e = std::min(a + kBand, r1);
-                render_rows(F, a, e);
+                render_rows(F, a, e, S);
             }
         } catch (...) {
             failed.store(true);
@@ -4583,12 +4879,12 @@ morph_status coverage_map(const morph_map *map, double t, int W, int H, mvec<flo
     morph_status s = frame_setup(G);
     if (s != MORPH_OK) return s;
     cov.assign((size_t)W * H, 0.f);
-    mvec<double> acc;
+    mvec<long long> acc;
     mvec<int> owner;
     const mvec<int> &ol = map->outline;
     for (int r0 = 0; r0 < H; r0 += kBand) {
         int r1 = std::min(H, r0 + kBand), rows = r1 - r0;
-        acc.assign((size_t)rows * (W + 2), 0.0);
+        acc.assign((size_t)rows * (W + 2), 0);
         owner.assign((size_t)rows * W, -1);
         for (size_t i = 0; i < ol.size(); i += 3) {
             Vec2 a = G.pos[ol[i]], b = G.pos[ol[i + 1]];
@@ -4596,11 +4892,10 @@ morph_status coverage_map(const morph_map *map, double t, int W, int H, mvec<flo
             accumulate(a.x, a.y, b.x, b.y, r0, r1, W, acc.data(), owner.data(), 0);
         }
         for (int r = 0; r < rows; r++) {
-            double run = 0;
+            long long run = 0, *row = &acc[(size_t)r * (W + 2)];
             for (int x = 0; x < W; x++) {
-                run += acc[(size_t)r * (W + 2) + x];
-                double c = std::fabs(run);
-                cov[(size_t)(r0 + r) * W + x] = (float)(c >= 1 - 1e-9 ? 1.0 : (c <= 1e-9 ? 0.0 : c));
+                row[x] = run += row[x];
+                cov[(size_t)(r0 + r) * W + x] = coverage_at(row, x);
             }
         }
     }
