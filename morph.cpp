@@ -3498,6 +3498,20 @@ morph_status build_map(const morph_shape *src, const morph_shape *dst, const Bui
                 fill_error(diag, F, &S);
                 return F.st;
             }
+        /* Every dense triangle has at most max_area and a triangulation has more than half as
+         * many vertices as triangles: a lower bound that answers at once what refinement would
+         * find out only after filling memory. */
+        double area = 0;
+        for (size_t t = 0; t < ctris.size(); t += 3)
+            area += 0.5 * std::fabs(cross(S.s[ctris[t + 1]] - S.s[ctris[t]], S.s[ctris[t + 2]] - S.s[ctris[t]]));
+        double at_least = area / (2 * O.max_area);
+        if (at_least > (double)O.max_vertices) {
+            diag_set(diag, MORPH_ERR_LIMIT,
+                     "the region's %g px^2 at an area bound of %g px^2 needs at least %.0f dense vertices, over the limit of %d; "
+                     "raise the spacing or the area bound",
+                     area, O.max_area, at_least, O.max_vertices);
+            return MORPH_ERR_LIMIT;
+        }
     }
     /* constrained coarse edges by key, for repairs that change the connectivity */
     mvec<std::pair<uint64_t, int>> ckey;

@@ -1233,6 +1233,11 @@ void add_map_rows() {
         c.opt.max_vertices = 50000;
         map_row("spacing 1e-3 (too many samples)", {MORPH_ERR_LIMIT}, c);
         c.opt.max_vertices = 0;
+        // At the default limit the area bound (spacing^2) says at once that refinement would
+        // need billions of vertices.
+        map_row("spacing 1e-3 at the default vertex limit", {MORPH_ERR_LIMIT}, c, [](morph_status, const morph_diagnostic *d) {
+            CHECK_MESSAGE(std::strstr(d->message, "at least") != nullptr, "answered by the up-front estimate: " << d->message);
+        });
         c.opt.spacing = 6;
         c.opt.max_vertices = 10;
         map_row("max_vertices 10", {MORPH_ERR_LIMIT}, c);
