@@ -653,8 +653,11 @@ struct Cdt {
     /* Bowyer-Watson insertion of vertex v (already in P) starting from triangle t0 that
      * contains it. split_t/split_k name a constrained edge v lies on (or near) that may be
      * crossed; the two halves inherit its segment. Returns false, changing nothing, when the
-     * cavity would not be star-shaped (a rounded point off its edge) or v duplicates a vertex. */
-    bool insert_vertex(int v, int t0, int split_t = -1, int split_k = -1) {
+     * cavity would not be star-shaped (a rounded point off its edge) or v duplicates a vertex.
+     * `trusted`: no constrained edge exists yet and v is a new input point, so the exact cavity
+     * is star-shaped from v (a point on an edge is strictly inside both its triangles' circles)
+     * and the checks are skipped. */
+    bool insert_vertex(int v, int t0, int split_t = -1, int split_k = -1, bool trusted = false) {
         Vec2 p = P[v];
         int split_seg = -1, sa = -1, sb = -1;
         if (split_t >= 0) {
@@ -700,7 +703,7 @@ struct Cdt {
             }
         }
         /* Boundary edges that border the cavity on both sides would mean a non-disk cavity. */
-        for (size_t i = 0; i < bnd_a.size(); i++) {
+        for (size_t i = 0; i < (trusted ? 0 : bnd_a.size()); i++) {
             int a = bnd_a[i], b = bnd_b[i];
             if (a == v || b == v) return false;
             if (a != kGhost && b != kGhost) {
@@ -711,29 +714,53 @@ struct Cdt {
             }
             if (visit_mark[T[bnd_t[i]].n[bnd_k[i]]] == visit_stamp) return false;
         }
-        /* Each boundary vertex must start exactly one boundary edge (a simple cycle). */
-        size_t need = (size_t)P.size() + 1;
-        if (start_of.size() < need) start_of.resize(need, -1);
-        bool ok = true;
-        for (size_t i = 0; i < bnd_a.size(); i++) {
-            int key = bnd_a[i] + 1;
-            if (start_of[key] != -1) ok = false;
-            start_of[key] = (int)i;
-        }
-        if (!ok) {
-            for (size_t i = 0; i < bnd_a.size(); i++) start_of[bnd_a[i] + 1] = -1;
-            return false;
+        /* Each boundary vertex must start exactly one boundary edge (a simple cycle). A small
+         * cavity (the usual case) finds the successor edges by a scan that stays in cache; a big
+         * one uses a table indexed by vertex. */
+        const size_t m = bnd_a.size();
+        const bool small = m <= 24;
+        mvec<int> &succ = outer_n; /* reused below; filled first with successor indices */
+        succ.clear();
+        if (small) {
+            for (size_t i = 0; i < m; i++) {
+                int found = -1, count = 0;
+                for (size_t j = 0; j < m; j++)
+                    if (bnd_a[j] == bnd_b[i]) { found = (int)j; count++; }
+                if (count != 1 && !trusted) return false;
+                succ.push_back(found);
+            }
+            if (!trusted)
+                for (size_t i = 0; i < m; i++)
+                    for (size_t j = i + 1; j < m; j++)
+                        if (bnd_a[i] == bnd_a[j]) return false;
+        } else {
+            size_t need = (size_t)P.size() + 1;
+            if (start_of.size() < need) start_of.resize(need, -1);
+            bool ok = true;
+            for (size_t i = 0; i < m; i++) {
+                int key = bnd_a[i] + 1;
+                if (start_of[key] != -1) ok = false;
+                start_of[key] = (int)i;
+            }
+            for (size_t i = 0; ok && i < m; i++) {
+                int s = start_of[bnd_b[i] + 1];
+                if (s < 0) ok = false;
+                succ.push_back(s);
+            }
+            for (size_t i = 0; i < m; i++) start_of[bnd_a[i] + 1] = -1;
+            if (!ok) return false;
         }
         /* Commit: new triangles (a, b, v) per boundary edge. */
         mvec<int> &nt = stack; /* reuse */
         nt.clear();
         regions.clear();
         for (size_t i = 0; i < bnd_a.size(); i++) regions.push_back(inside[bnd_t[i]]);
-        outer_n.clear();
+        mvec<int> &outer = bnd_k; /* bnd_k is not needed once the outer triangles are known */
         outer_c.clear();
-        for (size_t i = 0; i < bnd_a.size(); i++) {
-            outer_n.push_back(T[bnd_t[i]].n[bnd_k[i]]);
-            outer_c.push_back(cons[3 * bnd_t[i] + bnd_k[i]]);
+        for (size_t i = 0; i < m; i++) {
+            int t = bnd_t[i], k = bnd_k[i];
+            outer_c.push_back(cons[3 * t + k]);
+            outer[i] = T[t].n[k];
         }
         for (int t : cavity) kill_tri(t);
         for (size_t i = 0; i < bnd_a.size(); i++) {
@@ -746,12 +773,12 @@ struct Cdt {
         }
         for (size_t i = 0; i < bnd_a.size(); i++) {
             int t = nt[i];
-            int u = outer_n[i];
+            int u = outer[i];
             int j = edge_index(u, bnd_b[i], bnd_a[i]);
             link(t, 0, u, j);
             cons[3 * t] = outer_c[i];
             /* edge (b, v) pairs with the new triangle starting at b, its edge (v, b) = index 2 */
-            int s = start_of[bnd_b[i] + 1];
+            int s = succ[i];
             T[t].n[1] = nt[s];
             T[nt[s]].n[2] = t;
             if (split_seg >= 0 && (bnd_b[i] == sa || bnd_b[i] == sb)) {
@@ -760,7 +787,6 @@ struct Cdt {
             }
         }
         for (size_t i = 0; i < bnd_a.size(); i++) {
-            start_of[bnd_a[i] + 1] = -1;
             int t = nt[i];
             if (T[t].v[0] != kGhost) vtri[T[t].v[0]] = t;
             if (T[t].v[1] != kGhost) vtri[T[t].v[1]] = t;
@@ -947,7 +973,14 @@ struct Cdt {
         vinput.assign(n, 1);
         vtri.assign(n, -1);
         T.clear(); cons.clear(); inside.clear(); dead.clear(); free_slots.clear(); visit_mark.clear();
-        T.reserve(2 * (size_t)n + 8);
+        /* about 2n triangles with their ghosts; reserving them all avoids the copies and the
+         * doubled peak of growing */
+        size_t cap = 2 * (size_t)n + 16;
+        T.reserve(cap);
+        cons.reserve(3 * cap);
+        inside.reserve(cap);
+        dead.reserve(cap);
+        visit_mark.reserve(cap);
         /* exact duplicates first: sorted by position, each merged into its lowest index */
         {
             mvec<int> byp(n);
@@ -997,7 +1030,7 @@ struct Cdt {
                 if (w != kGhost && same(P[w], P[v])) dup = w;
             }
             if (dup >= 0) return MORPH_ERR_INTERNAL; /* duplicates were merged above */
-            if (!insert_vertex(v, t)) return MORPH_ERR_INTERNAL;
+            if (!insert_vertex(v, t, -1, -1, true)) return MORPH_ERR_INTERNAL;
             vertex_of_point[v] = v;
         }
         return MORPH_OK;
@@ -5800,6 +5833,32 @@ morph_status morph_parse_file(const char *path, int frame_w, int frame_h, const 
  * Job: check arguments, install the allocator, run, convert exceptions to statuses.
  * ========================================================================================== */
 
+namespace {
+/* Input indices sorted along a Hilbert curve over the points' box (ties by index, so duplicates
+ * keep their input order); left empty when the box is not finite. */
+void spatial_order(const mvec<Vec2> &pts, mvec<int> &perm) {
+    int n = (int)pts.size();
+    double minx = 1e300, miny = 1e300, maxx = -1e300, maxy = -1e300;
+    for (const Vec2 &p : pts) {
+        if (!std::isfinite(p.x) || !std::isfinite(p.y)) return;
+        minx = std::min(minx, p.x); maxx = std::max(maxx, p.x);
+        miny = std::min(miny, p.y); maxy = std::max(maxy, p.y);
+    }
+    double ext = std::max(maxx - minx, maxy - miny);
+    if (!std::isfinite(ext)) return;
+    if (!(ext > 0)) ext = 1;
+    mvec<std::pair<uint64_t, int>> key(n);
+    for (int i = 0; i < n; i++) {
+        uint32_t hx = (uint32_t)std::min(65535.0, (pts[i].x - minx) / ext * 65535.0);
+        uint32_t hy = (uint32_t)std::min(65535.0, (pts[i].y - miny) / ext * 65535.0);
+        key[i] = {Cdt::hilbert(hx, hy), i};
+    }
+    std::sort(key.begin(), key.end());
+    perm.resize(n);
+    for (int i = 0; i < n; i++) perm[i] = key[i].second;
+}
+}  // namespace
+
 struct morph_cdt {
     HookState hook;
     mvec<double> xy;
@@ -5911,9 +5970,38 @@ MORPH_API morph_status morph_triangulate(const morph_cdt_input *in, const morph_
                 diag_set(diag, MORPH_ERR_NON_FINITE, "hole seed %d is not finite", i);
                 return MORPH_ERR_NON_FINITE;
             }
+        /* The triangulation numbers the points in Hilbert order, so that vertices close in the
+         * mesh are close in memory (at a million random points, cache misses on vertices otherwise
+         * take most of the time); every index is mapped back on output. */
+        mvec<int> perm; /* internal vertex -> input point; empty: the identity */
+        mvec<Vec2> spts;
+        mvec<int> ssegs;
+        if (n >= 2048) spatial_order(pts, perm);
+        const Vec2 *run_pts = pts.data();
+        const int *run_segs = in->segments;
+        if (!perm.empty()) {
+            mvec<int> inv(n);
+            spts.resize(n);
+            for (int i = 0; i < n; i++) {
+                inv[perm[i]] = i;
+                spts[i] = pts[perm[i]];
+            }
+            ssegs.resize(2 * (size_t)m);
+            for (size_t i = 0; i < 2 * (size_t)m; i++) ssegs[i] = inv[in->segments[i]];
+            run_pts = spts.data();
+            run_segs = ssegs.data();
+        }
+        auto input_of = [&](int v) { return v >= 0 && v < n && !perm.empty() ? perm[v] : v; };
         Cdt cdt;
         CdtResult r;
-        morph_status s = cdt_run(cdt, pts.data(), n, in->segments, m, nullptr, holes.data(), in->num_holes, st, r);
+        morph_status s = cdt_run(cdt, run_pts, n, run_segs, m, nullptr, holes.data(), in->num_holes, st, r);
+        if (s == MORPH_ERR_INVALID_ARGUMENT) { /* duplicates: two point indices */
+            int a = input_of(r.bad_point), b = input_of(r.bad_a);
+            r.bad_point = std::max(a, b);
+            r.bad_a = std::min(a, b);
+        } else {
+            r.bad_point = input_of(r.bad_point);
+        }
         if (s != MORPH_OK && s != MORPH_PARTIAL) {
             if (diag) {
                 diag->index = r.bad_point;
@@ -5947,45 +6035,63 @@ MORPH_API morph_status morph_triangulate(const morph_cdt_input *in, const morph_
         res->hook = hook;
         int nv = (int)cdt.P.size();
         res->xy.resize(2 * (size_t)nv);
+        res->vseg.resize(nv);
+        res->vt.resize(nv);
+        res->vop.resize((size_t)std::min(nv, (int)cdt.vertex_of_point.size()));
         for (int v = 0; v < nv; v++) {
-            Vec2 q = v < n ? pts[v] : cdt.out_xy(v);
-            if (v < n && cdt.vertex_of_point[v] != v && cdt.vertex_of_point[v] >= 0) q = pts[cdt.vertex_of_point[v]];
-            res->xy[2 * v] = q.x;
-            res->xy[2 * v + 1] = q.y;
+            int w = input_of(v);
+            Vec2 q = v < n ? pts[w] : cdt.out_xy(v); /* input points exactly as given */
+            res->xy[2 * (size_t)w] = q.x;
+            res->xy[2 * (size_t)w + 1] = q.y;
+            res->vseg[w] = cdt.vseg[v];
+            res->vt[w] = cdt.vt[v];
+            if (v < (int)res->vop.size()) res->vop[w] = input_of(cdt.vertex_of_point[v]);
         }
         cdt.extract(res->tris, &res->nbr, &res->con, nullptr);
-        res->vseg.assign(cdt.vseg.begin(), cdt.vseg.end());
-        res->vt.assign(cdt.vt.begin(), cdt.vt.end());
-        res->vop.assign(cdt.vertex_of_point.begin(), cdt.vertex_of_point.end());
         morph_cdt_info &inf = res->info;
         std::memset(&inf, 0, sizeof inf);
         inf.num_vertices = nv;
         inf.num_triangles = (int)res->tris.size() / 3;
         int ce = 0;
-        double minang = 180, maxar = 0;
+        double min_tan = 1e300, maxar = 0;
         for (int t = 0; t < inf.num_triangles; t++) {
             Vec2 p[3];
             for (int k = 0; k < 3; k++) {
                 int v = res->tris[3 * t + k];
                 p[k] = cdt.P[v]; /* normalised: angles and areas without overflow or underflow */
             }
-            for (int k = 0; k < 3; k++) {
+            for (int k = 0; k < 3; k++)
                 if (res->con[3 * t + k] && (res->nbr[3 * t + k] < 0 || res->nbr[3 * t + k] > t)) ce++;
-                Vec2 u = p[nx3(k)] - p[k], w = p[pv3(k)] - p[k];
-                double cr = orient_value(p[k], p[nx3(k)], p[pv3(k)]); /* no cancellation loss */
-                double ang = std::atan2(std::fabs(cr), dot(u, w)) * 180.0 / 3.14159265358979323846;
-                minang = std::min(minang, ang);
+            /* the smallest angle faces the shortest edge and is acute: compare tangents */
+            int k = 0;
+            double best = 1e300;
+            for (int q = 0; q < 3; q++) {
+                Vec2 e = p[pv3(q)] - p[nx3(q)];
+                double l2 = dot(e, e);
+                if (l2 < best) { best = l2; k = q; }
             }
+            Vec2 u = p[nx3(k)] - p[k], w = p[pv3(k)] - p[k];
+            double cr = cross(u, w);
+            if (std::fabs(cr) < 1e-8 * std::sqrt(dot(u, u) * dot(w, w)))
+                cr = orient_value(p[k], p[nx3(k)], p[pv3(k)]); /* no cancellation loss */
+            double d = dot(u, w);
+            double tn = d > 0 ? std::fabs(cr) / d : 1e300;
+            min_tan = std::min(min_tan, tn);
             Vec2 q[3];
-            for (int k = 0; k < 3; k++) q[k] = {res->xy[2 * res->tris[3 * t + k]], res->xy[2 * res->tris[3 * t + k] + 1]};
+            for (int k = 0; k < 3; k++) {
+                int v = res->tris[3 * t + k];
+                q[k] = v < n ? run_pts[v] : cdt.out_xy(v);
+            }
             maxar = std::max(maxar, std::fabs(Cdt::tri_area(q[0], q[1], q[2])));
         }
+        if (!perm.empty())
+            for (int &v : res->tris) v = input_of(v);
         inf.num_constrained_edges = ce;
         inf.num_duplicates = cdt.num_duplicates;
         inf.num_steiner = cdt.num_steiner;
         inf.num_unrefined_small_angle = cdt.unrefined_small;
         inf.num_unrefined_budget = cdt.unrefined_budget;
-        inf.min_angle_deg = inf.num_triangles ? minang : 0;
+        inf.min_angle_deg = inf.num_triangles ? std::atan(std::min(min_tan, 1e300)) * 180.0 / 3.14159265358979323846 : 0;
         inf.max_area = maxar;
         *out = res;
         if (s == MORPH_PARTIAL)

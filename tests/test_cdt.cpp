@@ -2619,6 +2619,59 @@ TEST_CASE("cdt random: uniform point sets, Delaunay only") {
     CHECK(rep.failures == 0);
 }
 
+TEST_CASE("cdt large inputs: every index survives the spatial renumbering") {
+    // From 2048 points on, the triangulation numbers vertices along a Hilbert curve and maps
+    // every output index back; an input with loops, a hole, duplicates and refinement checks
+    // that triangles, segment chains, origins and duplicates all come back in input numbering.
+    Report rep;
+    Rng g(311);
+    Input in;
+    in.name = "3000 points, outer square, hole, duplicates";
+    std::vector<double> outer, hole;
+    for (int i = 0; i < 40; ++i) {
+        double t = i / 10.0;
+        int side = i / 10;
+        double u = t - side;
+        double xy[4][2] = {{u, 0}, {1, u}, {1 - u, 1}, {0, 1 - u}};
+        outer.push_back(xy[side][0]);
+        outer.push_back(xy[side][1]);
+        hole.push_back(0.4 + 0.2 * xy[side][0]);
+        hole.push_back(0.4 + 0.2 * xy[side][1]);
+    }
+    std::vector<int> originals;
+    for (int i = 0; i < 2600; ++i) {
+        double x = 0.01 + 0.98 * g.uni(), y = 0.01 + 0.98 * g.uni();
+        if (x > 0.39 && x < 0.61 && y > 0.39 && y < 0.61) continue;
+        originals.push_back(in.add(x, y));
+    }
+    in.loop(outer);
+    in.loop(hole);
+    in.hole(0.5, 0.5);
+    std::vector<std::pair<int, int>> dups;
+    for (int i = 0; i < 300; ++i) {
+        int o = originals[(size_t)(g.next() % originals.size())];
+        dups.push_back({in.add(in.pts[2 * (size_t)o], in.pts[2 * (size_t)o + 1]), o});
+    }
+    REQUIRE(in.np() >= 2048);
+    SegStats st = analyse(in);
+    Result h = hull_run(rep, in, st);
+    enclosed_run(rep, in, h, 1.0L - 0.04L);
+    refined_run(rep, in, 25, 0.0005, 1.0L - 0.04L, MORPH_REGION_ENCLOSED, 0, true);
+    REQUIRE(h.status == MORPH_OK);
+    for (auto &d : dups) {
+        // a duplicate merges into the first point at its place, which may itself be a duplicate
+        int want = d.second;
+        while (h.vop[(size_t)want] != want) want = h.vop[(size_t)want];
+        CHECK_MESSAGE(h.vop[(size_t)d.first] == want, "duplicate " << d.first << " of " << d.second);
+    }
+    for (int i = 0; i < in.np(); ++i)
+        if (h.vop[(size_t)i] == i) {
+            CHECK(h.xy[2 * (size_t)i] == in.pts[2 * (size_t)i]);
+            CHECK(h.xy[2 * (size_t)i + 1] == in.pts[2 * (size_t)i + 1]);
+        }
+    CHECK(rep.failures == 0);
+}
+
 // =============================================================================================
 // Peer regression inputs (../shared/peer-cases/cdt)
 // =============================================================================================
