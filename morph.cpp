@@ -3863,7 +3863,7 @@ morph_status build_map(const morph_shape *src, const morph_shape *dst, const Bui
         for (int i = 0; i < nring; i++) tring[i] = smap[ring[i]];
         Lt.p.clear();
         Lt.tri.clear();
-        Affine Fwd, Inv;
+        Affine Fwd = {}, Inv = {};
         if (!P.polygon) {
             Vec2 a0 = S.s[P.corners[0]], a1 = S.s[P.corners[1]], a2 = S.s[P.corners[2]];
             Vec2 b0 = S.d[P.corners[0]], b1 = S.d[P.corners[1]], b2 = S.d[P.corners[2]];
@@ -3888,6 +3888,23 @@ morph_status build_map(const morph_shape *src, const morph_shape *dst, const Bui
             if (direct_ok) {
                 Lt.p = ps;
                 Lt.tri = Ls.tri;
+            }
+        }
+        /* In the direct mode a triangular patch's map is the affine map itself, so the target
+         * patch mesh is the affine image of the source one (the same map from either side, with
+         * no second triangulation); its orientation is checked exactly, since the rim takes the
+         * shared seam positions, which may round differently from the image of the source rim. */
+        if (!P.polygon && !disk) {
+            mvec<Vec2> img(sverts.size());
+            for (int i = 0; i < nring; i++) img[i] = tring[i];
+            for (size_t i = nring; i < sverts.size(); i++) img[i] = Fwd.apply(Ls.p[i]);
+            bool valid = true;
+            for (size_t k = 0; k + 2 < Ls.tri.size() && valid; k += 3)
+                if (orient(img[Ls.tri[k]], img[Ls.tri[k + 1]], img[Ls.tri[k + 2]]) <= 0) valid = false;
+            if (valid) {
+                Lt.p = std::move(img);
+                Lt.tri = Ls.tri;
+                direct_ok = true;
             }
         }
         if (!direct_ok) {
@@ -3962,7 +3979,7 @@ morph_status build_map(const morph_shape *src, const morph_shape *dst, const Bui
                 }
             }
             done = true;
-        } else if (direct_ok && !disk) {
+        } else if (direct_ok && !disk) { /* a polygon patch mapped straight onto its target */
             for (size_t i = nring; i < sverts.size(); i++) sdst[i] = ps[i];
             for (int i = nring; i < nlt; i++) tsrc[i] = Ls.p[i];
             done = true;
