@@ -878,18 +878,20 @@ struct Cdt {
     }
 
     /* Spatially coherent insertion order: BRIO rounds, each sorted along a Hilbert curve. */
+    /* Position of (x, y), 16 bits each, along the Hilbert curve. Branch-free: the turns depend
+     * on the data, and mispredicted branches made this the cost of sorting. */
     static uint64_t hilbert(uint32_t x, uint32_t y) {
         uint64_t d = 0;
-        for (uint32_t s = 1u << 15; s > 0; s >>= 1) {
-            uint32_t rx = (x & s) ? 1 : 0, ry = (y & s) ? 1 : 0;
-            d += (uint64_t)s * s * ((3 * rx) ^ ry);
-            if (ry == 0) {
-                if (rx == 1) {
-                    x = 65535u - x;
-                    y = 65535u - y;
-                }
-                std::swap(x, y);
-            }
+        for (int b = 15; b >= 0; b--) {
+            uint32_t rx = (x >> b) & 1u, ry = (y >> b) & 1u;
+            d += (uint64_t)((3u * rx) ^ ry) << (2 * b);
+            uint32_t swap = ry - 1u;              /* all ones when ry == 0 */
+            uint32_t flip = (0u - (rx & ~ry & 1u)) & 0xFFFFu; /* 65535 - v when rx == 1, ry == 0 */
+            x ^= flip;
+            y ^= flip;
+            uint32_t t = (x ^ y) & swap;
+            x ^= t;
+            y ^= t;
         }
         return d;
     }
@@ -1604,7 +1606,6 @@ struct Cdt {
                 if (cons[3 * t + k] >= 0) segq.push_back({T[t].v[k], T[t].v[nx3(k)]});
             if (is_bad(t)) badq.push_back({t, T[t].v[0], T[t].v[1], T[t].v[2]});
         }
-        size_t bhead = 0;
         size_t guard = 0, cap = (size_t)max_steiner * 40 + 100000;
         while (guard++ < cap) {
             if (!segq.empty()) {
@@ -1617,13 +1618,13 @@ struct Cdt {
                 if (encroached(t, k)) split_segment(t, k, max_steiner);
                 continue;
             }
-            if (bhead >= badq.size()) break;
+            /* last in, first out: the triangles a new vertex made are refined next, so the
+             * work stays in one neighbourhood (and in cache) instead of sweeping the region in
+             * waves */
+            if (badq.empty()) break;
             if (num_steiner >= max_steiner) break;
-            BadTri bt = badq[bhead++];
-            if (bhead > 4096 && bhead * 2 > badq.size()) {
-                badq.erase(badq.begin(), badq.begin() + (long)bhead);
-                bhead = 0;
-            }
+            BadTri bt = badq.back();
+            badq.pop_back();
             int t = bt.t;
             if (t >= (int)T.size() || dead[t] || T[t].v[0] != bt.a || T[t].v[1] != bt.b || T[t].v[2] != bt.c) continue;
             if (!inside[t] || !is_bad(t) || skip_reason(t)) continue;
@@ -3377,6 +3378,70 @@ void untangle(const LocalMesh &m, int nfixed, mvec<Vec2> &pos) {
     }
 }
 
+/* Hilbert key of p in the box (lo, inv = 65535 / extent). */
+inline uint64_t hilbert_key(Vec2 p, Vec2 lo, double inv) {
+    uint32_t hx = (uint32_t)std::max(0.0, std::min(65535.0, (p.x - lo.x) * inv));
+    uint32_t hy = (uint32_t)std::max(0.0, std::min(65535.0, (p.y - lo.y) * inv));
+    return Cdt::hilbert(hx, hy);
+}
+
+/* Renumbers vertices first..n-1 and all triangles of a mesh along a Hilbert curve (vertices by
+ * position, triangles by centroid), carrying the per-vertex and per-triangle arrays along;
+ * vertices below `first` keep their numbers. */
+void spatial_renumber(int first, mvec<Vec2> &xy, mvec<int> &vseg, mvec<double> &vt, mvec<int> &tri, mvec<int> &nbr,
+                      mvec<int> &con) {
+    int nv = (int)xy.size(), nt = (int)tri.size() / 3;
+    if (nv == 0 || nt == 0) return;
+    Vec2 lo = xy[0], hi = xy[0];
+    for (const Vec2 &p : xy) {
+        lo.x = std::min(lo.x, p.x); lo.y = std::min(lo.y, p.y);
+        hi.x = std::max(hi.x, p.x); hi.y = std::max(hi.y, p.y);
+    }
+    double ext = std::max(hi.x - lo.x, hi.y - lo.y);
+    double inv = ext > 0 && std::isfinite(ext) ? 65535.0 / ext : 0.0;
+    mvec<std::pair<uint64_t, int>> key;
+    key.reserve((size_t)std::max(nv - first, nt));
+    for (int v = first; v < nv; v++) key.push_back({hilbert_key(xy[v], lo, inv), v});
+    std::sort(key.begin(), key.end());
+    mvec<int> nid(nv);
+    for (int v = 0; v < first && v < nv; v++) nid[v] = v;
+    for (size_t i = 0; i < key.size(); i++) nid[key[i].second] = first + (int)i;
+    {
+        mvec<Vec2> x2(nv);
+        mvec<int> s2(nv);
+        mvec<double> t2(nv);
+        for (int v = 0; v < nv; v++) {
+            x2[nid[v]] = xy[v];
+            s2[nid[v]] = vseg[v];
+            t2[nid[v]] = vt[v];
+        }
+        xy.swap(x2);
+        vseg.swap(s2);
+        vt.swap(t2);
+    }
+    key.clear();
+    for (int t = 0; t < nt; t++) {
+        Vec2 c = (1.0 / 3.0) * (xy[nid[tri[3 * t]]] + xy[nid[tri[3 * t + 1]]] + xy[nid[tri[3 * t + 2]]]);
+        key.push_back({hilbert_key(c, lo, inv), t});
+    }
+    std::sort(key.begin(), key.end());
+    mvec<int> tid(nt);
+    for (int i = 0; i < nt; i++) tid[key[i].second] = i;
+    mvec<int> tri2(tri.size()), nbr2(nbr.size()), con2(con.size());
+    for (int t = 0; t < nt; t++) {
+        int u = tid[t];
+        for (int k = 0; k < 3; k++) {
+            tri2[3 * (size_t)u + k] = nid[tri[3 * (size_t)t + k]];
+            int w = nbr[3 * (size_t)t + k];
+            nbr2[3 * (size_t)u + k] = w >= 0 ? tid[w] : w;
+            con2[3 * (size_t)u + k] = con[3 * (size_t)t + k];
+        }
+    }
+    tri.swap(tri2);
+    nbr.swap(nbr2);
+    con.swap(con2);
+}
+
 /* Arc-length angles of a closed ring of points, starting at index 0. */
 void ring_angles(const mvec<Vec2> &ring, mvec<double> &ang) {
     size_t n = ring.size();
@@ -3719,11 +3784,19 @@ morph_status build_map(const morph_shape *src, const morph_shape *dst, const Bui
     mvec<Vec2> &sxy = M->xy[0];
     sxy.resize(nv);
     for (int v = 0; v < nv; v++) sxy[v] = v < ns ? S.s[v] : D.out_xy(v);
+    /* Refinement numbers its vertices in the order it inserts them, scattered over the region;
+     * every later stage (patches, maps, statistics, point location, rendering) walks the mesh,
+     * so a mesh too big for the caches has its added vertices and all triangles renumbered along
+     * a Hilbert curve (a third less build time at a million vertices; below the threshold the
+     * sort costs more than it saves). The samples keep their indices. */
+    mvec<int> dvseg(D.vseg.begin(), D.vseg.end());
+    mvec<double> dvt(D.vt.begin(), D.vt.end());
+    if (nv - ns >= 32768) spatial_renumber(ns, sxy, dvseg, dvt, stri, M->nbr0, scon);
     /* parameter of a dense vertex along coarse edge e */
     auto param = [&](int v, int e) -> double {
         if (v == C.edges[e].p) return 0.0;
         if (v == C.edges[e].q) return 1.0;
-        return D.vseg[v] == e ? D.vt[v] : -1.0;
+        return dvseg[v] == e ? dvt[v] : -1.0;
     };
     /* patches of dense triangles: flood fill between coarse edges, named by a bounding edge */
     mvec<int> &spatch = M->patch[0];
@@ -3762,11 +3835,11 @@ morph_status build_map(const morph_shape *src, const morph_shape *dst, const Bui
     for (int v = 0; v < ns; v++) { smap[v] = S.d[v]; seam[v] = 1; }
     mvec<mvec<std::pair<double, int>>> on_edge(ne);
     for (int v = ns; v < nv; v++) {
-        int e = D.vseg[v];
+        int e = dvseg[v];
         if (e < 0) continue;
         seam[v] = 1;
-        smap[v] = lerp(S.d[C.edges[e].p], S.d[C.edges[e].q], D.vt[v]);
-        on_edge[e].push_back({D.vt[v], v});
+        smap[v] = lerp(S.d[C.edges[e].p], S.d[C.edges[e].q], dvt[v]);
+        on_edge[e].push_back({dvt[v], v});
     }
     for (auto &l : on_edge) std::sort(l.begin(), l.end());
     /* per patch: its dense triangles and interior vertices */
