@@ -293,7 +293,7 @@ typedef enum morph_map_mode {
 /* Options of morph_map_build; all zero means defaults. */
 typedef struct morph_map_options {
     double spacing;        /* sample spacing in pixels along the longer side of each constraint; 0 = 8 */
-    double max_area;       /* dense triangle area bound in px^2; 0 = 4 * spacing^2 */
+    double max_area;       /* dense triangle area bound in px^2; 0 = spacing^2 */
     double min_angle_deg;  /* dense mesh angle bound; 0 = 25 */
     morph_map_mode mode;
     double tolerance;      /* CG relative residual; 0 = 1e-10 */

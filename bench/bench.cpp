@@ -383,7 +383,7 @@ struct Pair {
 };
 
 // A map's resolution: the sample spacing along the constraints and the dense area bound (0 =
-// the library's default, 4 spacing^2).
+// the library's default, spacing^2).
 struct Res {
     double spacing, max_area;
 };

@@ -245,7 +245,7 @@ morph_map_options map_options(const Args &a) {
 
 const char *kMapHelp = "Map options (every command):\n"
                        "  --spacing PX        sample spacing along the constraints (default 8)\n"
-                       "  --max-area PX2      largest dense triangle area (default 4 * spacing^2)\n"
+                       "  --max-area PX2      largest dense triangle area (default spacing^2)\n"
                        "  --min-angle DEG     smallest dense triangle angle (default 25)\n"
                        "  --mode direct|disk  how each patch is mapped (default direct)\n"
                        "  --no-repair         fail on fold-overs instead of repairing them\n"
