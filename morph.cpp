@@ -507,6 +507,7 @@ struct Cdt {
     mvec<Vec2> P;         /* normalised positions */
     Vec2 center = {0, 0};
     double scale = 1.0;   /* normalised = (input - center) * scale */
+    bool normalised = false; /* the normalisation was exact (else P holds the raw input) */
     int num_input = 0;
     mvec<int> vertex_of_point;
     mvec<int> vseg;       /* segment an added vertex lies on, or -1 */
@@ -962,11 +963,13 @@ struct Cdt {
         P.resize(n);
         for (int i = 0; i < n; i++) P[i] = to_norm(pts[i]);
         /* the normalisation must be exact (a subnormal scaled down loses bits): else work raw */
+        normalised = true;
         for (int i = 0; i < n; i++)
             if (!same(out_xy_of(P[i]), pts[i])) {
                 center = {0, 0};
                 scale = 1.0;
                 for (int j = 0; j < n; j++) P[j] = pts[j];
+                normalised = false;
                 break;
             }
         vertex_of_point.assign(n, -1);
@@ -1032,7 +1035,9 @@ struct Cdt {
                 if (w != kGhost && same(P[w], P[v])) dup = w;
             }
             if (dup >= 0) return MORPH_ERR_INTERNAL; /* duplicates were merged above */
-            if (!insert_vertex(v, t, -1, -1, true)) return MORPH_ERR_INTERNAL;
+            /* in [-1, 1] the predicates cannot overflow, so the cavity is exact and needs no checks;
+             * raw coordinates near the double range's ends keep them */
+            if (!insert_vertex(v, t, -1, -1, normalised)) return MORPH_ERR_INTERNAL;
             vertex_of_point[v] = v;
         }
         return MORPH_OK;
@@ -2497,6 +2502,7 @@ struct Csr {
 struct SolveStats {
     int iterations = 0;
     double residual = 0;
+    int mean_value_solves = 0;
 };
 
 /* Solves A X = B for two columns stored interleaved (x0 y0 x1 y1 ...). X holds the start. */
@@ -2635,10 +2641,155 @@ struct LocalMesh {
     }
 };
 
+/* Solves the non-symmetric A X = B (two interleaved columns) by Jacobi-preconditioned BiCGSTAB,
+ * each column with its own scalars; a column stops at its tolerance or on a breakdown. */
+bool bicgstab2(const Csr &A, const mvec<double> &B, mvec<double> &X, double tol, int max_it, SolveStats &st) {
+    int n = A.n;
+    if (n == 0) return true;
+    size_t N = 2 * (size_t)n;
+    mvec<double> r(N), r0(N), p(N, 0.0), v(N, 0.0), s(N), t(N), y(N), z(N);
+    auto spmv = [&](const mvec<double> &in, mvec<double> &out) {
+        for (int i = 0; i < n; i++) {
+            double sx = A.diag[i] * in[2 * i], sy = A.diag[i] * in[2 * i + 1];
+            for (int k = A.row[i]; k < A.row[i + 1]; k++) {
+                sx += A.val[k] * in[2 * A.col[k]];
+                sy += A.val[k] * in[2 * A.col[k] + 1];
+            }
+            out[2 * i] = sx;
+            out[2 * i + 1] = sy;
+        }
+    };
+    auto dot2 = [&](const mvec<double> &a, const mvec<double> &b, double out[2]) {
+        out[0] = out[1] = 0;
+        for (size_t i = 0; i < N; i++) out[i & 1] += a[i] * b[i];
+    };
+    spmv(X, t);
+    double bn[2];
+    for (size_t i = 0; i < N; i++) r[i] = B[i] - t[i];
+    dot2(B, B, bn);
+    for (double &b : bn) b = b > 0 ? std::sqrt(b) : 1.0;
+    r0 = r;
+    double rho[2] = {1, 1}, alpha[2] = {1, 1}, omega[2] = {1, 1}, res[2] = {0, 0};
+    bool done[2] = {false, false};
+    int it = 0;
+    for (; it < max_it; it++) {
+        double rr[2];
+        dot2(r, r, rr);
+        for (int c = 0; c < 2; c++) {
+            res[c] = std::sqrt(rr[c]) / bn[c];
+            if (res[c] <= tol) done[c] = true;
+        }
+        if (done[0] && done[1]) break;
+        double rn[2], beta[2];
+        dot2(r0, r, rn);
+        for (int c = 0; c < 2; c++) {
+            if (!done[c] && (rn[c] == 0 || omega[c] == 0 || !std::isfinite(rn[c]))) done[c] = true; /* breakdown */
+            beta[c] = done[c] ? 0.0 : (rn[c] / rho[c]) * (alpha[c] / omega[c]);
+            rho[c] = rn[c];
+        }
+        for (size_t i = 0; i < N; i++)
+            if (!done[i & 1]) p[i] = r[i] + beta[i & 1] * (p[i] - omega[i & 1] * v[i]);
+        for (int i = 0; i < n; i++) { y[2 * i] = p[2 * i] / A.diag[i]; y[2 * i + 1] = p[2 * i + 1] / A.diag[i]; }
+        spmv(y, v);
+        double rv[2];
+        dot2(r0, v, rv);
+        for (int c = 0; c < 2; c++) alpha[c] = done[c] || rv[c] == 0 ? 0.0 : rho[c] / rv[c];
+        for (size_t i = 0; i < N; i++) s[i] = r[i] - alpha[i & 1] * v[i];
+        for (int i = 0; i < n; i++) { z[2 * i] = s[2 * i] / A.diag[i]; z[2 * i + 1] = s[2 * i + 1] / A.diag[i]; }
+        spmv(z, t);
+        double ts[2], tt[2];
+        dot2(t, s, ts);
+        dot2(t, t, tt);
+        for (int c = 0; c < 2; c++) omega[c] = done[c] || tt[c] == 0 ? 0.0 : ts[c] / tt[c];
+        for (size_t i = 0; i < N; i++) {
+            if (done[i & 1]) continue;
+            X[i] += alpha[i & 1] * y[i] + omega[i & 1] * z[i];
+            r[i] = s[i] - omega[i & 1] * t[i];
+        }
+    }
+    /* the true residual, not the recurrence's */
+    spmv(X, t);
+    double rr[2] = {0, 0};
+    for (size_t i = 0; i < N; i++) rr[i & 1] += (B[i] - t[i]) * (B[i] - t[i]);
+    for (int c = 0; c < 2; c++) res[c] = std::sqrt(rr[c]) / bn[c];
+    st.iterations += it;
+    st.residual = std::max(st.residual, std::max(res[0], res[1]));
+    return res[0] <= 100 * tol && res[1] <= 100 * tol;
+}
+
+/* The harmonic map's system with Floater's mean-value weights: row i holds
+ * w_ij = (tan(a/2) + tan(b/2)) / |x_j - x_i| for the angles a, b at x_i beside edge ij. The rows
+ * are not symmetric, so BiCGSTAB solves them. idx: unknown number of each free vertex. */
+bool harmonic_mean_value(const LocalMesh &m, const mvec<int> &idx, int n, mvec<Vec2> &pos, double tol, SolveStats &st) {
+    int nt = (int)m.tri.size() / 3;
+    st.mean_value_solves++;
+    mvec<std::pair<uint64_t, double>> w; /* (row vertex, column vertex) -> weight */
+    w.reserve(6 * (size_t)nt);
+    for (int t = 0; t < nt; t++)
+        for (int k = 0; k < 3; k++) {
+            int a = m.tri[3 * t + k], b = m.tri[3 * t + nx3(k)], c = m.tri[3 * t + pv3(k)];
+            if (idx[a] < 0) continue;
+            Vec2 u = m.p[b] - m.p[a], v = m.p[c] - m.p[a];
+            double lu = norm(u), lv = norm(v);
+            if (!(lu > 0) || !(lv > 0)) continue;
+            double den = lu * lv + dot(u, v);
+            double half_tan = den > 0 ? std::fabs(cross(u, v)) / den : 1e8; /* tan of half the angle at a */
+            half_tan = std::min(half_tan, 1e8);
+            w.push_back({(uint64_t)(uint32_t)a << 32 | (uint32_t)b, half_tan / lu});
+            w.push_back({(uint64_t)(uint32_t)a << 32 | (uint32_t)c, half_tan / lv});
+        }
+    std::sort(w.begin(), w.end(), [](const std::pair<uint64_t, double> &x, const std::pair<uint64_t, double> &y) {
+        return x.first < y.first;
+    });
+    mvec<std::pair<uint64_t, double>> we;
+    for (auto &e : w) {
+        if (!we.empty() && we.back().first == e.first) we.back().second += e.second;
+        else we.push_back(e);
+    }
+    Csr A;
+    A.n = n;
+    A.row.assign(n + 1, 0);
+    A.diag.assign(n, 0.0);
+    for (auto &e : we) {
+        int a = (int)(e.first >> 32), b = (int)(e.first & 0xffffffffu);
+        if (idx[b] >= 0) A.row[idx[a] + 1]++;
+    }
+    for (int i = 0; i < n; i++) A.row[i + 1] += A.row[i];
+    A.col.assign(A.row[n], 0);
+    A.val.assign(A.row[n], 0.0);
+    mvec<int> fill(A.row.begin(), A.row.end() - 1);
+    mvec<double> B(2 * (size_t)n, 0.0), X(2 * (size_t)n, 0.0);
+    for (auto &e : we) {
+        int a = (int)(e.first >> 32), b = (int)(e.first & 0xffffffffu);
+        int ia = idx[a], ib = idx[b];
+        A.diag[ia] += e.second;
+        if (ib >= 0) {
+            A.col[fill[ia]] = ib;
+            A.val[fill[ia]++] = -e.second;
+        } else {
+            B[2 * ia] += e.second * pos[b].x;
+            B[2 * ia + 1] += e.second * pos[b].y;
+        }
+    }
+    for (int i = 0; i < n; i++)
+        if (!(A.diag[i] > 0)) A.diag[i] = 1.0; /* an isolated unknown (no triangle): keep it where it is */
+    Vec2 avg = {0, 0};
+    int nb = 0;
+    for (size_t v = 0; v < m.p.size(); v++)
+        if (idx[v] < 0) { avg = avg + pos[v]; nb++; }
+    if (nb) avg = (1.0 / nb) * avg;
+    for (int i = 0; i < n; i++) { X[2 * i] = avg.x; X[2 * i + 1] = avg.y; }
+    bool ok = bicgstab2(A, B, X, tol, 20 * n + 200, st);
+    for (size_t v = 0; v < m.p.size(); v++)
+        if (idx[v] >= 0) pos[v] = {X[2 * idx[v]], X[2 * idx[v] + 1]};
+    return ok;
+}
+
 /* Harmonic map of a patch mesh with its boundary vertices fixed: cotangent weights (clamped
  * to a small positive floor so Tutte's theorem applies), interior solved by cg2. fixed[v] >= 0
  * marks boundary vertex v (its target position is in pos[v] already). */
-bool harmonic(const LocalMesh &m, const mvec<char> &fixed, mvec<Vec2> &pos, double tol, SolveStats &st) {
+bool harmonic(const LocalMesh &m, const mvec<char> &fixed, mvec<Vec2> &pos, double tol, SolveStats &st,
+              bool mean_value = false) {
     int nv = (int)m.p.size(), nt = (int)m.tri.size() / 3;
     mvec<int> idx(nv, -1);
     int n = 0;
@@ -2668,6 +2819,15 @@ bool harmonic(const LocalMesh &m, const mvec<char> &fixed, mvec<Vec2> &pos, doub
         if (!we.empty() && we.back().first == w[i].first) we.back().second += w[i].second;
         else we.push_back(w[i]);
     }
+    /* a negative cotangent weight on an edge that moves means the mesh is not Delaunay there:
+     * the patch then takes mean-value weights, positive on any mesh (a cocircular pair of
+     * triangles sums to zero, which rounding may leave a hair below) */
+    double scale = wsum / std::max<size_t>(1, w.size());
+    for (const auto &e : we) {
+        int a = (int)(e.first >> 32), b = (int)(e.first & 0xffffffffu);
+        if (e.second < -1e-9 * scale && (idx[a] >= 0 || idx[b] >= 0)) mean_value = true;
+    }
+    if (mean_value) return harmonic_mean_value(m, idx, n, pos, tol, st);
     double floor_w = 1e-8 * (wsum / std::max<size_t>(1, w.size()));
     for (auto &e : we) e.second = std::max(e.second, floor_w);
     /* assemble rows of interior vertices */
@@ -2824,6 +2984,7 @@ struct BuildOptions {
     double spacing, max_area, min_angle, tol;
     morph_map_mode mode;
     bool no_repair;
+    bool mean_value = false; /* every patch with mean-value weights */
     int max_vertices;
 };
 
@@ -3898,6 +4059,7 @@ morph_status build_map(const morph_shape *src, const morph_shape *dst, const Bui
     Cdt patch_cdt;
     for (int p = 0; p < np; p++) {
         const CoarsePatch &P = C.patches[p];
+        int mean_value_before = ctx.solve.mean_value_solves;
         /* boundary ring of dense seam vertices, counter-clockwise in the source */
         ring.clear();
         int nc = (int)P.corners.size();
@@ -3953,7 +4115,7 @@ morph_status build_map(const morph_shape *src, const morph_shape *dst, const Bui
             mvec<char> fs(sverts.size(), 0);
             ps.assign(Ls.p.begin(), Ls.p.end());
             for (int i = 0; i < nring; i++) { fs[i] = 1; ps[i] = tring[i]; }
-            harmonic(Ls, fs, ps, O.tol, ctx.solve);
+            harmonic(Ls, fs, ps, O.tol, ctx.solve, O.mean_value);
             ctx.t_solve += now_ms() - ts;
             direct_ok = true;
             for (size_t k = 0; k + 2 < Ls.tri.size() && direct_ok; k += 3)
@@ -4065,11 +4227,11 @@ morph_status build_map(const morph_shape *src, const morph_shape *dst, const Bui
             Gt = Lt;
             mvec<char> fixed_t(nlt, 0);
             for (int i = 0; i < nring; i++) { fixed_t[i] = 1; Gt.p[i] = {std::cos(ang[i]), std::sin(ang[i])}; }
-            harmonic(Lt, fixed_t, Gt.p, O.tol, ctx.solve);
+            harmonic(Lt, fixed_t, Gt.p, O.tol, ctx.solve, O.mean_value);
             Gs = Ls;
             mvec<char> fixed_s(sverts.size(), 0);
             for (int i = 0; i < nring; i++) { fixed_s[i] = 1; Gs.p[i] = Gt.p[i]; }
-            harmonic(Ls, fixed_s, Gs.p, O.tol, ctx.solve);
+            harmonic(Ls, fixed_s, Gs.p, O.tol, ctx.solve, O.mean_value);
             ctx.t_solve += now_ms() - ts;
             Gt.build_adjacency();
             Gs.build_adjacency();
@@ -4092,6 +4254,7 @@ morph_status build_map(const morph_shape *src, const morph_shape *dst, const Bui
          * where it bends sharply inside one source triangle. Such vertices are relaxed toward
          * the average of their neighbours (a local Tutte step), seam vertices never moving,
          * and a move is kept only when it lowers the number of folded triangles around. */
+        if (ctx.solve.mean_value_solves > mean_value_before) ctx.mean_value_patches++;
         if (P.polygon) untangle(Ls, nring, sdst);
         /* A polygon patch's target mesh becomes the image of its source mesh when that image
          * is a valid triangulation (checked exactly): both directions are then the same
@@ -6371,6 +6534,10 @@ MORPH_API morph_status morph_map_build(const morph_shape *src, const morph_shape
         diag_set(diag, MORPH_ERR_INVALID_ARGUMENT, "morph_map_build: unknown mode %d", (int)o.mode);
         return MORPH_ERR_INVALID_ARGUMENT;
     }
+    if (enum_int(o.weights) != MORPH_WEIGHTS_AUTO && enum_int(o.weights) != MORPH_WEIGHTS_MEAN_VALUE) {
+        diag_set(diag, MORPH_ERR_INVALID_ARGUMENT, "morph_map_build: unknown weights %d", (int)o.weights);
+        return MORPH_ERR_INVALID_ARGUMENT;
+    }
     if (o.spacing < 0 || o.max_area < 0 || o.min_angle_deg < 0 || o.tolerance < 0 || o.max_vertices < 0 ||
         !std::isfinite(o.spacing) || !std::isfinite(o.max_area) || !std::isfinite(o.min_angle_deg) || !std::isfinite(o.tolerance)) {
         diag_set(diag, MORPH_ERR_INVALID_ARGUMENT, "morph_map_build: negative or non-finite option");
@@ -6383,6 +6550,7 @@ MORPH_API morph_status morph_map_build(const morph_shape *src, const morph_shape
     B.tol = o.tolerance > 0 ? o.tolerance : 1e-10;
     B.mode = o.mode;
     B.no_repair = o.no_repair != 0;
+    B.mean_value = o.weights == MORPH_WEIGHTS_MEAN_VALUE;
     B.max_vertices = o.max_vertices > 0 ? std::min(o.max_vertices, 1 << 26) : 4000000;
     HookState hook = make_hook(o.allocator);
     AllocScope scope(&hook);

@@ -291,6 +291,15 @@ typedef enum morph_map_mode {
 } morph_map_mode;
 
 /* Options of morph_map_build; all zero means defaults. */
+/* Edge weights of the harmonic maps. */
+typedef enum morph_weights {
+    MORPH_WEIGHTS_AUTO = 0,        /* default: cotangent weights (the discrete harmonic map; non-negative on a
+                                      Delaunay mesh), mean-value weights for a patch mesh that is not Delaunay */
+    MORPH_WEIGHTS_MEAN_VALUE = 1,  /* mean-value weights for every patch: positive on any mesh, not symmetric
+                                      (solved by BiCGSTAB), still exact for affine targets */
+    MORPH_WEIGHTS_FORCE_32 = 0x7FFFFFFF
+} morph_weights;
+
 typedef struct morph_map_options {
     double spacing;        /* sample spacing in pixels along the longer side of each constraint; 0 = 8 */
     double max_area;       /* dense triangle area bound in px^2; 0 = spacing^2 */
@@ -300,6 +309,7 @@ typedef struct morph_map_options {
     int no_repair;         /* non-zero: fail with MORPH_ERR_FOLDOVER instead of repairing fold-overs */
     int max_vertices;      /* limit on dense vertices per side; 0 = 4,000,000 */
     const morph_allocator *allocator;
+    morph_weights weights;
 } morph_map_options;
 
 typedef struct morph_map morph_map;

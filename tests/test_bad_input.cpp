@@ -1250,6 +1250,11 @@ void add_map_rows() {
         map_row("mode 0x7FFFFFFE", {INVALID}, c);
         c.opt.mode = MORPH_MAP_DISK;
         map_row("disk mode (valid)", {OK}, c);
+        c.opt.weights = (morph_weights)2;
+        map_row("weights 2", {INVALID}, c);
+        c.opt.weights = MORPH_WEIGHTS_MEAN_VALUE;
+        map_row("mean-value weights (valid)", {OK}, c);
+        c.opt.weights = MORPH_WEIGHTS_AUTO;
         c.opt.mode = MORPH_MAP_DIRECT;
         c.opt.max_area = -1;
         map_row("max_area -1", {INVALID}, c);

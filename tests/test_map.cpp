@@ -1159,6 +1159,73 @@ TEST_CASE("similarity targets are reproduced") {
     }
 }
 
+TEST_CASE("mean-value weights: every solved patch takes them, the guarantees hold, similarities are reproduced") {
+    const Sim sim = Sim::make({200, 200}, 33, 1.3, {17.5, -9.25});
+    for (const NamedShape &ns : kShapes) {
+        for (int mode = 0; mode < 2; ++mode) {
+            for (int which = 0; which < 2; ++which) {
+                std::string shape_name = ns.name;
+                CAPTURE(shape_name);
+                CAPTURE(mode);
+                CAPTURE(which);
+                Pair p = which ? apply(ns.make(), sim) : apply(ns.make(), gentle);
+                morph_map_options o{};
+                o.mode = (morph_map_mode)mode;
+                o.weights = MORPH_WEIGHTS_MEAN_VALUE;
+                MapH m;
+                morph_diagnostic d;
+                REQUIRE_MESSAGE(build(p, &o, m, &d) == MORPH_OK, d.message);
+                Checked k;
+                check_all(m.m, p, &k);
+                const morph_map_info &I = k.C.info;
+                // the direct mode solves the polygon patches only; the disk mode every patch with a
+                // vertex inside it
+                if (mode == MORPH_MAP_DIRECT) CHECK(I.num_mean_value_patches == I.num_polygon_patches);
+                else CHECK((I.num_mean_value_patches > I.num_polygon_patches && I.num_mean_value_patches <= I.num_patches));
+                CHECK(I.cg_max_residual <= 1e-8);
+                if (!which) continue;
+                for (int side = 0; side < 2; ++side) {
+                    const Dense &D = k.D[side];
+                    double mx = 0, sum = 0;
+                    for (int v = 0; v < D.nv; ++v) {
+                        double e = dist(D.mapped[v], side == 0 ? sim(D.xy[v]) : sim.inv(D.xy[v]));
+                        mx = std::max(mx, e);
+                        sum += e;
+                    }
+                    MESSAGE(shape_name << " mean-value, mode " << mode << " side " << side << ": max " << mx << " mean "
+                                       << sum / D.nv);
+                    // linear precision makes the direct mode exact; the disk composite is not
+                    // conformal with these weights, so it strays further than with cotangents
+                    CHECK(mx <= (mode == MORPH_MAP_DIRECT ? 0.01 : 1.0));
+                    CHECK(sum / D.nv <= 0.1);
+                }
+            }
+        }
+    }
+}
+
+TEST_CASE("automatic weights: Delaunay patch meshes keep cotangent weights") {
+    // The source patch meshes come from one constrained Delaunay mesh, the target triangular
+    // patches from their own CDTs; only a polygon patch's target mesh, the harmonic image of its
+    // source mesh, may be non-Delaunay and take mean-value weights (in the disk mode).
+    for (const NamedShape &ns : kShapes)
+        for (int mode = 0; mode < 2; ++mode) {
+            std::string shape_name = ns.name;
+            CAPTURE(shape_name);
+            CAPTURE(mode);
+            Pair p = apply(ns.make(), gentle);
+            morph_map_options o{};
+            o.mode = (morph_map_mode)mode;
+            MapH m;
+            morph_diagnostic d;
+            REQUIRE_MESSAGE(build(p, &o, m, &d) == MORPH_OK, d.message);
+            morph_map_info I{};
+            REQUIRE(morph_map_get_info(m.m, &I) == MORPH_OK);
+            if (mode == MORPH_MAP_DIRECT) CHECK(I.num_mean_value_patches == 0);
+            else CHECK(I.num_mean_value_patches <= I.num_polygon_patches);
+        }
+}
+
 TEST_CASE("direct mode reproduces an affine target") {
     // every constraint keeps its given points (exact) or is one straight segment, so sampling
     // commutes with the affine map

@@ -45,6 +45,7 @@ BOUNDARY, HOLE, LOOP, CIRCLE, STROKE, POINT = range(6)
 KIND_NAMES = {"boundary": BOUNDARY, "hole": HOLE, "loop": LOOP, "circle": CIRCLE, "stroke": STROKE, "point": POINT}
 REGION_ENCLOSED, REGION_HULL = 0, 1
 MAP_DIRECT, MAP_DISK = 0, 1
+WEIGHTS_AUTO, WEIGHTS_MEAN_VALUE = 0, 1
 BG_TRANSPARENT, BG_COLOR, BG_IMAGE, BG_DISSOLVE, BG_KEEP = range(5)
 QUALITY_FAST, QUALITY_HIGH = 0, 1
 FILL_INPAINT, FILL_TRANSPARENT, FILL_COLOR, FILL_BACKGROUND = range(4)
@@ -105,7 +106,7 @@ class ConstraintOptions(Structure):
 class MapOptions(Structure):
     _fields_ = [("spacing", c_double), ("max_area", c_double), ("min_angle_deg", c_double), ("mode", c_int),
                 ("tolerance", c_double), ("no_repair", c_int), ("max_vertices", c_int),
-                ("allocator", POINTER(Allocator))]
+                ("allocator", POINTER(Allocator)), ("weights", c_int)]
 
 
 class MapInfo(Structure):
@@ -381,9 +382,9 @@ class Map:
     the build returned MORPH_PARTIAL."""
 
     def __init__(self, src, dst, spacing=0.0, max_area=0.0, min_angle_deg=0.0, mode=MAP_DIRECT, tolerance=0.0,
-                 no_repair=False, max_vertices=0):
+                 no_repair=False, max_vertices=0, weights=WEIGHTS_AUTO):
         opts = MapOptions(spacing, max_area, min_angle_deg, mode, tolerance, 1 if no_repair else 0, max_vertices,
-                          None)
+                          None, weights)
         h = c_void_p()
         self.diagnostic = Diagnostic()
         self._h = None
