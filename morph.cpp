@@ -508,6 +508,7 @@ struct Cdt {
     Vec2 center = {0, 0};
     double scale = 1.0;   /* normalised = (input - center) * scale */
     bool normalised = false; /* the normalisation was exact (else P holds the raw input) */
+    bool trusted_cavities = false; /* see build_points */
     int num_input = 0;
     mvec<int> vertex_of_point;
     mvec<int> vseg;       /* segment an added vertex lies on, or -1 */
@@ -972,6 +973,14 @@ struct Cdt {
                 normalised = false;
                 break;
             }
+        /* The cavity checks can be skipped only where no predicate's products can overflow or
+         * underflow: coordinates normalised into [-1, 1] whose nonzero magnitudes are at least
+         * 2^-200 (so every nonzero difference is above 2^-253 and degree-4 terms stay normal).
+         * Raw coordinates near either end of the double range keep the checks. */
+        trusted_cavities = normalised;
+        for (int i = 0; i < n && trusted_cavities; i++)
+            for (double c : {P[i].x, P[i].y})
+                if (c != 0 && !(std::fabs(c) >= 0x1p-200)) trusted_cavities = false;
         vertex_of_point.assign(n, -1);
         vseg.assign(n, -1);
         vt.assign(n, 0.0);
@@ -1035,9 +1044,7 @@ struct Cdt {
                 if (w != kGhost && same(P[w], P[v])) dup = w;
             }
             if (dup >= 0) return MORPH_ERR_INTERNAL; /* duplicates were merged above */
-            /* in [-1, 1] the predicates cannot overflow, so the cavity is exact and needs no checks;
-             * raw coordinates near the double range's ends keep them */
-            if (!insert_vertex(v, t, -1, -1, normalised)) return MORPH_ERR_INTERNAL;
+            if (!insert_vertex(v, t, -1, -1, trusted_cavities)) return MORPH_ERR_INTERNAL;
             vertex_of_point[v] = v;
         }
         return MORPH_OK;
@@ -1747,7 +1754,16 @@ morph_status cdt_run(Cdt &cdt, const Vec2 *pts, int n, const int *segs, int m, c
     if (s != MORPH_OK) return s;
     s = cdt.classify(st.region_hull, holes, nh);
     if (s != MORPH_OK) return s;
-    if (st.refine) return cdt.refine(st);
+    if (st.refine) {
+        s = cdt.refine(st);
+        /* a region that refinement leaves empty (a sliver of near-collinear points whose split
+         * point rounded outside it) is a failure to report, not an empty success */
+        bool any = false;
+        for (int t = 0; t < (int)cdt.T.size() && !any; t++)
+            if (!cdt.dead[t] && cdt.inside[t] && !cdt.is_ghost(t)) any = true;
+        if (!any && (s == MORPH_OK || s == MORPH_PARTIAL)) return MORPH_ERR_INTERNAL;
+        return s;
+    }
     return MORPH_OK;
 }
 
