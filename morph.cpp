@@ -3703,6 +3703,64 @@ morph_status build_map(const morph_shape *src, const morph_shape *dst, const Bui
             return F.st;
         }
     }
+    /* Where three or more feature arms meet at a junction, they must meet in the same cyclic
+     * order on both sides: a stroke may not swing over to the other side of its neighbours
+     * there (no bijection keeps the features and reverses the order round a point). */
+    {
+        struct Arm {
+            int sample, constraint, other;
+            double as, ad;
+        };
+        mvec<Arm> arms;
+        for (int c = 0; c < S.nc; c++) {
+            int a0 = S.chain_start[c], m = S.chain_start[c + 1] - a0;
+            if (S.kind[c] == MORPH_POINT || m < 2) continue;
+            for (int k = 0; k < m; k++) {
+                int i = S.chain[a0 + k];
+                for (int dir = -1; dir <= 1; dir += 2) {
+                    int q = k + dir;
+                    if (S.closed[c]) q = (q + m) % m;
+                    else if (q < 0 || q >= m) continue;
+                    int j = S.chain[a0 + q];
+                    Vec2 es = S.s[j] - S.s[i], ed = S.d[j] - S.d[i];
+                    arms.push_back({i, c, j, std::atan2(es.y, es.x), std::atan2(ed.y, ed.x)});
+                }
+            }
+        }
+        std::sort(arms.begin(), arms.end(), [](const Arm &x, const Arm &y) {
+            return x.sample != y.sample ? x.sample < y.sample : x.as < y.as;
+        });
+        for (size_t a = 0; a < arms.size();) {
+            size_t b = a;
+            while (b < arms.size() && arms[b].sample == arms[a].sample) b++;
+            size_t k = b - a;
+            if (k >= 3) {
+                /* the arms in source order; their rank in target order must be a rotation */
+                mvec<std::pair<double, int>> by_d;
+                for (size_t q = 0; q < k; q++) by_d.push_back({arms[a + q].ad, (int)q});
+                std::sort(by_d.begin(), by_d.end());
+                size_t start = 0;
+                while (by_d[start].second != 0) start++;
+                bool same_order = true;
+                for (size_t q = 0; q < k && same_order; q++)
+                    if (by_d[(start + q) % k].second != (int)q) same_order = false;
+                if (!same_order) {
+                    const Arm &x = arms[a];
+                    BuildError F;
+                    fail(F, MORPH_ERR_TOPOLOGY, x.constraint, 1,
+                         "the %d feature arms meeting at (%g, %g) (src) go round it in another order on the target: "
+                         "a feature there crosses over to the other side of its neighbours",
+                         (int)k, S.s[x.sample].x, S.s[x.sample].y);
+                    for (size_t q = 1; q < k; q++)
+                        if (arms[a + q].constraint != x.constraint) { F.c2 = arms[a + q].constraint; break; }
+                    F.where = S.s[x.sample];
+                    fill_error(diag, F, &S);
+                    return F.st;
+                }
+            }
+            a = b;
+        }
+    }
     ctx.t_sampling = now_ms() - t0;
     double t1 = now_ms();
     /* ---- coarse mesh ---- */

@@ -436,6 +436,35 @@ Res resolution_for(const Pair &p, long long target) {
 
 void bench_map() {
     Pair p(512, 512, 380);
+    // The paper's Table I sizes: "triangulation" is sampling, the coarse and the dense mesh;
+    // "mapping" the patch maps, their solves and the composition.
+    struct PaperRow {
+        long long n;
+        double tri_ms, map_ms;
+    };
+    for (PaperRow row : {PaperRow{208, 62, 70}, PaperRow{381, 73, 82}, PaperRow{486, 81, 98}}) {
+        Res r = resolution_for(p, row.n);
+        std::vector<double> tri, map;
+        morph_map_info last{};
+        Stats st = measure(
+            [&] {
+                morph_map_info i{};
+                double ms = 0;
+                morph_map *mm = build_map(p, r, &i, &ms);
+                if (mm) {
+                    tri.push_back(i.ms_sampling + i.ms_coarse + i.ms_dense);
+                    map.push_back(i.ms_solve + i.ms_compose);
+                    last = i;
+                    morph_map_destroy(mm);
+                }
+                return ms;
+            },
+            [] {}, 31);
+        if (tri.empty()) continue;
+        line("table_i", row.n, st, st.median * 1e6 / (double)last.num_dense_vertices[0],
+             join({kvi("dense_vertices_src", last.num_dense_vertices[0]), kv("ms_triangulation", median_of(tri)),
+                   kv("ms_mapping", median_of(map)), kv("paper_triangulation_ms", row.tri_ms), kv("paper_mapping_ms", row.map_ms)}));
+    }
     const long long targets[] = {500, 10000, 100000, 1000000};
     double ms_100k = 0;
     Res r100k{20, 0};

@@ -836,8 +836,8 @@ TEST_CASE("repair: the generator's targets are valid and its checker catches inv
     for (int t = 0; t < 3; ++t) CHECK(valid[t] >= 10);
 }
 
-// Known limitation: the cyclic order of constraint edges at a junction is not checked yet
-TEST_CASE("repair: impossible pairs get the topology or the validation status" * doctest::may_fail()) {
+// Pairs no feature-preserving bijection joins: each must be refused with the status that says why
+TEST_CASE("repair: impossible pairs get the topology or the validation status") {
     Poly big = circle_poly({200, 200}, 150, 64);
     SUBCASE("a point moving from inside the shape into a hole") {
         Pair p;
