@@ -174,6 +174,7 @@ void diag_clear(morph_diagnostic *d) {
     if (!d) return;
     std::memset(d, 0, sizeof *d);
     d->constraint = d->other_constraint = d->side = d->segment = d->other_segment = d->index = -1;
+    d->suggest_sample = -1;
 }
 
 void diag_set(morph_diagnostic *d, morph_status st, const char *fmt, ...) __attribute__((format(printf, 3, 4)));
@@ -3041,6 +3042,60 @@ bool target_fine(const Sampled &S, const mvec<int> &tris, int t) {
 }
 
 /* Inverted or degenerate coarse target triangles (outside polygon patches). */
+/* L4: the single move of a target sample that unfolds the most coarse triangles around it.
+ * Candidates are the corners of the listed inverted triangles; each is tried mirrored across the
+ * line of its opposite edge in an inverted triangle and at the centroid of its neighbours. The
+ * count is taken over the triangles at the sample (outside polygon patches), exactly. */
+bool suggest_move(const Coarse &C, const Sampled &S, const mvec<int> &inverted, int *sample, Vec2 *where) {
+    int nt = (int)C.tri.size() / 3;
+    mvec<mvec<int>> around(S.s.size());
+    for (int t = 0; t < nt; t++)
+        if (!C.patches[C.tri_patch[t]].polygon)
+            for (int k = 0; k < 3; k++) around[C.tri[3 * t + k]].push_back(t);
+    auto folded_at = [&](int v, Vec2 q) {
+        int n = 0;
+        for (int t : around[v]) {
+            Vec2 p[3];
+            for (int k = 0; k < 3; k++) p[k] = C.tri[3 * t + k] == v ? q : S.d[C.tri[3 * t + k]];
+            if (orient(p[0], p[1], p[2]) <= 0) n++;
+        }
+        return n;
+    };
+    int best_gain = 0;
+    double best_move = 0;
+    for (size_t i = 0; i < inverted.size() && i < 64; i++)
+        for (int k = 0; k < 3; k++) {
+            int t = inverted[i], v = C.tri[3 * t + k];
+            Vec2 a = S.d[C.tri[3 * t + nx3(k)]], b = S.d[C.tri[3 * t + pv3(k)]], p = S.d[v];
+            mvec<Vec2> cand;
+            Vec2 e = b - a;
+            double l2 = dot(e, e);
+            if (l2 > 0) {
+                Vec2 foot = a + (dot(p - a, e) / l2) * e;
+                cand.push_back(foot + 1.1 * (foot - p)); /* just past the mirror image */
+            }
+            Vec2 sum = {0, 0};
+            int cnt = 0;
+            for (int u : around[v])
+                for (int j = 0; j < 3; j++)
+                    if (C.tri[3 * u + j] != v) { sum = sum + S.d[C.tri[3 * u + j]]; cnt++; }
+            if (cnt) cand.push_back((1.0 / cnt) * sum);
+            int before = folded_at(v, p);
+            for (Vec2 q : cand) {
+                if (!std::isfinite(q.x) || !std::isfinite(q.y)) continue;
+                int gain = before - folded_at(v, q);
+                double move = norm(q - p);
+                if (gain > best_gain || (gain == best_gain && gain > 0 && move < best_move)) {
+                    best_gain = gain;
+                    best_move = move;
+                    *sample = v;
+                    *where = q;
+                }
+            }
+        }
+    return best_gain > 0;
+}
+
 int count_inverted(const Coarse &C, const Sampled &S, mvec<int> *list) {
     int n = 0;
     for (int t = 0; t < (int)C.tri.size() / 3; t++) {
@@ -3966,10 +4021,19 @@ morph_status build_map(const morph_shape *src, const morph_shape *dst, const Bui
             diag->x = c.x;
             diag->y = c.y;
             diag->index = t;
+            int sv = -1;
+            Vec2 sq = {0, 0};
+            char hint[96] = "";
+            if (suggest_move(C, S, inv_list, &sv, &sq)) {
+                diag->suggest_sample = sv;
+                diag->suggest_x = sq.x;
+                diag->suggest_y = sq.y;
+                std::snprintf(hint, sizeof hint, "; try moving target sample %d to (%g, %g)", sv, sq.x, sq.y);
+            }
             std::snprintf(diag->message, sizeof diag->message,
-                          "%d coarse triangle%s invert in the target%s (first: triangle %d of samples %d %d %d near (%g, %g))",
+                          "%d coarse triangle%s invert in the target%s (first: triangle %d of samples %d %d %d near (%g, %g))%s",
                           still, still > 1 ? "s" : "", O.no_repair ? "" : " and could not be repaired", t, C.tri[3 * t],
-                          C.tri[3 * t + 1], C.tri[3 * t + 2], c.x, c.y);
+                          C.tri[3 * t + 1], C.tri[3 * t + 2], c.x, c.y, hint);
         }
         return MORPH_ERR_FOLDOVER;
     }

@@ -98,7 +98,9 @@ typedef enum morph_side {
 /* What went wrong and where. Every field that does not apply is -1 (indices) or 0 (positions).
  * inverted[] lists up to MORPH_DIAG_MAX_TRIANGLES inverted target triangles of a fold-over
  * (the coarse triangle index, its three sample indices, and their target positions), with the
- * total in inverted_count: what a sketching UI shows the user. */
+ * total in inverted_count: what a sketching UI shows the user. For a coarse fold-over,
+ * suggest_sample names the target sample whose move unfolds the most triangles around it, and
+ * suggest_x, suggest_y where to move it (-1 when no single move helps). */
 typedef struct morph_diagnostic {
     morph_status status;
     char message[320];
@@ -116,6 +118,8 @@ typedef struct morph_diagnostic {
         int samples[3];
         double xy[6];
     } inverted[MORPH_DIAG_MAX_TRIANGLES];
+    int suggest_sample;
+    double suggest_x, suggest_y;
 } morph_diagnostic;
 
 /* An allocator hook. alloc returns NULL on failure; free accepts NULL. Either field NULL means

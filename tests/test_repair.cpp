@@ -925,6 +925,53 @@ TEST_CASE("repair: impossible pairs get the topology or the validation status") 
     }
 }
 
+TEST_CASE("repair L4: a fold-over names a target sample to move, and moving it unfolds triangles") {
+    // Every constraint keeps its given points (exact) and no two share one, so sample k is the
+    // k-th given point in the order added: the suggestion can be applied to the input itself.
+    int tried = 0, applied = 0;
+    for (uint64_t seed = 1; seed <= 40; ++seed) {
+        Rng g(seed * 7919);
+        Pair p;
+        Poly oct;
+        for (int i = 0; i < 8; ++i) oct.push_back({200 + 150 * std::cos(i * kPi / 4), 200 + 150 * std::sin(i * kPi / 4)});
+        Con &b = p.add(MORPH_BOUNDARY, oct, oct);
+        b.opt.exact = 1;
+        for (int i = 0; i < 4; ++i) {
+            V a{120 + 160 * g.uni(), 120 + 160 * g.uni()}, z{120 + 160 * g.uni(), 120 + 160 * g.uni()};
+            p.add(MORPH_POINT, {a}, {z});
+        }
+        morph_map_options o{};
+        o.no_repair = 1;
+        MapH m;
+        morph_diagnostic d;
+        morph_status st = build(p, &o, m, &d);
+        if (st != MORPH_ERR_FOLDOVER || d.inverted_count == 0) continue;
+        if (std::strstr(d.message, "dense")) continue;  // a dense fold-over carries no suggestion
+        ++tried;
+        CAPTURE(seed);
+        INFO("diag: " << d.message);
+        if (d.suggest_sample < 0) continue;
+        int k = d.suggest_sample;
+        REQUIRE(k < 12);
+        CHECK(std::strstr(d.message, "try moving target sample") != nullptr);
+        Pair q = p;
+        if (k < 8) q.c[0].dst[(size_t)k] = {d.suggest_x, d.suggest_y};
+        else q.c[(size_t)(k - 7)].dst[0] = {d.suggest_x, d.suggest_y};
+        MapH m2;
+        morph_diagnostic d2;
+        morph_status st2 = build(q, &o, m2, &d2);
+        INFO("after the move: " << d2.message);
+        // the move either leaves fewer coarse fold-overs or none at all (other statuses mean the
+        // moved sample left its region, which the count does not cover)
+        if (st2 == MORPH_ERR_FOLDOVER && !std::strstr(d2.message, "dense")) CHECK(d2.inverted_count < d.inverted_count);
+        else if (st2 != MORPH_OK) continue;
+        ++applied;
+    }
+    MESSAGE(tried << " coarse fold-overs, " << applied << " suggestions applied");
+    CHECK(tried >= 10);
+    CHECK(applied * 2 >= tried);
+}
+
 // Known limitation: these need L3 (Steiner points), not built yet
 TEST_CASE("repair: valid pairs that need more than another connectivity" * doctest::may_fail()) {
     Poly big = circle_poly({200, 200}, 150, 64);

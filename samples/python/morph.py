@@ -62,12 +62,13 @@ class Diagnostic(Structure):
     _fields_ = [("status", c_int), ("message", c_char * 320), ("constraint", c_int), ("other_constraint", c_int),
                 ("side", c_int), ("segment", c_int), ("other_segment", c_int), ("index", c_int),
                 ("x", c_double), ("y", c_double), ("line", c_int), ("column", c_int), ("inverted_count", c_int),
-                ("inverted", _Inverted * DIAG_MAX_TRIANGLES)]
+                ("inverted", _Inverted * DIAG_MAX_TRIANGLES), ("suggest_sample", c_int), ("suggest_x", c_double),
+                ("suggest_y", c_double)]
 
     def as_dict(self):
         d = {k: getattr(self, k) for k in ("status", "constraint", "other_constraint", "side", "segment",
                                            "other_segment", "index", "x", "y", "line", "column",
-                                           "inverted_count")}
+                                           "inverted_count", "suggest_sample", "suggest_x", "suggest_y")}
         d["message"] = self.message.decode("utf-8", "replace")
         d["inverted"] = [{"triangle": t.triangle, "samples": list(t.samples), "xy": list(t.xy)}
                          for t in self.inverted[:min(self.inverted_count, DIAG_MAX_TRIANGLES)]]
