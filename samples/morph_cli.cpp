@@ -828,6 +828,9 @@ int cmd_inspect(int argc, char **argv) {
             if (d && d->constraint >= 0) o += format(", \"constraint\": %d", d->constraint);
             if (d && side_name(d->side)) o += format(", \"side\": \"%s\"", side_name(d->side));
             if (d && d->inverted_count > 0) o += format(", \"inverted_count\": %d", d->inverted_count);
+            if (d && d->suggest_sample >= 0)
+                o += format(", \"suggest\": {\"sample\": %d, \"x\": %.17g, \"y\": %.17g}", d->suggest_sample, d->suggest_x,
+                            d->suggest_y);
             std::printf("%s}\n", o.c_str());
         }
         std::fprintf(stderr, "%s\n", line.c_str());
