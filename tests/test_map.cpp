@@ -1381,6 +1381,9 @@ TEST_CASE("a polygon patch with many vertices: a big loop interior solves to the
     MESSAGE("big loop: " << info.num_dense_vertices[0] << " dense vertices, " << info.cg_iterations
                          << " CG iterations, residual " << info.cg_max_residual << ", " << info.ms_total << " ms");
     CHECK(info.num_dense_vertices[0] > 20000);
+    CHECK(info.cg_max_residual <= 1e-10);
+    // the incomplete-Cholesky preconditioner (Jacobi alone needs 552 iterations here)
+    CHECK(info.cg_iterations < 300);
     check_all(m.m, p, nullptr, 4, 37);
 }
 
