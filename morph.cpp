@@ -5135,10 +5135,6 @@ bool fixed_span(const double *m, double x, double y, int n, long long &u, long l
     return true;
 }
 
-inline long long floor_div(long long a, long long b) { /* b > 0 */
-    long long q = a / b;
-    return (a % b != 0 && a < 0) ? q - 1 : q;
-}
 
 struct BandScratch {
     mvec<long long> acc; /* signed area, 2^-32 px^2 units, then prefix sums along each row */
