@@ -2421,6 +2421,10 @@ bool sample_shapes(const morph_shape *src, const morph_shape *dst, double spacin
         }
         if (!cs.opt.exact) {
             int want = cs.opt.samples > 0 ? (closed ? cs.opt.samples : cs.opt.samples - 1) : 0;
+            if (!std::isfinite(total)) { /* coordinates near the double range: the length overflows */
+                fail(E, MORPH_ERR_LIMIT, i, -1, "%s %d is too long to sample: its length overflows", kind_name(k), i);
+                return false;
+            }
             int sum = 0;
             for (int pc = 0; pc < pieces; pc++) {
                 if (want > 0) count[pc] = std::max(1, (int)std::floor(want * len[pc] / (total > 0 ? total : 1)));
