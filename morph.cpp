@@ -3186,6 +3186,19 @@ bool suggest_move(const Coarse &C, const Sampled &S, const mvec<int> &inverted, 
     return best_gain > 0;
 }
 
+/* Entry n of the diagnostic's triangle list (kept only while it has room): coarse triangle t,
+ * its samples and their target positions. */
+void list_triangle(morph_diagnostic *d, int n, const Coarse &C, const Sampled &S, int t) {
+    if (!d || n < 0 || n >= MORPH_DIAG_MAX_TRIANGLES) return;
+    d->inverted[n].triangle = t;
+    for (int k = 0; k < 3; k++) {
+        int v = C.tri[3 * t + k];
+        d->inverted[n].samples[k] = v;
+        d->inverted[n].xy[2 * k] = S.d[v].x;
+        d->inverted[n].xy[2 * k + 1] = S.d[v].y;
+    }
+}
+
 int count_inverted(const Coarse &C, const Sampled &S, mvec<int> *list) {
     int n = 0;
     for (int t = 0; t < (int)C.tri.size() / 3; t++) {
@@ -4097,15 +4110,7 @@ morph_status build_map(const morph_shape *src, const morph_shape *dst, const Bui
         if (diag) {
             diag->status = MORPH_ERR_FOLDOVER;
             diag->inverted_count = still;
-            for (int i = 0; i < still && i < MORPH_DIAG_MAX_TRIANGLES; i++) {
-                int t = inv_list[i];
-                diag->inverted[i].triangle = t;
-                for (int k = 0; k < 3; k++) {
-                    diag->inverted[i].samples[k] = C.tri[3 * t + k];
-                    diag->inverted[i].xy[2 * k] = S.d[C.tri[3 * t + k]].x;
-                    diag->inverted[i].xy[2 * k + 1] = S.d[C.tri[3 * t + k]].y;
-                }
-            }
+            for (int i = 0; i < still; i++) list_triangle(diag, i, C, S, inv_list[i]);
             int t = inv_list[0];
             Vec2 c = (1.0 / 3) * (S.d[C.tri[3 * t]] + S.d[C.tri[3 * t + 1]] + S.d[C.tri[3 * t + 2]]);
             diag->x = c.x;
@@ -4270,18 +4275,8 @@ morph_status build_map(const morph_shape *src, const morph_shape *dst, const Bui
         if (!dg) return;
         dg->index = p;
         int n = 0;
-        for (int t = 0; t < (int)C.tri.size() / 3; t++) {
-            if (C.tri_patch[t] != p) continue;
-            if (n < MORPH_DIAG_MAX_TRIANGLES) {
-                dg->inverted[n].triangle = t;
-                for (int k = 0; k < 3; k++) {
-                    dg->inverted[n].samples[k] = C.tri[3 * t + k];
-                    dg->inverted[n].xy[2 * k] = S.d[C.tri[3 * t + k]].x;
-                    dg->inverted[n].xy[2 * k + 1] = S.d[C.tri[3 * t + k]].y;
-                }
-            }
-            n++;
-        }
+        for (int t = 0; t < (int)C.tri.size() / 3; t++)
+            if (C.tri_patch[t] == p) list_triangle(dg, n++, C, S, t);
         dg->inverted_count = n;
     };
     Cdt patch_cdt;
@@ -4617,18 +4612,8 @@ morph_status build_map(const morph_shape *src, const morph_shape *dst, const Bui
         if (diag) {
             /* the coarse triangles of the patches that fold: where a sketching UI should look */
             int n = 0;
-            for (int t = 0; t < (int)C.tri.size() / 3; t++) {
-                if (!bad_patch[C.tri_patch[t]]) continue;
-                if (n < MORPH_DIAG_MAX_TRIANGLES) {
-                    diag->inverted[n].triangle = t;
-                    for (int k = 0; k < 3; k++) {
-                        diag->inverted[n].samples[k] = C.tri[3 * t + k];
-                        diag->inverted[n].xy[2 * k] = S.d[C.tri[3 * t + k]].x;
-                        diag->inverted[n].xy[2 * k + 1] = S.d[C.tri[3 * t + k]].y;
-                    }
-                }
-                n++;
-            }
+            for (int t = 0; t < (int)C.tri.size() / 3; t++)
+                if (bad_patch[C.tri_patch[t]]) list_triangle(diag, n++, C, S, t);
             diag->inverted_count = n;
         }
         return MORPH_ERR_FOLDOVER;
