@@ -2680,30 +2680,38 @@ bool cg2(const Csr &A, const mvec<double> &B, mvec<double> &X, double tol, int m
     return done[0] && done[1];
 }
 
+/* The triangle across each edge (v_k, v_k+1) of a triangle list, -1 at the border: edges
+ * matched by sorting their vertex pairs (key min << 32 | max, with 3 t + k), which are handed
+ * back in `sorted` when asked. */
+mvec<int> edge_neighbours(const mvec<int> &tri, mvec<std::pair<uint64_t, int>> *sorted = nullptr) {
+    int nt = (int)tri.size() / 3;
+    mvec<int> nbr(3 * (size_t)nt, -1);
+    mvec<std::pair<uint64_t, int>> local;
+    mvec<std::pair<uint64_t, int>> &e = sorted ? *sorted : local;
+    e.clear();
+    e.reserve(3 * (size_t)nt);
+    for (int t = 0; t < nt; t++)
+        for (int k = 0; k < 3; k++) {
+            uint32_t a = (uint32_t)tri[3 * t + k], b = (uint32_t)tri[3 * t + nx3(k)];
+            uint64_t key = a < b ? ((uint64_t)a << 32 | b) : ((uint64_t)b << 32 | a);
+            e.push_back({key, 3 * t + k});
+        }
+    std::sort(e.begin(), e.end());
+    for (size_t i = 0; i + 1 < e.size(); i++)
+        if (e[i].first == e[i + 1].first) {
+            nbr[e[i].second] = e[i + 1].second / 3;
+            nbr[e[i + 1].second] = e[i].second / 3;
+            i++;
+        }
+    return nbr;
+}
+
 /* A small triangle mesh in local numbering: the patch meshes and their disk images. */
 struct LocalMesh {
     mvec<Vec2> p;
     mvec<int> tri;
     mvec<int> nbr;
-    void build_adjacency() {
-        int nt = (int)tri.size() / 3;
-        nbr.assign(3 * (size_t)nt, -1);
-        mvec<std::pair<uint64_t, int>> e;
-        e.reserve(3 * (size_t)nt);
-        for (int t = 0; t < nt; t++)
-            for (int k = 0; k < 3; k++) {
-                uint32_t a = (uint32_t)tri[3 * t + k], b = (uint32_t)tri[3 * t + nx3(k)];
-                uint64_t key = a < b ? ((uint64_t)a << 32 | b) : ((uint64_t)b << 32 | a);
-                e.push_back({key, 3 * t + k});
-            }
-        std::sort(e.begin(), e.end());
-        for (size_t i = 0; i + 1 < e.size(); i++)
-            if (e[i].first == e[i + 1].first) {
-                nbr[e[i].second] = e[i + 1].second / 3;
-                nbr[e[i + 1].second] = e[i].second / 3;
-                i++;
-            }
-    }
+    void build_adjacency() { nbr = edge_neighbours(tri); }
     /* Finds the triangle containing z (walk from `start`, then a scan); returns barycentrics.
      * A point just outside every triangle (rounding at the rim) gets the nearest triangle. */
     int locate(Vec2 z, int start, double bary[3]) const {
@@ -3319,16 +3327,7 @@ void make_patches(const Sampled &S, const mvec<int> &tris, const mvec<int> &con_
     }
     /* adjacency by edge keys */
     mvec<std::pair<uint64_t, int>> ek;
-    for (int t = 0; t < nt; t++)
-        for (int k = 0; k < 3; k++) ek.push_back({ukey(tris[3 * t + k], tris[3 * t + nx3(k)]), 3 * t + k});
-    std::sort(ek.begin(), ek.end());
-    mvec<int> nb(3 * (size_t)nt, -1);
-    for (size_t i = 0; i + 1 < ek.size(); i++)
-        if (ek[i].first == ek[i + 1].first) {
-            nb[ek[i].second] = ek[i + 1].second / 3;
-            nb[ek[i + 1].second] = ek[i].second / 3;
-            i++;
-        }
+    mvec<int> nb = edge_neighbours(tris, &ek);
     auto find_dir = [&](int a, int b) -> int { /* triangle with directed edge a->b */
         uint64_t key = ukey(a, b);
         auto it = std::lower_bound(ek.begin(), ek.end(), std::make_pair(key, -1));
@@ -3424,16 +3423,7 @@ int grow_polygon_patches(const Sampled &S, const mvec<int> &tris, const mvec<int
     (void)existing_patch;
     region_of.assign(nt, -1);
     mvec<std::pair<uint64_t, int>> ek;
-    for (int t = 0; t < nt; t++)
-        for (int k = 0; k < 3; k++) ek.push_back({ukey(tris[3 * t + k], tris[3 * t + nx3(k)]), 3 * t + k});
-    std::sort(ek.begin(), ek.end());
-    mvec<int> nb(3 * (size_t)nt, -1);
-    for (size_t i = 0; i + 1 < ek.size(); i++)
-        if (ek[i].first == ek[i + 1].first) {
-            nb[ek[i].second] = ek[i + 1].second / 3;
-            nb[ek[i + 1].second] = ek[i].second / 3;
-            i++;
-        }
+    mvec<int> nb = edge_neighbours(tris, &ek);
     /* triangles around each vertex, for the branch-point test */
     int nsmp = (int)S.s.size();
     mvec<int> vstart(nsmp + 1, 0), vlist(3 * (size_t)nt);

@@ -8,6 +8,7 @@
 #include "doctest.h"
 
 #include "morph.h"
+#include "isolate.h"
 
 #include <cmath>
 #include <csignal>
@@ -319,35 +320,12 @@ void fail_each(Counter &c, const char *what, Call call, Same same_as_reference) 
 // worker thread, say) fails this check instead of ending the whole test run. body returns ""
 // when everything held, else what did not.
 void isolated(const std::string &what, const std::function<std::string()> &body) {
-    int fds[2];
-    REQUIRE(pipe(fds) == 0);
-    std::fflush(stdout);
-    std::fflush(stderr);
-    pid_t pid = fork();
-    REQUIRE(pid >= 0);
-    if (pid == 0) {
-        // The child dies quietly: doctest's crash report belongs to the parent.
-        for (int sig : {SIGABRT, SIGSEGV, SIGFPE, SIGILL, SIGBUS}) std::signal(sig, SIG_DFL);
-        close(fds[0]);
-        std::string r = body();
-        if (write(fds[1], r.data(), r.size()) < 0) _exit(3);
-        close(fds[1]);
-        std::fflush(stdout);
-        _exit(0);
-    }
-    close(fds[1]);
-    std::string text;
-    char buf[512];
-    ssize_t k;
-    while ((k = read(fds[0], buf, sizeof buf)) > 0) text.append(buf, (size_t)k);
-    close(fds[0]);
-    int status = 0;
-    waitpid(pid, &status, 0);
-    if (WIFSIGNALED(status)) {
-        FAIL_CHECK(what << ": the process died with signal " << WTERMSIG(status));
+    Isolated r = run_isolated(body);
+    if (r.signal) {
+        FAIL_CHECK(what << ": the process died with signal " << r.signal);
     } else {
-        CHECK_MESSAGE(WEXITSTATUS(status) == 0, what << ": child exit status " << WEXITSTATUS(status));
-        CHECK_MESSAGE(text.empty(), what << ": " << text);
+        CHECK_MESSAGE(r.exit_code == 0, what << ": child exit status " << r.exit_code);
+        CHECK_MESSAGE(r.out.empty(), what << ": " << r.out);
     }
 }
 

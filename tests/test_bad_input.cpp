@@ -7,6 +7,7 @@
 #include "doctest.h"
 
 #include "morph.h"
+#include "isolate.h"
 
 #include <algorithm>
 #include <climits>
@@ -298,15 +299,7 @@ void tri_row(const std::string &name, Statuses expect, TriCase c,
 void tri_row_isolated(const std::string &name, Statuses expect, TriCase c) {
     auto cp = std::make_shared<TriCase>(std::move(c));
     row("triangulate: " + name, std::move(expect), [cp](morph_diagnostic *d) {
-        int fds[2];
-        REQUIRE(pipe(fds) == 0);
-        std::fflush(stdout);
-        std::fflush(stderr);
-        pid_t pid = fork();
-        REQUIRE(pid >= 0);
-        if (pid == 0) {
-            for (int sig : {SIGABRT, SIGSEGV, SIGFPE, SIGILL, SIGBUS}) std::signal(sig, SIG_DFL);
-            close(fds[0]);
+        Isolated r = run_isolated([&]() {
             morph_cdt_input in{};
             in.points = cp->pts.data();
             in.num_points = (int)(cp->pts.size() / 2);
@@ -318,22 +311,22 @@ void tri_row_isolated(const std::string &name, Statuses expect, TriCase c) {
             morph_diagnostic dd{};
             morph_status st = morph_triangulate(&in, &cp->opt, &out, &dd);
             morph_cdt_destroy(out);
-            if (write(fds[1], &st, sizeof st) < 0 || write(fds[1], &dd, sizeof dd) < 0) _exit(3);
-            close(fds[1]);
-            _exit(0);
-        }
-        close(fds[1]);
+            std::string bytes((const char *)&st, sizeof st);
+            bytes.append((const char *)&dd, sizeof dd);
+            return bytes;
+        });
         morph_status st = (morph_status)-999;
         morph_diagnostic dd{};
-        bool got = read(fds[0], &st, sizeof st) == (ssize_t)sizeof st && read(fds[0], &dd, sizeof dd) == (ssize_t)sizeof dd;
-        close(fds[0]);
-        int status = 0;
-        waitpid(pid, &status, 0);
-        if (WIFSIGNALED(status) || !got || WEXITSTATUS(status) != 0) {
-            if (WIFSIGNALED(status))
-                FAIL_CHECK("the call crashed (signal " << WTERMSIG(status) << ")");
+        bool got = r.out.size() == sizeof st + sizeof dd;
+        if (got) {
+            std::memcpy(&st, r.out.data(), sizeof st);
+            std::memcpy(&dd, r.out.data() + sizeof st, sizeof dd);
+        }
+        if (r.signal || !got || r.exit_code != 0) {
+            if (r.signal)
+                FAIL_CHECK("the call crashed (signal " << r.signal << ")");
             else
-                FAIL_CHECK("the call ended the process (exit status " << WEXITSTATUS(status) << ", a sanitizer report?)");
+                FAIL_CHECK("the call ended the process (exit status " << r.exit_code << ", a sanitizer report?)");
             if (d) {
                 std::snprintf(d->message, sizeof d->message, "crashed");
                 d->status = st;
@@ -2186,36 +2179,17 @@ int replay_dir(const std::string &name, F run) {
     for (const std::string &f : files) {
         std::ifstream in(f, std::ios::binary);
         std::vector<unsigned char> bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
-        int fds[2];
-        REQUIRE(pipe(fds) == 0);
-        std::fflush(stdout);
-        std::fflush(stderr);
-        pid_t pid = fork();
-        REQUIRE(pid >= 0);
-        if (pid == 0) {
-            for (int sig : {SIGABRT, SIGSEGV, SIGFPE, SIGILL, SIGBUS}) std::signal(sig, SIG_DFL);
-            close(fds[0]);
+        Isolated r = run_isolated([&]() {
             fuzz_replay::failures.clear();
             run(bytes.data(), bytes.size());
-            const std::string &r = fuzz_replay::failures;
-            if (write(fds[1], r.data(), r.size()) < 0) _exit(3);
-            close(fds[1]);
-            _exit(0);
-        }
-        close(fds[1]);
-        std::string text;
-        char buf[512];
-        ssize_t k;
-        while ((k = read(fds[0], buf, sizeof buf)) > 0) text.append(buf, (size_t)k);
-        close(fds[0]);
-        int status = 0;
-        waitpid(pid, &status, 0);
-        if (WIFSIGNALED(status))
-            FAIL_CHECK("fuzz input " << f << " crashed the library (signal " << WTERMSIG(status) << ")");
-        else if (WEXITSTATUS(status) != 0)
-            FAIL_CHECK("fuzz input " << f << " ended the process (exit status " << WEXITSTATUS(status) << ", a sanitizer report?)");
+            return fuzz_replay::failures;
+        });
+        if (r.signal)
+            FAIL_CHECK("fuzz input " << f << " crashed the library (signal " << r.signal << ")");
+        else if (r.exit_code != 0)
+            FAIL_CHECK("fuzz input " << f << " ended the process (exit status " << r.exit_code << ", a sanitizer report?)");
         else
-            CHECK_MESSAGE(text.empty(), "fuzz input " << f << ": " << text);
+            CHECK_MESSAGE(r.out.empty(), "fuzz input " << f << ": " << r.out);
     }
     return (int)files.size();
 }
