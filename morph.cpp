@@ -3646,6 +3646,13 @@ bool star_kernel_point(const mvec<std::pair<Vec2, Vec2>> &opp, Vec2 &out) {
     return std::isfinite(out.x) && std::isfinite(out.y);
 }
 
+/* Triangles of `tri` that are inverted or degenerate at positions `pos` (exact). */
+int count_folds(const mvec<int> &tri, const mvec<Vec2> &pos) {
+    int n = 0;
+    for (size_t k = 0; k + 2 < tri.size(); k += 3) n += orient(pos[tri[k]], pos[tri[k + 1]], pos[tri[k + 2]]) <= 0;
+    return n;
+}
+
 /* Local untangling of a patch's vertex map (see its use): a free vertex of a folded triangle
  * moves to the kernel of its star, where all its triangles are positive; when that kernel is
  * empty its free neighbours move first. Only moves that lower the fold count are kept. */
@@ -3701,6 +3708,90 @@ void untangle(const LocalMesh &m, int nfixed, mvec<Vec2> &pos) {
         }
         if (!moved) break;
     }
+}
+
+/* The common refinement of a polygon patch's two disk meshes (L3). Gs and Gt triangulate the
+ * same convex polygon in the disk (rim vertices 0..nring-1 at the same angles); the CDT of all
+ * their vertices and edges, crossings split, is their overlay, and the map is affine on each
+ * of its triangles from either side. Each overlay vertex is carried to the source by Gs and to
+ * the target by Gt (exactly for the meshes' own vertices). Output: the overlay mesh with its
+ * target positions in `out` and source positions in `src`, rim first; false when the overlay
+ * would add a rim vertex or cannot be built. Both position sets still need the exact check. */
+bool disk_overlay(const LocalMesh &Ls, const LocalMesh &Gs, const LocalMesh &Lt, const LocalMesh &Gt, int nring, Cdt &T,
+                  LocalMesh &out, mvec<Vec2> &src) {
+    int ns = (int)Gs.p.size(), nt = (int)Gt.p.size();
+    int n = ns + nt - nring;
+    mvec<Vec2> pts(Gs.p.begin(), Gs.p.end());
+    for (int j = nring; j < nt; j++) pts.push_back(Gt.p[j]);
+    auto merged_t = [&](int j) { return j < nring ? j : ns + j - nring; };
+    mvec<uint64_t> keys;
+    keys.reserve(Gs.tri.size() + Gt.tri.size());
+    for (int side = 0; side < 2; side++) {
+        const mvec<int> &tri = side ? Gt.tri : Gs.tri;
+        for (size_t k = 0; k < tri.size(); k += 3)
+            for (int e = 0; e < 3; e++) {
+                int a = tri[k + e], b = tri[k + (e + 1) % 3];
+                if (side) { a = merged_t(a); b = merged_t(b); }
+                keys.push_back(ukey(a, b));
+            }
+    }
+    std::sort(keys.begin(), keys.end());
+    keys.erase(std::unique(keys.begin(), keys.end()), keys.end());
+    mvec<int> segs;
+    mvec<char> bounding;
+    segs.reserve(2 * keys.size());
+    for (uint64_t k : keys) {
+        int a = (int)(k >> 32), b = (int)(k & 0xffffffffu);
+        segs.push_back(a);
+        segs.push_back(b);
+        bool rim = a < nring && b < nring && (b == a + 1 || (a == 0 && b == nring - 1));
+        bounding.push_back(rim ? 1 : 0);
+    }
+    CdtSettings st;
+    st.split_crossings = true;
+    CdtResult r;
+    morph_status s = cdt_run(T, pts.data(), n, segs.data(), (int)keys.size(), bounding.data(), nullptr, 0, st, r);
+    if (s != MORPH_OK) return false;
+    /* a crossing on a rim chord would put a vertex on the seam */
+    for (size_t v = n; v < T.P.size(); v++)
+        if (T.vseg[v] >= 0 && bounding[T.vseg[v]]) return false;
+    mvec<int> tri;
+    T.extract(tri, nullptr, nullptr, nullptr);
+    int nv = (int)T.P.size();
+    mvec<int> id(nv, -1);
+    for (int v = 0; v < nring; v++) id[v] = v;
+    for (int v : tri) id[v] = 0;
+    for (int v = 0; v < nring; v++)
+        if (id[v] != 0) return false; /* a rim vertex lost (merged or cut off) */
+    out.p.clear();
+    src.clear();
+    out.tri.clear();
+    LocalMesh const *mesh[2] = {&Gs, &Gt};
+    int hint[2] = {0, 0};
+    for (int v = 0; v < nv; v++) {
+        if (id[v] < 0) continue;
+        id[v] = (int)out.p.size();
+        Vec2 at[2];
+        for (int side = 0; side < 2; side++) {
+            const LocalMesh &L = side ? Lt : Ls;
+            int own = -1; /* the vertex's index in this side's mesh, if it is one of its vertices */
+            if (v < nring) own = v;
+            else if (side == 0 && v < ns) own = v;
+            else if (side == 1 && v >= ns && v < n) own = v - ns + nring;
+            if (own >= 0) { at[side] = L.p[own]; continue; }
+            Vec2 z = v < n ? pts[v] : T.out_xy(v);
+            double b[3];
+            int t = mesh[side]->locate(z, hint[side], b);
+            if (t < 0) return false;
+            hint[side] = t;
+            const int *c = &mesh[side]->tri[3 * t];
+            at[side] = b[0] * L.p[c[0]] + b[1] * L.p[c[1]] + b[2] * L.p[c[2]];
+        }
+        src.push_back(at[0]);
+        out.p.push_back(at[1]);
+    }
+    for (int v : tri) out.tri.push_back(id[v]);
+    return true;
 }
 
 /* Hilbert key of p in the box (lo, inv = 65535 / extent). */
@@ -3784,6 +3875,7 @@ struct BuildCtx {
     const BuildOptions *opt;
     SolveStats solve;
     int mean_value_patches = 0;
+    int l3_unfolded = 0; /* folded dense triangles removed by re-meshing a polygon patch */
     double t_sampling = 0, t_coarse = 0, t_dense = 0, t_solve = 0, t_compose = 0;
 };
 
@@ -4270,6 +4362,9 @@ morph_status build_map(const morph_shape *src, const morph_shape *dst, const Bui
         dg->inverted_count = n;
     };
     Cdt patch_cdt;
+    /* source patch meshes replaced by L3: new triangles (global ids) and their patches */
+    mvec<int> remesh_tri, remesh_patch, gid_src;
+    mvec<char> replaced(np, 0);
     for (int p = 0; p < np; p++) {
         const CoarsePatch &P = C.patches[p];
         int mean_value_before = ctx.solve.mean_value_solves;
@@ -4472,18 +4567,54 @@ morph_status build_map(const morph_shape *src, const morph_shape *dst, const Bui
         /* A polygon patch's target mesh becomes the image of its source mesh when that image
          * is a valid triangulation (checked exactly): both directions are then the same
          * piecewise-linear map, inverse to each other vertex for vertex. */
+        bool remeshed = false;
         if (P.polygon) {
-            bool valid = true;
-            for (size_t k = 0; k + 2 < Ls.tri.size() && valid; k += 3)
-                if (orient(sdst[Ls.tri[k]], sdst[Ls.tri[k + 1]], sdst[Ls.tri[k + 2]]) <= 0) valid = false;
-            if (valid) {
+            int folds = count_folds(Ls.tri, sdst);
+            if (folds == 0) {
                 Lt.p.assign(sdst.begin(), sdst.end());
                 Lt.tri = Ls.tri;
                 nlt = (int)Lt.p.size();
                 tsrc.assign(Ls.p.begin(), Ls.p.end());
+            } else {
+                /* L3: no placement of the source mesh's free vertices may exist (a triangle
+                 * with three rim vertices across a reflex target corner, say). The target
+                 * patch mesh carried back is then tried as the source patch mesh: it was
+                 * built inside the target polygon, so it has no such triangle there. */
+                untangle(Lt, nring, tsrc);
+                if (count_folds(Lt.tri, tsrc) > 0) {
+                    /* neither mesh can carry the map: their overlay in the disk can */
+                    LocalMesh Ov;
+                    mvec<Vec2> osrc;
+                    if (disk_overlay(Ls, Gs, Lt, Gt, nring, patch_cdt, Ov, osrc)) {
+                        untangle(Ov, nring, osrc);
+                        untangle(Ov, nring, Ov.p);
+                        if (count_folds(Ov.tri, osrc) == 0 && count_folds(Ov.tri, Ov.p) == 0) {
+                            Lt.p.swap(Ov.p);
+                            Lt.tri.swap(Ov.tri);
+                            tsrc.swap(osrc);
+                            nlt = (int)Lt.p.size();
+                        }
+                    }
+                }
+                if (count_folds(Lt.tri, tsrc) == 0) {
+                    remeshed = true;
+                    ctx.l3_unfolded += folds;
+                    for (int i = 0; i < nlt; i++) {
+                        int g = i < nring ? ring[i] : (int)sxy.size();
+                        if (i >= nring) {
+                            sxy.push_back(tsrc[i]);
+                            smap.push_back(Lt.p[i]);
+                        }
+                        gid_src.push_back(g);
+                    }
+                    for (int k : Lt.tri) remesh_tri.push_back(gid_src[gid_src.size() - nlt + k]);
+                    for (size_t k = 0; k < Lt.tri.size() / 3; k++) remesh_patch.push_back(p);
+                    replaced[p] = 1;
+                }
             }
         }
-        for (size_t i = nring; i < sverts.size(); i++) smap[sverts[i]] = sdst[i];
+        if (!remeshed)
+            for (size_t i = nring; i < sverts.size(); i++) smap[sverts[i]] = sdst[i];
         /* append the target patch to the global target mesh */
         mvec<int> gid(nlt);
         for (int i = 0; i < nring; i++) gid[i] = tid[ring[i]];
@@ -4499,6 +4630,38 @@ morph_status build_map(const morph_shape *src, const morph_shape *dst, const Bui
             diag_set(diag, MORPH_ERR_LIMIT, "the target mesh needs more than %d vertices", O.max_vertices);
             return MORPH_ERR_LIMIT;
         }
+    }
+    if (!remesh_tri.empty()) {
+        /* the replaced patches' old triangles and interior vertices leave the source mesh;
+         * the samples keep their indices (every sample is a vertex of a kept triangle) */
+        mvec<int> keep_tri, keep_patch;
+        keep_tri.reserve(stri.size() + remesh_tri.size());
+        for (int t = 0; t < nt; t++)
+            if (!replaced[spatch[t]]) {
+                for (int k = 0; k < 3; k++) keep_tri.push_back(stri[3 * t + k]);
+                keep_patch.push_back(spatch[t]);
+            }
+        keep_tri.insert(keep_tri.end(), remesh_tri.begin(), remesh_tri.end());
+        keep_patch.insert(keep_patch.end(), remesh_patch.begin(), remesh_patch.end());
+        mvec<int> new_id(sxy.size(), -1);
+        for (int v : keep_tri) new_id[v] = 0;
+        for (int v = 0; v < ns; v++) new_id[v] = v;
+        int nn = ns;
+        for (size_t v = ns; v < sxy.size(); v++)
+            if (new_id[v] >= 0) {
+                new_id[v] = nn;
+                sxy[nn] = sxy[v];
+                smap[nn] = smap[v];
+                nn++;
+            }
+        sxy.resize(nn);
+        smap.resize(nn);
+        for (int &v : keep_tri) v = new_id[v];
+        stri.swap(keep_tri);
+        spatch.swap(keep_patch);
+        M->nbr0 = edge_neighbours(stri);
+        nt = (int)stri.size() / 3;
+        nv = nn;
     }
     ctx.t_compose = now_ms() - t3 - ctx.t_solve;
     /* coarse mesh for the API */
@@ -4528,6 +4691,7 @@ morph_status build_map(const morph_shape *src, const morph_shape *dst, const Bui
     I.num_mean_value_patches = ctx.mean_value_patches;
     I.inverted_coarse = C.inverted_before;
     for (int l = 0; l < 5; l++) I.repaired_by_layer[l] = C.fixed_by[l];
+    I.repaired_by_layer[3] += ctx.l3_unfolded;
     for (int s = 0; s < 2; s++) {
         I.num_dense_vertices[s] = (int)M->xy[s].size();
         I.num_dense_triangles[s] = (int)M->tri[s].size() / 3;
