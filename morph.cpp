@@ -3443,6 +3443,35 @@ int grow_polygon_patches(const Sampled &S, const mvec<int> &tris, const mvec<int
         return x < 0 ? x + 2 * kPi : x;
     };
     int absorbed = 0, nreg = 0;
+    mvec<mvec<int>> rims; /* each accepted region's rim, counter-clockwise */
+    /* The target angles around v outside the triangles marked in `skip`: a triangle of an
+     * accepted region counts as that region's interior angle at v (once), a fine triangle as
+     * its own angle; an inverted one in no region yet sets `pending` (a gap some later region
+     * must fill). False when v touches a loop patch, whose angle is not known here. */
+    mvec<int> seen_region;
+    auto angles_around = [&](int v, const char *skip, double &sum, bool &pending) -> bool {
+        Vec2 o = S.d[v];
+        seen_region.clear();
+        for (int q = vstart[v]; q < vstart[v + 1]; q++) {
+            int t = vlist[q];
+            if (skip && skip[t]) continue;
+            if (in_polygon[t]) return false;
+            int r = region_of[t];
+            if (r >= 0) {
+                if (std::find(seen_region.begin(), seen_region.end(), r) != seen_region.end()) continue;
+                seen_region.push_back(r);
+                const mvec<int> &cyc = rims[r];
+                size_t n = cyc.size(), i = std::find(cyc.begin(), cyc.end(), v) - cyc.begin();
+                if (i == n) return false;
+                sum += angle_at(o, S.d[cyc[(i + 1) % n]], S.d[cyc[(i + n - 1) % n]]);
+                continue;
+            }
+            if (inverted(t)) { pending = true; continue; }
+            int k = tris[3 * t] == v ? 0 : (tris[3 * t + 1] == v ? 1 : 2);
+            sum += angle_at(o, S.d[tris[3 * t + nx3(k)]], S.d[tris[3 * t + pv3(k)]]);
+        }
+        return true;
+    };
     for (int seed = 0; seed < nt; seed++) {
         if (region_of[seed] >= 0 || in_polygon[seed] || !inverted(seed)) continue;
         mvec<int> R;
@@ -3472,17 +3501,12 @@ int grow_polygon_patches(const Sampled &S, const mvec<int> &tris, const mvec<int
                     if (on_outline[v]) continue;
                     Vec2 o = S.d[v], prev = S.d[cyc[(i + cyc.size() - 1) % cyc.size()]], next = S.d[cyc[(i + 1) % cyc.size()]];
                     double sum = angle_at(o, next, prev); /* the polygon's interior angle */
-                    for (int q = vstart[v]; q < vstart[v + 1]; q++) {
-                        int t = vlist[q];
-                        if (inR[t]) continue;
-                        if (inverted(t) || in_polygon[t]) { ok = false; break; }
-                        int k = tris[3 * t] == v ? 0 : (tris[3 * t + 1] == v ? 1 : 2);
-                        sum += angle_at(o, S.d[tris[3 * t + nx3(k)]], S.d[tris[3 * t + pv3(k)]]);
-                    }
-                    if (ok && std::fabs(sum - 2 * kPi) > 1e-6) ok = false;
+                    bool pending = false;
+                    ok = angles_around(v, inR.data(), sum, pending) &&
+                         (pending ? sum < 2 * kPi - 1e-6 : std::fabs(sum - 2 * kPi) <= 1e-6);
                 }
             }
-            if (ok) { accepted = true; break; }
+            if (ok) { accepted = true; rims.push_back(cyc); break; }
             /* grow: an inverted candidate first, else the first valid one */
             int pick = -1;
             bool pick_inv = false;
@@ -3511,18 +3535,49 @@ int grow_polygon_patches(const Sampled &S, const mvec<int> &tris, const mvec<int
             for (int k = 0; k < 3; k++) vonR[tris[3 * pick + k]] = 1;
         }
         if (!accepted) continue;
-        for (int t : R) {
-            if (inverted(t)) absorbed++;
-            region_of[t] = nreg;
-        }
+        for (int t : R) region_of[t] = nreg;
         nreg++;
     }
+    /* A region accepted beside a still-inverted triangle (two folds on either side of a
+     * stroke, say) was checked with a gap there; now every region is known, so each inner rim
+     * vertex is checked again with all of them, and a region that fails is given up, until
+     * none does. */
+    for (bool changed = true; changed;) {
+        changed = false;
+        for (int r = 0; r < nreg; r++) {
+            const mvec<int> &cyc = rims[r];
+            if (cyc.empty()) continue;
+            bool ok = true;
+            for (size_t i = 0; i < cyc.size() && ok; i++) {
+                int v = cyc[i];
+                if (on_outline[v]) continue;
+                bool pending = false;
+                double sum = 0;
+                ok = angles_around(v, nullptr, sum, pending) && (pending || std::fabs(sum - 2 * kPi) <= 1e-6);
+            }
+            if (ok) continue;
+            for (int t = 0; t < nt; t++)
+                if (region_of[t] == r) region_of[t] = -1;
+            rims[r].clear();
+            changed = true;
+        }
+    }
+    /* renumber the surviving regions densely */
+    mvec<int> new_id(nreg, -1);
+    int kept = 0;
+    for (int r = 0; r < nreg; r++)
+        if (!rims[r].empty()) new_id[r] = kept++;
+    for (int t = 0; t < nt; t++)
+        if (region_of[t] >= 0) {
+            region_of[t] = new_id[region_of[t]];
+            if (inverted(t)) absorbed++;
+        }
     return absorbed;
 }
 
 /* L1: greedy flips of unconstrained coarse edges that stay valid in the source and reduce
  * the inverted target area. */
-int greedy_flips(const Sampled &S, mvec<int> &tris, const mvec<int> &con_seg) {
+int greedy_flips(const Sampled &S, mvec<int> &tris, mvec<int> &con_seg) {
     int nt = (int)tris.size() / 3;
     auto bad_area = [&](int t) {
         double a = cross(S.d[tris[3 * t + 1]] - S.d[tris[3 * t]], S.d[tris[3 * t + 2]] - S.d[tris[3 * t]]);
@@ -3530,8 +3585,12 @@ int greedy_flips(const Sampled &S, mvec<int> &tris, const mvec<int> &con_seg) {
         return o > 0 ? 0.0 : (std::fabs(a) + 1e-300) + (o == 0 ? 1e-12 : 0.0);
     };
     int flips = 0;
+    mvec<char> touched(nt);
     for (int round = 0; round < 8; round++) {
         bool any = false;
+        /* the edge list is taken once per round; a triangle flipped in this round waits for
+         * the next, so every pair below still shares the edge it was listed with */
+        std::fill(touched.begin(), touched.end(), 0);
         mvec<std::pair<uint64_t, int>> ek;
         for (int t = 0; t < nt; t++)
             for (int k = 0; k < 3; k++) ek.push_back({ukey(tris[3 * t + k], tris[3 * t + nx3(k)]), 3 * t + k});
@@ -3541,10 +3600,11 @@ int greedy_flips(const Sampled &S, mvec<int> &tris, const mvec<int> &con_seg) {
             int t = ek[i].second / 3, k = ek[i].second % 3;
             int u = ek[i + 1].second / 3, j = ek[i + 1].second % 3;
             i++;
-            if (con_seg[3 * t + k] >= 0) continue;
+            if (touched[t] || touched[u]) continue;
+            if (con_seg[3 * t + k] >= 0 || con_seg[3 * u + j] >= 0) continue;
             if (bad_area(t) == 0 && bad_area(u) == 0) continue;
             int a = tris[3 * t + k], b = tris[3 * t + nx3(k)], c = tris[3 * t + pv3(k)];
-            if (tris[3 * u + j] != b) continue;
+            if (tris[3 * u + j] != b || tris[3 * u + nx3(j)] != a) continue;
             int d = tris[3 * u + pv3(j)];
             /* new triangles (c, a, d), (d, b, c) valid in the source? */
             if (orient(S.s[c], S.s[a], S.s[d]) <= 0 || orient(S.s[d], S.s[b], S.s[c]) <= 0) continue;
@@ -3556,7 +3616,13 @@ int greedy_flips(const Sampled &S, mvec<int> &tris, const mvec<int> &con_seg) {
             if (after < before) {
                 flips++;
                 any = true;
-                /* the edge moved: constraint flags of these two triangles must follow */
+                touched[t] = touched[u] = 1;
+                /* the quad's outer edges keep their constraint marks: c->a and b->c were t's,
+                 * a->d and d->b were u's; the new diagonal is free */
+                int ca = con_seg[3 * t + pv3(k)], bc = con_seg[3 * t + nx3(k)];
+                int ad = con_seg[3 * u + nx3(j)], db = con_seg[3 * u + pv3(j)];
+                con_seg[3 * t] = ca; con_seg[3 * t + 1] = ad; con_seg[3 * t + 2] = -1;
+                con_seg[3 * u] = db; con_seg[3 * u + 1] = bc; con_seg[3 * u + 2] = -1;
             } else {
                 for (int q = 0; q < 3; q++) { tris[3 * t + q] = ot[q]; tris[3 * u + q] = ou[q]; }
             }
@@ -4105,8 +4171,8 @@ morph_status build_map(const morph_shape *src, const morph_shape *dst, const Bui
     C.inverted_before = count_inverted(C, S, &inv_list);
     if (C.inverted_before > 0 && !O.no_repair) {
         /* L1: flips that stay valid in the source and shrink the inverted target area */
-        mvec<int> tr = ctris;
-        greedy_flips(S, tr, ccon);
+        mvec<int> tr = ctris, con1 = ccon;
+        greedy_flips(S, tr, con1);
         mvec<int> con2;
         rebuild_con(tr, con2);
         Coarse C2;

@@ -738,6 +738,21 @@ TEST_CASE("repair: a generated corpus of folding pairs all maps" * doctest::may_
         ms_repair += std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - a1).count();
         CHECK_MESSAGE(st == MORPH_OK, "folding pair not repaired: " << std::string(morph_status_string(st)) << ": " << d.message
                                                                     << " | spacing " << o.spacing << " | " << describe(p));
+        if (st != MORPH_OK && std::getenv("MORPH_DUMP")) {
+            std::string fn = std::string("/tmp/dev/fail_") + std::to_string(seed) + ".morph";
+            FILE *f = std::fopen(fn.c_str(), "w");
+            const char *names[] = {"boundary", "hole", "loop", "circle", "stroke", "point"};
+            std::fprintf(f, "morph 1\n# spacing %g\n", o.spacing);
+            for (const Con &c : p.c) {
+                std::fprintf(f, "%s%s%s\n", names[c.kind], c.opt.exact ? " exact" : "", c.opt.samples ? (" samples=" + std::to_string(c.opt.samples)).c_str() : "");
+                for (int side = 0; side < 2; side++) {
+                    std::fprintf(f, "  %s", side ? "dst" : "src");
+                    for (V v : side ? c.dst : c.src) std::fprintf(f, " %.17g %.17g", v.x, v.y);
+                    std::fprintf(f, "\n");
+                }
+            }
+            std::fclose(f);
+        }
         if (st != MORPH_OK) continue;
         ++built;
         Coarse C = get_coarse(m.m);
