@@ -3472,6 +3472,10 @@ int grow_polygon_patches(const Sampled &S, const mvec<int> &tris, const mvec<int
         }
         return true;
     };
+    /* a seed refused while a neighbouring fold was pending is tried again once that fold has
+     * a region of its own */
+    for (int pass = 0, grown = 1; pass < 4 && grown > 0; pass++) {
+    grown = 0;
     for (int seed = 0; seed < nt; seed++) {
         if (region_of[seed] >= 0 || in_polygon[seed] || !inverted(seed)) continue;
         mvec<int> R;
@@ -3503,7 +3507,7 @@ int grow_polygon_patches(const Sampled &S, const mvec<int> &tris, const mvec<int
                     double sum = angle_at(o, next, prev); /* the polygon's interior angle */
                     bool pending = false;
                     ok = angles_around(v, inR.data(), sum, pending) &&
-                         (pending ? sum < 2 * kPi - 1e-6 : std::fabs(sum - 2 * kPi) <= 1e-6);
+                         (pending ? sum <= 2 * kPi + 1e-6 : std::fabs(sum - 2 * kPi) <= 1e-6);
                 }
             }
             if (ok) { accepted = true; rims.push_back(cyc); break; }
@@ -3537,6 +3541,8 @@ int grow_polygon_patches(const Sampled &S, const mvec<int> &tris, const mvec<int
         if (!accepted) continue;
         for (int t : R) region_of[t] = nreg;
         nreg++;
+        grown++;
+    }
     }
     /* A region accepted beside a still-inverted triangle (two folds on either side of a
      * stroke, say) was checked with a gap there; now every region is known, so each inner rim
