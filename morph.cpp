@@ -3113,6 +3113,7 @@ struct CoarseEdge {
     int p, q;
     int left = -1, right = -1; /* patches on each side of p->q */
     bool bounding = false;
+    bool constrained = false; /* lies on a feature (or outline) */
 };
 
 /* The coarse mesh and its patches. */
@@ -3405,6 +3406,7 @@ void make_patches(const Sampled &S, const mvec<int> &tris, const mvec<int> &con_
             E.right = pr;
             int sg = con_seg[3 * t + k];
             E.bounding = sg >= 0 && bounding[sg];
+            E.constrained = sg >= 0;
             C.edges.push_back(E);
         }
         i = j;
@@ -3718,6 +3720,16 @@ bool star_kernel_point(const mvec<std::pair<Vec2, Vec2>> &opp, Vec2 &out) {
     return std::isfinite(out.x) && std::isfinite(out.y);
 }
 
+/* The triangles around each vertex: those of v are vl[vs[v] .. vs[v + 1]). */
+void vertex_triangles(const mvec<int> &tri, int nv, mvec<int> &vs, mvec<int> &vl) {
+    vs.assign(nv + 1, 0);
+    vl.resize(tri.size());
+    for (int v : tri) vs[v + 1]++;
+    for (int v = 0; v < nv; v++) vs[v + 1] += vs[v];
+    mvec<int> fill(vs.begin(), vs.end() - 1);
+    for (size_t i = 0; i < tri.size(); i++) vl[fill[tri[i]]++] = (int)(i / 3);
+}
+
 /* Triangles of `tri` that are inverted or degenerate at positions `pos` (exact). */
 int count_folds(const mvec<int> &tri, const mvec<Vec2> &pos) {
     int n = 0;
@@ -3866,6 +3878,311 @@ bool disk_overlay(const LocalMesh &Ls, const LocalMesh &Gs, const LocalMesh &Lt,
     return true;
 }
 
+/* Steiner points for the untangler: a folded triangle whose three vertices are all locked
+ * cannot unfold, so each of its edges that joins two locked vertices without lying on a feature
+ * is split at its midpoint (a new free vertex; the two triangles on the edge become four, all
+ * checked positive in the source). Returns the number of vertices added. */
+template <class EdgeOf>
+int split_locked_edges(mvec<int> &tri, mvec<int> &tpatch, mvec<Vec2> &src, mvec<Vec2> &dst, mvec<char> &locked,
+                       mvec<int> &vedge, int ns, const Coarse &C, const EdgeOf &edge_of) {
+    auto on_feature = [&](int a, int b) -> bool {
+        if (a < ns && b < ns) {
+            int e = edge_of(a, b);
+            return e >= 0 && C.edges[e].constrained;
+        }
+        if (b < ns) std::swap(a, b);
+        int e = vedge[b];
+        if (e < 0 || !C.edges[e].constrained) return false;
+        if (a < ns) return C.edges[e].p == a || C.edges[e].q == a;
+        return vedge[a] == e;
+    };
+    int added = 0;
+    for (int pass = 0; pass < 3; pass++) {
+        mvec<int> nb = edge_neighbours(tri);
+        int nt = (int)tri.size() / 3;
+        mvec<char> touched(nt, 0);
+        int before = added;
+        for (int t = 0; t < nt; t++) {
+            if (touched[t]) continue;
+            const int *c = &tri[3 * t];
+            if (!locked[c[0]] || !locked[c[1]] || !locked[c[2]]) continue;
+            if (orient(dst[c[0]], dst[c[1]], dst[c[2]]) > 0) continue;
+            /* the longest splittable edge */
+            int best = -1;
+            double best_len = -1;
+            for (int k = 0; k < 3; k++) {
+                int a = c[k], b = c[nx3(k)], u = nb[3 * t + k];
+                if (u < 0 || touched[u] || on_feature(a, b)) continue;
+                double l = norm(src[b] - src[a]);
+                if (l > best_len) { best_len = l; best = k; }
+            }
+            if (best < 0) continue;
+            int a = c[best], b = c[nx3(best)], apex = c[pv3(best)], u = nb[3 * t + best];
+            int j = tri[3 * u] == b ? 0 : (tri[3 * u + 1] == b ? 1 : 2);
+            if (tri[3 * u + nx3(j)] != a) continue;
+            int far = tri[3 * u + pv3(j)];
+            Vec2 m = 0.5 * (src[a] + src[b]);
+            if (orient(src[a], m, src[apex]) <= 0 || orient(m, src[b], src[apex]) <= 0 || orient(src[b], m, src[far]) <= 0 ||
+                orient(m, src[a], src[far]) <= 0)
+                continue;
+            int v = (int)src.size();
+            src.push_back(m);
+            dst.push_back(0.5 * (dst[a] + dst[b]));
+            locked.push_back(0);
+            vedge.push_back(-1);
+            /* t = (a, b, apex) -> (a, v, apex) + (v, b, apex); u = (b, a, far) -> (b, v, far) + (v, a, far) */
+            tri[3 * t] = a; tri[3 * t + 1] = v; tri[3 * t + 2] = apex;
+            tri.push_back(v); tri.push_back(b); tri.push_back(apex);
+            tpatch.push_back(tpatch[t]);
+            tri[3 * u] = b; tri[3 * u + 1] = v; tri[3 * u + 2] = far;
+            tri.push_back(v); tri.push_back(a); tri.push_back(far);
+            tpatch.push_back(tpatch[u]);
+            touched[t] = touched[u] = 1;
+            added++;
+        }
+        if (added == before) break;
+    }
+    return added;
+}
+
+/* The foldover-free untangler of Garanzha et al. 2021 ("Foldover-free maps in 50 lines of
+ * code"): the positions `pos` of the unlocked vertices of a triangle mesh minimise
+ *   sum_t area_t [(1 - theta) |J_t|^2 + theta (det J_t^2 + 1)] / chi(det J_t, eps),
+ *   chi(D, eps) = (D + sqrt(eps^2 + D^2)) / 2,
+ * J_t the Jacobian from the reference triangle (the source, scaled to the target's total area;
+ * an equilateral one where the source is a sliver), by L-BFGS, with eps lowered round after
+ * round as det_min rises. The energy is finite for inverted triangles and a barrier for
+ * positive ones once eps is small, so the map untangles and then stays untangled.
+ * Returns true when every triangle is positive (exact test); pos is the best state found. */
+struct Untangler {
+    const mvec<int> &tri;
+    mvec<Vec2> &pos;
+    mvec<int> free_of;            /* vertex -> index of its unknowns, or -1 when locked */
+    mvec<int> free_vertex;
+    mvec<int> active;             /* triangles with a free vertex: the only ones that vary */
+    mvec<double> grad_phi, area;  /* per active triangle: 3 reference gradients (x, y), area */
+    static constexpr double theta = 1.0 / 128;
+    mutable double budget = 0;    /* triangle evaluations left; the run stops when it is spent */
+
+    Untangler(const mvec<int> &t, const mvec<Vec2> &ref, mvec<Vec2> &p, const mvec<char> &locked)
+        : tri(t), pos(p) {
+        int nv = (int)p.size(), nt = (int)t.size() / 3;
+        free_of.assign(nv, -1);
+        for (int v = 0; v < nv; v++)
+            if (!locked[v]) { free_of[v] = (int)free_vertex.size(); free_vertex.push_back(v); }
+        double as = 0, at = 0;
+        for (int k = 0; k < nt; k++) {
+            const int *c = &t[3 * k];
+            as += 0.5 * cross(ref[c[1]] - ref[c[0]], ref[c[2]] - ref[c[0]]);
+            at += 0.5 * cross(p[c[1]] - p[c[0]], p[c[2]] - p[c[0]]);
+        }
+        double scale = as > 0 && at > 0 ? std::sqrt(at / as) : 1.0;
+        for (int k = 0; k < nt; k++)
+            if (free_of[t[3 * k]] >= 0 || free_of[t[3 * k + 1]] >= 0 || free_of[t[3 * k + 2]] >= 0) active.push_back(k);
+        int na = (int)active.size();
+        grad_phi.resize(6 * (size_t)na);
+        area.resize(na);
+        for (int k = 0; k < na; k++) {
+            const int *c = &t[3 * active[k]];
+            Vec2 q[3] = {scale * ref[c[0]], scale * ref[c[1]], scale * ref[c[2]]};
+            double a = 0.5 * cross(q[1] - q[0], q[2] - q[0]);
+            double l0 = norm(q[1] - q[0]), l1 = norm(q[2] - q[1]), l2 = norm(q[0] - q[2]);
+            double lmax = std::max(l0, std::max(l1, l2));
+            double aspect = a > 0 ? lmax * (l0 + l1 + l2) / (4 * std::sqrt(3.0) * a) : 1e300;
+            if (!(aspect <= 10)) { /* a sliver: an equilateral triangle of the same area */
+                double A = a > 0 ? a : (at > 0 ? at / nt : 1.0);
+                double side = std::sqrt(4 * A / std::sqrt(3.0));
+                q[0] = {0, 0};
+                q[1] = {side, 0};
+                q[2] = {0.5 * side, 0.5 * std::sqrt(3.0) * side};
+                a = A;
+            }
+            area[k] = a;
+            /* gradient of the barycentric function of vertex i: perpendicular of the opposite edge */
+            for (int i = 0; i < 3; i++) {
+                Vec2 e = q[(i + 2) % 3] - q[(i + 1) % 3];
+                grad_phi[6 * k + 2 * i] = -e.y / (2 * a);
+                grad_phi[6 * k + 2 * i + 1] = e.x / (2 * a);
+            }
+        }
+    }
+
+    static double chi(double D, double eps) {
+        double r = std::sqrt(eps * eps + D * D);
+        return D >= 0 ? 0.5 * (D + r) : 0.5 * eps * eps / (r - D);
+    }
+
+    Vec2 at(const mvec<double> &X, int v) const {
+        int f = free_of[v];
+        return f >= 0 ? Vec2{X[2 * f], X[2 * f + 1]} : pos[v];
+    }
+
+    double eval(const mvec<double> &X, double eps, mvec<double> *G, double *det_min) const {
+        int na = (int)active.size();
+        budget -= na;
+        if (G) std::fill(G->begin(), G->end(), 0.0);
+        double E = 0, dmin = 1e300;
+        for (int k = 0; k < na; k++) {
+            const int *c = &tri[3 * active[k]];
+            const double *g = &grad_phi[6 * k];
+            Vec2 p[3] = {at(X, c[0]), at(X, c[1]), at(X, c[2])};
+            double J00 = 0, J01 = 0, J10 = 0, J11 = 0;
+            for (int i = 0; i < 3; i++) {
+                J00 += p[i].x * g[2 * i]; J01 += p[i].x * g[2 * i + 1];
+                J10 += p[i].y * g[2 * i]; J11 += p[i].y * g[2 * i + 1];
+            }
+            double D = J00 * J11 - J01 * J10, F = J00 * J00 + J01 * J01 + J10 * J10 + J11 * J11;
+            dmin = std::min(dmin, D);
+            double r = std::sqrt(eps * eps + D * D);
+            double ch = D >= 0 ? 0.5 * (D + r) : 0.5 * eps * eps / (r - D);
+            double num = (1 - theta) * F + theta * (D * D + 1);
+            E += area[k] * num / ch;
+            if (!G) continue;
+            double dch = ch / r; /* d chi / dD */
+            double a = area[k] / ch, b = area[k] * num * dch / (ch * ch);
+            /* dE/dJ = a (2 (1 - theta) J + 2 theta D cof J) - b cof J, cof J = dD/dJ */
+            double cD = 2 * theta * D * a - b;
+            double G00 = 2 * (1 - theta) * a * J00 + cD * J11, G01 = 2 * (1 - theta) * a * J01 - cD * J10;
+            double G10 = 2 * (1 - theta) * a * J10 - cD * J01, G11 = 2 * (1 - theta) * a * J11 + cD * J00;
+            for (int i = 0; i < 3; i++) {
+                int f = free_of[c[i]];
+                if (f < 0) continue;
+                (*G)[2 * f] += G00 * g[2 * i] + G01 * g[2 * i + 1];
+                (*G)[2 * f + 1] += G10 * g[2 * i] + G11 * g[2 * i + 1];
+            }
+        }
+        if (det_min) *det_min = dmin;
+        return E;
+    }
+
+    /* L-BFGS on a fixed eps; Armijo backtracking. */
+    void minimise(mvec<double> &X, double eps, int max_iter) const {
+        const int m = 8;
+        size_t n = X.size();
+        mvec<double> G(n), Gn(n), Xn(n), dir(n), alpha(m);
+        mvec<mvec<double>> Sk(m, mvec<double>(n)), Yk(m, mvec<double>(n));
+        mvec<double> rho(m);
+        int stored = 0, head = 0;
+        double E = eval(X, eps, &G, nullptr);
+        for (int it = 0; it < max_iter && budget > 0; it++) {
+            /* two-loop recursion */
+            for (size_t i = 0; i < n; i++) dir[i] = -G[i];
+            for (int j = 0; j < stored; j++) {
+                int k = (head - 1 - j + m) % m;
+                double a = 0;
+                for (size_t i = 0; i < n; i++) a += Sk[k][i] * dir[i];
+                a *= rho[k];
+                alpha[k] = a;
+                for (size_t i = 0; i < n; i++) dir[i] -= a * Yk[k][i];
+            }
+            if (stored > 0) {
+                int k = (head - 1 + m) % m;
+                double yy = 0, sy = 0;
+                for (size_t i = 0; i < n; i++) { yy += Yk[k][i] * Yk[k][i]; sy += Sk[k][i] * Yk[k][i]; }
+                double gam = yy > 0 ? sy / yy : 1.0;
+                for (size_t i = 0; i < n; i++) dir[i] *= gam;
+            } else {
+                double gn = 0;
+                for (size_t i = 0; i < n; i++) gn += G[i] * G[i];
+                double s = gn > 0 ? 1.0 / std::sqrt(gn) : 1.0;
+                for (size_t i = 0; i < n; i++) dir[i] *= s;
+            }
+            for (int j = stored - 1; j >= 0; j--) {
+                int k = (head - 1 - j + m) % m;
+                double b = 0;
+                for (size_t i = 0; i < n; i++) b += Yk[k][i] * dir[i];
+                b *= rho[k];
+                for (size_t i = 0; i < n; i++) dir[i] += (alpha[k] - b) * Sk[k][i];
+            }
+            double slope = 0;
+            for (size_t i = 0; i < n; i++) slope += G[i] * dir[i];
+            if (!(slope < 0)) { /* not a descent direction: restart from the gradient */
+                stored = 0;
+                double gn = 0;
+                for (size_t i = 0; i < n; i++) gn += G[i] * G[i];
+                if (!(gn > 0)) return;
+                double s = 1.0 / std::sqrt(gn);
+                for (size_t i = 0; i < n; i++) dir[i] = -G[i] * s;
+                slope = -std::sqrt(gn);
+            }
+            double step = 1, En = E;
+            bool ok = false;
+            for (int ls = 0; ls < 40; ls++) {
+                for (size_t i = 0; i < n; i++) Xn[i] = X[i] + step * dir[i];
+                En = eval(Xn, eps, &Gn, nullptr);
+                if (std::isfinite(En) && En <= E + 1e-4 * step * slope) { ok = true; break; }
+                step *= 0.5;
+            }
+            if (!ok) return;
+            double sy = 0;
+            for (size_t i = 0; i < n; i++) {
+                Sk[head][i] = Xn[i] - X[i];
+                Yk[head][i] = Gn[i] - G[i];
+                sy += Sk[head][i] * Yk[head][i];
+            }
+            if (sy > 1e-300) {
+                rho[head] = 1.0 / sy;
+                head = (head + 1) % m;
+                stored = std::min(stored + 1, m);
+            }
+            bool small = std::fabs(E - En) <= 1e-9 * std::fabs(E);
+            X.swap(Xn);
+            G.swap(Gn);
+            E = En;
+            if (small) return;
+        }
+    }
+
+    bool run(int max_rounds, int iter_per_round) {
+        size_t n = 2 * free_vertex.size();
+        if (n == 0) return count_folds(tri, pos) == 0;
+        mvec<double> X(n);
+        for (size_t f = 0; f < free_vertex.size(); f++) {
+            X[2 * f] = pos[free_vertex[f]].x;
+            X[2 * f + 1] = pos[free_vertex[f]].y;
+        }
+        double det_min;
+        double E_prev = eval(X, 1.0, nullptr, &det_min);
+        double eps = det_min > 0 ? 1e-9 : std::max(1e-9, std::fabs(det_min));
+        int clean_rounds = 0, fewest = 1 << 30, since_fewer = 0;
+        bool any_clean = false;
+        mvec<Vec2> best, trial;
+        for (int round = 0; round < max_rounds && budget > 0; round++) {
+            minimise(X, eps, iter_per_round);
+            double E = eval(X, eps, nullptr, &det_min);
+            /* a run that stops gaining ground is given up: the connectivity may allow no
+             * untangled state at all */
+            if (det_min <= 0) {
+                trial.assign(pos.begin(), pos.end());
+                for (size_t f = 0; f < free_vertex.size(); f++) trial[free_vertex[f]] = {X[2 * f], X[2 * f + 1]};
+                int folds = count_folds(tri, trial);
+                if (folds < fewest) { fewest = folds; since_fewer = 0; }
+                else if (++since_fewer >= 12) break;
+            }
+            if (det_min > 0) {
+                /* the exact test decides; a clean state is kept, and a few more rounds smooth it */
+                trial.assign(pos.begin(), pos.end());
+                for (size_t f = 0; f < free_vertex.size(); f++) trial[free_vertex[f]] = {X[2 * f], X[2 * f + 1]};
+                if (count_folds(tri, trial) == 0) {
+                    best.swap(trial);
+                    any_clean = true;
+                    if (++clean_rounds >= 3 || std::fabs(E_prev - E) <= 1e-5 * std::fabs(E)) break;
+                }
+            }
+            double sigma = std::max(E_prev > 0 ? 1 - E / E_prev : 0.0, 0.1);
+            double mu = (1 - sigma) * chi(det_min, eps);
+            eps = det_min < mu ? 2 * std::sqrt(mu * (mu - det_min)) : 1e-9;
+            E_prev = E;
+        }
+        if (any_clean) {
+            pos.swap(best);
+            return true;
+        }
+        for (size_t f = 0; f < free_vertex.size(); f++) pos[free_vertex[f]] = {X[2 * f], X[2 * f + 1]};
+        return false;
+    }
+};
+
 /* Hilbert key of p in the box (lo, inv = 65535 / extent). */
 inline uint64_t hilbert_key(Vec2 p, Vec2 lo, double inv) {
     uint32_t hx = (uint32_t)std::max(0.0, std::min(65535.0, (p.x - lo.x) * inv));
@@ -3947,7 +4264,8 @@ struct BuildCtx {
     const BuildOptions *opt;
     SolveStats solve;
     int mean_value_patches = 0;
-    int l3_unfolded = 0; /* folded dense triangles removed by re-meshing a polygon patch */
+    int l3_unfolded = 0; /* folded triangles removed by L3 (re-meshed polygon patches, the untangler) */
+    double t_untangle = 0;
     double t_sampling = 0, t_coarse = 0, t_dense = 0, t_solve = 0, t_compose = 0;
 };
 
@@ -4260,7 +4578,14 @@ morph_status build_map(const morph_shape *src, const morph_shape *dst, const Bui
     }
     inv_list.clear();
     int still = count_inverted(C, S, &inv_list);
+    /* What L2 left folded goes on to L3's untangler on the dense mesh; its report is written
+     * now and given only if that fails too. */
+    morph_diagnostic coarse_report;
+    std::memset(&coarse_report, 0, sizeof coarse_report);
+    int coarse_left = O.no_repair ? 0 : still;
     if (still > 0) {
+        morph_diagnostic *final_diag = diag;
+        if (coarse_left > 0) diag = &coarse_report;
         if (diag) {
             diag->status = MORPH_ERR_FOLDOVER;
             diag->inverted_count = still;
@@ -4284,7 +4609,8 @@ morph_status build_map(const morph_shape *src, const morph_shape *dst, const Bui
                           still, still > 1 ? "s" : "", O.no_repair ? "" : " and could not be repaired", t, C.tri[3 * t],
                           C.tri[3 * t + 1], C.tri[3 * t + 2], c.x, c.y, hint);
         }
-        return MORPH_ERR_FOLDOVER;
+        diag = final_diag;
+        if (coarse_left == 0) return MORPH_ERR_FOLDOVER;
     }
     ctx.t_coarse = now_ms() - t1;
     double t2 = now_ms();
@@ -4390,6 +4716,10 @@ morph_status build_map(const morph_shape *src, const morph_shape *dst, const Bui
         on_edge[e].push_back({dvt[v], v});
     }
     for (auto &l : on_edge) std::sort(l.begin(), l.end());
+    /* what the untangler may not move: the samples and the dense vertices on features */
+    mvec<char> locked(nv, 0);
+    for (int v = 0; v < nv; v++) locked[v] = v < ns || (dvseg[v] >= 0 && C.edges[dvseg[v]].constrained);
+    mvec<int> vedge(dvseg.begin(), dvseg.end()); /* follows the renumbering below */
     /* per patch: its dense triangles and interior vertices */
     int np = (int)C.patches.size();
     mvec<int> pstart(np + 1, 0), plist(nt);
@@ -4489,6 +4819,14 @@ morph_status build_map(const morph_shape *src, const morph_shape *dst, const Bui
          * precision: exact for affine targets). It is kept only if no triangle folds (a
          * non-convex target voids Tutte's guarantee); its image is then the target mesh. */
         bool direct_ok = false;
+        /* a triangle L2 could not repair: its affine (inverted) image is the untangler's start */
+        bool folded = !P.polygon && orient(S.d[P.corners[0]], S.d[P.corners[1]], S.d[P.corners[2]]) <= 0;
+        if (folded) {
+            Lt.p.assign(tring.begin(), tring.end());
+            for (size_t i = nring; i < sverts.size(); i++) Lt.p.push_back(Fwd.apply(Ls.p[i]));
+            Lt.tri = Ls.tri;
+            direct_ok = true;
+        }
         mvec<Vec2> ps;
         if (P.polygon) {
             double ts = now_ms();
@@ -4509,7 +4847,7 @@ morph_status build_map(const morph_shape *src, const morph_shape *dst, const Bui
          * patch mesh is the affine image of the source one (the same map from either side, with
          * no second triangulation); its orientation is checked exactly, since the rim takes the
          * shared seam positions, which may round differently from the image of the source rim. */
-        if (!P.polygon && !disk) {
+        if (!P.polygon && !disk && !folded) {
             mvec<Vec2> img(sverts.size());
             for (int i = 0; i < nring; i++) img[i] = tring[i];
             for (size_t i = nring; i < sverts.size(); i++) img[i] = Fwd.apply(Ls.p[i]);
@@ -4574,7 +4912,11 @@ morph_status build_map(const morph_shape *src, const morph_shape *dst, const Bui
         mvec<Vec2> sdst(sverts.size()); /* target position of each source-patch vertex */
         for (int i = 0; i < nring; i++) { tsrc[i] = sxy[ring[i]]; sdst[i] = smap[ring[i]]; }
         bool done = false;
-        if (!P.polygon && !disk) {
+        if (folded) {
+            for (size_t i = nring; i < sverts.size(); i++) sdst[i] = Lt.p[i];
+            for (int i = nring; i < nlt; i++) tsrc[i] = Ls.p[i];
+            done = true;
+        } else if (!P.polygon && !disk) {
             for (size_t i = nring; i < sverts.size(); i++) sdst[i] = Lt.p[i]; /* = Fwd(source point) */
             for (int i = nring; i < nlt; i++) tsrc[i] = i < (int)sverts.size() ? Ls.p[i] : Inv.apply(Lt.p[i]);
             /* a target-Delaunay sliver against the rim can flip when carried back (the rim is
@@ -4676,6 +5018,8 @@ morph_status build_map(const morph_shape *src, const morph_shape *dst, const Bui
                         if (i >= nring) {
                             sxy.push_back(tsrc[i]);
                             smap.push_back(Lt.p[i]);
+                            locked.push_back(0);
+                            vedge.push_back(-1);
                         }
                         gid_src.push_back(g);
                     }
@@ -4724,16 +5068,85 @@ morph_status build_map(const morph_shape *src, const morph_shape *dst, const Bui
                 new_id[v] = nn;
                 sxy[nn] = sxy[v];
                 smap[nn] = smap[v];
+                locked[nn] = locked[v];
+                vedge[nn] = vedge[v];
                 nn++;
             }
         sxy.resize(nn);
         smap.resize(nn);
+        locked.resize(nn);
+        vedge.resize(nn);
         for (int &v : keep_tri) v = new_id[v];
         stri.swap(keep_tri);
         spatch.swap(keep_patch);
         M->nbr0 = edge_neighbours(stri);
         nt = (int)stri.size() / 3;
         nv = nn;
+    }
+    /* L3, the last net: a fold left on either side (a triangle L2 could not absorb, or a
+     * patch map that folds) is untangled on the whole source mesh with the features locked;
+     * the target mesh is then the image of the source mesh, the same map both ways. */
+    if (!O.no_repair) {
+        int folds_src = count_folds(stri, smap);
+        int folds_dst = count_folds(dtri, dmap);
+        if (folds_src + folds_dst > 0) {
+            double tu = now_ms();
+            bool clean = folds_src == 0;
+            if (!clean) {
+                int added = split_locked_edges(stri, spatch, sxy, smap, locked, vedge, ns, C, edge_of);
+                if (added > 0) {
+                    M->nbr0 = edge_neighbours(stri);
+                    nt = (int)stri.size() / 3;
+                    nv = (int)sxy.size();
+                }
+                /* first only the vertices within a few rings of the folds move (the rest of
+                 * the map stays as the patches made it), then, if that fails, every free one */
+                mvec<int> vs, vl;
+                vertex_triangles(stri, (int)sxy.size(), vs, vl);
+                mvec<Vec2> start(smap.begin(), smap.end());
+                size_t reached_before = 0;
+                for (int rings : {8, 32}) {
+                    mvec<int> depth(sxy.size(), -1), queue;
+                    for (int t = 0; t < nt; t++)
+                        if (orient(start[stri[3 * t]], start[stri[3 * t + 1]], start[stri[3 * t + 2]]) <= 0)
+                            for (int k = 0; k < 3; k++)
+                                if (depth[stri[3 * t + k]] < 0) { depth[stri[3 * t + k]] = 0; queue.push_back(stri[3 * t + k]); }
+                    for (size_t h = 0; h < queue.size(); h++) {
+                        int v = queue[h];
+                        if (depth[v] >= rings) continue;
+                        for (int q = vs[v]; q < vs[v + 1]; q++)
+                            for (int k = 0; k < 3; k++) {
+                                int w = stri[3 * vl[q] + k];
+                                if (depth[w] < 0) { depth[w] = depth[v] + 1; queue.push_back(w); }
+                            }
+                    }
+                    if (queue.size() == reached_before) break; /* the wider ring adds nothing */
+                    reached_before = queue.size();
+                    mvec<char> near_lock(locked.begin(), locked.end());
+                    for (size_t v = 0; v < sxy.size(); v++)
+                        if (depth[v] < 0) near_lock[v] = 1;
+                    smap.assign(start.begin(), start.end());
+                    Untangler U(stri, sxy, smap, near_lock);
+                    /* a bounded effort: about a second on this machine, more for a big mesh */
+                    U.budget = std::max(1e8, 100.0 * nt);
+                    clean = U.run(rings == 8 ? 80 : 40, 300);
+                    if (clean) break;
+                }
+            }
+            ctx.t_untangle = now_ms() - tu;
+            if (clean) {
+                ctx.l3_unfolded += coarse_left + folds_src + folds_dst;
+                coarse_left = 0;
+                dxy.assign(smap.begin(), smap.end());
+                dmap.assign(sxy.begin(), sxy.end());
+                dtri.assign(stri.begin(), stri.end());
+                dpatch.assign(spatch.begin(), spatch.end());
+            }
+        }
+    }
+    if (coarse_left > 0) {
+        if (diag) *diag = coarse_report;
+        return MORPH_ERR_FOLDOVER;
     }
     ctx.t_compose = now_ms() - t3 - ctx.t_solve;
     /* coarse mesh for the API */

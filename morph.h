@@ -97,7 +97,9 @@ typedef enum morph_side {
 
 /* What went wrong and where. Every field that does not apply is -1 (indices) or 0 (positions).
  * inverted[] lists up to MORPH_DIAG_MAX_TRIANGLES inverted target triangles of a fold-over
- * (the coarse triangle index, its three sample indices, and their target positions), with the
+ * (inverted or flat: an area of at most 1e-9 times the longest edge squared, whose inverse map
+ * would be useless; the coarse triangle index, its three sample indices, and their target
+ * positions), with the
  * total in inverted_count: what a sketching UI shows the user. For a coarse fold-over,
  * suggest_sample names the target sample whose move unfolds the most triangles around it, and
  * suggest_x, suggest_y where to move it (-1 when no single move helps). */
@@ -327,7 +329,9 @@ typedef struct morph_map_info {
     int num_polygon_patches;     /* loop interiors and repaired regions mapped as one polygon */
     int num_mean_value_patches;  /* patches solved with mean-value weights (not Delaunay) */
     int inverted_coarse;         /* coarse target triangles inverted or degenerate before repair */
-    int repaired_by_layer[5];    /* inverted coarse triangles fixed by repair layers L0..L4 */
+    int repaired_by_layer[5];    /* folds fixed by repair layers L0..L4: coarse triangles for L1 and L2;
+                                    for L3 the coarse triangles it untangled plus the dense triangles of
+                                    patch maps it re-meshed or untangled (L0 refuses, L4 reports) */
     int num_dense_vertices[2];   /* per side */
     int num_dense_triangles[2];
     int inverted_dense;          /* inverted dense triangles after everything, both directions (0 on success) */

@@ -672,11 +672,13 @@ Poly circle_poly(V c, double r, int n, double phase = 0) {
 
 // ==========================================================================================
 
-// Known limitation: layers L1 and L2 repair about three quarters of this corpus; L3 (Steiner points and untangling) is not built yet
-TEST_CASE("repair: a generated corpus of folding pairs all maps" * doctest::may_fail()) {
+// Known limitation: one pair of the 200 is not repaired (seed 283: a feature point that must pass
+// round the free end of a stroke to reach its target; the untangler finds no untangled state with
+// the dense mesh's connectivity). The check allows that one and warns; every other must map.
+TEST_CASE("repair: a generated corpus of folding pairs all maps") {
     const int want = 200, max_attempts = 3000;
     int kept = 0, invalid = 0, no_fold = 0, attempts = 0, unexpected = 0;
-    int built = 0, fully_clean = 0;
+    int built = 0, fully_clean = 0, refused_after_repair = 0;
     long layer_total[5] = {0, 0, 0, 0, 0};
     int layer_pairs[5] = {0, 0, 0, 0, 0};
     long inverted_total = 0;
@@ -736,11 +738,20 @@ TEST_CASE("repair: a generated corpus of folding pairs all maps" * doctest::may_
         auto a1 = std::chrono::steady_clock::now();
         morph_status st = build(p, &o, m, &d);
         ms_repair += std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - a1).count();
-        CHECK_MESSAGE(st == MORPH_OK, "folding pair not repaired: " << std::string(morph_status_string(st)) << ": " << d.message
-                                                                    << " | spacing " << o.spacing << " | " << describe(p));
+        if (st != MORPH_OK) {
+            // not repaired: then L4's report, a fold-over naming inverted triangles
+            ++refused_after_repair;
+            WARN_MESSAGE(false, "folding pair not repaired: " << std::string(morph_status_string(st)) << ": " << d.message
+                                                               << " | spacing " << o.spacing << " | " << describe(p));
+            CHECK(st == MORPH_ERR_FOLDOVER);
+            CHECK(d.inverted_count > 0);
+            CHECK(m.m == nullptr);
+        }
         if (st != MORPH_OK && std::getenv("MORPH_DUMP")) {
-            std::string fn = std::string("/tmp/dev/fail_") + std::to_string(seed) + ".morph";
+            // MORPH_DUMP=DIR keeps each pair that fails here as DIR/fail_SEED.morph, for `morph mesh`
+            std::string fn = std::string(std::getenv("MORPH_DUMP")) + "/fail_" + std::to_string(seed) + ".morph";
             FILE *f = std::fopen(fn.c_str(), "w");
+            if (!f) continue;
             const char *names[] = {"boundary", "hole", "loop", "circle", "stroke", "point"};
             std::fprintf(f, "morph 1\n# spacing %g\n", o.spacing);
             for (const Con &c : p.c) {
@@ -770,7 +781,10 @@ TEST_CASE("repair: a generated corpus of folding pairs all maps" * doctest::may_
             V q0 = C.d[sm[0]], q1 = C.d[sm[1]], q2 = C.d[sm[2]];
             // inverted or degenerate relative to the source, whatever order the samples are listed in
             int os = orient(s0, s1, s2), od = orient(q0, q1, q2);
-            bool ok = os != 0 && os * od <= 0;
+            // flat counts as folded: area at most 1e-9 of the longest edge squared (morph.h)
+            double lmax = std::max(dist(q0, q1), std::max(dist(q1, q2), dist(q2, q0)));
+            bool flat = 0.5 * std::fabs(cross(q1 - q0, q2 - q0)) <= 1e-9 * lmax * lmax;
+            bool ok = os != 0 && (os * od <= 0 || flat);
             const double *xy = d0.inverted[k].xy;
             ok = ok && dist({xy[0], xy[1]}, q0) < 1e-9 && dist({xy[2], xy[3]}, q1) < 1e-9 && dist({xy[4], xy[5]}, q2) < 1e-9;
             ok = ok && d0.inverted[k].triangle >= 0;
@@ -813,9 +827,39 @@ TEST_CASE("repair: a generated corpus of folding pairs all maps" * doctest::may_
                      << " ms");
     CHECK_FALSE(out_of_time);
     CHECK(kept >= want);
-    CHECK(built == kept);
-    CHECK(fully_clean == kept);
+    CHECK(built + refused_after_repair == kept);
+    CHECK(refused_after_repair <= 1);  // the known one above
+    WARN(refused_after_repair == 0);
+    CHECK(fully_clean == built);
     CHECK(unexpected == 0);
+    // every layer that changes the mesh took part
+    CHECK(layer_pairs[1] > 0);
+    CHECK(layer_pairs[2] > 0);
+    CHECK(layer_pairs[3] > 0);
+}
+
+TEST_CASE("repair L3: a fold next to a stroke end that L2 cannot absorb is untangled") {
+    // seed 257 of the corpus: a bent bunny ear brings a stroke's end against the outline; the
+    // triangle between them cannot join a polygon patch (the stroke end would be inside it)
+    Pair p = generate(257);
+    std::string why;
+    REQUIRE(valid_pair(p, &why));
+    morph_map_options o{};
+    o.spacing = 6;
+    o.no_repair = 1;
+    MapH m0;
+    morph_diagnostic d0;
+    REQUIRE(build(p, &o, m0, &d0) == MORPH_ERR_FOLDOVER);
+    o.no_repair = 0;
+    MapH m;
+    morph_diagnostic d;
+    morph_status st = build(p, &o, m, &d);
+    INFO("diag: " << d.message);
+    REQUIRE(st == MORPH_OK);
+    Coarse C = get_coarse(m.m);
+    CHECK(C.info.repaired_by_layer[3] > 0);
+    CHECK(C.info.inverted_dense == 0);
+    check_verdict(judge(m.m, C));
 }
 
 TEST_CASE("repair: the generator's targets are valid and its checker catches invalid ones") {
