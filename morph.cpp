@@ -5127,8 +5127,8 @@ morph_status build_map(const morph_shape *src, const morph_shape *dst, const Bui
                         if (depth[v] < 0) near_lock[v] = 1;
                     smap.assign(start.begin(), start.end());
                     Untangler U(stri, sxy, smap, near_lock);
-                    /* a bounded effort: about a second on this machine, more for a big mesh */
-                    U.budget = std::max(1e8, 100.0 * nt);
+                    /* a bounded effort: a few tenths of a second here, more for a big mesh */
+                    U.budget = std::max(3e7, 30.0 * nt);
                     clean = U.run(rings == 8 ? 80 : 40, 300);
                     if (clean) break;
                 }
