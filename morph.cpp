@@ -2996,9 +2996,11 @@ bool harmonic(const LocalMesh &m, const mvec<char> &fixed, mvec<Vec2> &pos, doub
  * copied to the target, fold-overs found exactly and repaired), then to the dense source mesh
  * (one global refined CDT with every coarse edge as a constraint, so seams are split once and
  * shared) and its patches, and to the target patch meshes built on the mapped seam points.
- * Invariants: every coarse triangle outside polygon patches has orient > 0 on both sides after
- * repair; a dense seam vertex has exactly one target position (linear along its coarse edge);
- * a target patch's boundary is exactly its source patch's seam vertices, mapped.
+ * Invariants: after L1 and L2 every coarse triangle outside polygon patches has orient > 0 on
+ * both sides, or the build goes on only to hand it to L3's untangler (which must leave no fold,
+ * or the build fails); a dense seam vertex has exactly one target position (linear along its
+ * coarse edge) until the untangler, which never moves one on a feature; a target patch's
+ * boundary is exactly its source patch's seam vertices, mapped.
  * ========================================================================================== */
 
 /* Point location over a triangle mesh: a uniform grid of triangle buckets. Immutable once built. */

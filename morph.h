@@ -363,7 +363,9 @@ MORPH_API morph_status morph_map_get_info(const morph_map *map, morph_map_info *
 /* Copies the coarse mesh: src_xy and dst_xy (2 * num_samples doubles each), triangles
  * (3 * num_coarse_triangles sample indices, counter-clockwise in the source with y up), and
  * patch_of_triangle (num_coarse_triangles ints: the patch each coarse triangle belongs to; a
- * polygon patch groups several). Any pointer may be NULL. */
+ * polygon patch groups several). Any pointer may be NULL. When the last repair layer untangled
+ * the dense mesh (a fold no patch could absorb), a coarse triangle may still be inverted in
+ * dst_xy: the dense meshes are the map, and the coarse one is where it started. */
 MORPH_API morph_status morph_map_copy_coarse(const morph_map *map, double *src_xy, double *dst_xy, int *triangles,
                                              int *patch_of_triangle);
 

@@ -3,11 +3,12 @@
 // Figures: Delaunay and boundary-constrained CDT of uniform random points (the inputs of
 // ../shared/peers: mt19937_64 seed 12345), Delaunay refinement of the 5-pointed star, map builds
 // from ~500 to ~1M dense vertices with per-stage times, a 1024x1024 RGBA morph frame on 1 and 2
-// threads, and a 1024x1024 deformation with inpainting. Memory figures come from a counting
-// allocator passed through the library's hook (peak and held live bytes). peer_* keys quote the
+// threads, a 1024x1024 deformation with inpainting, and the fold-over repair on the test corpus.
+// Memory figures come from a counting allocator passed through the library's hook (peak and held
+// live bytes). peer_* keys quote the
 // CGAL/OpenCV figures measured on this machine (../shared/peers/RESULTS.md, default allocator).
 //
-// Environment: MORPH_BENCH_QUICK=1 runs a fast subset; MORPH_BENCH_ONLY=dt,cdt,refine,map,render,deform
+// Environment: MORPH_BENCH_QUICK=1 runs a fast subset; MORPH_BENCH_ONLY=dt,cdt,refine,map,render,deform,repair
 // selects figures. A figure repeats while it has fewer than 5 reps (3 at 1M) or less than 0.3 s in
 // total, and stops at 6 s once it has 3 reps. cpu_ms is the median process CPU time of the timed
 // call (all threads): for single-threaded figures on a loaded machine it is the steadier number.
@@ -25,6 +26,8 @@
 #include <random>
 #include <string>
 #include <vector>
+
+#include "../tests/fold_pairs.h"
 
 namespace {
 
@@ -649,6 +652,64 @@ void bench_deform() {
     morph_shape_destroy(dst);
 }
 
+// ---------------------------------------------------------------------------------------------
+// Fold-over repair: the first folding pairs of the test corpus (tests/fold_pairs.h, seeds and
+// spacings as in tests/test_repair.cpp). Per pair, the median of 3 builds with repair against
+// the median of 3 builds of a map of the same size that needs none (the source shape mapped to
+// itself); overhead_ratio = median(repair - plain) / median(plain), the bound being 1.
+
+void bench_repair() {
+    const int want = g_quick ? 20 : 60;
+    std::vector<double> with, plain, over;
+    int refused = 0, pairs = 0;
+    double worst = 0;
+    for (uint64_t seed = 1; pairs < want && seed < 2000; ++seed) {
+        fold_pairs::Pair p = fold_pairs::generate(seed);
+        std::string why;
+        if (!fold_pairs::valid_pair(p, &why)) continue;
+        const double spacings[] = {4, 6, 8};
+        morph_map_options o{};
+        o.spacing = spacings[seed % 3 == 2 ? 1 : (seed / 3) % 3];
+        o.no_repair = 1;
+        morph_diagnostic d;
+        {
+            fold_pairs::MapH m0;
+            if (fold_pairs::build(p, &o, m0, &d) != MORPH_ERR_FOLDOVER) continue;
+        }
+        ++pairs;
+        o.no_repair = 0;
+        fold_pairs::Pair same = p;
+        for (fold_pairs::Con &c : same.c) c.dst = c.src;
+        std::vector<double> a, b;
+        bool ok = true;
+        for (int r = 0; r < 3; ++r) {
+            fold_pairs::MapH m1, m2;
+            double t0 = now_ms();
+            ok = fold_pairs::build(p, &o, m1, &d) == MORPH_OK && ok;
+            double t1 = now_ms();
+            fold_pairs::build(same, &o, m2, &d);
+            double t2 = now_ms();
+            a.push_back(t1 - t0);
+            b.push_back(t2 - t1);
+        }
+        if (!ok) ++refused;
+        double ma = median_of(a), mb = median_of(b);
+        with.push_back(ma);
+        plain.push_back(mb);
+        over.push_back(ma - mb);
+        worst = std::max(worst, ma);
+    }
+    Stats st;
+    st.median = median_of(with);
+    st.min = *std::min_element(with.begin(), with.end());
+    st.reps = 3;
+    st.cpu_median = st.median;
+    double mp = median_of(plain), mo = median_of(over);
+    line("repair", pairs, st, st.median * 1e6, join({kv("plain_median_ms", mp), kv("overhead_median_ms", mo),
+                                                   kv("overhead_ratio", mp > 0 ? mo / mp : 0), kv("worst_ms", worst),
+                                                   kvi("not_repaired", refused)}));
+}
+
 }  // namespace
 
 int main() {
@@ -666,6 +727,7 @@ int main() {
     if (wanted("map")) bench_map();
     if (wanted("render")) bench_render();
     if (wanted("deform")) bench_deform();
+    if (wanted("repair")) bench_repair();
     std::printf("bench name=total size=0 median_ms=%.0f min_ms=0 reps=1 ns_per_item=0 vm_hwm_mb=%.1f\n", now_ms() - t0,
                 vm_hwm_kb() / 1024.0);
     return 0;
