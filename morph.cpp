@@ -4147,6 +4147,7 @@ struct Untangler {
         double E_prev = eval(X, 1.0, nullptr, &det_min);
         double eps = det_min > 0 ? 1e-9 : std::max(1e-9, std::fabs(det_min));
         int clean_rounds = 0, fewest = 1 << 30, since_fewer = 0;
+        double best_det = -1e300;
         bool any_clean = false;
         mvec<Vec2> best, trial;
         for (int round = 0; round < max_rounds && budget > 0; round++) {
@@ -4158,7 +4159,11 @@ struct Untangler {
                 trial.assign(pos.begin(), pos.end());
                 for (size_t f = 0; f < free_vertex.size(); f++) trial[free_vertex[f]] = {X[2 * f], X[2 * f + 1]};
                 int folds = count_folds(tri, trial);
-                if (folds < fewest) { fewest = folds; since_fewer = 0; }
+                /* progress: fewer folds, or the worst triangle a percent less inverted */
+                bool progress = folds < fewest || det_min > best_det + 0.01 * std::fabs(best_det);
+                fewest = std::min(fewest, folds);
+                best_det = std::max(best_det, det_min);
+                if (progress) since_fewer = 0;
                 else if (++since_fewer >= 12) break;
             }
             if (det_min > 0) {
@@ -5129,8 +5134,8 @@ morph_status build_map(const morph_shape *src, const morph_shape *dst, const Bui
                         if (depth[v] < 0) near_lock[v] = 1;
                     smap.assign(start.begin(), start.end());
                     Untangler U(stri, sxy, smap, near_lock);
-                    /* a bounded effort: a few tenths of a second here, more for a big mesh */
-                    U.budget = std::max(3e7, 30.0 * nt);
+                    /* a bounded effort (about a second here at most; more for a big mesh) */
+                    U.budget = (rings == 8 ? 1.0 : 0.5) * std::max(6e7, 30.0 * nt);
                     clean = U.run(rings == 8 ? 80 : 40, 300);
                     if (clean) break;
                 }

@@ -529,8 +529,8 @@ TEST_CASE("render: a map covering the whole image writes every pixel") {
     check_every_pixel_once(m.m, 256, 256);
 }
 
-// Known limitation: its crossing-points map needs the L3 repair layer, not built yet
-TEST_CASE("render: a folded intermediate frame still writes every pixel" * doctest::may_fail()) {
+// The crossing points fold the copied connectivity; the untangler (repair L3) makes the map.
+TEST_CASE("render: a folded intermediate frame still writes every pixel") {
     Pair p = frame_pair(256, 256, true);
     MapH m;
     REQUIRE(build(p, nullptr, m) == MORPH_OK);
@@ -907,8 +907,7 @@ TEST_CASE("render: the exported mesh drawn by a reference rasterizer matches the
     }
 }
 
-// Known limitation: its crossing-points map needs the L3 repair layer, not built yet
-TEST_CASE("render: inverted intermediate triangles are counted" * doctest::may_fail()) {
+TEST_CASE("render: inverted intermediate triangles are counted") {
     const int W = 256, H = 256;
     const Pair pairs[3] = {frame_pair(W, H, true), blob_pair(Sim::make({128, 128}, 60, 1.1, {0, 0})),
                            frame_pair(W, H, false)};

@@ -187,6 +187,20 @@ Poly circle_poly(V c, double r, int n, double phase = 0) {
 // Known limitation: one pair of the 200 is not repaired (seed 283: a feature point that must pass
 // round the free end of a stroke to reach its target; the untangler finds no untangled state with
 // the dense mesh's connectivity). The check allows that one and warns; every other must map.
+// A bound on the corpus' time, so that a repair that hangs fails the test instead of the run;
+// a sanitizer build is about six times slower.
+#if defined(__SANITIZE_ADDRESS__)
+const double kCorpusSeconds = 120;
+#elif defined(__has_feature)
+#if __has_feature(address_sanitizer)
+const double kCorpusSeconds = 120;
+#else
+const double kCorpusSeconds = 30;
+#endif
+#else
+const double kCorpusSeconds = 30;
+#endif
+
 TEST_CASE("repair: a generated corpus of folding pairs all maps") {
     const int want = 200, max_attempts = 3000;
     int kept = 0, invalid = 0, no_fold = 0, attempts = 0, unexpected = 0;
@@ -199,7 +213,7 @@ TEST_CASE("repair: a generated corpus of folding pairs all maps") {
     auto t0 = std::chrono::steady_clock::now();
     bool out_of_time = false;
     for (uint64_t seed = 1; kept < want && attempts < max_attempts; ++seed) {
-        if (std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count() > 30) {
+        if (std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count() > kCorpusSeconds) {
             out_of_time = true;
             break;
         }
@@ -543,7 +557,8 @@ TEST_CASE("repair L4: a fold-over names a target sample to move, and moving it u
     CHECK(applied * 2 >= tried);
 }
 
-// Known limitation: these need L3 (Steiner points), not built yet
+// Known limitation: the first four need a feature to travel round another one (or a stroke to
+// turn round), a change of connectivity the untangler does not find; they fail with the L4 report
 TEST_CASE("repair: valid pairs that need more than another connectivity" * doctest::may_fail()) {
     Poly big = circle_poly({200, 200}, 150, 64);
     SUBCASE("a point crossing a stroke it was near") {
