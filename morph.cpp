@@ -5388,6 +5388,7 @@ struct Frame {
     mvec<long long> fx;        /* snapped, 2 per vertex */
     mvec<int> band_start, band_tris;
     int nbands;
+    bool overlaps = true;      /* some intermediate triangle is inverted: spans may overlap */
 };
 
 /* Per-triangle affine maps from the output pixel position to the source and target points. */
@@ -5757,23 +5758,52 @@ inline void store_packed(unsigned char *p, int ch, uint32_t c) {
     }
 }
 
-/* Fixed-point start and step of x -> m[0] x + m[1] y + m[2] - 0.5 along a span of n pixels
- * from pixel centre (x, y); false when the positions are too far out for 32.32. */
+/* n packed premultiplied colours to pixels; an opaque RGBA colour is its own pixel. */
+void store_span(unsigned char *p, int ch, const uint32_t *c, int n) {
+    if (ch == 4) {
+        for (int k = 0; k < n; k++, p += 4) {
+            uint32_t v = c[k];
+            if ((v >> 24) != 255) { store_packed(p, 4, v); continue; }
+            p[0] = (unsigned char)v;
+            p[1] = (unsigned char)(v >> 8);
+            p[2] = (unsigned char)(v >> 16);
+            p[3] = 255;
+        }
+        return;
+    }
+    for (int k = 0; k < n; k++, p += ch) store_packed(p, ch, c[k]);
+}
+
 inline long long round_half_away(double v) { return (long long)(v >= 0 ? v + 0.5 : v - 0.5); }
 
-bool fixed_span(const double *m, double x, double y, int n, long long &u, long long &du) {
+/* 32.32 fixed point of the four sample coordinates over a triangle's pixel box [i0, i1] x
+ * [j0, j1]: fc the value at pixel centre (i0, j0) less half a pixel, fdx and fdy the steps per
+ * pixel. False when a value in the box reaches 2^28 px or a scale 2^8 (the float path then
+ * takes the triangle), which also keeps every span start below 2^63. */
+bool triangle_fixed(const TriMap &tm, int i0, int j0, int i1, int j1, long long fc[4], long long fdx[4], long long fdy[4]) {
     const double lim = 1 << 28, scale = 4294967296.0;
-    double a = m[0] * x + m[1] * y + m[2] - 0.5, e = a + m[0] * n;
-    if (!(std::fabs(a) < lim) || !(std::fabs(e) < lim) || !(std::fabs(m[0]) < lim)) return false;
-    u = round_half_away(a * scale);
-    du = round_half_away(m[0] * scale);
+    const double *rows[4] = {&tm.s[0], &tm.s[3], &tm.d[0], &tm.d[3]};
+    double w = i1 - i0 + 1.0, h = j1 - j0 + 1.0;
+    for (int k = 0; k < 4; k++) {
+        const double *m = rows[k];
+        if (!(std::fabs(m[0]) <= 256) || !(std::fabs(m[1]) <= 256)) return false;
+        double a = m[0] * (i0 + 0.5) + m[1] * (j0 + 0.5) + m[2] - 0.5;
+        double corners[4] = {a, a + m[0] * w, a + m[1] * h, a + m[0] * w + m[1] * h};
+        for (double c : corners)
+            if (!(std::fabs(c) < lim)) return false;
+        fc[k] = round_half_away(a * scale);
+        fdx[k] = round_half_away(m[0] * scale);
+        fdy[k] = round_half_away(m[1] * scale);
+    }
     return true;
 }
+
 
 
 struct BandScratch {
     mvec<long long> acc; /* signed area, 2^-32 px^2 units, then prefix sums along each row */
     mvec<int> owner;
+    mvec<int> ocount;     /* per row, prefix counts of the pixels the outline passes (owner >= 0) */
     mvec<unsigned char> painted;
     mvec<uint32_t> span;
 };
@@ -5825,9 +5855,17 @@ void render_band(const Frame &F, int r0, int r1, BandScratch &S) {
         if (std::max(a.y, b.y) <= r0 || std::min(a.y, b.y) >= r1) continue;
         accumulate(a.x, a.y, b.x, b.y, r0, r1, W, S.acc.data(), S.owner.data(), ol[i + 2]);
     }
+    S.ocount.resize((size_t)rows * (W + 1));
     for (int r = 0; r < rows; r++) {
         long long run = 0, *row = &S.acc[(size_t)r * (W + 2)];
-        for (int x = 0; x < W; x++) row[x] = run += row[x];
+        const int *own = &S.owner[(size_t)r * W];
+        int *cnt = &S.ocount[(size_t)r * (W + 1)], seen = 0;
+        for (int x = 0; x < W; x++) {
+            row[x] = run += row[x];
+            cnt[x] = seen;
+            seen += own[x] >= 0;
+        }
+        cnt[W] = seen;
     }
     uint32_t wq = (uint32_t)std::max(0.0, std::min(256.0, std::round(F.w * 256.0)));
     int mode = wq == 0 ? 0 : (wq == 256 ? 1 : 2);
@@ -5853,6 +5891,10 @@ void render_band(const Frame &F, int r0, int r1, BandScratch &S) {
         int i0 = (int)std::max<long long>(0, (xmin - 128 + 255) >> 8), i1 = (int)std::min<long long>(W - 1, (xmax - 128) >> 8);
         if (j0 > j1 || i0 > i1) continue;
         TriMap tm = tri_map(F, t);
+        /* fixed point once per triangle: value, x step and y step of the four coordinates at
+         * pixel (i0, j0), so a span start is two integer multiply-adds */
+        long long fc[4], fdx[4], fdy[4];
+        bool tri_fixed = tm.nsub <= 1 && triangle_fixed(tm, i0, j0, i1, j1, fc, fdx, fdy);
         /* edge functions E_k(p) = (X[k+1]-X[k])*(py-Y[k]) - (Y[k+1]-Y[k])*(px-X[k]) >= 0 inside (raw orientation) */
         long long ex[3], ey[3];
         double inv_ey[3];
@@ -5876,12 +5918,26 @@ void render_band(const Frame &F, int r0, int r1, BandScratch &S) {
             const int *orow_owner = &S.owner[(size_t)(j - r0) * W];
             double y = j + 0.5;
             int n = sx1 - sx0 + 1;
-            bool fixed = tm.nsub <= 1;
+            bool fixed = tri_fixed;
             if (fixed) {
                 A.n = n;
-                fixed = fixed_span(&tm.s[0], sx0 + 0.5, y, n, A.su, A.sdu) && fixed_span(&tm.s[3], sx0 + 0.5, y, n, A.sv, A.sdv) &&
-                        fixed_span(&tm.d[0], sx0 + 0.5, y, n, A.du, A.ddu) && fixed_span(&tm.d[3], sx0 + 0.5, y, n, A.dv, A.ddv);
-                if (fixed) colors(A, S.span.data());
+                long long ox = sx0 - i0, oy = j - j0;
+                A.su = fc[0] + ox * fdx[0] + oy * fdy[0];
+                A.sv = fc[1] + ox * fdx[1] + oy * fdy[1];
+                A.du = fc[2] + ox * fdx[2] + oy * fdy[2];
+                A.dv = fc[3] + ox * fdx[3] + oy * fdy[3];
+                A.sdu = fdx[0];
+                A.sdv = fdx[1];
+                A.ddu = fdx[2];
+                A.ddv = fdx[3];
+                colors(A, S.span.data());
+            }
+            /* the common case in one go: no overlap possible, no outline pixel in the span */
+            const int *cnt = &S.ocount[(size_t)(j - r0) * (W + 1)];
+            if (fixed && !F.overlaps && (!F.aa || F.deform || cnt[sx1 + 1] == cnt[sx0])) {
+                std::memset(prow + sx0, 1, (size_t)n);
+                store_span(orow + (size_t)sx0 * F.och, F.och, S.span.data(), n);
+                continue;
             }
             for (int i = sx0; i <= sx1; i++) {
                 if (prow[i]) continue;
@@ -5915,6 +5971,20 @@ void render_band(const Frame &F, int r0, int r1, BandScratch &S) {
         const int *own = &S.owner[(size_t)(r - r0) * W];
         for (int x = 0; x < W; x++) {
             if (prow[x]) continue;
+            /* a run of unpainted pixels the outline does not touch: all background */
+            int e = x;
+            while (e < W && !prow[e] && (own[e] < 0 || !F.aa)) e++;
+            if (e > x) {
+                if (F.bg != MORPH_BG_KEEP) {
+                    unsigned char *o = orow + (size_t)x * F.och;
+                    if (flat_bg)
+                        for (int k = x; k < e; k++, o += F.och) std::memcpy(o, flat, (size_t)F.och);
+                    else
+                        for (int k = x; k < e; k++, o += F.och) store(o, F.och, background_at(F, k, r, nullptr));
+                }
+                x = e - 1;
+                continue;
+            }
             float cov = F.aa && own[x] >= 0 ? coverage_at(crow, x) : 0.f;
             unsigned char *o = orow + (size_t)x * F.och;
             if (cov <= 0.f) {
@@ -5968,6 +6038,15 @@ morph_status frame_setup(Frame &F) {
         b0 = (int)std::max(0.0, std::floor((y0 - 1) / kBand));
         b1 = (int)std::min((double)F.nbands - 1, std::floor((y1 + 1) / kBand));
     };
+    /* with every snapped triangle positive the mesh is an embedding, so the fill rule alone
+     * writes each pixel once and the per-pixel painted test can be skipped */
+    F.overlaps = false;
+    for (int t = 0; t < nt && !F.overlaps; t++) {
+        const int *v = &tri[3 * t];
+        long long X0 = F.fx[2 * v[0]], Y0 = F.fx[2 * v[0] + 1];
+        long long area = (F.fx[2 * v[1]] - X0) * (F.fx[2 * v[2] + 1] - Y0) - (F.fx[2 * v[1] + 1] - Y0) * (F.fx[2 * v[2]] - X0);
+        if (area < 0) F.overlaps = true;
+    }
     for (int t = 0; t < nt; t++) {
         int b0, b1;
         range(t, b0, b1);
