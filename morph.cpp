@@ -2706,6 +2706,23 @@ mvec<int> edge_neighbours(const mvec<int> &tri, mvec<std::pair<uint64_t, int>> *
     return nbr;
 }
 
+/* The triangles around each vertex: those of v are vl[vs[v] .. vs[v + 1]). */
+void vertex_triangles(const mvec<int> &tri, int nv, mvec<int> &vs, mvec<int> &vl) {
+    vs.assign(nv + 1, 0);
+    vl.resize(tri.size());
+    for (int v : tri) vs[v + 1]++;
+    for (int v = 0; v < nv; v++) vs[v + 1] += vs[v];
+    mvec<int> fill(vs.begin(), vs.end() - 1);
+    for (size_t i = 0; i < tri.size(); i++) vl[fill[tri[i]]++] = (int)(i / 3);
+}
+
+/* Triangles of `tri` that are inverted or degenerate at positions `pos` (exact). */
+int count_folds(const mvec<int> &tri, const mvec<Vec2> &pos) {
+    int n = 0;
+    for (size_t k = 0; k + 2 < tri.size(); k += 3) n += orient(pos[tri[k]], pos[tri[k + 1]], pos[tri[k + 2]]) <= 0;
+    return n;
+}
+
 /* A small triangle mesh in local numbering: the patch meshes and their disk images. */
 struct LocalMesh {
     mvec<Vec2> p;
@@ -3430,13 +3447,8 @@ int grow_polygon_patches(const Sampled &S, const mvec<int> &tris, const mvec<int
     mvec<int> nb = edge_neighbours(tris, &ek);
     /* triangles around each vertex, for the branch-point test */
     int nsmp = (int)S.s.size();
-    mvec<int> vstart(nsmp + 1, 0), vlist(3 * (size_t)nt);
-    for (int i = 0; i < 3 * nt; i++) vstart[tris[i] + 1]++;
-    for (int v = 0; v < nsmp; v++) vstart[v + 1] += vstart[v];
-    {
-        mvec<int> fill(vstart.begin(), vstart.end() - 1);
-        for (int i = 0; i < 3 * nt; i++) vlist[fill[tris[i]]++] = i / 3;
-    }
+    mvec<int> vstart, vlist;
+    vertex_triangles(tris, nsmp, vstart, vlist);
     mvec<char> on_outline(nsmp, 0);
     for (int t = 0; t < nt; t++)
         for (int k = 0; k < 3; k++)
@@ -3722,23 +3734,6 @@ bool star_kernel_point(const mvec<std::pair<Vec2, Vec2>> &opp, Vec2 &out) {
     return std::isfinite(out.x) && std::isfinite(out.y);
 }
 
-/* The triangles around each vertex: those of v are vl[vs[v] .. vs[v + 1]). */
-void vertex_triangles(const mvec<int> &tri, int nv, mvec<int> &vs, mvec<int> &vl) {
-    vs.assign(nv + 1, 0);
-    vl.resize(tri.size());
-    for (int v : tri) vs[v + 1]++;
-    for (int v = 0; v < nv; v++) vs[v + 1] += vs[v];
-    mvec<int> fill(vs.begin(), vs.end() - 1);
-    for (size_t i = 0; i < tri.size(); i++) vl[fill[tri[i]]++] = (int)(i / 3);
-}
-
-/* Triangles of `tri` that are inverted or degenerate at positions `pos` (exact). */
-int count_folds(const mvec<int> &tri, const mvec<Vec2> &pos) {
-    int n = 0;
-    for (size_t k = 0; k + 2 < tri.size(); k += 3) n += orient(pos[tri[k]], pos[tri[k + 1]], pos[tri[k + 2]]) <= 0;
-    return n;
-}
-
 /* Local untangling of a patch's vertex map (see its use): a free vertex of a folded triangle
  * moves to the kernel of its star, where all its triangles are positive; when that kernel is
  * empty its free neighbours move first. Only moves that lower the fold count are kept. */
@@ -3748,13 +3743,8 @@ void untangle(const LocalMesh &m, int nfixed, mvec<Vec2> &pos) {
     int bad = 0;
     for (int t = 0; t < nt; t++) bad += folded(t);
     if (bad == 0) return;
-    mvec<int> vs(nv + 1, 0), vl(3 * (size_t)nt);
-    for (int i = 0; i < 3 * nt; i++) vs[m.tri[i] + 1]++;
-    for (int v = 0; v < nv; v++) vs[v + 1] += vs[v];
-    {
-        mvec<int> fill(vs.begin(), vs.end() - 1);
-        for (int i = 0; i < 3 * nt; i++) vl[fill[m.tri[i]]++] = i / 3;
-    }
+    mvec<int> vs, vl;
+    vertex_triangles(m.tri, nv, vs, vl);
     mvec<std::pair<Vec2, Vec2>> opp;
     auto try_move = [&](int v) -> bool {
         if (v < nfixed) return false;
@@ -4842,9 +4832,7 @@ morph_status build_map(const morph_shape *src, const morph_shape *dst, const Bui
             for (int i = 0; i < nring; i++) { fs[i] = 1; ps[i] = tring[i]; }
             harmonic(Ls, fs, ps, O.tol, ctx.solve, O.mean_value);
             ctx.t_solve += now_ms() - ts;
-            direct_ok = true;
-            for (size_t k = 0; k + 2 < Ls.tri.size() && direct_ok; k += 3)
-                if (orient(ps[Ls.tri[k]], ps[Ls.tri[k + 1]], ps[Ls.tri[k + 2]]) <= 0) direct_ok = false;
+            direct_ok = count_folds(Ls.tri, ps) == 0;
             if (direct_ok) {
                 Lt.p = ps;
                 Lt.tri = Ls.tri;
@@ -4858,10 +4846,7 @@ morph_status build_map(const morph_shape *src, const morph_shape *dst, const Bui
             mvec<Vec2> img(sverts.size());
             for (int i = 0; i < nring; i++) img[i] = tring[i];
             for (size_t i = nring; i < sverts.size(); i++) img[i] = Fwd.apply(Ls.p[i]);
-            bool valid = true;
-            for (size_t k = 0; k + 2 < Ls.tri.size() && valid; k += 3)
-                if (orient(img[Ls.tri[k]], img[Ls.tri[k + 1]], img[Ls.tri[k + 2]]) <= 0) valid = false;
-            if (valid) {
+            if (count_folds(Ls.tri, img) == 0) {
                 Lt.p = std::move(img);
                 Lt.tri = Ls.tri;
                 direct_ok = true;
@@ -4899,9 +4884,7 @@ morph_status build_map(const morph_shape *src, const morph_shape *dst, const Bui
                  * patch mesh is still a valid mesh of the target triangle */
                 Lt.p.assign(tp.begin(), tp.end());
                 Lt.tri = Ls.tri;
-                for (size_t k = 0; k + 2 < Lt.tri.size() && ok == false; k += 3)
-                    if (orient(Lt.p[Lt.tri[k]], Lt.p[Lt.tri[k + 1]], Lt.p[Lt.tri[k + 2]]) <= 0) ok = true; /* = folded */
-                if (ok) {
+                if (count_folds(Lt.tri, Lt.p) > 0) {
                     for (int v : sverts) local_of[v] = -1;
                     diag_set(diag, MORPH_ERR_FOLDOVER, "target patch %d is too flat to mesh (%s)", p, morph_status_string(s));
                     list_patch(diag, p);
@@ -4929,14 +4912,8 @@ morph_status build_map(const morph_shape *src, const morph_shape *dst, const Bui
             /* a target-Delaunay sliver against the rim can flip when carried back (the rim is
              * linear along the coarse edges, the inside affine): then the target mesh is the
              * affine image of the source patch mesh itself */
-            bool flips = false;
-            for (size_t k = 0; k + 2 < Lt.tri.size() && !flips; k += 3)
-                if (orient(tsrc[Lt.tri[k]], tsrc[Lt.tri[k + 1]], tsrc[Lt.tri[k + 2]]) <= 0) flips = true;
-            if (flips && nlt == (int)sverts.size()) {
-                bool ok_img = true;
-                for (size_t k = 0; k + 2 < Ls.tri.size() && ok_img; k += 3)
-                    if (orient(sdst[Ls.tri[k]], sdst[Ls.tri[k + 1]], sdst[Ls.tri[k + 2]]) <= 0) ok_img = false;
-                if (ok_img) {
+            if (count_folds(Lt.tri, tsrc) > 0 && nlt == (int)sverts.size()) {
+                if (count_folds(Ls.tri, sdst) == 0) {
                     Lt.p.assign(sdst.begin(), sdst.end());
                     Lt.tri = Ls.tri;
                     tsrc.assign(Ls.p.begin(), Ls.p.end());
