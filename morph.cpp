@@ -1343,13 +1343,40 @@ struct Cdt {
                 return MORPH_ERR_INVALID_ARGUMENT;
             }
         }
+        /* A segment given twice is inserted once: walked again after a crossing split the first
+         * copy, it would meet that copy's bent pieces and split them anew. The repeat takes the
+         * first copy's edges (counted again on a bounding one, for the region parity). */
+        mvec<std::pair<uint64_t, int>> keys;
+        keys.reserve(m);
         for (int i = 0; i < m; i++) {
             int a = vertex_of_point[seg[2 * i]], b = vertex_of_point[seg[2 * i + 1]];
             seg[2 * i] = a;
             seg[2 * i + 1] = b;
+            if (a != b) keys.push_back({edge_key(a, b), i});
+        }
+        std::sort(keys.begin(), keys.end());
+        mvec<int> repeat_of(m, -1);
+        for (size_t k = 1; k < keys.size(); k++)
+            if (keys[k].first == keys[k - 1].first)
+                repeat_of[keys[k].second] = repeat_of[keys[k - 1].second] >= 0 ? repeat_of[keys[k - 1].second] : keys[k - 1].second;
+        for (int i = 0; i < m; i++) {
+            int a = seg[2 * i], b = seg[2 * i + 1];
             if (a == b) { seg_mult[i] = 0; continue; }
+            if (repeat_of[i] >= 0) continue;
             morph_status s = insert_segment(i, a, b, st, res);
             if (s != MORPH_OK) return s;
+        }
+        for (int i = 0; i < m; i++) {
+            int j = repeat_of[i];
+            if (j < 0 || !seg_bounding[i]) continue;
+            for (int t = 0; t < (int)T.size(); t++) {
+                if (dead[t] || is_ghost(t)) continue;
+                for (int k = 0; k < 3; k++) {
+                    int a = T[t].v[k], b = T[t].v[nx3(k)];
+                    /* each edge once: from the side where a < b, or its only real side */
+                    if (cons[3 * t + k] == j && (a < b || is_ghost(T[t].n[k]))) overlaps.push_back({edge_key(a, b), 1});
+                }
+            }
         }
         return MORPH_OK;
     }

@@ -196,7 +196,8 @@ typedef struct morph_cdt_info {
  * spatially coherent order, exact predicates, a vertex at infinity instead of a super triangle),
  * inserts the segments, removes the regions as options->region says, and, if asked, refines it
  * to the quality bounds. A segment running exactly through other points is split there; exact
- * duplicate points are merged. Non-finite coordinates: MORPH_ERR_NON_FINITE with the point's
+ * duplicate points are merged; a segment given twice is inserted once (a bounding one still
+ * counts twice for the enclosed region, as overlapping outlines do). Non-finite coordinates: MORPH_ERR_NON_FINITE with the point's
  * index in diag->index. Segment indices out of range: MORPH_ERR_INVALID_ARGUMENT. Returns
  * MORPH_PARTIAL (with a usable *out) when refinement stopped at a budget. */
 MORPH_API morph_status morph_triangulate(const morph_cdt_input *input, const morph_cdt_options *options,

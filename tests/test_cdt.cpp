@@ -1542,8 +1542,7 @@ TEST_CASE("cdt row 13: out-of-range and malformed arguments") {
     CHECK(rep.failures == 0);
 }
 
-// Known limitation: a repeated crossing segment makes two crossing vertices a rounding apart
-TEST_CASE("cdt row 14: two constraints crossing properly" * doctest::may_fail()) {
+TEST_CASE("cdt row 14: two constraints crossing properly") {
     Report rep;
     Input in;
     in.name = "row14 square diagonals";
@@ -2411,8 +2410,7 @@ TEST_CASE("cdt random: long thin constraints with points hugging them") {
     CHECK(rep.failures == 0);
 }
 
-// Known limitation: with split_crossings, a crossing whose computed point rounds outside both triangles is still refused
-TEST_CASE("cdt random: constraints touching at vertices" * doctest::may_fail()) {
+TEST_CASE("cdt random: constraints touching at vertices") {
     Report rep;
     Rng g(105);
     for (int it = 0; it < scaled(200); ++it) {
