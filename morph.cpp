@@ -1646,6 +1646,22 @@ struct Cdt {
                 if (cons[3 * t + k] >= 0) segq.push_back({T[t].v[k], T[t].v[nx3(k)]});
             if (is_bad(t)) badq.push_back({t, T[t].v[0], T[t].v[1], T[t].v[2]});
         }
+        /* A large refinement grows its arrays by doubling, copying and touching each size on
+         * the way; from the area bound the final size is known within a small factor, so a
+         * big one reserves it once (below ~250k vertices the reuse of freed memory wins). */
+        if (area_bound > 0) {
+            double area = 0;
+            for (int t = 0; t < (int)T.size(); t++) {
+                if (dead[t] || !inside[t] || is_ghost(t)) continue;
+                area += 0.5 * std::fabs(cross(P[T[t].v[1]] - P[T[t].v[0]], P[T[t].v[2]] - P[T[t].v[0]]));
+            }
+            double est = std::min(area / area_bound, (double)max_steiner);
+            if (est > 250000 && est < 1e8) {
+                size_t nv = P.size() + (size_t)(1.1 * est), ntri = (size_t)(2.2 * est) + T.size();
+                P.reserve(nv); vseg.reserve(nv); vt.reserve(nv); vinput.reserve(nv); vtri.reserve(nv);
+                T.reserve(ntri); cons.reserve(3 * ntri); inside.reserve(ntri); dead.reserve(ntri);
+            }
+        }
         size_t guard = 0, cap = (size_t)max_steiner * 40 + 100000;
         while (guard++ < cap) {
             if (!segq.empty()) {
