@@ -5126,39 +5126,32 @@ morph_status build_map(const morph_shape *src, const morph_shape *dst, const Bui
                     nt = (int)stri.size() / 3;
                     nv = (int)sxy.size();
                 }
-                /* first only the vertices within a few rings of the folds move (the rest of
-                 * the map stays as the patches made it), then, if that fails, every free one */
+                /* only the free vertices within eight rings of the folds move: the rest of the
+                 * map stays as the patches made it (a wider ring never helped on the corpus) */
                 mvec<int> vs, vl;
                 vertex_triangles(stri, (int)sxy.size(), vs, vl);
-                mvec<Vec2> start(smap.begin(), smap.end());
-                size_t reached_before = 0;
-                for (int rings : {8, 32}) {
-                    mvec<int> depth(sxy.size(), -1), queue;
-                    for (int t = 0; t < nt; t++)
-                        if (orient(start[stri[3 * t]], start[stri[3 * t + 1]], start[stri[3 * t + 2]]) <= 0)
-                            for (int k = 0; k < 3; k++)
-                                if (depth[stri[3 * t + k]] < 0) { depth[stri[3 * t + k]] = 0; queue.push_back(stri[3 * t + k]); }
-                    for (size_t h = 0; h < queue.size(); h++) {
-                        int v = queue[h];
-                        if (depth[v] >= rings) continue;
-                        for (int q = vs[v]; q < vs[v + 1]; q++)
-                            for (int k = 0; k < 3; k++) {
-                                int w = stri[3 * vl[q] + k];
-                                if (depth[w] < 0) { depth[w] = depth[v] + 1; queue.push_back(w); }
-                            }
-                    }
-                    if (queue.size() == reached_before) break; /* the wider ring adds nothing */
-                    reached_before = queue.size();
-                    mvec<char> near_lock(locked.begin(), locked.end());
-                    for (size_t v = 0; v < sxy.size(); v++)
-                        if (depth[v] < 0) near_lock[v] = 1;
-                    smap.assign(start.begin(), start.end());
-                    Untangler U(stri, sxy, smap, near_lock);
-                    /* a bounded effort (about a second here at most; more for a big mesh) */
-                    U.budget = (rings == 8 ? 1.0 : 0.5) * std::max(6e7, 30.0 * nt);
-                    clean = U.run(rings == 8 ? 80 : 40, 300);
-                    if (clean) break;
+                const int rings = 8;
+                mvec<int> depth(sxy.size(), -1), queue;
+                for (int t = 0; t < nt; t++)
+                    if (orient(smap[stri[3 * t]], smap[stri[3 * t + 1]], smap[stri[3 * t + 2]]) <= 0)
+                        for (int k = 0; k < 3; k++)
+                            if (depth[stri[3 * t + k]] < 0) { depth[stri[3 * t + k]] = 0; queue.push_back(stri[3 * t + k]); }
+                for (size_t h = 0; h < queue.size(); h++) {
+                    int v = queue[h];
+                    if (depth[v] >= rings) continue;
+                    for (int q = vs[v]; q < vs[v + 1]; q++)
+                        for (int k = 0; k < 3; k++) {
+                            int w = stri[3 * vl[q] + k];
+                            if (depth[w] < 0) { depth[w] = depth[v] + 1; queue.push_back(w); }
+                        }
                 }
+                mvec<char> near_lock(locked.begin(), locked.end());
+                for (size_t v = 0; v < sxy.size(); v++)
+                    if (depth[v] < 0) near_lock[v] = 1;
+                Untangler U(stri, sxy, smap, near_lock);
+                /* a bounded effort (under a second here; more for a big mesh) */
+                U.budget = std::max(6e7, 30.0 * nt);
+                clean = U.run(80, 300);
             }
             ctx.t_untangle = now_ms() - tu;
             if (clean) {
