@@ -6195,13 +6195,22 @@ void inpaint(int W, int H, int k, const mvec<unsigned char> &mask, mvec<float> &
                 for (int c = 0; c < k; c++) val[i * k + c] = v2[j * k + c];
             }
     }
-    /* CG on the unknowns, all channels in lockstep */
-    mvec<int> id((size_t)W * H, -1);
+    /* CG on the unknowns, all channels in lockstep. The unknowns are listed in pixel order,
+     * so the one above and the one below a pixel are found by two pointers moving down the
+     * list (no image-sized index) */
     mvec<int> px;
     px.reserve(N);
     for (size_t i = 0; i < mask.size(); i++)
-        if (mask[i] == 1) { id[i] = (int)px.size(); px.push_back((int)i); }
+        if (mask[i] == 1) px.push_back((int)i);
     int n = (int)px.size();
+    size_t up = 0, down = 0;
+    auto id = [&](int u, int j) -> int { /* index of unknown pixel j, a neighbour of unknown u */
+        if (j == px[u] - 1) return px[u - 1] == j ? u - 1 : -1;
+        if (j == px[u] + 1) return px[u + 1] == j ? u + 1 : -1;
+        size_t &ptr = j < px[u] ? up : down;
+        while (ptr < (size_t)n && px[ptr] < j) ptr++;
+        return ptr < (size_t)n && px[ptr] == j ? (int)ptr : -1;
+    };
     mvec<int> nb(4 * (size_t)n);
     mvec<float> diag(n), b((size_t)n * k, 0.f), x((size_t)n * k), r((size_t)n * k), z((size_t)n * k), p((size_t)n * k),
         q((size_t)n * k);
@@ -6213,62 +6222,75 @@ void inpaint(int W, int H, int k, const mvec<unsigned char> &mask, mvec<float> &
             nb[4 * u + e] = -1;
             if (cand[e] < 0 || mask[cand[e]] == 2) continue;
             d++;
-            if (mask[cand[e]] == 1) nb[4 * u + e] = id[cand[e]];
+            if (mask[cand[e]] == 1) nb[4 * u + e] = id(u, cand[e]);
             else
                 for (int c = 0; c < k; c++) b[(size_t)u * k + c] += val[(size_t)cand[e] * k + c];
         }
         diag[u] = (float)std::max(d, 1);
         for (int c = 0; c < k; c++) x[(size_t)u * k + c] = val[(size_t)i * k + c];
     }
-    auto apply = [&](const mvec<float> &v, mvec<float> &out) {
-        for (int u = 0; u < n; u++)
+    /* one pass per product: the matrix times p with p.q, then x, r, z and both dot products
+     * together; channels side by side (k <= 4, accumulated per channel in double) */
+    mvec<float> inv_diag(n);
+    for (int u = 0; u < n; u++) inv_diag[u] = 1.f / diag[u];
+    auto apply = [&](const mvec<float> &v, mvec<float> &out, double *dotv) {
+        for (int u = 0; u < n; u++) {
+            const int *e = &nb[4 * (size_t)u];
             for (int c = 0; c < k; c++) {
-                float s = diag[u] * v[(size_t)u * k + c];
-                for (int e = 0; e < 4; e++) {
-                    int w = nb[4 * u + e];
-                    if (w >= 0) s -= v[(size_t)w * k + c];
-                }
-                out[(size_t)u * k + c] = s;
+                float sum = diag[u] * v[(size_t)u * k + c];
+                for (int d = 0; d < 4; d++)
+                    if (e[d] >= 0) sum -= v[(size_t)e[d] * k + c];
+                out[(size_t)u * k + c] = sum;
+                if (dotv) dotv[c] += (double)v[(size_t)u * k + c] * sum;
             }
+        }
     };
-    apply(x, q);
-    double rz[4] = {0, 0, 0, 0}, bn[4] = {0, 0, 0, 0};
-    for (size_t i = 0; i < (size_t)n * k; i++) {
-        r[i] = b[i] - q[i];
-        z[i] = r[i] / diag[i / k];
-        p[i] = z[i];
-        rz[i % k] += (double)r[i] * z[i];
-        bn[i % k] += (double)b[i] * b[i];
-    }
+    apply(x, q, nullptr);
+    double rz[4] = {0, 0, 0, 0}, bn[4] = {0, 0, 0, 0}, rr[4] = {0, 0, 0, 0};
+    for (int u = 0; u < n; u++)
+        for (int c = 0; c < k; c++) {
+            size_t i = (size_t)u * k + c;
+            r[i] = b[i] - q[i];
+            z[i] = r[i] * inv_diag[u];
+            p[i] = z[i];
+            rz[c] += (double)r[i] * z[i];
+            rr[c] += (double)r[i] * r[i];
+            bn[c] += (double)b[i] * b[i];
+        }
     int max_it = depth == 0 ? 400 : 200;
     for (int it = 0; it < max_it; it++) {
-        double rr[4] = {0, 0, 0, 0};
-        for (size_t i = 0; i < (size_t)n * k; i++) rr[i % k] += (double)r[i] * r[i];
         bool done = true;
         for (int c = 0; c < k; c++)
             if (rr[c] > 1e-8 * std::max(bn[c], 1.0)) done = false;
         if (done) break;
-        apply(p, q);
         double pq[4] = {0, 0, 0, 0};
-        for (size_t i = 0; i < (size_t)n * k; i++) pq[i % k] += (double)p[i] * q[i];
-        double al[4];
-        for (int c = 0; c < k; c++) al[c] = pq[c] != 0 ? rz[c] / pq[c] : 0;
+        apply(p, q, pq);
+        float al[4];
+        for (int c = 0; c < k; c++) al[c] = (float)(pq[c] != 0 ? rz[c] / pq[c] : 0);
         double rz2[4] = {0, 0, 0, 0};
-        for (size_t i = 0; i < (size_t)n * k; i++) {
-            x[i] += (float)(al[i % k] * p[i]);
-            r[i] -= (float)(al[i % k] * q[i]);
-            z[i] = r[i] / diag[i / k];
-            rz2[i % k] += (double)r[i] * z[i];
-        }
-        for (size_t i = 0; i < (size_t)n * k; i++) {
-            double be = rz[i % k] != 0 ? rz2[i % k] / rz[i % k] : 0;
-            p[i] = (float)(z[i] + be * p[i]);
-        }
+        for (int c = 0; c < 4; c++) rr[c] = 0;
+        for (int u = 0; u < n; u++)
+            for (int c = 0; c < k; c++) {
+                size_t i = (size_t)u * k + c;
+                x[i] += al[c] * p[i];
+                r[i] -= al[c] * q[i];
+                z[i] = r[i] * inv_diag[u];
+                rz2[c] += (double)r[i] * z[i];
+                rr[c] += (double)r[i] * r[i];
+            }
+        float be[4];
+        for (int c = 0; c < k; c++) be[c] = (float)(rz[c] != 0 ? rz2[c] / rz[c] : 0);
+        for (int u = 0; u < n; u++)
+            for (int c = 0; c < k; c++) {
+                size_t i = (size_t)u * k + c;
+                p[i] = z[i] + be[c] * p[i];
+            }
         for (int c = 0; c < k; c++) rz[c] = rz2[c];
     }
     for (int u = 0; u < n; u++)
         for (int c = 0; c < k; c++) val[(size_t)px[u] * k + c] = x[(size_t)u * k + c];
 }
+
 
 } /* namespace */
 /* ============================================================================================
@@ -7697,32 +7719,54 @@ MORPH_API morph_status morph_render_deform(const morph_map *map, const morph_ima
          * from the pixels outside both regions; the edited region is a no-flux wall for the fill */
         double tf = now_ms();
         View img = view_of(image, is);
-        mvec<float> base((size_t)W * H * 4);
         mvec<unsigned char> state((size_t)W * H, 0);
         size_t vacated = 0;
+        int bx0 = W, by0 = H, bx1 = -1, by1 = -1; /* box of the vacated pixels */
         for (int y = 0; y < H; y++)
             for (int x = 0; x < W; x++) {
                 size_t i = (size_t)y * W + x;
-                Px c = fetch(img, x, y);
-                if (scov[i] > tcov[i] + 2e-3f) { state[i] = 1; vacated++; }
-                else if (tcov[i] > 0.f) state[i] = 2;
-                base[i * 4] = c.r;
-                base[i * 4 + 1] = c.g;
-                base[i * 4 + 2] = c.b;
-                base[i * 4 + 3] = c.a;
+                if (scov[i] > tcov[i] + 2e-3f) {
+                    state[i] = 1;
+                    vacated++;
+                    bx0 = std::min(bx0, x); bx1 = std::max(bx1, x);
+                    by0 = std::min(by0, y); by1 = std::max(by1, y);
+                } else if (tcov[i] > 0.f) {
+                    state[i] = 2;
+                }
+            }
+        /* The base differs from the image only at vacated pixels, so it is kept for their box
+         * and one pixel round it (the fill's boundary values); elsewhere it is the image: a
+         * full-size float copy costs more in page faults than all the rest. */
+        if (bx1 < 0) bx0 = by0 = 0, bx1 = by1 = -1;
+        else {
+            bx0 = std::max(0, bx0 - 1); by0 = std::max(0, by0 - 1);
+            bx1 = std::min(W - 1, bx1 + 1); by1 = std::min(H - 1, by1 + 1);
+        }
+        int bw = bx1 - bx0 + 1, bh = by1 - by0 + 1;
+        mvec<float> base((size_t)bw * bh * 4);
+        mvec<unsigned char> bstate((size_t)bw * bh);
+        for (int y = 0; y < bh; y++)
+            for (int x = 0; x < bw; x++) {
+                size_t j = (size_t)y * bw + x;
+                Px c = fetch(img, x + bx0, y + by0);
+                base[j * 4] = c.r;
+                base[j * 4 + 1] = c.g;
+                base[j * 4 + 2] = c.b;
+                base[j * 4 + 3] = c.a;
+                bstate[j] = state[(size_t)(y + by0) * W + (x + bx0)];
             }
         Px fillc = {(float)o.color[0] * o.color[3] / 255.f, (float)o.color[1] * o.color[3] / 255.f,
                     (float)o.color[2] * o.color[3] / 255.f, (float)o.color[3]};
         View bgv = fill == MORPH_FILL_BACKGROUND ? view_of(o.background_image, bs) : img;
         if (fill == MORPH_FILL_INPAINT) {
-            if (vacated) inpaint(W, H, 4, state, base);
+            if (vacated) inpaint(bw, bh, 4, bstate, base);
         } else {
-            for (size_t i = 0; i < state.size(); i++) {
-                if (state[i] != 1) continue;
+            for (size_t j = 0; j < bstate.size(); j++) {
+                if (bstate[j] != 1) continue;
                 Px c = fill == MORPH_FILL_COLOR ? fillc
-                     : fill == MORPH_FILL_BACKGROUND ? fetch(bgv, (int)(i % W), (int)(i / W))
+                     : fill == MORPH_FILL_BACKGROUND ? fetch(bgv, (int)(j % bw) + bx0, (int)(j / bw) + by0)
                      : Px{0, 0, 0, 0};
-                base[i * 4] = c.r; base[i * 4 + 1] = c.g; base[i * 4 + 2] = c.b; base[i * 4 + 3] = c.a;
+                base[j * 4] = c.r; base[j * 4 + 1] = c.g; base[j * 4 + 2] = c.b; base[j * 4 + 3] = c.a;
             }
         }
         if (ms_inpaint) *ms_inpaint = now_ms() - tf;
@@ -7744,7 +7788,13 @@ MORPH_API morph_status morph_render_deform(const morph_map *map, const morph_ima
                 }
                 Px l = fetch(lv, x, y);
                 float u = 1.f - a;
-                Px b = {base[i * 4], base[i * 4 + 1], base[i * 4 + 2], base[i * 4 + 3]};
+                Px b;
+                if (x >= bx0 && x <= bx1 && y >= by0 && y <= by1) {
+                    size_t j = (size_t)(y - by0) * bw + (x - bx0);
+                    b = {base[j * 4], base[j * 4 + 1], base[j * 4 + 2], base[j * 4 + 3]};
+                } else {
+                    b = fetch(img, x, y);
+                }
                 store(orow + (size_t)x * ch, ch, {l.r * a + b.r * u, l.g * a + b.g * u, l.b * a + b.b * u, l.a * a + b.a * u});
             }
         }
