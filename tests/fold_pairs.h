@@ -5,6 +5,7 @@
 #pragma once
 
 #include "morph.h"
+#include "test_geometry.h"
 
 #include <algorithm>
 #include <cmath>
@@ -17,39 +18,13 @@
 
 namespace fold_pairs {
 
-const double kPi = 3.14159265358979323846;
-
-struct V {
-    double x, y;
-};
-V operator+(V a, V b) { return {a.x + b.x, a.y + b.y}; }
-V operator-(V a, V b) { return {a.x - b.x, a.y - b.y}; }
-V operator*(double s, V a) { return {s * a.x, s * a.y}; }
-bool operator==(V a, V b) { return a.x == b.x && a.y == b.y; }
-double dot(V a, V b) { return a.x * b.x + a.y * b.y; }
-double cross(V a, V b) { return a.x * b.y - a.y * b.x; }
-double dist(V a, V b) { return std::sqrt(dot(a - b, a - b)); }
-
-int orient(V a, V b, V c) {
-    const double pa[2] = {a.x, a.y}, pb[2] = {b.x, b.y}, pc[2] = {c.x, c.y};
-    return morph_orient2d(pa, pb, pc);
-}
-
-double seg_dist(V p, V a, V b) {
-    V d = b - a;
-    double l2 = dot(d, d);
-    double t = l2 > 0 ? dot(p - a, d) / l2 : 0.0;
-    t = std::max(0.0, std::min(1.0, t));
-    return dist(p, a + t * d);
-}
+using namespace test_geometry;
 
 std::string fmt(V p) {
     char b[64];
     std::snprintf(b, sizeof b, "(%.9g, %.9g)", p.x, p.y);
     return b;
 }
-
-using Poly = std::vector<V>;
 
 struct Con {
     morph_kind kind = MORPH_BOUNDARY;
@@ -76,28 +51,6 @@ Pair apply(Pair p, const std::function<V(V)> &f) {
     }
     return p;
 }
-
-struct Shapes {
-    morph_shape *s = nullptr, *d = nullptr;
-    Shapes() {
-        morph_shape_create(nullptr, &s);
-        morph_shape_create(nullptr, &d);
-    }
-    ~Shapes() {
-        morph_shape_destroy(s);
-        morph_shape_destroy(d);
-    }
-    Shapes(const Shapes &) = delete;
-    Shapes &operator=(const Shapes &) = delete;
-};
-
-struct MapH {
-    morph_map *m = nullptr;
-    MapH() = default;
-    ~MapH() { morph_map_destroy(m); }
-    MapH(const MapH &) = delete;
-    MapH &operator=(const MapH &) = delete;
-};
 
 morph_status add_con(morph_shape *sh, const Con &c, bool dst) {
     const Poly &p = dst ? c.dst : c.src;

@@ -3,6 +3,7 @@
 #include "doctest.h"
 
 #include "morph.h"
+#include "test_geometry.h"
 
 #include <algorithm>
 #include <atomic>
@@ -19,44 +20,7 @@
 
 namespace {
 
-const double kPi = 3.14159265358979323846;
-
-struct V {
-    double x, y;
-};
-V operator+(V a, V b) { return {a.x + b.x, a.y + b.y}; }
-V operator-(V a, V b) { return {a.x - b.x, a.y - b.y}; }
-V operator*(double s, V a) { return {s * a.x, s * a.y}; }
-double dot(V a, V b) { return a.x * b.x + a.y * b.y; }
-double cross(V a, V b) { return a.x * b.y - a.y * b.x; }
-double len(V a) { return std::sqrt(dot(a, a)); }
-double dist(V a, V b) { return len(a - b); }
-
-int orient(V a, V b, V c) {
-    const double pa[2] = {a.x, a.y}, pb[2] = {b.x, b.y}, pc[2] = {c.x, c.y};
-    return morph_orient2d(pa, pb, pc);
-}
-
-// Distance from p to segment ab and the parameter of the closest point.
-double seg_dist(V p, V a, V b, double *tpar = nullptr) {
-    V d = b - a;
-    double l2 = dot(d, d);
-    double t = l2 > 0 ? dot(p - a, d) / l2 : 0.0;
-    t = std::max(0.0, std::min(1.0, t));
-    if (tpar) *tpar = t;
-    return dist(p, a + t * d);
-}
-
-using Poly = std::vector<V>;
-
-Poly circle_poly(V c, double r, int n, double phase = 0) {
-    Poly p;
-    for (int i = 0; i < n; ++i) {
-        double a = phase + 2 * kPi * i / n;
-        p.push_back({c.x + r * std::cos(a), c.y + r * std::sin(a)});
-    }
-    return p;
-}
+using namespace test_geometry;
 
 // A star-shaped outline r(a) = R (1 + small harmonics): simple for any phase.
 Poly blob(V c, double r, int n, double ph = 0) {
@@ -174,28 +138,6 @@ V gentle(V p) {
     V q = s(p);
     return {q.x + 3.0 * std::sin(p.y / 37.0 + 0.4), q.y + 3.0 * std::cos(p.x / 41.0 + 1.3)};
 }
-
-struct Shapes {
-    morph_shape *s = nullptr, *d = nullptr;
-    Shapes() {
-        morph_shape_create(nullptr, &s);
-        morph_shape_create(nullptr, &d);
-    }
-    ~Shapes() {
-        morph_shape_destroy(s);
-        morph_shape_destroy(d);
-    }
-    Shapes(const Shapes &) = delete;
-    Shapes &operator=(const Shapes &) = delete;
-};
-
-struct MapH {
-    morph_map *m = nullptr;
-    MapH() = default;
-    ~MapH() { morph_map_destroy(m); }
-    MapH(const MapH &) = delete;
-    MapH &operator=(const MapH &) = delete;
-};
 
 morph_status add_con(morph_shape *sh, const Con &c, bool dst) {
     if (c.kind == MORPH_CIRCLE) {

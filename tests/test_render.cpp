@@ -3,6 +3,7 @@
 #include "doctest.h"
 
 #include "morph.h"
+#include "test_geometry.h"
 
 #include <algorithm>
 #include <cmath>
@@ -15,32 +16,7 @@
 
 namespace {
 
-const double kPi = 3.14159265358979323846;
-
-struct V {
-    double x, y;
-};
-V operator+(V a, V b) { return {a.x + b.x, a.y + b.y}; }
-V operator-(V a, V b) { return {a.x - b.x, a.y - b.y}; }
-V operator*(double s, V a) { return {s * a.x, s * a.y}; }
-double dot(V a, V b) { return a.x * b.x + a.y * b.y; }
-double cross(V a, V b) { return a.x * b.y - a.y * b.x; }
-double dist(V a, V b) { return std::sqrt(dot(a - b, a - b)); }
-
-int orient(V a, V b, V c) {
-    const double pa[2] = {a.x, a.y}, pb[2] = {b.x, b.y}, pc[2] = {c.x, c.y};
-    return morph_orient2d(pa, pb, pc);
-}
-
-double seg_dist(V p, V a, V b) {
-    V d = b - a;
-    double l2 = dot(d, d);
-    double t = l2 > 0 ? dot(p - a, d) / l2 : 0.0;
-    t = std::max(0.0, std::min(1.0, t));
-    return dist(p, a + t * d);
-}
-
-using Poly = std::vector<V>;
+using namespace test_geometry;
 
 Poly blob(V c, double r, int n, double ph = 0) {
     Poly p;
@@ -49,15 +25,6 @@ Poly blob(V c, double r, int n, double ph = 0) {
         double rr = r * (1 + 0.10 * std::cos(2 * a + 0.3 + ph) + 0.06 * std::cos(3 * a + 1.1 - ph) +
                          0.03 * std::cos(5 * a + 2.0 + 2 * ph));
         p.push_back({c.x + rr * std::cos(a), c.y + rr * std::sin(a)});
-    }
-    return p;
-}
-
-Poly circle_poly(V c, double r, int n, double phase = 0) {
-    Poly p;
-    for (int i = 0; i < n; ++i) {
-        double a = phase + 2 * kPi * i / n;
-        p.push_back({c.x + r * std::cos(a), c.y + r * std::sin(a)});
     }
     return p;
 }
@@ -105,14 +72,6 @@ struct Sim {
         V r{q.x - tx, q.y - ty};
         return {(a * r.x + b * r.y) / d, (-b * r.x + a * r.y) / d};
     }
-};
-
-struct MapH {
-    morph_map *m = nullptr;
-    MapH() = default;
-    ~MapH() { morph_map_destroy(m); }
-    MapH(const MapH &) = delete;
-    MapH &operator=(const MapH &) = delete;
 };
 
 morph_status build(const Pair &p, const morph_map_options *o, MapH &out) {

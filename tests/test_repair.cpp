@@ -171,14 +171,6 @@ void expect_refused(const Pair &p, std::initializer_list<morph_status> ok, int c
     }
 }
 
-Poly circle_poly(V c, double r, int n, double phase = 0) {
-    Poly p;
-    for (int i = 0; i < n; ++i) {
-        double a = phase + 2 * kPi * i / n;
-        p.push_back({c.x + r * std::cos(a), c.y + r * std::sin(a)});
-    }
-    return p;
-}
 
 }  // namespace
 
