@@ -1146,8 +1146,20 @@ struct Cdt {
                             break;
                         }
                     }
-                /* a crossing that rounds onto an end of either segment: route through that vertex */
-                int snap = same(X, C) ? c : same(X, D) ? d : -1;
+                /* a crossing that rounds onto an end of either segment, or that lies within
+                 * rounding of a crossing vertex made before (three or more segments nearly
+                 * concurrent): route through that vertex rather than make a minuscule triangle */
+                /* rounding happens in output coordinates (see cand), so the tolerance is theirs */
+                double mag = 0;
+                for (Vec2 q : {A, B, C, D}) {
+                    Vec2 o = out_xy_of(q);
+                    mag = std::max(mag, std::max(std::fabs(o.x), std::fabs(o.y)));
+                }
+                double tol = 32 * std::numeric_limits<double>::epsilon() * mag * scale;
+                auto added_near = [&](int w) {
+                    return w >= num_input && std::fabs(X.x - P[w].x) <= tol && std::fabs(X.y - P[w].y) <= tol;
+                };
+                int snap = same(X, C) || added_near(c) ? c : same(X, D) || added_near(d) ? d : -1;
                 if (snap >= 0) {
                     todo.push_back({snap, b});
                     todo.push_back({a, snap});

@@ -1673,8 +1673,8 @@ TEST_CASE("cdt row 16: a crossing on an existing vertex or next to a constraint 
     CHECK(rep.failures == 0);
 }
 
-// Known limitation: nearly concurrent crossings are not merged into one vertex
-TEST_CASE("cdt row 17: three nearly concurrent constraints" * doctest::may_fail()) {
+// A crossing within rounding of an earlier crossing vertex is routed through it
+TEST_CASE("cdt row 17: three nearly concurrent constraints") {
     Report rep;
     for (int variant = 0; variant < 3; ++variant) {
         Input in = square_input(-2, -2, 2, 2);
@@ -2250,8 +2250,10 @@ TEST_CASE("cdt allocator: all memory through the hook, every failure reported an
 // Randomized property tests (fixed seeds)
 // =============================================================================================
 
-// Known limitation: nearly concurrent crossings are not merged into one vertex, and a crossing vertex reports only one of its two segments
-TEST_CASE("cdt random: integer grids with random constraints" * doctest::may_fail()) {
+// Mass collinearity and cocircularity; with crossings split, crossings that round onto each other
+// (grids near 1e6 with spacing 2^-20) share one vertex. A crossing vertex reports one of its two
+// segments; the chain test accepts any vertex within rounding of the segment.
+TEST_CASE("cdt random: integer grids with random constraints") {
     Report rep;
     Rng g(101);
     int rejected = 0, split_runs = 0;
