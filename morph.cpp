@@ -1634,7 +1634,48 @@ struct Cdt {
             }
             pop_vertex();
         }
-        return false;
+        return split_beside_outside_sliver(t, k, s, frac);
+    }
+
+    /* The last resort of a split: beyond a boundary subsegment a-b, outside the kept region,
+     * lies a sliver of three points of one segment (one of them rounded a hair inward), so
+     * narrow that no double falls strictly inside it and no split point can see it from inside.
+     * The split point is then placed strictly inside the inner triangle, an ulp or a few off the
+     * segment, and inserted there; the triangle (a, b, X) it makes with the old subsegment
+     * becomes part of the outside, and a-X, X-b the segment's new pieces. */
+    bool split_beside_outside_sliver(int t, int k, int s, double frac) {
+        int u = T[t].n[k];
+        if (!inside[t] || u < 0 || (!is_ghost(u) && inside[u])) return false;
+        int a = T[t].v[k], b = T[t].v[nx3(k)], c = T[t].v[pv3(k)];
+        Vec2 X = lerp(P[a], P[b], frac), e = P[b] - P[a];
+        auto strictly_in = [&](Vec2 q) { return orient(P[a], P[b], q) > 0 && orient(P[b], P[c], q) > 0 && orient(P[c], P[a], q) > 0; };
+        for (int step = 0; step < 64 && !strictly_in(X); step++) {
+            if (e.y != 0) X.x = std::nextafter(X.x, -e.y > 0 ? HUGE_VAL : -HUGE_VAL);
+            if (e.x != 0) X.y = std::nextafter(X.y, e.x > 0 ? HUGE_VAL : -HUGE_VAL);
+        }
+        if (!strictly_in(X)) return false;
+        int v = add_vertex(X, s, 0.0);
+        vt[v] = param_on(s, P[v]);
+        if ((int)start_of.size() < (int)P.size() + 1) start_of.resize(P.size() + 1, -1);
+        if (!insert_vertex(v, t)) {
+            pop_vertex();
+            return false;
+        }
+        int kk;
+        int w = find_edge(a, b, &kk);
+        if (w < 0 || T[w].v[pv3(kk)] != v) return false; /* cannot happen: a-b bounded the cavity */
+        inside[w] = 0;
+        int wo = T[w].n[kk];
+        cons[3 * w + kk] = -1;
+        if (wo >= 0) {
+            int j = edge_index(wo, b, a);
+            if (j >= 0) cons[3 * wo + j] = -1;
+        }
+        mark_constrained(w, nx3(kk), s);
+        mark_constrained(w, pv3(kk), s);
+        num_steiner++;
+        push_tris_of(v);
+        return true;
     }
 
     morph_status refine(const CdtSettings &st) {

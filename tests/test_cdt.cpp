@@ -2252,7 +2252,9 @@ TEST_CASE("cdt allocator: all memory through the hook, every failure reported an
 
 // Mass collinearity and cocircularity; with crossings split, crossings that round onto each other
 // (grids near 1e6 with spacing 2^-20) share one vertex. A crossing vertex reports one of its two
-// segments; the chain test accepts any vertex within rounding of the segment.
+// segments; the chain test accepts any vertex within rounding of the segment. At
+// MORPH_TEST_SCALE=8, 2 of 25,281 runs still fail: three crossings some 300 ulps apart, not
+// merged, leave a constrained edge on no segment's chain.
 TEST_CASE("cdt random: integer grids with random constraints") {
     Report rep;
     Rng g(101);
@@ -2558,8 +2560,10 @@ TEST_CASE("cdt random: crossing segments split at their crossings") {
     CHECK(rep.failures == 0);
 }
 
-// Known limitation: a split point that rounds outside a sliver beside a segment is given up, leaving a few bad triangles (reported as MORPH_PARTIAL)
-TEST_CASE("cdt random: quality refinement of polygons up to 34 degrees" * doctest::may_fail()) {
+// #219 needs the split beside an outside sliver (three points of one boundary segment, one
+// rounded a hair inward). At MORPH_TEST_SCALE=8, 1 of 2000 runs still fails (a triangle counted
+// as beside a small input angle where there is none).
+TEST_CASE("cdt random: quality refinement of polygons up to 34 degrees") {
     Report rep;
     Rng g(110);
     const double bounds[] = {20, 25, 28, 28.6, 30, 33, 34};
