@@ -494,6 +494,7 @@ struct CdtSettings {
     bool split_crossings = false;
     bool reject_duplicates = false;
     bool freeze_segments = false; /* refinement may not split segments (target patches) */
+    bool presorted = false;       /* the points come in Hilbert order (spatial_order): sorting is checked, not redone */
 };
 
 struct CdtResult {
@@ -899,8 +900,8 @@ struct Cdt {
         return d;
     }
 
-    void order_points(mvec<int> &ord) {
-        int n = (int)ord.size();
+    /* Hilbert keys of the points `ord` (over their bounding box) into key (indexed by point). */
+    void hilbert_keys(const mvec<int> &ord, mvec<uint64_t> &key) const {
         double minx = 1e300, miny = 1e300, maxx = -1e300, maxy = -1e300;
         for (int i : ord) {
             minx = std::min(minx, P[i].x); maxx = std::max(maxx, P[i].x);
@@ -908,13 +909,22 @@ struct Cdt {
         }
         double ext = std::max(maxx - minx, maxy - miny);
         if (!(ext > 0)) ext = 1;
-        mvec<uint64_t> key(P.size());
+        key.resize(P.size());
         for (int i : ord) {
             uint32_t hx = (uint32_t)std::min(65535.0, (P[i].x - minx) / ext * 65535.0);
             uint32_t hy = (uint32_t)std::min(65535.0, (P[i].y - miny) / ext * 65535.0);
             key[i] = hilbert(hx, hy);
         }
-        /* BRIO: shuffle, then rounds of doubling size, each round Hilbert-sorted */
+    }
+
+    /* BRIO: shuffle, then rounds of doubling size, each round Hilbert-sorted. `ord` comes in
+     * ascending index order; `in_order` says the keys already ascend with the index (points
+     * numbered along the same curve), so each round is put in index order by one counting pass
+     * instead of a sort: the same order. */
+    void order_points(mvec<int> &ord, const mvec<uint64_t> &key, bool in_order) {
+        int n = (int)ord.size();
+        mvec<int> ascending;
+        if (in_order) ascending.assign(ord.begin(), ord.end());
         for (int i = n - 1; i > 0; i--) std::swap(ord[i], ord[(size_t)(rng.next() % (uint64_t)(i + 1))]);
         int end = n;
         mvec<std::pair<int, int>> rounds;
@@ -922,6 +932,15 @@ struct Cdt {
             int begin = end > 64 ? end / 2 : 0;
             rounds.push_back({begin, end});
             end = begin;
+        }
+        if (in_order && n > 0) {
+            mvec<unsigned char> round_of(P.size(), 0);
+            for (size_t r = 0; r < rounds.size(); r++)
+                for (int i = rounds[r].first; i < rounds[r].second; i++) round_of[ord[i]] = (unsigned char)r;
+            mvec<int> fill(rounds.size());
+            for (size_t r = 0; r < rounds.size(); r++) fill[r] = rounds[r].first;
+            for (int v : ascending) ord[fill[round_of[v]]++] = v;
+            return;
         }
         for (auto &r : rounds)
             std::sort(ord.begin() + r.first, ord.begin() + r.second,
@@ -996,37 +1015,53 @@ struct Cdt {
         inside.reserve(cap);
         dead.reserve(cap);
         visit_mark.reserve(cap);
-        /* exact duplicates first: sorted by position, each merged into its lowest index */
+        /* Hilbert keys; for points that come in Hilbert order, check that they do */
+        mvec<int> ord(n);
+        for (int i = 0; i < n; i++) ord[i] = i;
+        mvec<uint64_t> key;
+        hilbert_keys(ord, key); /* duplicates do not change the box: the same keys as without them */
+        bool in_order = st.presorted;
+        for (int i = 1; i < n && in_order; i++) in_order = key[i - 1] <= key[i];
+        /* exact duplicates first: sorted by position, each merged into its lowest index. Equal
+         * points have equal keys, so points in key order need only each run of equal keys sorted. */
         {
             mvec<int> byp(n);
             for (int i = 0; i < n; i++) byp[i] = i;
-            std::sort(byp.begin(), byp.end(), [&](int x, int y) {
+            auto by_position = [&](int x, int y) {
                 if (P[x].x != P[y].x) return P[x].x < P[y].x;
                 if (P[x].y != P[y].y) return P[x].y < P[y].y;
                 return x < y;
-            });
-            for (int i = 0; i < n;) {
-                int j = i + 1;
-                while (j < n && same(P[byp[j]], P[byp[i]])) j++;
-                for (int k = i + 1; k < j; k++) {
-                    if (st.reject_duplicates) {
-                        res.bad_point = std::max(byp[i], byp[k]);
-                        res.bad_a = std::min(byp[i], byp[k]);
-                        return MORPH_ERR_INVALID_ARGUMENT;
-                    }
-                    vertex_of_point[byp[k]] = byp[i];
-                    num_duplicates++;
+            };
+            if (!in_order) std::sort(byp.begin(), byp.end(), by_position);
+            for (int r0 = 0; r0 < n;) {
+                int r1 = in_order ? r0 + 1 : n;
+                if (in_order) {
+                    while (r1 < n && key[r1] == key[r0]) r1++;
+                    if (r1 - r0 > 1) std::sort(byp.begin() + r0, byp.begin() + r1, by_position);
                 }
-                i = j;
+                for (int i = r0; i < r1;) {
+                    int j = i + 1;
+                    while (j < r1 && same(P[byp[j]], P[byp[i]])) j++;
+                    for (int k = i + 1; k < j; k++) {
+                        if (st.reject_duplicates) {
+                            res.bad_point = std::max(byp[i], byp[k]);
+                            res.bad_a = std::min(byp[i], byp[k]);
+                            return MORPH_ERR_INVALID_ARGUMENT;
+                        }
+                        vertex_of_point[byp[k]] = byp[i];
+                        num_duplicates++;
+                    }
+                    i = j;
+                }
+                r0 = r1;
             }
         }
-        mvec<int> ord;
-        ord.reserve(n);
+        ord.clear();
         for (int i = 0; i < n; i++)
             if (vertex_of_point[i] < 0) ord.push_back(i);
         n = (int)ord.size();
         if (n < 3) return MORPH_ERR_DEGENERATE_INPUT;
-        order_points(ord);
+        order_points(ord, key, in_order);
         /* first non-degenerate triangle */
         int a = ord[0], b = ord[1], c = -1;
         for (int i = 1; i < n; i++)
@@ -7111,10 +7146,11 @@ morph_status morph_parse_file(const char *path, int frame_w, int frame_h, const 
 namespace {
 /* Input indices sorted along a Hilbert curve over the points' box (ties by index, so duplicates
  * keep their input order); left empty when the box is not finite. */
-void spatial_order(const mvec<Vec2> &pts, mvec<int> &perm) {
-    int n = (int)pts.size();
+void spatial_order(const double *xy, int n, mvec<int> &perm) {
+    auto pts = [xy](int i) { return Vec2{xy[2 * i], xy[2 * i + 1]}; };
     double minx = 1e300, miny = 1e300, maxx = -1e300, maxy = -1e300;
-    for (const Vec2 &p : pts) {
+    for (int i = 0; i < n; i++) {
+        Vec2 p = pts(i);
         if (!std::isfinite(p.x) || !std::isfinite(p.y)) return;
         minx = std::min(minx, p.x); maxx = std::max(maxx, p.x);
         miny = std::min(miny, p.y); maxy = std::max(maxy, p.y);
@@ -7124,8 +7160,8 @@ void spatial_order(const mvec<Vec2> &pts, mvec<int> &perm) {
     if (!(ext > 0)) ext = 1;
     mvec<std::pair<uint64_t, int>> key(n);
     for (int i = 0; i < n; i++) {
-        uint32_t hx = (uint32_t)std::min(65535.0, (pts[i].x - minx) / ext * 65535.0);
-        uint32_t hy = (uint32_t)std::min(65535.0, (pts[i].y - miny) / ext * 65535.0);
+        uint32_t hx = (uint32_t)std::min(65535.0, (pts(i).x - minx) / ext * 65535.0);
+        uint32_t hy = (uint32_t)std::min(65535.0, (pts(i).y - miny) / ext * 65535.0);
         key[i] = {Cdt::hilbert(hx, hy), i};
     }
     std::sort(key.begin(), key.end());
@@ -7226,8 +7262,6 @@ MORPH_API morph_status morph_triangulate(const morph_cdt_input *in, const morph_
         st.split_crossings = o.split_crossings != 0;
         st.reject_duplicates = o.reject_duplicates != 0;
         int n = in->num_points, m = in->num_segments;
-        mvec<Vec2> pts(n);
-        for (int i = 0; i < n; i++) pts[i] = {in->points[2 * i], in->points[2 * i + 1]};
         for (int i = 0; i < m; i++) {
             int a = in->segments[2 * i], b = in->segments[2 * i + 1];
             if (a < 0 || b < 0 || a >= n || b >= n) {
@@ -7251,7 +7285,14 @@ MORPH_API morph_status morph_triangulate(const morph_cdt_input *in, const morph_
         mvec<int> perm; /* internal vertex -> input point; empty: the identity */
         mvec<Vec2> spts;
         mvec<int> ssegs;
-        if (n >= 2048) spatial_order(pts, perm);
+        if (n >= 2048) spatial_order(in->points, n, perm);
+        st.presorted = !perm.empty();
+        auto input_xy = [in](int i) { return Vec2{in->points[2 * i], in->points[2 * i + 1]}; };
+        mvec<Vec2> pts; /* the input as points, when it is not renumbered */
+        if (perm.empty()) {
+            pts.resize(n);
+            for (int i = 0; i < n; i++) pts[i] = input_xy(i);
+        }
         const Vec2 *run_pts = pts.data();
         const int *run_segs = in->segments;
         if (!perm.empty()) {
@@ -7259,7 +7300,7 @@ MORPH_API morph_status morph_triangulate(const morph_cdt_input *in, const morph_
             spts.resize(n);
             for (int i = 0; i < n; i++) {
                 inv[perm[i]] = i;
-                spts[i] = pts[perm[i]];
+                spts[i] = input_xy(perm[i]);
             }
             ssegs.resize(2 * (size_t)m);
             for (size_t i = 0; i < 2 * (size_t)m; i++) ssegs[i] = inv[in->segments[i]];
@@ -7315,7 +7356,7 @@ MORPH_API morph_status morph_triangulate(const morph_cdt_input *in, const morph_
         res->vop.resize((size_t)std::min(nv, (int)cdt.vertex_of_point.size()));
         for (int v = 0; v < nv; v++) {
             int w = input_of(v);
-            Vec2 q = v < n ? pts[w] : cdt.out_xy(v); /* input points exactly as given */
+            Vec2 q = v < n ? input_xy(w) : cdt.out_xy(v); /* input points exactly as given */
             res->xy[2 * (size_t)w] = q.x;
             res->xy[2 * (size_t)w + 1] = q.y;
             res->vseg[w] = cdt.vseg[v];
