@@ -1434,9 +1434,9 @@ struct Cdt {
         int nt = (int)T.size();
         /* depth = fewest bounding segments crossed from the outside, an edge shared by k
          * bounding segments counting k (overlapping outlines); kept = odd depth */
-        mvec<int> depth(nt, -1);
+        mvec<int> depth(hull ? 0 : nt, -1); /* the hull keeps every real triangle: no depths needed */
         mvec<mvec<int>> bucket(1);
-        for (int t = 0; t < nt; t++)
+        for (int t = 0; t < nt && !hull; t++)
             if (!dead[t] && is_ghost(t)) { depth[t] = 0; bucket[0].push_back(t); }
         mvec<int> st;
         for (size_t d = 0; d < bucket.size(); d++) {
@@ -7393,13 +7393,11 @@ MORPH_API morph_status morph_triangulate(const morph_cdt_input *in, const morph_
             double d = dot(u, w);
             double tn = d > 0 ? std::fabs(cr) / d : 1e300;
             min_tan = std::min(min_tan, tn);
-            Vec2 q[3];
-            for (int k = 0; k < 3; k++) {
-                int v = res->tris[3 * t + k];
-                q[k] = v < n ? run_pts[v] : cdt.out_xy(v);
-            }
-            maxar = std::max(maxar, std::fabs(Cdt::tri_area(q[0], q[1], q[2])));
+            maxar = std::max(maxar, std::fabs(Cdt::tri_area(p[0], p[1], p[2])));
         }
+        /* back to input units: the normalisation scales by a power of two (one factor at a time:
+         * the square could over- or underflow where the area does not) */
+        maxar = maxar / cdt.scale / cdt.scale;
         if (!perm.empty())
             for (int &v : res->tris) v = input_of(v);
         inf.num_constrained_edges = ce;
