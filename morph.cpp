@@ -1565,8 +1565,12 @@ struct Cdt {
             if (a1 == a2 || a1 == b2) shared = a1;
             else if (b1 == a2 || b1 == b2) shared = b1;
             if (shared >= 0) {
-                double dp = norm(P[p] - P[shared]), dq = norm(P[q] - P[shared]);
-                if (std::fabs(dp - dq) <= 1e-6 * std::max(dp, dq)) return 1;
+                /* only where the two segments meet at a small angle (below 60 degrees): at a
+                 * wider one refinement ends without this exemption, and a triangle that merely
+                 * has its shortest edge between two equidistant points must be refined */
+                Vec2 u = P[p] - P[shared], w = P[q] - P[shared];
+                double dp = norm(u), dq = norm(w);
+                if (std::fabs(dp - dq) <= 1e-6 * std::max(dp, dq) && dot(u, w) > 0.5 * dp * dq) return 1;
             }
         }
         return 0;
