@@ -2775,35 +2775,45 @@ bool cg2(const Csr &A, const mvec<double> &B, mvec<double> &X, double tol, int m
                 z[2 * i + 1] = r[2 * i + 1] / A.diag[i];
             }
     };
+    /* dot products of the two interleaved columns, with four partial sums per column so the
+     * additions do not wait on each other (a single running sum is latency-bound) */
+    auto dot2 = [n](const mvec<double> &a, const mvec<double> &b, double out[2]) {
+        double s[8] = {0, 0, 0, 0, 0, 0, 0, 0};
+        int i = 0;
+        for (; i + 4 <= n; i += 4) {
+            const double *x = &a[2 * (size_t)i], *y = &b[2 * (size_t)i];
+            for (int k = 0; k < 8; k++) s[k] += x[k] * y[k];
+        }
+        for (; i < n; i++) { s[0] += a[2 * i] * b[2 * i]; s[1] += a[2 * i + 1] * b[2 * i + 1]; }
+        out[0] = (s[0] + s[2]) + (s[4] + s[6]);
+        out[1] = (s[1] + s[3]) + (s[5] + s[7]);
+    };
     precondition();
     p = z;
-    for (int i = 0; i < 2 * n; i++) rz[i & 1] += r[i] * z[i];
+    dot2(r, z, rz);
     bool done[2] = {false, false};
     int it = 0;
     double res[2] = {0, 0};
     for (; it < max_it; it++) {
-        double rr[2] = {0, 0};
-        for (int i = 0; i < 2 * n; i++) rr[i & 1] += r[i] * r[i];
+        double rr[2];
+        dot2(r, r, rr);
         for (int c = 0; c < 2; c++) {
             res[c] = std::sqrt(rr[c]) / bn[c];
             if (res[c] <= tol) done[c] = true;
         }
         if (done[0] && done[1]) break;
         spmv(p, q);
-        double pq[2] = {0, 0};
-        for (int i = 0; i < 2 * n; i++) pq[i & 1] += p[i] * q[i];
+        double pq[2];
+        dot2(p, q, pq);
         double alpha[2];
         for (int c = 0; c < 2; c++) alpha[c] = (done[c] || pq[c] == 0) ? 0.0 : rz[c] / pq[c];
         for (int i = 0; i < 2 * n; i++) {
             X[i] += alpha[i & 1] * p[i];
             r[i] -= alpha[i & 1] * q[i];
         }
-        double rz2[2] = {0, 0};
+        double rz2[2];
         precondition();
-        for (int i = 0; i < n; i++) {
-            rz2[0] += r[2 * i] * z[2 * i];
-            rz2[1] += r[2 * i + 1] * z[2 * i + 1];
-        }
+        dot2(r, z, rz2);
         double beta[2];
         for (int c = 0; c < 2; c++) beta[c] = rz[c] != 0 ? rz2[c] / rz[c] : 0.0;
         for (int i = 0; i < 2 * n; i++) p[i] = z[i] + beta[i & 1] * p[i];
@@ -3055,8 +3065,97 @@ bool harmonic_mean_value(const LocalMesh &m, const mvec<int> &idx, int n, mvec<V
 /* Harmonic map of a patch mesh with its boundary vertices fixed: cotangent weights (clamped
  * to a small positive floor so Tutte's theorem applies), interior solved by cg2. fixed[v] >= 0
  * marks boundary vertex v (its target position is in pos[v] already). */
+constexpr int kCoarseStartUnknowns = 8192;
+
 bool harmonic(const LocalMesh &m, const mvec<char> &fixed, mvec<Vec2> &pos, double tol, SolveStats &st,
-              bool mean_value = false) {
+              bool mean_value = false);
+
+/* The coarse-to-fine start of a big patch's solve (CG from a flat start needs hundreds of
+ * iterations at tens of thousands of unknowns, most of them spent on the smoothest error): the
+ * same map is solved on a mesh of the patch with every fixed vertex and about one free vertex in
+ * sixteen (one per cell of a grid), the CDT of those points inside the patch's rim, and
+ * interpolated linearly at the free vertices (a walk from the last one found; a vertex the walk
+ * misses keeps the flat start). The coarse solve starts the same way when it is big itself. */
+void coarse_start(const LocalMesh &m, const mvec<char> &fixed, const mvec<Vec2> &pos, const mvec<int> &idx, int n,
+                  double tol, SolveStats &st, mvec<double> &X) {
+    int nv = (int)m.p.size(), nt = (int)m.tri.size() / 3;
+    mvec<int> nb = edge_neighbours(m.tri);
+    double area = 0, x0 = 1e300, y0 = 1e300, x1 = -1e300, y1 = -1e300;
+    for (int t = 0; t < nt; t++)
+        area += 0.5 * std::fabs(cross(m.p[m.tri[3 * t + 1]] - m.p[m.tri[3 * t]], m.p[m.tri[3 * t + 2]] - m.p[m.tri[3 * t]]));
+    for (const Vec2 &q : m.p) { x0 = std::min(x0, q.x); x1 = std::max(x1, q.x); y0 = std::min(y0, q.y); y1 = std::max(y1, q.y); }
+    double h = std::sqrt(16.0 * area / n);
+    if (!(h > 0) || !std::isfinite(h)) return;
+    long long gx = (long long)((x1 - x0) / h) + 1, gy = (long long)((y1 - y0) / h) + 1;
+    if (gx * gy > 4LL * nv + 16) return; /* a very thin patch: no useful grid */
+    mvec<int> cell((size_t)(gx * gy), -1), local(nv, -1);
+    mvec<Vec2> cp;
+    mvec<int> cv; /* coarse vertex -> fine vertex */
+    for (int v = 0; v < nv; v++)
+        if (fixed[v]) { local[v] = (int)cp.size(); cp.push_back(m.p[v]); cv.push_back(v); }
+    for (int v = 0; v < nv; v++) {
+        if (fixed[v]) continue;
+        long long cx = (long long)((m.p[v].x - x0) / h), cy = (long long)((m.p[v].y - y0) / h);
+        int &c = cell[(size_t)(std::min(cy, gy - 1) * gx + std::min(cx, gx - 1))];
+        if (c >= 0) continue;
+        c = v;
+        local[v] = (int)cp.size();
+        cp.push_back(m.p[v]);
+        cv.push_back(v);
+    }
+    mvec<int> segs;
+    for (int t = 0; t < nt; t++)
+        for (int k = 0; k < 3; k++)
+            if (nb[3 * t + k] < 0) {
+                int a = m.tri[3 * t + k], b = m.tri[3 * t + nx3(k)];
+                if (local[a] < 0 || local[b] < 0) return;
+                segs.push_back(local[a]);
+                segs.push_back(local[b]);
+            }
+    mvec<char> bounding(segs.size() / 2, 1);
+    Cdt cdt;
+    CdtSettings cs;
+    CdtResult r;
+    int nc = (int)cp.size();
+    if (cdt_run(cdt, cp.data(), nc, segs.data(), (int)segs.size() / 2, bounding.data(), nullptr, 0, cs, r) != MORPH_OK ||
+        cdt.num_duplicates > 0 || (int)cdt.P.size() != nc)
+        return;
+    LocalMesh C;
+    C.p.assign(cp.begin(), cp.end());
+    cdt.extract(C.tri, nullptr, nullptr, nullptr);
+    mvec<char> cfixed(nc, 0);
+    mvec<Vec2> cpos(nc, {0, 0});
+    for (int i = 0; i < nc; i++)
+        if (fixed[cv[i]]) { cfixed[i] = 1; cpos[i] = pos[cv[i]]; }
+    SolveStats cst; /* its residual is a start's, not the answer's: only the work is counted */
+    harmonic(C, cfixed, cpos, std::max(tol, 1e-6), cst);
+    st.iterations += cst.iterations;
+    C.build_adjacency();
+    int ct = (int)C.tri.size() / 3, t = 0;
+    if (ct == 0) return;
+    for (int v = 0; v < nv; v++) {
+        if (idx[v] < 0) continue;
+        Vec2 z = m.p[v];
+        bool found = false;
+        for (int step = 0; step < ct + 8 && !found; step++) {
+            int out = -1;
+            for (int k = 0; k < 3 && out < 0; k++)
+                if (orient(C.p[C.tri[3 * t + k]], C.p[C.tri[3 * t + nx3(k)]], z) < 0) out = k;
+            if (out < 0) found = true;
+            else if (C.nbr[3 * t + out] < 0) break;
+            else t = C.nbr[3 * t + out];
+        }
+        if (!found) continue;
+        double b[3];
+        C.barycentric(t, z, b);
+        Vec2 q = b[0] * cpos[C.tri[3 * t]] + b[1] * cpos[C.tri[3 * t + 1]] + b[2] * cpos[C.tri[3 * t + 2]];
+        X[2 * idx[v]] = q.x;
+        X[2 * idx[v] + 1] = q.y;
+    }
+}
+
+bool harmonic(const LocalMesh &m, const mvec<char> &fixed, mvec<Vec2> &pos, double tol, SolveStats &st,
+              bool mean_value) {
     int nv = (int)m.p.size(), nt = (int)m.tri.size() / 3;
     mvec<int> idx(nv, -1);
     int n = 0;
@@ -3134,6 +3233,7 @@ bool harmonic(const LocalMesh &m, const mvec<char> &fixed, mvec<Vec2> &pos, doub
         if (fixed[v]) { avg = avg + pos[v]; nb++; }
     if (nb) avg = (1.0 / nb) * avg;
     for (int i = 0; i < n; i++) { X[2 * i] = avg.x; X[2 * i + 1] = avg.y; }
+    if (n >= kCoarseStartUnknowns) coarse_start(m, fixed, pos, idx, n, tol, st, X);
     bool ok = cg2(A, B, X, tol, 20 * n + 200, st);
     for (int v = 0; v < nv; v++)
         if (idx[v] >= 0) pos[v] = {X[2 * idx[v]], X[2 * idx[v] + 1]};

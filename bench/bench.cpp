@@ -8,7 +8,7 @@
 // live bytes). peer_* keys quote the
 // CGAL/OpenCV figures measured on this machine (../shared/peers/RESULTS.md, default allocator).
 //
-// Environment: MORPH_BENCH_QUICK=1 runs a fast subset; MORPH_BENCH_ONLY=dt,cdt,refine,map,render,deform,repair
+// Environment: MORPH_BENCH_QUICK=1 runs a fast subset; MORPH_BENCH_ONLY=dt,cdt,refine,map,harmonic,render,deform,repair
 // selects figures. A figure repeats while it has fewer than 5 reps (3 at 1M) or less than 0.3 s in
 // total, and stops at 6 s once it has 3 reps. cpu_ms is the median process CPU time of the timed
 // call (all threads): for single-threaded figures on a loaded machine it is the steadier number.
@@ -712,6 +712,78 @@ void bench_repair() {
 
 }  // namespace
 
+// ---------------------------------------------------------------------------------------------
+// A single large patch: the inside of a circle loop, mapped onto an ellipse (a real solve: the
+// arc-length rim of the ellipse is not the affine image of the circle's). The loop sits just
+// inside the outline, so the thin ring around it adds few unknowns and the solve stage is this
+// one patch's harmonic map (2 right-hand sides), the problem Eigen's SimplicialLDLT solved in
+// ../shared/peers (factor + solve: about 9.5 ms at 10k unknowns, 350 ms at 100k).
+
+void bench_harmonic() {
+    const double cx = 512, cy = 512, R = 430, r = 420;
+    auto outline = [&](double sx, double sy) {
+        std::vector<double> xy;
+        for (int i = 0; i < 256; ++i) {
+            double a = 2 * M_PI * i / 256;
+            xy.push_back(cx + sx * R * std::cos(a));
+            xy.push_back(cy + sy * R * std::sin(a));
+        }
+        return xy;
+    };
+    morph_shape *src = nullptr, *dst = nullptr;
+    morph_shape_create(nullptr, &src);
+    morph_shape_create(nullptr, &dst);
+    std::vector<double> bs = outline(1, 1), bd = outline(1.2, 0.85);
+    morph_shape_add(src, MORPH_BOUNDARY, bs.data(), (int)bs.size() / 2, nullptr, nullptr);
+    morph_shape_add(dst, MORPH_BOUNDARY, bd.data(), (int)bd.size() / 2, nullptr, nullptr);
+    // the target loop: an ellipse given as points (a circle constraint stays a circle)
+    std::vector<double> ls, ld;
+    for (int i = 0; i < 512; ++i) {
+        double a = 2 * M_PI * i / 512;
+        ls.push_back(cx + r * std::cos(a));
+        ls.push_back(cy + r * std::sin(a));
+        ld.push_back(cx + 1.2 * r * std::cos(a));
+        ld.push_back(cy + 0.85 * r * std::sin(a));
+    }
+    morph_shape_add(src, MORPH_LOOP, ls.data(), (int)ls.size() / 2, nullptr, nullptr);
+    morph_shape_add(dst, MORPH_LOOP, ld.data(), (int)ld.size() / 2, nullptr, nullptr);
+    const long long targets[] = {10000, 100000};
+    const double peer_ldlt[] = {9.5, 350};
+    for (int k = 0; k < 2; ++k) {
+        if (g_quick && k > 0) break;
+        // refinement leaves about 1.2 vertices per area bound: aim at `target` inside the loop
+        double max_area = 0.83 * M_PI * r * r / (double)targets[k];
+        morph_map_options o{};
+        o.spacing = 8;
+        o.max_area = max_area;
+        morph_map_info info{};
+        std::vector<double> solve;
+        Stats s = measure(
+            [&] {
+                morph_map *m = nullptr;
+                morph_diagnostic d{};
+                morph_status st = morph_map_build(src, dst, &o, &m, &d);
+                if (st != MORPH_OK) {
+                    fail("harmonic_solve", st, &d);
+                    return 0.0;
+                }
+                morph_map_get_info(m, &info);
+                morph_map_destroy(m);
+                solve.push_back(info.ms_solve);
+                return info.ms_solve;
+            },
+            [] {}, 5);
+        if (info.num_dense_vertices[0] == 0) break;
+        long long nv = info.num_dense_vertices[0];
+        line("harmonic_solve", nv, s, s.median * 1e6 / (double)nv,
+             join({kvi("dense_vertices", nv), kvi("patches", info.num_patches), kvi("polygon_patches", info.num_polygon_patches),
+                   kvi("cg_iterations", info.cg_iterations), kv("cg_max_residual", info.cg_max_residual),
+                   kv("peer_eigen_ldlt_ms", peer_ldlt[k])}));
+    }
+    morph_shape_destroy(src);
+    morph_shape_destroy(dst);
+}
+
 int main() {
     const char *q = std::getenv("MORPH_BENCH_QUICK");
     g_quick = q && *q && *q != '0';
@@ -725,6 +797,7 @@ int main() {
     if (wanted("cdt")) bench_triangulation(true);
     if (wanted("refine")) bench_refine();
     if (wanted("map")) bench_map();
+    if (wanted("harmonic")) bench_harmonic();
     if (wanted("render")) bench_render();
     if (wanted("deform")) bench_deform();
     if (wanted("repair")) bench_repair();
