@@ -2646,7 +2646,8 @@ bool sample_shapes(const morph_shape *src, const morph_shape *dst, double spacin
  * matrix is read once per iteration; conjugate gradients preconditioned by incomplete Cholesky
  * (Jacobi for small systems) for the symmetric cotangent systems, Jacobi-preconditioned
  * BiCGSTAB for the non-symmetric mean-value ones; each stops at a relative residual, and
- * iterations and residual are reported to the map's figures.
+ * iterations and residual are reported to the map's figures. A big patch (8192 unknowns or
+ * more) starts from its map solved on a coarser mesh of itself (coarse_start, in MAPS).
  * ========================================================================================== */
 
 namespace {
