@@ -9,8 +9,8 @@
  *   [SECTION] CDT                      Bowyer-Watson CDT: ordering, location, insertion, segments, regions
  *   [SECTION] REFINEMENT               Delaunay refinement with concentric shells and a terminator
  *   [SECTION] SHAPES AND SAMPLING      constraints, validation, junctions, arc-length sampling
+ *   [SECTION] SOLVER                   sparse matrices, two-column PCG (IC(0) / Jacobi), BiCGSTAB, coarse start
  *   [SECTION] CORRESPONDENCE           coarse mesh, fold detection and repair, dense mesh, patches
- *   [SECTION] SOLVER                   sparse matrices, two-column PCG (IC(0) / Jacobi), BiCGSTAB
  *   [SECTION] MAPS                     harmonic disk maps, the direct mode, composition, queries
  *   [SECTION] RENDERING                morph frames, exact outline coverage, deformation, inpainting
  *   [SECTION] FILE FORMAT              the .morph reader
@@ -2647,7 +2647,7 @@ bool sample_shapes(const morph_shape *src, const morph_shape *dst, double spacin
  * (Jacobi for small systems) for the symmetric cotangent systems, Jacobi-preconditioned
  * BiCGSTAB for the non-symmetric mean-value ones; each stops at a relative residual, and
  * iterations and residual are reported to the map's figures. A big patch (8192 unknowns or
- * more) starts from its map solved on a coarser mesh of itself (coarse_start, in MAPS).
+ * more) starts from its map solved on a coarser mesh of itself (coarse_start).
  * ========================================================================================== */
 
 namespace {
