@@ -9,7 +9,7 @@
  *   [SECTION] CDT                      Bowyer-Watson CDT: ordering, location, insertion, segments, regions
  *   [SECTION] REFINEMENT               Delaunay refinement with concentric shells and a terminator
  *   [SECTION] SHAPES AND SAMPLING      constraints, validation, junctions, arc-length sampling
- *   [SECTION] SOLVER                   sparse matrices, two-column PCG (IC(0) / Jacobi), BiCGSTAB, coarse start
+ *   [SECTION] SOLVER                   sparse matrices, two-column PCG (IC(0) / Jacobi / multigrid), BiCGSTAB
  *   [SECTION] CORRESPONDENCE           coarse mesh, fold detection and repair, dense mesh, patches
  *   [SECTION] MAPS                     harmonic disk maps, the direct mode, composition, queries
  *   [SECTION] RENDERING                morph frames, exact outline coverage, deformation, inpainting
@@ -2647,7 +2647,8 @@ bool sample_shapes(const morph_shape *src, const morph_shape *dst, double spacin
  * (Jacobi for small systems) for the symmetric cotangent systems, Jacobi-preconditioned
  * BiCGSTAB for the non-symmetric mean-value ones; each stops at a relative residual, and
  * iterations and residual are reported to the map's figures. A big patch (8192 unknowns or
- * more) starts from its map solved on a coarser mesh of itself (coarse_start).
+ * more) is solved by CG preconditioned with a geometric multigrid cycle over coarser meshes of
+ * itself (Multigrid); failing that, by IC(0)-CG from its map on a coarser mesh (coarse_start).
  * ========================================================================================== */
 
 namespace {
@@ -2740,7 +2741,14 @@ void ic0_apply(const Ic0 &L, const mvec<double> &r, mvec<double> &z) {
 
 /* Solves A X = B for two columns stored interleaved (x0 y0 x1 y1 ...) by preconditioned CG
  * (incomplete Cholesky, or Jacobi for small systems). X holds the start. */
-bool cg2(const Csr &A, const mvec<double> &B, mvec<double> &X, double tol, int max_it, SolveStats &st) {
+/* An outside preconditioner for cg2: z = M^-1 r on two interleaved columns (symmetric, positive). */
+struct Preconditioner {
+    virtual void apply(const mvec<double> &r, mvec<double> &z) const = 0;
+    virtual ~Preconditioner() {}
+};
+
+bool cg2(const Csr &A, const mvec<double> &B, mvec<double> &X, double tol, int max_it, SolveStats &st,
+         const Preconditioner *outside = nullptr) {
     int n = A.n;
     if (n == 0) return true;
     mvec<double> r(2 * n), z(2 * n), p(2 * n), q(2 * n);
@@ -2767,9 +2775,10 @@ bool cg2(const Csr &A, const mvec<double> &B, mvec<double> &X, double tol, int m
      * there (a 29k-unknown loop interior: 552 -> 186 iterations, the whole build 25% faster);
      * small systems converge in a few Jacobi steps. A failed factorisation falls back to Jacobi. */
     Ic0 L;
-    bool use_ic = n >= 128 && ic0_factor(A, L);
+    bool use_ic = !outside && n >= 128 && ic0_factor(A, L);
     auto precondition = [&]() {
-        if (use_ic) ic0_apply(L, r, z);
+        if (outside) outside->apply(r, z);
+        else if (use_ic) ic0_apply(L, r, z);
         else
             for (int i = 0; i < n; i++) {
                 z[2 * i] = r[2 * i] / A.diag[i];
@@ -3071,37 +3080,33 @@ constexpr int kCoarseStartUnknowns = 8192;
 bool harmonic(const LocalMesh &m, const mvec<char> &fixed, mvec<Vec2> &pos, double tol, SolveStats &st,
               bool mean_value = false);
 
-/* The coarse-to-fine start of a big patch's solve (CG from a flat start needs hundreds of
- * iterations at tens of thousands of unknowns, most of them spent on the smoothest error): the
- * same map is solved on a mesh of the patch with every fixed vertex and about one free vertex in
- * sixteen (one per cell of a grid), the CDT of those points inside the patch's rim, and
- * interpolated linearly at the free vertices (a walk from the last one found; a vertex the walk
- * misses keeps the flat start). The coarse solve starts the same way when it is big itself. */
-void coarse_start(const LocalMesh &m, const mvec<char> &fixed, const mvec<Vec2> &pos, const mvec<int> &idx, int n,
-                  double tol, SolveStats &st, mvec<double> &X) {
+/* A coarser mesh of a patch: every fixed vertex and about one free vertex in `ratio` (one per
+ * cell of a grid), their CDT inside the patch's rim. cv maps its vertices to the patch's. */
+bool coarsen(const LocalMesh &m, const mvec<char> &fixed, int n, double ratio, LocalMesh &C, mvec<char> &cfixed,
+             mvec<int> &cv) {
     int nv = (int)m.p.size(), nt = (int)m.tri.size() / 3;
     mvec<int> nb = edge_neighbours(m.tri);
     double area = 0, x0 = 1e300, y0 = 1e300, x1 = -1e300, y1 = -1e300;
     for (int t = 0; t < nt; t++)
         area += 0.5 * std::fabs(cross(m.p[m.tri[3 * t + 1]] - m.p[m.tri[3 * t]], m.p[m.tri[3 * t + 2]] - m.p[m.tri[3 * t]]));
     for (const Vec2 &q : m.p) { x0 = std::min(x0, q.x); x1 = std::max(x1, q.x); y0 = std::min(y0, q.y); y1 = std::max(y1, q.y); }
-    double h = std::sqrt(16.0 * area / n);
-    if (!(h > 0) || !std::isfinite(h)) return;
+    double h = std::sqrt(ratio * area / n);
+    if (!(h > 0) || !std::isfinite(h)) return false;
     long long gx = (long long)((x1 - x0) / h) + 1, gy = (long long)((y1 - y0) / h) + 1;
-    if (gx * gy > 4LL * nv + 16) return; /* a very thin patch: no useful grid */
+    if (gx * gy > 4LL * nv + 16) return false; /* a very thin patch: no useful grid */
     mvec<int> cell((size_t)(gx * gy), -1), local(nv, -1);
-    mvec<Vec2> cp;
-    mvec<int> cv; /* coarse vertex -> fine vertex */
+    cv.clear();
+    C.p.clear();
     for (int v = 0; v < nv; v++)
-        if (fixed[v]) { local[v] = (int)cp.size(); cp.push_back(m.p[v]); cv.push_back(v); }
+        if (fixed[v]) { local[v] = (int)C.p.size(); C.p.push_back(m.p[v]); cv.push_back(v); }
     for (int v = 0; v < nv; v++) {
         if (fixed[v]) continue;
         long long cx = (long long)((m.p[v].x - x0) / h), cy = (long long)((m.p[v].y - y0) / h);
         int &c = cell[(size_t)(std::min(cy, gy - 1) * gx + std::min(cx, gx - 1))];
         if (c >= 0) continue;
         c = v;
-        local[v] = (int)cp.size();
-        cp.push_back(m.p[v]);
+        local[v] = (int)C.p.size();
+        C.p.push_back(m.p[v]);
         cv.push_back(v);
     }
     mvec<int> segs;
@@ -3109,7 +3114,7 @@ void coarse_start(const LocalMesh &m, const mvec<char> &fixed, const mvec<Vec2> 
         for (int k = 0; k < 3; k++)
             if (nb[3 * t + k] < 0) {
                 int a = m.tri[3 * t + k], b = m.tri[3 * t + nx3(k)];
-                if (local[a] < 0 || local[b] < 0) return;
+                if (local[a] < 0 || local[b] < 0) return false;
                 segs.push_back(local[a]);
                 segs.push_back(local[b]);
             }
@@ -3117,23 +3122,24 @@ void coarse_start(const LocalMesh &m, const mvec<char> &fixed, const mvec<Vec2> 
     Cdt cdt;
     CdtSettings cs;
     CdtResult r;
-    int nc = (int)cp.size();
-    if (cdt_run(cdt, cp.data(), nc, segs.data(), (int)segs.size() / 2, bounding.data(), nullptr, 0, cs, r) != MORPH_OK ||
+    int nc = (int)C.p.size();
+    if (cdt_run(cdt, C.p.data(), nc, segs.data(), (int)segs.size() / 2, bounding.data(), nullptr, 0, cs, r) != MORPH_OK ||
         cdt.num_duplicates > 0 || (int)cdt.P.size() != nc)
-        return;
-    LocalMesh C;
-    C.p.assign(cp.begin(), cp.end());
+        return false;
     cdt.extract(C.tri, nullptr, nullptr, nullptr);
-    mvec<char> cfixed(nc, 0);
-    mvec<Vec2> cpos(nc, {0, 0});
-    for (int i = 0; i < nc; i++)
-        if (fixed[cv[i]]) { cfixed[i] = 1; cpos[i] = pos[cv[i]]; }
-    SolveStats cst; /* its residual is a start's, not the answer's: only the work is counted */
-    harmonic(C, cfixed, cpos, std::max(tol, 1e-6), cst);
-    st.iterations += cst.iterations;
+    if (C.tri.empty()) return false;
     C.build_adjacency();
-    int ct = (int)C.tri.size() / 3, t = 0;
-    if (ct == 0) return;
+    cfixed.assign(nc, 0);
+    for (int i = 0; i < nc; i++) cfixed[i] = fixed[cv[i]];
+    return true;
+}
+
+/* For each free vertex of m (idx >= 0), the triangle of C containing it (a walk from the last
+ * one found; -1 when the walk leaves C) and its barycentric weights there. */
+void locate_in(const LocalMesh &m, const mvec<int> &idx, const LocalMesh &C, mvec<int> &tri_of, mvec<double> &bary) {
+    int nv = (int)m.p.size(), ct = (int)C.tri.size() / 3, t = 0;
+    tri_of.assign(nv, -1);
+    bary.assign(3 * (size_t)nv, 0.0);
     for (int v = 0; v < nv; v++) {
         if (idx[v] < 0) continue;
         Vec2 z = m.p[v];
@@ -3146,14 +3152,263 @@ void coarse_start(const LocalMesh &m, const mvec<char> &fixed, const mvec<Vec2> 
             else if (C.nbr[3 * t + out] < 0) break;
             else t = C.nbr[3 * t + out];
         }
-        if (!found) continue;
-        double b[3];
-        C.barycentric(t, z, b);
-        Vec2 q = b[0] * cpos[C.tri[3 * t]] + b[1] * cpos[C.tri[3 * t + 1]] + b[2] * cpos[C.tri[3 * t + 2]];
+        if (!found) { t = 0; continue; }
+        tri_of[v] = t;
+        C.barycentric(t, z, &bary[3 * (size_t)v]);
+    }
+}
+
+/* The cotangent matrix of m's free vertices (weights clamped to a small positive floor). */
+void cot_matrix(const LocalMesh &m, const mvec<int> &idx, int n, Csr &A) {
+    int nt = (int)m.tri.size() / 3;
+    mvec<std::pair<uint64_t, double>> w;
+    w.reserve(3 * (size_t)nt);
+    double wsum = 0;
+    for (int t = 0; t < nt; t++)
+        for (int k = 0; k < 3; k++) {
+            int a = m.tri[3 * t + k], b = m.tri[3 * t + nx3(k)], c = m.tri[3 * t + pv3(k)];
+            Vec2 u = m.p[a] - m.p[c], v = m.p[b] - m.p[c];
+            double cr = std::fabs(cross(u, v));
+            double cot = cr > 0 ? dot(u, v) / cr : 0.0;
+            uint32_t x = (uint32_t)std::min(a, b), y = (uint32_t)std::max(a, b);
+            w.push_back({(uint64_t)x << 32 | y, 0.5 * cot});
+            wsum += std::fabs(0.5 * cot);
+        }
+    std::sort(w.begin(), w.end(), [](const std::pair<uint64_t, double> &a, const std::pair<uint64_t, double> &b) { return a.first < b.first; });
+    mvec<std::pair<uint64_t, double>> we;
+    for (auto &e : w) {
+        if (!we.empty() && we.back().first == e.first) we.back().second += e.second;
+        else we.push_back(e);
+    }
+    double floor_w = 1e-8 * (wsum / std::max<size_t>(1, w.size()));
+    mvec<int> cnt(n + 1, 0);
+    for (auto &e : we) {
+        int ia = idx[(int)(e.first >> 32)], ib = idx[(int)(e.first & 0xffffffffu)];
+        if (ia >= 0 && ib >= 0) { cnt[ia]++; cnt[ib]++; }
+    }
+    A.n = n;
+    A.row.assign(n + 1, 0);
+    for (int i = 0; i < n; i++) A.row[i + 1] = A.row[i] + cnt[i];
+    A.col.assign(A.row[n], 0);
+    A.val.assign(A.row[n], 0.0);
+    A.diag.assign(n, 0.0);
+    mvec<int> fill(A.row.begin(), A.row.end() - 1);
+    for (auto &e : we) {
+        int ia = idx[(int)(e.first >> 32)], ib = idx[(int)(e.first & 0xffffffffu)];
+        double wt = std::max(e.second, floor_w);
+        if (ia >= 0) A.diag[ia] += wt;
+        if (ib >= 0) A.diag[ib] += wt;
+        if (ia >= 0 && ib >= 0) {
+            A.col[fill[ia]] = ib; A.val[fill[ia]++] = -wt;
+            A.col[fill[ib]] = ia; A.val[fill[ib]++] = -wt;
+        }
+    }
+}
+
+/* The coarse-to-fine start of a big patch's solve (CG from a flat start needs hundreds of
+ * iterations at tens of thousands of unknowns, most of them spent on the smoothest error): the
+ * same map is solved on a coarser mesh of the patch (coarsen, one free vertex in sixteen) and
+ * interpolated linearly at the free vertices; a vertex the walk misses keeps the flat start.
+ * The coarse solve starts the same way when it is big itself. */
+void coarse_start(const LocalMesh &m, const mvec<char> &fixed, const mvec<Vec2> &pos, const mvec<int> &idx, int n,
+                  double tol, SolveStats &st, mvec<double> &X) {
+    LocalMesh C;
+    mvec<char> cfixed;
+    mvec<int> cv;
+    if (!coarsen(m, fixed, n, 16.0, C, cfixed, cv)) return;
+    int nc = (int)C.p.size();
+    mvec<Vec2> cpos(nc, {0, 0});
+    for (int i = 0; i < nc; i++)
+        if (cfixed[i]) cpos[i] = pos[cv[i]];
+    SolveStats cst; /* its residual is a start's, not the answer's: only the work is counted */
+    harmonic(C, cfixed, cpos, std::max(tol, 1e-6), cst);
+    st.iterations += cst.iterations;
+    mvec<int> tri_of;
+    mvec<double> bary;
+    locate_in(m, idx, C, tri_of, bary);
+    for (size_t v = 0; v < m.p.size(); v++) {
+        if (idx[v] < 0 || tri_of[v] < 0) continue;
+        const int *c = &C.tri[3 * tri_of[v]];
+        const double *b = &bary[3 * v];
+        Vec2 q = b[0] * cpos[c[0]] + b[1] * cpos[c[1]] + b[2] * cpos[c[2]];
         X[2 * idx[v]] = q.x;
         X[2 * idx[v] + 1] = q.y;
     }
 }
+
+/* A geometric multigrid V-cycle as CG's preconditioner for a big patch: levels made by coarsen
+ * (one free vertex in sixteen each) down to a few hundred unknowns, each with its rediscretised
+ * cotangent matrix; linear interpolation from the next level (its transpose restricts);
+ * symmetric Gauss-Seidel smoothing (forward going down, backward coming up, so the cycle is a
+ * symmetric operator); the coarsest level solved by a dense Cholesky factor. */
+struct Multigrid : Preconditioner {
+    struct Level {
+        Csr own;
+        const Csr *A = nullptr; /* the patch's own matrix at level 0, `own` below */
+        mvec<int> pc;     /* 3 per unknown: unknowns of the next level (-1: none) */
+        mvec<double> pw;  /* their interpolation weights */
+    };
+    mvec<Level> lv;
+    mvec<double> chol; /* coarsest: dense lower factor, row-major */
+    int nc = 0;
+    mutable mvec<mvec<double>> b, x, r;
+
+    bool build(const LocalMesh &m0, const mvec<char> &fixed0, const mvec<int> &idx0, int n0, const Csr &A0) {
+        lv.clear();
+        lv.push_back(Level());
+        lv[0].A = &A0;
+        LocalMesh cur = m0;
+        mvec<char> cfix = fixed0;
+        mvec<int> cidx = idx0;
+        int n = n0;
+        while (n > 400 && lv.size() < 10) {
+            LocalMesh C;
+            mvec<char> f2;
+            mvec<int> cv;
+            if (!coarsen(cur, cfix, n, 16.0, C, f2, cv)) return false;
+            mvec<int> idx2(C.p.size(), -1);
+            int n2 = 0;
+            for (size_t i = 0; i < C.p.size(); i++)
+                if (!f2[i]) idx2[i] = n2++;
+            if (n2 == 0 || n2 > n / 2) return false;
+            mvec<int> tri_of;
+            mvec<double> bary;
+            locate_in(cur, cidx, C, tri_of, bary);
+            Level &L = lv.back();
+            L.pc.assign(3 * (size_t)n, -1);
+            L.pw.assign(3 * (size_t)n, 0.0);
+            for (size_t v = 0; v < cur.p.size(); v++) {
+                int i = cidx[v];
+                if (i < 0 || tri_of[v] < 0) continue;
+                for (int k = 0; k < 3; k++) {
+                    int cvtx = C.tri[3 * tri_of[v] + k];
+                    if (idx2[cvtx] < 0) continue; /* fixed: the correction there is zero */
+                    L.pc[3 * (size_t)i + k] = idx2[cvtx];
+                    L.pw[3 * (size_t)i + k] = bary[3 * v + k];
+                }
+            }
+            lv.push_back(Level());
+            cot_matrix(C, idx2, n2, lv.back().own);
+            cur = std::move(C);
+            cfix = std::move(f2);
+            cidx = std::move(idx2);
+            n = n2;
+        }
+        if (lv.size() < 2 || n > 400) return false;
+        for (size_t l = 1; l < lv.size(); l++) lv[l].A = &lv[l].own;
+        /* dense Cholesky of the coarsest matrix */
+        const Csr &A = *lv.back().A;
+        nc = n;
+        chol.assign((size_t)n * n, 0.0);
+        for (int i = 0; i < n; i++) {
+            chol[(size_t)i * n + i] = A.diag[i];
+            for (int q = A.row[i]; q < A.row[i + 1]; q++) chol[(size_t)i * n + A.col[q]] += A.val[q];
+        }
+        for (int j = 0; j < n; j++) {
+            double d = chol[(size_t)j * n + j];
+            for (int k = 0; k < j; k++) d -= chol[(size_t)j * n + k] * chol[(size_t)j * n + k];
+            if (!(d > 0)) return false;
+            d = std::sqrt(d);
+            chol[(size_t)j * n + j] = d;
+            for (int i = j + 1; i < n; i++) {
+                double s = chol[(size_t)i * n + j];
+                for (int k = 0; k < j; k++) s -= chol[(size_t)i * n + k] * chol[(size_t)j * n + k];
+                chol[(size_t)i * n + j] = s / d;
+            }
+        }
+        size_t nl = lv.size();
+        b.assign(nl, mvec<double>());
+        x.assign(nl, mvec<double>());
+        r.assign(nl, mvec<double>());
+        for (size_t l = 0; l < nl; l++) {
+            b[l].assign(2 * (size_t)lv[l].A->n, 0.0);
+            x[l].assign(2 * (size_t)lv[l].A->n, 0.0);
+            r[l].assign(2 * (size_t)lv[l].A->n, 0.0);
+        }
+        return true;
+    }
+
+    static void gauss_seidel(const Csr &A, const mvec<double> &bb, mvec<double> &xx, bool forward) {
+        int n = A.n;
+        for (int s = 0; s < n; s++) {
+            int i = forward ? s : n - 1 - s;
+            double sx = bb[2 * i], sy = bb[2 * i + 1];
+            for (int q = A.row[i]; q < A.row[i + 1]; q++) {
+                int j = A.col[q];
+                sx -= A.val[q] * xx[2 * j];
+                sy -= A.val[q] * xx[2 * j + 1];
+            }
+            xx[2 * i] = sx / A.diag[i];
+            xx[2 * i + 1] = sy / A.diag[i];
+        }
+    }
+
+    void cycle(size_t l) const {
+        mvec<double> &xx = x[l];
+        const mvec<double> &bb = b[l];
+        std::fill(xx.begin(), xx.end(), 0.0);
+        if (l + 1 == lv.size()) {
+            int n = nc;
+            for (int c = 0; c < 2; c++) {
+                for (int i = 0; i < n; i++) {
+                    double s = bb[2 * i + c];
+                    for (int k = 0; k < i; k++) s -= chol[(size_t)i * n + k] * xx[2 * k + c];
+                    xx[2 * i + c] = s / chol[(size_t)i * n + i];
+                }
+                for (int i = n - 1; i >= 0; i--) {
+                    double s = xx[2 * i + c];
+                    for (int k = i + 1; k < n; k++) s -= chol[(size_t)k * n + i] * xx[2 * k + c];
+                    xx[2 * i + c] = s / chol[(size_t)i * n + i];
+                }
+            }
+            return;
+        }
+        const Level &L = lv[l];
+        const Csr &A = *L.A;
+        int n = A.n;
+        gauss_seidel(A, bb, xx, true);
+        gauss_seidel(A, bb, xx, true);
+        /* residual, restricted */
+        mvec<double> &rr = r[l], &bc = b[l + 1];
+        for (int i = 0; i < n; i++) {
+            double sx = bb[2 * i] - A.diag[i] * xx[2 * i], sy = bb[2 * i + 1] - A.diag[i] * xx[2 * i + 1];
+            for (int q = A.row[i]; q < A.row[i + 1]; q++) {
+                int j = A.col[q];
+                sx -= A.val[q] * xx[2 * j];
+                sy -= A.val[q] * xx[2 * j + 1];
+            }
+            rr[2 * i] = sx;
+            rr[2 * i + 1] = sy;
+        }
+        std::fill(bc.begin(), bc.end(), 0.0);
+        for (int i = 0; i < n; i++)
+            for (int k = 0; k < 3; k++) {
+                int c = L.pc[3 * (size_t)i + k];
+                if (c < 0) continue;
+                double w = L.pw[3 * (size_t)i + k];
+                bc[2 * c] += w * rr[2 * i];
+                bc[2 * c + 1] += w * rr[2 * i + 1];
+            }
+        cycle(l + 1);
+        const mvec<double> &xc = x[l + 1];
+        for (int i = 0; i < n; i++)
+            for (int k = 0; k < 3; k++) {
+                int c = L.pc[3 * (size_t)i + k];
+                if (c < 0) continue;
+                double w = L.pw[3 * (size_t)i + k];
+                xx[2 * i] += w * xc[2 * c];
+                xx[2 * i + 1] += w * xc[2 * c + 1];
+            }
+        gauss_seidel(A, bb, xx, false);
+        gauss_seidel(A, bb, xx, false);
+    }
+
+    void apply(const mvec<double> &rin, mvec<double> &zout) const override {
+        b[0].assign(rin.begin(), rin.end());
+        cycle(0);
+        zout.assign(x[0].begin(), x[0].end());
+    }
+};
 
 bool harmonic(const LocalMesh &m, const mvec<char> &fixed, mvec<Vec2> &pos, double tol, SolveStats &st,
               bool mean_value) {
@@ -3234,8 +3489,27 @@ bool harmonic(const LocalMesh &m, const mvec<char> &fixed, mvec<Vec2> &pos, doub
         if (fixed[v]) { avg = avg + pos[v]; nb++; }
     if (nb) avg = (1.0 / nb) * avg;
     for (int i = 0; i < n; i++) { X[2 * i] = avg.x; X[2 * i + 1] = avg.y; }
-    if (n >= kCoarseStartUnknowns) coarse_start(m, fixed, pos, idx, n, tol, st, X);
-    bool ok = cg2(A, B, X, tol, 20 * n + 200, st);
+    /* a big patch: CG preconditioned by a multigrid cycle (some 15 iterations where IC(0) needs
+     * hundreds); when the hierarchy cannot be built or CG does not converge with it, IC(0)
+     * from the coarse start */
+    bool ok = false, solved = false;
+    if (n >= kCoarseStartUnknowns) {
+        Multigrid mg;
+        if (mg.build(m, fixed, idx, n, A)) {
+            mvec<double> X0(X.begin(), X.end());
+            SolveStats ms;
+            ok = cg2(A, B, X, tol, 200, ms, &mg);
+            st.iterations += ms.iterations;
+            if (ok) {
+                st.residual = std::max(st.residual, ms.residual);
+                solved = true;
+            } else {
+                X.swap(X0);
+            }
+        }
+        if (!solved) coarse_start(m, fixed, pos, idx, n, tol, st, X);
+    }
+    if (!solved) ok = cg2(A, B, X, tol, 20 * n + 200, st);
     for (int v = 0; v < nv; v++)
         if (idx[v] >= 0) pos[v] = {X[2 * idx[v]], X[2 * idx[v] + 1]};
     return ok;
