@@ -3158,8 +3158,10 @@ void locate_in(const LocalMesh &m, const mvec<int> &idx, const LocalMesh &C, mve
     }
 }
 
-/* The cotangent matrix of m's free vertices (weights clamped to a small positive floor). */
-void cot_matrix(const LocalMesh &m, const mvec<int> &idx, int n, Csr &A) {
+/* Cotangent weights of m's edges, one per undirected edge (key: low index << 32 | high index,
+ * value: half the sum of the cotangents of the opposite angles), sorted by key; *mean_abs is
+ * the mean magnitude of the per-triangle terms (the scale for the thresholds below). */
+void cot_weights(const LocalMesh &m, mvec<std::pair<uint64_t, double>> &we, double *mean_abs) {
     int nt = (int)m.tri.size() / 3;
     mvec<std::pair<uint64_t, double>> w;
     w.reserve(3 * (size_t)nt);
@@ -3175,12 +3177,18 @@ void cot_matrix(const LocalMesh &m, const mvec<int> &idx, int n, Csr &A) {
             wsum += std::fabs(0.5 * cot);
         }
     std::sort(w.begin(), w.end(), [](const std::pair<uint64_t, double> &a, const std::pair<uint64_t, double> &b) { return a.first < b.first; });
-    mvec<std::pair<uint64_t, double>> we;
+    we.clear();
     for (auto &e : w) {
         if (!we.empty() && we.back().first == e.first) we.back().second += e.second;
         else we.push_back(e);
     }
-    double floor_w = 1e-8 * (wsum / std::max<size_t>(1, w.size()));
+    *mean_abs = wsum / std::max<size_t>(1, w.size());
+}
+
+/* The Laplace system of m's free vertices (idx >= 0, n of them) from edge weights clamped to
+ * floor_w: A, and, when B is given, the right-hand sides the fixed neighbours at `pos` make. */
+void cot_system(const mvec<std::pair<uint64_t, double>> &we, double floor_w, const mvec<int> &idx, int n, Csr &A,
+                mvec<double> *B, const mvec<Vec2> *pos) {
     mvec<int> cnt(n + 1, 0);
     for (auto &e : we) {
         int ia = idx[(int)(e.first >> 32)], ib = idx[(int)(e.first & 0xffffffffu)];
@@ -3192,15 +3200,21 @@ void cot_matrix(const LocalMesh &m, const mvec<int> &idx, int n, Csr &A) {
     A.col.assign(A.row[n], 0);
     A.val.assign(A.row[n], 0.0);
     A.diag.assign(n, 0.0);
+    if (B) B->assign(2 * (size_t)n, 0.0);
     mvec<int> fill(A.row.begin(), A.row.end() - 1);
     for (auto &e : we) {
-        int ia = idx[(int)(e.first >> 32)], ib = idx[(int)(e.first & 0xffffffffu)];
+        int a = (int)(e.first >> 32), b = (int)(e.first & 0xffffffffu);
         double wt = std::max(e.second, floor_w);
+        int ia = idx[a], ib = idx[b];
         if (ia >= 0) A.diag[ia] += wt;
         if (ib >= 0) A.diag[ib] += wt;
         if (ia >= 0 && ib >= 0) {
             A.col[fill[ia]] = ib; A.val[fill[ia]++] = -wt;
             A.col[fill[ib]] = ia; A.val[fill[ib]++] = -wt;
+        } else if (B && ia >= 0) {
+            (*B)[2 * ia] += wt * (*pos)[b].x; (*B)[2 * ia + 1] += wt * (*pos)[b].y;
+        } else if (B && ib >= 0) {
+            (*B)[2 * ib] += wt * (*pos)[a].x; (*B)[2 * ib + 1] += wt * (*pos)[a].y;
         }
     }
 }
@@ -3288,7 +3302,10 @@ struct Multigrid : Preconditioner {
                 }
             }
             lv.push_back(Level());
-            cot_matrix(C, idx2, n2, lv.back().own);
+            mvec<std::pair<uint64_t, double>> we;
+            double mean_abs;
+            cot_weights(C, we, &mean_abs);
+            cot_system(we, 1e-8 * mean_abs, idx2, n2, lv.back().own, nullptr, nullptr);
             cur = std::move(C);
             cfix = std::move(f2);
             cidx = std::move(idx2);
@@ -3412,76 +3429,26 @@ struct Multigrid : Preconditioner {
 
 bool harmonic(const LocalMesh &m, const mvec<char> &fixed, mvec<Vec2> &pos, double tol, SolveStats &st,
               bool mean_value) {
-    int nv = (int)m.p.size(), nt = (int)m.tri.size() / 3;
+    int nv = (int)m.p.size();
     mvec<int> idx(nv, -1);
     int n = 0;
     for (int v = 0; v < nv; v++)
         if (!fixed[v]) idx[v] = n++;
     if (n == 0) return true;
-    /* edge weights: 0.5 cot of the opposite angle, accumulated per directed half-edge */
-    mvec<std::pair<uint64_t, double>> w;
-    w.reserve(3 * (size_t)nt);
-    double wsum = 0;
-    for (int t = 0; t < nt; t++) {
-        for (int k = 0; k < 3; k++) {
-            int a = m.tri[3 * t + k], b = m.tri[3 * t + nx3(k)], c = m.tri[3 * t + pv3(k)];
-            Vec2 u = m.p[a] - m.p[c], v = m.p[b] - m.p[c];
-            double cr = std::fabs(cross(u, v));
-            double cot = cr > 0 ? dot(u, v) / cr : 0.0;
-            uint32_t x = (uint32_t)std::min(a, b), y = (uint32_t)std::max(a, b);
-            w.push_back({(uint64_t)x << 32 | y, 0.5 * cot});
-            wsum += std::fabs(0.5 * cot);
-        }
-    }
-    std::sort(w.begin(), w.end(), [](const std::pair<uint64_t, double> &a, const std::pair<uint64_t, double> &b) {
-        return a.first < b.first;
-    });
     mvec<std::pair<uint64_t, double>> we;
-    for (size_t i = 0; i < w.size(); i++) {
-        if (!we.empty() && we.back().first == w[i].first) we.back().second += w[i].second;
-        else we.push_back(w[i]);
-    }
+    double scale;
+    cot_weights(m, we, &scale);
     /* a negative cotangent weight on an edge that moves means the mesh is not Delaunay there:
      * the patch then takes mean-value weights, positive on any mesh (a cocircular pair of
      * triangles sums to zero, which rounding may leave a hair below) */
-    double scale = wsum / std::max<size_t>(1, w.size());
     for (const auto &e : we) {
         int a = (int)(e.first >> 32), b = (int)(e.first & 0xffffffffu);
         if (e.second < -1e-9 * scale && (idx[a] >= 0 || idx[b] >= 0)) mean_value = true;
     }
     if (mean_value) return harmonic_mean_value(m, idx, n, pos, tol, st);
-    double floor_w = 1e-8 * (wsum / std::max<size_t>(1, w.size()));
-    for (auto &e : we) e.second = std::max(e.second, floor_w);
-    /* assemble rows of interior vertices */
-    mvec<int> cnt(n + 1, 0);
-    for (auto &e : we) {
-        int a = (int)(e.first >> 32), b = (int)(e.first & 0xffffffffu);
-        if (idx[a] >= 0 && idx[b] >= 0) { cnt[idx[a]]++; cnt[idx[b]]++; }
-    }
     Csr A;
-    A.n = n;
-    A.row.assign(n + 1, 0);
-    for (int i = 0; i < n; i++) A.row[i + 1] = A.row[i] + cnt[i];
-    A.col.assign(A.row[n], 0);
-    A.val.assign(A.row[n], 0.0);
-    A.diag.assign(n, 0.0);
-    mvec<int> fill(A.row.begin(), A.row.end() - 1);
-    mvec<double> B(2 * (size_t)n, 0.0), X(2 * (size_t)n, 0.0);
-    for (auto &e : we) {
-        int a = (int)(e.first >> 32), b = (int)(e.first & 0xffffffffu);
-        double wt = e.second;
-        int ia = idx[a], ib = idx[b];
-        if (ia >= 0) A.diag[ia] += wt;
-        if (ib >= 0) A.diag[ib] += wt;
-        if (ia >= 0 && ib >= 0) {
-            A.col[fill[ia]] = ib; A.val[fill[ia]++] = -wt;
-            A.col[fill[ib]] = ia; A.val[fill[ib]++] = -wt;
-        } else if (ia >= 0) {
-            B[2 * ia] += wt * pos[b].x; B[2 * ia + 1] += wt * pos[b].y;
-        } else if (ib >= 0) {
-            B[2 * ib] += wt * pos[a].x; B[2 * ib + 1] += wt * pos[a].y;
-        }
-    }
+    mvec<double> B, X(2 * (size_t)n, 0.0);
+    cot_system(we, 1e-8 * scale, idx, n, A, &B, &pos);
     /* start from the boundary average: cheap and inside the convex target */
     Vec2 avg = {0, 0};
     int nb = 0;
