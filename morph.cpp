@@ -2747,23 +2747,26 @@ struct Preconditioner {
     virtual ~Preconditioner() {}
 };
 
+/* out = A v for two interleaved columns. */
+void csr_mul2(const Csr &A, const mvec<double> &v, mvec<double> &out) {
+    for (int i = 0; i < A.n; i++) {
+        double sx = A.diag[i] * v[2 * i], sy = A.diag[i] * v[2 * i + 1];
+        for (int k = A.row[i]; k < A.row[i + 1]; k++) {
+            int j = A.col[k];
+            sx += A.val[k] * v[2 * j];
+            sy += A.val[k] * v[2 * j + 1];
+        }
+        out[2 * i] = sx;
+        out[2 * i + 1] = sy;
+    }
+}
+
 bool cg2(const Csr &A, const mvec<double> &B, mvec<double> &X, double tol, int max_it, SolveStats &st,
          const Preconditioner *outside = nullptr) {
     int n = A.n;
     if (n == 0) return true;
     mvec<double> r(2 * n), z(2 * n), p(2 * n), q(2 * n);
-    auto spmv = [&](const mvec<double> &v, mvec<double> &out) {
-        for (int i = 0; i < n; i++) {
-            double sx = A.diag[i] * v[2 * i], sy = A.diag[i] * v[2 * i + 1];
-            for (int k = A.row[i]; k < A.row[i + 1]; k++) {
-                int j = A.col[k];
-                sx += A.val[k] * v[2 * j];
-                sy += A.val[k] * v[2 * j + 1];
-            }
-            out[2 * i] = sx;
-            out[2 * i + 1] = sy;
-        }
-    };
+    auto spmv = [&](const mvec<double> &v, mvec<double> &out) { csr_mul2(A, v, out); };
     spmv(X, q);
     double bn[2] = {0, 0}, rz[2] = {0, 0};
     for (int i = 0; i < 2 * n; i++) {
@@ -3387,16 +3390,8 @@ struct Multigrid : Preconditioner {
         gauss_seidel(A, bb, xx, true);
         /* residual, restricted */
         mvec<double> &rr = r[l], &bc = b[l + 1];
-        for (int i = 0; i < n; i++) {
-            double sx = bb[2 * i] - A.diag[i] * xx[2 * i], sy = bb[2 * i + 1] - A.diag[i] * xx[2 * i + 1];
-            for (int q = A.row[i]; q < A.row[i + 1]; q++) {
-                int j = A.col[q];
-                sx -= A.val[q] * xx[2 * j];
-                sy -= A.val[q] * xx[2 * j + 1];
-            }
-            rr[2 * i] = sx;
-            rr[2 * i + 1] = sy;
-        }
+        csr_mul2(A, xx, rr);
+        for (size_t i = 0; i < rr.size(); i++) rr[i] = bb[i] - rr[i];
         std::fill(bc.begin(), bc.end(), 0.0);
         for (int i = 0; i < n; i++)
             for (int k = 0; k < 3; k++) {
