@@ -6349,10 +6349,18 @@ void render_band(const Frame &F, int r0, int r1, BandScratch &S) {
             /* ties go to edges with dy > 0, or dy == 0 and dx < 0 (one of the two triangles of an edge) */
             tl[q] = ey[q] > 0 || (ey[q] == 0 && ex[q] < 0);
         }
+        long long ylo[3], yhi[3];
+        for (int q = 0; q < 3; q++) {
+            ylo[q] = std::min(Y[q], Y[nx3(q)]);
+            yhi[q] = std::max(Y[q], Y[nx3(q)]);
+        }
         for (int j = j0; j <= j1; j++) {
             long long py = ((long long)j << 8) + 128;
             int sx0 = i0, sx1 = i1;
-            for (int q = 0; q < 3; q++) clip_span(ex[q], ey[q], inv_ey[q], X[q], Y[q], tl[q], py, sx0, sx1);
+            /* a row strictly outside an edge's height range lies strictly inside that edge's
+             * half-plane wherever the other two edges let it in: only the edges it crosses clip */
+            for (int q = 0; q < 3; q++)
+                if (py >= ylo[q] && py <= yhi[q]) clip_span(ex[q], ey[q], inv_ey[q], X[q], Y[q], tl[q], py, sx0, sx1);
             if (sx0 > sx1) continue;
             unsigned char *orow = F.out + (size_t)j * F.ostride;
             unsigned char *prow = &S.painted[(size_t)(j - r0) * W];
