@@ -3078,7 +3078,7 @@ bool harmonic_mean_value(const LocalMesh &m, const mvec<int> &idx, int n, mvec<V
 /* Harmonic map of a patch mesh with its boundary vertices fixed: cotangent weights (clamped
  * to a small positive floor so Tutte's theorem applies), interior solved by cg2. fixed[v] >= 0
  * marks boundary vertex v (its target position is in pos[v] already). */
-constexpr int kCoarseStartUnknowns = 8192;
+constexpr int kBigPatchUnknowns = 8192;
 
 bool harmonic(const LocalMesh &m, const mvec<char> &fixed, mvec<Vec2> &pos, double tol, SolveStats &st,
               bool mean_value = false);
@@ -3274,15 +3274,20 @@ struct Multigrid : Preconditioner {
         lv.clear();
         lv.push_back(Level());
         lv[0].A = &A0;
-        LocalMesh cur = m0;
-        mvec<char> cfix = fixed0;
-        mvec<int> cidx = idx0;
+        /* the level being coarsened: the patch itself first (read in place), then the last
+         * coarse mesh made */
+        const LocalMesh *cur = &m0;
+        const mvec<char> *cfix = &fixed0;
+        const mvec<int> *cidx = &idx0;
+        LocalMesh held;
+        mvec<char> held_fixed;
+        mvec<int> held_idx;
         int n = n0;
         while (n > 400 && lv.size() < 10) {
             LocalMesh C;
             mvec<char> f2;
             mvec<int> cv;
-            if (!coarsen(cur, cfix, n, 16.0, C, f2, cv)) return false;
+            if (!coarsen(*cur, *cfix, n, 16.0, C, f2, cv)) return false;
             mvec<int> idx2(C.p.size(), -1);
             int n2 = 0;
             for (size_t i = 0; i < C.p.size(); i++)
@@ -3290,12 +3295,12 @@ struct Multigrid : Preconditioner {
             if (n2 == 0 || n2 > n / 2) return false;
             mvec<int> tri_of;
             mvec<double> bary;
-            locate_in(cur, cidx, C, tri_of, bary);
+            locate_in(*cur, *cidx, C, tri_of, bary);
             Level &L = lv.back();
             L.pc.assign(3 * (size_t)n, -1);
             L.pw.assign(3 * (size_t)n, 0.0);
-            for (size_t v = 0; v < cur.p.size(); v++) {
-                int i = cidx[v];
+            for (size_t v = 0; v < cur->p.size(); v++) {
+                int i = (*cidx)[v];
                 if (i < 0 || tri_of[v] < 0) continue;
                 for (int k = 0; k < 3; k++) {
                     int cvtx = C.tri[3 * tri_of[v] + k];
@@ -3309,9 +3314,12 @@ struct Multigrid : Preconditioner {
             double mean_abs;
             cot_weights(C, we, &mean_abs);
             cot_system(we, 1e-8 * mean_abs, idx2, n2, lv.back().own, nullptr, nullptr);
-            cur = std::move(C);
-            cfix = std::move(f2);
-            cidx = std::move(idx2);
+            held = std::move(C);
+            held_fixed = std::move(f2);
+            held_idx = std::move(idx2);
+            cur = &held;
+            cfix = &held_fixed;
+            cidx = &held_idx;
             n = n2;
         }
         if (lv.size() < 2 || n > 400) return false;
@@ -3455,7 +3463,7 @@ bool harmonic(const LocalMesh &m, const mvec<char> &fixed, mvec<Vec2> &pos, doub
      * hundreds); when the hierarchy cannot be built or CG does not converge with it, IC(0)
      * from the coarse start */
     bool ok = false, solved = false;
-    if (n >= kCoarseStartUnknowns) {
+    if (n >= kBigPatchUnknowns) {
         Multigrid mg;
         if (mg.build(m, fixed, idx, n, A)) {
             mvec<double> X0(X.begin(), X.end());
