@@ -6250,11 +6250,20 @@ bool triangle_fixed(const TriMap &tm, int i0, int j0, int i1, int j1, long long 
 
 
 
+/* A triangle of a band, ready to shade: its affine maps and, when they fit, their 32.32 fixed
+ * point at the corner pixel (i0, j0) of its box. */
+struct BandTri {
+    long long fc[4], fdx[4], fdy[4];
+    int i0, j0, tri;
+    bool fixed;
+    TriMap tm;
+};
+
 struct BandScratch {
     mvec<long long> acc; /* signed area, 2^-32 px^2 units, then prefix sums along each row */
-    mvec<int> owner;
-    mvec<int> ocount;     /* per row, prefix counts of the pixels the outline passes (owner >= 0) */
-    mvec<unsigned char> painted;
+    mvec<int> owner;     /* the outline triangle of each pixel the outline passes, else -1 */
+    mvec<int> ids;       /* per pixel, the band triangle whose fill rule holds its centre, else -1 */
+    mvec<BandTri> tris;
     mvec<uint32_t> span;
 };
 
@@ -6264,40 +6273,101 @@ inline float coverage_at(const long long *row, int x) {
     return (float)(c >= 1 - 1e-9 ? 1.0 : (c <= 1e-9 ? 0.0 : c));
 }
 
-/* Pixels i of row py (1/256 px units) whose centre passes edge q of the triangle: the edge
- * function E = C - ey px, px = 256 i + 128, must be >= 0 on top-left edges and > 0 elsewhere.
- * The limit is estimated in floating point and settled by the exact integer test. */
-inline void clip_span(long long ex, long long ey, double inv_ey, long long X, long long Y, bool tl, long long py, int &sx0,
-                      int &sx1) {
-    long long c = ex * (py - Y) + ey * X;
-    long long d = tl ? c : c - 1; /* need ey * px <= d */
-    auto ok = [&](long long i) { return ey * ((i << 8) + 128) <= d; };
-    if (ey == 0) {
-        if (d < 0) sx1 = sx0 - 1;
-        return;
-    }
-    double est = ((double)d * inv_ey - 128.0) * (1.0 / 256.0); /* the tests below settle rounding */
-    long long lo = (long long)sx0 - 1, hi = (long long)sx1 + 1;
-    long long i = est < (double)lo ? lo : (est > (double)hi ? hi : (long long)est);
-    if (ey > 0) { /* ok for i <= limit: find the last ok pixel */
-        while (i >= sx0 && !ok(i)) i--;
-        while (i + 1 <= sx1 && ok(i + 1)) i++;
-        if (i < sx1) sx1 = (int)std::max<long long>(i, lo);
-    } else { /* ok for i >= limit: find the first ok pixel */
-        i++;
-        while (i <= sx1 && !ok(i)) i++;
-        while (i - 1 >= sx0 && ok(i - 1)) i--;
-        if (i > sx0) sx0 = (int)std::min<long long>(i, hi);
-    }
+inline long long floor_div(long long n, long long d) { /* d > 0 */
+    long long q = n / d;
+    return (n % d != 0 && n < 0) ? q - 1 : q;
 }
 
-/* Renders rows [r0, r1) of one band. */
+/* One triangle edge's column limit, row after row. The pixel centres (256 i + 128, py) of a row
+ * that pass the edge function E = ex (py - Y) - ey (px - X) (>= 0 on top-left edges, > 0
+ * elsewhere) are i <= floor(N / D) where ey > 0 and i >= -floor(N / D) where ey < 0, with
+ * D = 256 |ey| and N = ex (py - Y) + ey X - [not top-left] - 128 ey. Going down a row adds
+ * 256 ex to N, so the quotient is stepped exactly with its remainder instead of divided again. */
+struct EdgeWalk {
+    long long q, r, D, dq, dr;
+    void start(long long N, long long d, long long step) {
+        D = d;
+        q = floor_div(N, D);
+        r = N - q * D;
+        dq = floor_div(step, D);
+        dr = step - dq * D;
+    }
+    void next() {
+        q += dq;
+        r += dr;
+        if (r >= D) { q++; r -= D; }
+    }
+};
+
+/* Paints band triangle `id` into the id rows: its pixels under the top-left rule, first come
+ * first kept where triangles overlap. Returns false when no pixel of the band is inside. */
+bool raster_ids(const long long X[3], const long long Y[3], int i0, int i1, int j0, int j1, int r0, int W, int id, bool overlaps,
+                int *ids) {
+    int lo_j[3], hi_j[3];
+    EdgeWalk walk[3];
+    int side[3]; /* +1: the edge limits the span's right end, -1 its left end, 0 horizontal */
+    long long hd[3];
+    bool any = false;
+    for (int q = 0; q < 3; q++) {
+        int n = nx3(q);
+        long long ex = X[n] - X[q], ey = Y[n] - Y[q];
+        bool tl = ey > 0 || (ey == 0 && ex < 0);
+        long long ylo = std::min(Y[q], Y[n]), yhi = std::max(Y[q], Y[n]);
+        /* rows whose centre py = 256 j + 128 lies in [ylo, yhi] */
+        lo_j[q] = (int)std::max<long long>(j0, floor_div(ylo - 128 + 255, 256));
+        hi_j[q] = (int)std::min<long long>(j1, floor_div(yhi - 128, 256));
+        side[q] = ey > 0 ? 1 : (ey < 0 ? -1 : 0);
+        if (lo_j[q] > hi_j[q]) continue;
+        long long py = ((long long)lo_j[q] << 8) + 128;
+        long long d = ex * (py - Y[q]) + ey * X[q] - (tl ? 0 : 1);
+        if (ey == 0) { hd[q] = d; continue; } /* the row py == Y: all of it or none */
+        walk[q].start(d - 128 * ey, 256 * (ey > 0 ? ey : -ey), 256 * ex);
+    }
+    for (int j = j0; j <= j1; j++) {
+        long long sx0 = i0, sx1 = i1;
+        for (int q = 0; q < 3; q++) {
+            if (j < lo_j[q] || j > hi_j[q]) continue;
+            if (side[q] == 0) {
+                if (hd[q] < 0) sx1 = sx0 - 1;
+                continue;
+            }
+            if (j > lo_j[q]) walk[q].next();
+            if (side[q] > 0) sx1 = std::min(sx1, walk[q].q);
+            else sx0 = std::max(sx0, -walk[q].q);
+        }
+        if (sx0 > sx1) continue;
+        any = true;
+        int *row = ids + (size_t)(j - r0) * W;
+        if (!overlaps)
+            for (long long i = sx0; i <= sx1; i++) row[i] = id;
+        else
+            for (long long i = sx0; i <= sx1; i++)
+                if (row[i] < 0) row[i] = id;
+    }
+    return any;
+}
+
+/* The colour of one pixel of a band triangle, premultiplied, in floating point. */
+inline Px band_pixel(const Frame &F, const BandTri &bt, SpanFn colors, SpanArgs &A, int i, int j, uint32_t *tmp) {
+    if (!bt.fixed) return shade(F, bt.tm, i + 0.5, j + 0.5);
+    long long ox = i - bt.i0, oy = j - bt.j0;
+    A.n = 1;
+    A.su = bt.fc[0] + ox * bt.fdx[0] + oy * bt.fdy[0];
+    A.sv = bt.fc[1] + ox * bt.fdx[1] + oy * bt.fdy[1];
+    A.du = bt.fc[2] + ox * bt.fdx[2] + oy * bt.fdy[2];
+    A.dv = bt.fc[3] + ox * bt.fdx[3] + oy * bt.fdy[3];
+    colors(A, tmp);
+    return unpack(tmp[0]);
+}
+
+/* Renders rows [r0, r1) of one band: the outline's coverage, then every triangle's pixels into
+ * an id buffer, then each row left to right in runs of one triangle (or of background). */
 void render_band(const Frame &F, int r0, int r1, BandScratch &S) {
     const morph_map *M = F.map;
     int W = F.ow, rows = r1 - r0;
     S.acc.assign((size_t)rows * (W + 2), 0);
     S.owner.assign((size_t)rows * W, -1);
-    S.painted.assign((size_t)rows * W, 0);
+    S.ids.assign((size_t)rows * W, -1);
     if (S.span.size() < (size_t)W) S.span.resize((size_t)W);
     const mvec<int> &ol = M->outline;
     for (size_t i = 0; i < ol.size(); i += 3) {
@@ -6305,17 +6375,9 @@ void render_band(const Frame &F, int r0, int r1, BandScratch &S) {
         if (std::max(a.y, b.y) <= r0 || std::min(a.y, b.y) >= r1) continue;
         accumulate(a.x, a.y, b.x, b.y, r0, r1, W, S.acc.data(), S.owner.data(), ol[i + 2]);
     }
-    S.ocount.resize((size_t)rows * (W + 1));
     for (int r = 0; r < rows; r++) {
         long long run = 0, *row = &S.acc[(size_t)r * (W + 2)];
-        const int *own = &S.owner[(size_t)r * W];
-        int *cnt = &S.ocount[(size_t)r * (W + 1)], seen = 0;
-        for (int x = 0; x < W; x++) {
-            row[x] = run += row[x];
-            cnt[x] = seen;
-            seen += own[x] >= 0;
-        }
-        cnt[W] = seen;
+        for (int x = 0; x < W; x++) row[x] = run += row[x];
     }
     uint32_t wq = (uint32_t)std::max(0.0, std::min(256.0, std::round(F.w * 256.0)));
     int mode = wq == 0 ? 0 : (wq == 256 ? 1 : 2);
@@ -6324,8 +6386,9 @@ void render_band(const Frame &F, int r0, int r1, BandScratch &S) {
     A.src = {F.src.data, (long long)F.src.w - 1, (long long)F.src.h - 1, (size_t)F.src.stride};
     A.dst = {F.dst.data, (long long)F.dst.w - 1, (long long)F.dst.h - 1, (size_t)F.dst.stride};
     A.wq = wq;
-    /* triangles of this band */
+    /* the band's triangles into the id rows */
     int band = r0 / kBand;
+    S.tris.clear();
     for (int k = F.band_start[band]; k < F.band_start[band + 1]; k++) {
         int t = F.band_tris[k];
         const int *v = &M->tri[0][3 * t];
@@ -6336,130 +6399,113 @@ void render_band(const Frame &F, int r0, int r1, BandScratch &S) {
         if (area < 0) { std::swap(X[1], X[2]); std::swap(Y[1], Y[2]); }
         long long ymin = std::min(Y[0], std::min(Y[1], Y[2])), ymax = std::max(Y[0], std::max(Y[1], Y[2]));
         long long xmin = std::min(X[0], std::min(X[1], X[2])), xmax = std::max(X[0], std::max(X[1], X[2]));
-        /* pixel rows whose centre (j + 0.5) * 256 lies in [ymin, ymax] */
+        /* pixel rows and columns whose centre (j + 0.5) * 256 lies in [ymin, ymax] */
         int j0 = (int)std::max<long long>(r0, (ymin - 128 + 255) >> 8), j1 = (int)std::min<long long>(r1 - 1, (ymax - 128) >> 8);
         int i0 = (int)std::max<long long>(0, (xmin - 128 + 255) >> 8), i1 = (int)std::min<long long>(W - 1, (xmax - 128) >> 8);
         if (j0 > j1 || i0 > i1) continue;
-        TriMap tm = tri_map(F, t);
-        /* fixed point once per triangle: value, x step and y step of the four coordinates at
-         * pixel (i0, j0), so a span start is two integer multiply-adds */
-        long long fc[4], fdx[4], fdy[4];
-        bool tri_fixed = tm.nsub <= 1 && triangle_fixed(tm, i0, j0, i1, j1, fc, fdx, fdy);
-        /* edge functions E_k(p) = (X[k+1]-X[k])*(py-Y[k]) - (Y[k+1]-Y[k])*(px-X[k]) >= 0 inside (raw orientation) */
-        long long ex[3], ey[3];
-        double inv_ey[3];
-        bool tl[3];
-        for (int q = 0; q < 3; q++) {
-            int n = nx3(q);
-            ex[q] = X[n] - X[q];
-            ey[q] = Y[n] - Y[q];
-            inv_ey[q] = ey[q] != 0 ? 1.0 / (double)ey[q] : 0.0;
-            /* ties go to edges with dy > 0, or dy == 0 and dx < 0 (one of the two triangles of an edge) */
-            tl[q] = ey[q] > 0 || (ey[q] == 0 && ex[q] < 0);
-        }
-        long long ylo[3], yhi[3];
-        for (int q = 0; q < 3; q++) {
-            ylo[q] = std::min(Y[q], Y[nx3(q)]);
-            yhi[q] = std::max(Y[q], Y[nx3(q)]);
-        }
-        for (int j = j0; j <= j1; j++) {
-            long long py = ((long long)j << 8) + 128;
-            int sx0 = i0, sx1 = i1;
-            /* a row strictly outside an edge's height range lies strictly inside that edge's
-             * half-plane wherever the other two edges let it in: only the edges it crosses clip */
-            for (int q = 0; q < 3; q++)
-                if (py >= ylo[q] && py <= yhi[q]) clip_span(ex[q], ey[q], inv_ey[q], X[q], Y[q], tl[q], py, sx0, sx1);
-            if (sx0 > sx1) continue;
-            unsigned char *orow = F.out + (size_t)j * F.ostride;
-            unsigned char *prow = &S.painted[(size_t)(j - r0) * W];
-            const long long *crow = &S.acc[(size_t)(j - r0) * (W + 2)];
-            const int *orow_owner = &S.owner[(size_t)(j - r0) * W];
-            double y = j + 0.5;
-            int n = sx1 - sx0 + 1;
-            bool fixed = tri_fixed;
-            if (fixed) {
-                A.n = n;
-                long long ox = sx0 - i0, oy = j - j0;
-                A.su = fc[0] + ox * fdx[0] + oy * fdy[0];
-                A.sv = fc[1] + ox * fdx[1] + oy * fdy[1];
-                A.du = fc[2] + ox * fdx[2] + oy * fdy[2];
-                A.dv = fc[3] + ox * fdx[3] + oy * fdy[3];
-                A.sdu = fdx[0];
-                A.sdv = fdx[1];
-                A.ddu = fdx[2];
-                A.ddv = fdx[3];
-                colors(A, S.span.data());
-            }
-            /* the common case in one go: no overlap possible, no outline pixel in the span */
-            const int *cnt = &S.ocount[(size_t)(j - r0) * (W + 1)];
-            if (fixed && !F.overlaps && (!F.aa || F.deform || cnt[sx1 + 1] == cnt[sx0])) {
-                std::memset(prow + sx0, 1, (size_t)n);
-                store_span(orow + (size_t)sx0 * F.och, F.och, S.span.data(), n);
-                continue;
-            }
-            for (int i = sx0; i <= sx1; i++) {
-                if (prow[i]) continue;
-                prow[i] = 1;
-                /* a pixel the outline does not pass through is wholly inside */
-                float cov = F.aa && orow_owner[i] >= 0 ? coverage_at(crow, i) : 1.f;
-                if (fixed && (cov >= 1.f || F.deform)) {
-                    store_packed(orow + (size_t)i * F.och, F.och, S.span[(size_t)(i - sx0)]);
-                    continue;
-                }
-                Px c = fixed ? unpack(S.span[(size_t)(i - sx0)]) : shade(F, tm, i + 0.5, y);
-                if (cov >= 1.f || F.deform) {
-                    store(orow + (size_t)i * F.och, F.och, c);
-                } else {
-                    Px b = background_at(F, i, j, nullptr);
-                    float u = 1.f - cov;
-                    store(orow + (size_t)i * F.och, F.och,
-                          {c.r * cov + b.r * u, c.g * cov + b.g * u, c.b * cov + b.b * u, c.a * cov + b.a * u});
-                }
-            }
-        }
+        if (!raster_ids(X, Y, i0, i1, j0, j1, r0, W, (int)S.tris.size(), F.overlaps, S.ids.data())) continue;
+        BandTri bt;
+        bt.tm = tri_map(F, t);
+        bt.tri = t;
+        bt.i0 = i0;
+        bt.j0 = j0;
+        bt.fixed = bt.tm.nsub <= 1 && triangle_fixed(bt.tm, i0, j0, i1, j1, bt.fc, bt.fdx, bt.fdy);
+        S.tris.push_back(bt);
     }
-    /* the pixels no triangle painted: the outline's own where it grazes them, else background */
     bool flat_bg = F.bg == MORPH_BG_TRANSPARENT || F.bg == MORPH_BG_COLOR || (F.bg == MORPH_BG_IMAGE && !F.have_bg);
     unsigned char flat[4] = {0, 0, 0, 0};
     if (flat_bg) store(flat, F.och, background_at(F, 0, 0, nullptr));
-    for (int r = r0; r < r1; r++) {
-        unsigned char *orow = F.out + (size_t)r * F.ostride;
-        const unsigned char *prow = &S.painted[(size_t)(r - r0) * W];
-        const long long *crow = &S.acc[(size_t)(r - r0) * (W + 2)];
-        const int *own = &S.owner[(size_t)(r - r0) * W];
-        for (int x = 0; x < W; x++) {
-            if (prow[x]) continue;
-            /* a run of unpainted pixels the outline does not touch: all background */
-            int e = x;
-            while (e < W && !prow[e] && (own[e] < 0 || !F.aa)) e++;
-            if (e > x) {
-                if (F.bg != MORPH_BG_KEEP) {
-                    unsigned char *o = orow + (size_t)x * F.och;
-                    if (flat_bg)
+    uint32_t flat4;
+    std::memcpy(&flat4, flat, 4);
+    uint32_t one[1];
+    for (int j = r0; j < r1; j++) {
+        unsigned char *orow = F.out + (size_t)j * F.ostride;
+        const int *idr = &S.ids[(size_t)(j - r0) * W];
+        const long long *crow = &S.acc[(size_t)(j - r0) * (W + 2)];
+        const int *own = &S.owner[(size_t)(j - r0) * W];
+        for (int x = 0; x < W;) {
+            int id = idr[x];
+            if (!F.aa || own[x] < 0) {
+                /* a run of one triangle, or of background, that the outline does not touch */
+                int e = x + 1;
+                if (F.aa)
+                    while (e < W && idr[e] == id && own[e] < 0) e++;
+                else
+                    while (e < W && idr[e] == id) e++;
+                unsigned char *o = orow + (size_t)x * F.och;
+                if (id < 0) {
+                    if (F.bg == MORPH_BG_KEEP) {
+                    } else if (flat_bg && F.och == 4) {
+                        for (int k = x; k < e; k++, o += 4) std::memcpy(o, &flat4, 4);
+                    } else if (flat_bg) {
                         for (int k = x; k < e; k++, o += F.och) std::memcpy(o, flat, (size_t)F.och);
-                    else
-                        for (int k = x; k < e; k++, o += F.och) store(o, F.och, background_at(F, k, r, nullptr));
+                    } else {
+                        for (int k = x; k < e; k++, o += F.och) store(o, F.och, background_at(F, k, j, nullptr));
+                    }
+                } else {
+                    const BandTri &bt = S.tris[(size_t)id];
+                    if (bt.fixed) {
+                        long long ox = x - bt.i0, oy = j - bt.j0;
+                        A.n = e - x;
+                        A.su = bt.fc[0] + ox * bt.fdx[0] + oy * bt.fdy[0];
+                        A.sv = bt.fc[1] + ox * bt.fdx[1] + oy * bt.fdy[1];
+                        A.du = bt.fc[2] + ox * bt.fdx[2] + oy * bt.fdy[2];
+                        A.dv = bt.fc[3] + ox * bt.fdx[3] + oy * bt.fdy[3];
+                        A.sdu = bt.fdx[0];
+                        A.sdv = bt.fdx[1];
+                        A.ddu = bt.fdx[2];
+                        A.ddv = bt.fdx[3];
+                        colors(A, S.span.data());
+                        store_span(o, F.och, S.span.data(), e - x);
+                    } else {
+                        for (int k = x; k < e; k++, o += F.och) store(o, F.och, shade(F, bt.tm, k + 0.5, j + 0.5));
+                    }
                 }
-                x = e - 1;
+                x = e;
                 continue;
             }
-            float cov = F.aa && own[x] >= 0 ? coverage_at(crow, x) : 0.f;
+            /* a pixel the outline passes: its coverage blends it over the background */
             unsigned char *o = orow + (size_t)x * F.och;
+            float cov = coverage_at(crow, x);
+            if (id >= 0) {
+                const BandTri &bt = S.tris[(size_t)id];
+                if (bt.fixed) {
+                    A.sdu = bt.fdx[0];
+                    A.sdv = bt.fdx[1];
+                    A.ddu = bt.fdx[2];
+                    A.ddv = bt.fdx[3];
+                }
+                Px c = band_pixel(F, bt, colors, A, x, j, one);
+                if (cov >= 1.f || F.deform) {
+                    if (bt.fixed) store_packed(o, F.och, one[0]);
+                    else store(o, F.och, c);
+                } else {
+                    Px b = background_at(F, x, j, nullptr);
+                    float u = 1.f - cov;
+                    store(o, F.och, {c.r * cov + b.r * u, c.g * cov + b.g * u, c.b * cov + b.b * u, c.a * cov + b.a * u});
+                }
+                x++;
+                continue;
+            }
+            /* not inside any triangle, but partly covered: the outline triangle's colour, extrapolated */
             if (cov <= 0.f) {
-                if (F.bg == MORPH_BG_KEEP) continue;
-                if (flat_bg) for (int q = 0; q < F.och; q++) o[q] = flat[q];
-                else store(o, F.och, background_at(F, x, r, nullptr));
+                if (F.bg != MORPH_BG_KEEP) {
+                    if (flat_bg) std::memcpy(o, flat, (size_t)F.och);
+                    else store(o, F.och, background_at(F, x, j, nullptr));
+                }
+                x++;
                 continue;
             }
             TriMap tm = tri_map(F, own[x]);
-            Px c = shade(F, tm, x + 0.5, r + 0.5);
+            Px c = shade(F, tm, x + 0.5, j + 0.5);
             if (F.deform) {
                 store(o, F.och, c);
-                continue;
+            } else {
+                Px b = background_at(F, x, j, nullptr);
+                float u = 1.f - cov;
+                store(o, F.och, {c.r * cov + b.r * u, c.g * cov + b.g * u, c.b * cov + b.b * u, c.a * cov + b.a * u});
             }
-            Px b = background_at(F, x, r, nullptr);
-            float u = 1.f - cov;
-            store(o, F.och, {c.r * cov + b.r * u, c.g * cov + b.g * u, c.b * cov + b.b * u, c.a * cov + b.a * u});
+            x++;
         }
     }
 }
@@ -6517,6 +6563,19 @@ morph_status frame_setup(Frame &F) {
         int b0, b1;
         range(t, b0, b1);
         for (int b = b0; b <= b1; b++) F.band_tris[fill[b]++] = t;
+    }
+    /* left to right within a band, so consecutive triangles read neighbouring texels (the
+     * dense mesh's own order jumps across the image). Only for an embedding: where triangles
+     * overlap, the first one to paint a pixel keeps it, and that order stays the mesh's. */
+    if (!F.overlaps) {
+        mvec<long long> key(nt);
+        for (int t = 0; t < nt; t++) {
+            const int *v = &tri[3 * t];
+            key[t] = std::min(F.fx[2 * v[0]], std::min(F.fx[2 * v[1]], F.fx[2 * v[2]])) * (long long)nt + t;
+        }
+        for (int b = 0; b < F.nbands; b++)
+            std::sort(F.band_tris.begin() + F.band_start[b], F.band_tris.begin() + F.band_start[b + 1],
+                      [&](int p, int q) { return key[p] < key[q]; });
     }
     return MORPH_OK;
 }
