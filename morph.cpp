@@ -4354,20 +4354,25 @@ bool disk_overlay(const LocalMesh &Ls, const LocalMesh &Gs, const LocalMesh &Lt,
  * cannot unfold, so each of its edges that joins two locked vertices without lying on a feature
  * is split at its midpoint (a new free vertex; the two triangles on the edge become four, all
  * checked positive in the source). Returns the number of vertices added. */
+/* Whether the dense edge (a, b) lies on a feature: samples are the ids below ns, vedge gives
+ * the coarse edge a dense vertex lies on (or -1). */
+template <class EdgeOf>
+bool feature_edge(int a, int b, int ns, const Coarse &C, const mvec<int> &vedge, const EdgeOf &edge_of) {
+    if (a < ns && b < ns) {
+        int e = edge_of(a, b);
+        return e >= 0 && C.edges[e].constrained;
+    }
+    if (b < ns) std::swap(a, b);
+    int e = vedge[b];
+    if (e < 0 || !C.edges[e].constrained) return false;
+    if (a < ns) return C.edges[e].p == a || C.edges[e].q == a;
+    return vedge[a] == e;
+}
+
 template <class EdgeOf>
 int split_locked_edges(mvec<int> &tri, mvec<int> &tpatch, mvec<Vec2> &src, mvec<Vec2> &dst, mvec<char> &locked,
                        mvec<int> &vedge, int ns, const Coarse &C, const EdgeOf &edge_of) {
-    auto on_feature = [&](int a, int b) -> bool {
-        if (a < ns && b < ns) {
-            int e = edge_of(a, b);
-            return e >= 0 && C.edges[e].constrained;
-        }
-        if (b < ns) std::swap(a, b);
-        int e = vedge[b];
-        if (e < 0 || !C.edges[e].constrained) return false;
-        if (a < ns) return C.edges[e].p == a || C.edges[e].q == a;
-        return vedge[a] == e;
-    };
+    auto on_feature = [&](int a, int b) { return feature_edge(a, b, ns, C, vedge, edge_of); };
     int added = 0;
     for (int pass = 0; pass < 3; pass++) {
         mvec<int> nb = edge_neighbours(tri);
@@ -4762,8 +4767,377 @@ void fill_error(morph_diagnostic *diag, const BuildError &E, const Sampled *S) {
 }
 
 
+/* ---- travelling points --------------------------------------------------------------------
+ * A point feature may have to travel round another feature between the two sides (across a
+ * stroke, round its free end): no connectivity shared by both sides carries it, and it is a
+ * valid pair all the same. Such a map is built without the point, then the point is pushed:
+ * its source position is inserted into the source mesh (its image is where the map sends it),
+ * and its image is moved to the target position along a path through the image mesh that
+ * crosses no feature. Each piece of the path lies in one triangle; around it a small convex
+ * hexagon R that holds no feature is cut into the mesh with the spokes from the point to R's
+ * corners (the local CDT of the triangles R meets, crossings split), and the fan from the old
+ * position is mapped onto the fan from the new one. That is a homeomorphism fixing R's
+ * rim, affine on every new triangle, so the mesh stays a bijection; every new triangle is
+ * checked with exact orientation on both sides, and a piece that fails is retried smaller. */
+
+struct PushedPoint {
+    Vec2 s, d;  /* the point on either side */
+    int sample; /* its index among all the samples */
+};
+
+/* The dense source mesh with its image, as the push edits it. */
+struct PushMesh {
+    mvec<int> &tri, &patch;
+    mvec<Vec2> &src, &img;
+    mvec<char> &locked;
+    mvec<int> &vedge;
+};
+
+/* Closed segment pq against convex CCW polygon R: whether they share a point. */
+bool segment_meets_convex(Vec2 p, Vec2 q, const Vec2 *R, int n) {
+    auto inside = [&](Vec2 z) {
+        for (int i = 0; i < n; i++)
+            if (orient(R[i], R[(i + 1) % n], z) < 0) return false;
+        return true;
+    };
+    if (inside(p) || inside(q)) return true;
+    for (int i = 0; i < n; i++) {
+        Vec2 a = R[i], b = R[(i + 1) % n];
+        int o1 = orient(p, q, a), o2 = orient(p, q, b), o3 = orient(a, b, p), o4 = orient(a, b, q);
+        if (o1 * o2 <= 0 && o3 * o4 <= 0 && !(o1 == 0 && o2 == 0)) return true;
+    }
+    return false;
+}
+
+/* Inserts the source point ps as a vertex (splitting the triangle or edge it lies in); its
+ * image is where the mesh sends it, moved inward if rounding leaves a new image triangle flat.
+ * Returns the vertex, or -1 (on a locked vertex, or outside the mesh). */
+int push_insert(PushMesh &m, Vec2 ps) {
+    int nt = (int)m.tri.size() / 3;
+    for (int t = 0; t < nt; t++) {
+        int a = m.tri[3 * t], b = m.tri[3 * t + 1], c = m.tri[3 * t + 2];
+        int oa = orient(m.src[b], m.src[c], ps), ob = orient(m.src[c], m.src[a], ps), oc = orient(m.src[a], m.src[b], ps);
+        if (oa < 0 || ob < 0 || oc < 0) continue;
+        int zeros = (oa == 0) + (ob == 0) + (oc == 0);
+        if (zeros >= 2) {
+            int w = oa != 0 ? a : (ob != 0 ? b : c);
+            return m.locked[w] ? -1 : w;
+        }
+        double A = cross(m.src[b] - m.src[a], m.src[c] - m.src[a]);
+        double la = cross(m.src[c] - m.src[b], ps - m.src[b]) / A, lb = cross(m.src[a] - m.src[c], ps - m.src[c]) / A;
+        double lc = 1 - la - lb;
+        int v = (int)m.src.size();
+        m.src.push_back(ps);
+        m.img.push_back(la * m.img[a] + lb * m.img[b] + lc * m.img[c]);
+        m.locked.push_back(0);
+        m.vedge.push_back(-1);
+        if (zeros == 0) {
+            Vec2 mid = (1.0 / 3) * (m.img[a] + m.img[b] + m.img[c]);
+            for (int k = 0; k < 60; k++) {
+                if (orient(m.img[a], m.img[b], m.img[v]) > 0 && orient(m.img[b], m.img[c], m.img[v]) > 0 &&
+                    orient(m.img[c], m.img[a], m.img[v]) > 0)
+                    break;
+                m.img[v] = 0.5 * (m.img[v] + mid);
+            }
+            m.tri[3 * t + 2] = v;
+            int p = m.patch[t];
+            for (int x : {b, c, v}) m.tri.push_back(x);
+            for (int x : {c, a, v}) m.tri.push_back(x);
+            m.patch.push_back(p);
+            m.patch.push_back(p);
+            return v;
+        }
+        /* on the edge opposite the corner whose orientation is zero: split both triangles */
+        int k = oa == 0 ? 1 : (ob == 0 ? 2 : 0); /* edge k of t runs tri[k] -> tri[k+1] */
+        int e0 = m.tri[3 * t + k], e1 = m.tri[3 * t + nx3(k)], apex = m.tri[3 * t + pv3(k)];
+        int u = -1, uk = -1;
+        for (int w = 0; w < nt && u < 0; w++)
+            for (int j = 0; j < 3; j++)
+                if (m.tri[3 * w + j] == e1 && m.tri[3 * w + nx3(j)] == e0) { u = w; uk = j; break; }
+        double s = norm(ps - m.src[e0]) / norm(m.src[e1] - m.src[e0]);
+        for (int it = 0; it < 60; it++) {
+            m.img[v] = lerp(m.img[e0], m.img[e1], s);
+            bool ok = orient(m.img[apex], m.img[e0], m.img[v]) > 0 && orient(m.img[apex], m.img[v], m.img[e1]) > 0;
+            if (u >= 0) {
+                int far = m.tri[3 * u + pv3(uk)];
+                ok = ok && orient(m.img[far], m.img[e1], m.img[v]) > 0 && orient(m.img[far], m.img[v], m.img[e0]) > 0;
+            }
+            if (ok) break;
+            s = 0.5 * (s + 0.5);
+        }
+        m.tri[3 * t] = apex, m.tri[3 * t + 1] = e0, m.tri[3 * t + 2] = v;
+        for (int x : {apex, v, e1}) m.tri.push_back(x);
+        m.patch.push_back(m.patch[t]);
+        if (u >= 0) {
+            int far = m.tri[3 * u + pv3(uk)];
+            m.tri[3 * u] = far, m.tri[3 * u + 1] = e1, m.tri[3 * u + 2] = v;
+            for (int x : {far, v, e0}) m.tri.push_back(x);
+            m.patch.push_back(m.patch[u]);
+        }
+        return v;
+    }
+    return -1;
+}
+
+/* One piece of a push: vertex v's image goes from a (where it is) to b, through the convex CCW
+ * hexagon R around [a, b]. False (the mesh untouched) when R meets a feature or an exact
+ * orientation check fails. */
+template <class FeatureEdge>
+bool push_piece(PushMesh &m, int v, Vec2 b, const Vec2 R[6], const FeatureEdge &feature) {
+    Vec2 a = m.img[v];
+    int nt = (int)m.tri.size() / 3;
+    double x0 = 1e300, y0 = 1e300, x1 = -1e300, y1 = -1e300;
+    for (int i = 0; i < 6; i++) {
+        x0 = std::min(x0, R[i].x); x1 = std::max(x1, R[i].x);
+        y0 = std::min(y0, R[i].y); y1 = std::max(y1, R[i].y);
+    }
+    /* K: the triangles whose box meets R's box (a superset of those R meets) */
+    mvec<int> K;
+    for (int t = 0; t < nt; t++) {
+        double bx0 = 1e300, by0 = 1e300, bx1 = -1e300, by1 = -1e300;
+        for (int k = 0; k < 3; k++) {
+            Vec2 p = m.img[m.tri[3 * t + k]];
+            bx0 = std::min(bx0, p.x); bx1 = std::max(bx1, p.x);
+            by0 = std::min(by0, p.y); by1 = std::max(by1, p.y);
+        }
+        if (bx1 < x0 || bx0 > x1 || by1 < y0 || by0 > y1) continue;
+        K.push_back(t);
+    }
+    /* R holds no feature: no locked vertex but v, no feature edge */
+    mvec<int> local;          /* local index -> global vertex */
+    mvec<int> lid(m.src.size(), -1);
+    for (int t : K)
+        for (int k = 0; k < 3; k++) {
+            int g = m.tri[3 * t + k];
+            if (lid[g] < 0) { lid[g] = (int)local.size(); local.push_back(g); }
+            if (g != v && m.locked[g]) {
+                bool in = true;
+                for (int i = 0; i < 6 && in; i++) in = orient(R[i], R[(i + 1) % 6], m.img[g]) >= 0;
+                if (in) return false;
+            }
+            int h = m.tri[3 * t + nx3(k)];
+            if (feature(g, h) && segment_meets_convex(m.img[g], m.img[h], R, 6)) return false;
+        }
+    if (lid[v] < 0) return false;
+    int nk = (int)local.size();
+    mvec<Vec2> pts(nk + 6);
+    for (int i = 0; i < nk; i++) pts[i] = m.img[local[i]];
+    for (int i = 0; i < 6; i++) pts[nk + i] = R[i];
+    mvec<uint64_t> keys;
+    for (int t : K)
+        for (int k = 0; k < 3; k++) keys.push_back(ukey(lid[m.tri[3 * t + k]], lid[m.tri[3 * t + nx3(k)]]));
+    std::sort(keys.begin(), keys.end());
+    keys.erase(std::unique(keys.begin(), keys.end()), keys.end());
+    int nke = (int)keys.size();
+    mvec<int> segs;
+    for (uint64_t k : keys) {
+        segs.push_back((int)(k >> 32));
+        segs.push_back((int)(k & 0xffffffffu));
+    }
+    int lv = lid[v];
+    for (int i = 0; i < 6; i++) {
+        segs.push_back(nk + i);
+        segs.push_back(nk + (i + 1) % 6);
+        segs.push_back(lv);
+        segs.push_back(nk + i);
+    }
+    Cdt T;
+    CdtSettings st;
+    st.split_crossings = true;
+    st.region_hull = true;
+    CdtResult r;
+    if (cdt_run(T, pts.data(), nk + 6, segs.data(), (int)segs.size() / 2, nullptr, nullptr, 0, st, r) != MORPH_OK) return false;
+    mvec<int> otri, onbr, oseg;
+    T.extract(otri, &onbr, nullptr, &oseg);
+    int no = (int)otri.size() / 3, nvo = (int)T.P.size();
+    auto at = [&](int i) { return i < nk + 6 ? pts[i] : T.out_xy(i); };
+    /* faces of the old triangles: flood across edges that are not old edges */
+    mvec<int> comp(no, -1), face_of;
+    for (int s0 = 0; s0 < no; s0++) {
+        if (comp[s0] >= 0) continue;
+        int c = (int)face_of.size();
+        face_of.push_back(-1);
+        mvec<int> stack = {s0};
+        comp[s0] = c;
+        int big = s0;
+        double big_area = -1;
+        while (!stack.empty()) {
+            int t = stack.back();
+            stack.pop_back();
+            double ar = cross(at(otri[3 * t + 1]) - at(otri[3 * t]), at(otri[3 * t + 2]) - at(otri[3 * t]));
+            if (ar > big_area) { big_area = ar; big = t; }
+            for (int k = 0; k < 3; k++) {
+                int u = onbr[3 * t + k];
+                if (u < 0 || comp[u] >= 0 || (oseg[3 * t + k] >= 0 && oseg[3 * t + k] < nke)) continue;
+                comp[u] = c;
+                stack.push_back(u);
+            }
+        }
+        Vec2 z = (1.0 / 3) * (at(otri[3 * big]) + at(otri[3 * big + 1]) + at(otri[3 * big + 2]));
+        for (int t : K) {
+            const int *q = &m.tri[3 * t];
+            if (orient(m.img[q[0]], m.img[q[1]], z) > 0 && orient(m.img[q[1]], m.img[q[2]], z) > 0 &&
+                orient(m.img[q[2]], m.img[q[0]], z) > 0) {
+                face_of[c] = t;
+                break;
+            }
+        }
+    }
+    /* positions: source by the old triangle's affine map, image by the fan map */
+    mvec<int> face_at(nvo, -1);
+    for (int t = 0; t < no; t++)
+        if (face_of[comp[t]] >= 0)
+            for (int k = 0; k < 3; k++) face_at[otri[3 * t + k]] = face_of[comp[t]];
+    mvec<Vec2> osrc(nvo), oimg(nvo);
+    for (int i = 0; i < nvo; i++) {
+        if (face_at[i] < 0) continue;
+        Vec2 x = at(i);
+        if (i < nk) osrc[i] = m.src[local[i]];
+        else {
+            const int *q = &m.tri[3 * face_at[i]];
+            Vec2 p0 = m.img[q[0]], p1 = m.img[q[1]], p2 = m.img[q[2]];
+            double A = cross(p1 - p0, p2 - p0);
+            double l0 = cross(p2 - p1, x - p1) / A, l1 = cross(p0 - p2, x - p2) / A, l2 = 1 - l0 - l1;
+            osrc[i] = l0 * m.src[q[0]] + l1 * m.src[q[1]] + l2 * m.src[q[2]];
+        }
+        if (i == lv) { oimg[i] = b; continue; }
+        oimg[i] = x;
+        bool in = true;
+        for (int k = 0; k < 6 && in; k++) in = orient(R[k], R[(k + 1) % 6], x) > 0;
+        if (!in) continue;
+        for (int k = 0; k < 6; k++) {
+            Vec2 r0 = R[k], r1 = R[(k + 1) % 6];
+            if (orient(a, r0, x) < 0 || orient(a, r1, x) > 0) continue;
+            double A = cross(r0 - a, r1 - a);
+            double l0 = cross(r1 - r0, x - r0) / A, l1 = cross(a - r1, x - r1) / A, l2 = 1 - l0 - l1;
+            oimg[i] = l0 * b + l1 * r0 + l2 * r1;
+            break;
+        }
+    }
+    for (int i = 0; i < nk; i++)
+        if (face_at[i] < 0) return false;
+    /* exact checks, then the splice; the kept faces must tile K exactly (none lost) */
+    mvec<int> keep;
+    double area_k = 0, area_kept = 0;
+    for (int t : K) area_k += cross(m.img[m.tri[3 * t + 1]] - m.img[m.tri[3 * t]], m.img[m.tri[3 * t + 2]] - m.img[m.tri[3 * t]]);
+    for (int t = 0; t < no; t++) {
+        if (face_of[comp[t]] < 0) continue;
+        const int *q = &otri[3 * t];
+        if (orient(osrc[q[0]], osrc[q[1]], osrc[q[2]]) <= 0 || orient(oimg[q[0]], oimg[q[1]], oimg[q[2]]) <= 0) return false;
+        area_kept += cross(at(q[1]) - at(q[0]), at(q[2]) - at(q[0]));
+        keep.push_back(t);
+    }
+    if (!(std::fabs(area_kept - area_k) <= 1e-9 * area_k)) return false;
+    mvec<int> gid(nvo, -1);
+    for (int i = 0; i < nk; i++) gid[i] = local[i];
+    for (int t : keep)
+        for (int k = 0; k < 3; k++) {
+            int i = otri[3 * t + k];
+            if (gid[i] >= 0) continue;
+            gid[i] = (int)m.src.size();
+            m.src.push_back(osrc[i]);
+            m.img.push_back(oimg[i]);
+            m.locked.push_back(0);
+            m.vedge.push_back(-1);
+        }
+    for (int i = 0; i < nk; i++) m.img[local[i]] = oimg[i];
+    mvec<char> gone(nt, 0);
+    for (int t : K) gone[t] = 1;
+    mvec<int> tri2, patch2;
+    for (int t = 0; t < nt; t++) {
+        if (gone[t]) continue;
+        for (int k = 0; k < 3; k++) tri2.push_back(m.tri[3 * t + k]);
+        patch2.push_back(m.patch[t]);
+    }
+    for (int t : keep) {
+        for (int k = 0; k < 3; k++) tri2.push_back(gid[otri[3 * t + k]]);
+        patch2.push_back(m.patch[face_of[comp[t]]]);
+    }
+    m.tri.swap(tri2);
+    m.patch.swap(patch2);
+    return true;
+}
+
+/* Pushes the point (ps in the source, pd in the target) into the mesh. False when no path or
+ * no piece works; the mesh may then be half pushed, and the caller gives the map up. */
+template <class FeatureEdge>
+bool push_point(PushMesh &m, Vec2 ps, Vec2 pd, const FeatureEdge &feature) {
+    int v = push_insert(m, ps);
+    if (v < 0) return false;
+    /* a path of triangles from v's star to the one holding pd, across edges on no feature */
+    mvec<int> nb = edge_neighbours(m.tri);
+    int nt = (int)m.tri.size() / 3;
+    mvec<int> from(nt, -2);
+    mvec<int> queue;
+    for (int t = 0; t < nt; t++)
+        for (int k = 0; k < 3; k++)
+            if (m.tri[3 * t + k] == v) { from[t] = -1; queue.push_back(t); }
+    auto holds = [&](int t) {
+        const int *q = &m.tri[3 * t];
+        return orient(m.img[q[0]], m.img[q[1]], pd) >= 0 && orient(m.img[q[1]], m.img[q[2]], pd) >= 0 &&
+               orient(m.img[q[2]], m.img[q[0]], pd) >= 0;
+    };
+    for (int t = 0; t < nt; t++)
+        for (int k = 0; k < 3; k++)
+            if (same(m.img[m.tri[3 * t + k]], pd) && m.tri[3 * t + k] != v) return false;
+    int goal = -1;
+    for (size_t h = 0; h < queue.size() && goal < 0; h++) {
+        int t = queue[h];
+        if (holds(t)) { goal = t; break; }
+        for (int k = 0; k < 3; k++) {
+            int a = m.tri[3 * t + k], c = m.tri[3 * t + nx3(k)], u = nb[3 * t + k];
+            if (u < 0 || from[u] != -2 || a == v || c == v || feature(a, c)) continue;
+            from[u] = t;
+            queue.push_back(u);
+        }
+    }
+    if (goal < 0) return false;
+    mvec<int> path;
+    for (int t = goal; t >= 0; t = from[t]) path.push_back(t);
+    std::reverse(path.begin(), path.end());
+    /* the pieces: v -> midpoints of the shared edges -> pd, each inside one path triangle */
+    mvec<Vec2> way = {m.img[v]};
+    mvec<double> room;
+    for (size_t i = 0; i + 1 < path.size(); i++) {
+        int t = path[i], u = path[i + 1];
+        for (int k = 0; k < 3; k++)
+            if (nb[3 * t + k] == u) way.push_back(0.5 * (m.img[m.tri[3 * t + k]] + m.img[m.tri[3 * t + nx3(k)]]));
+    }
+    way.push_back(pd);
+    for (size_t i = 0; i + 1 < way.size(); i++) {
+        const int *q = &m.tri[3 * path[i]];
+        double e = std::min(norm(m.img[q[1]] - m.img[q[0]]), std::min(norm(m.img[q[2]] - m.img[q[1]]), norm(m.img[q[0]] - m.img[q[2]])));
+        room.push_back(e);
+    }
+    /* greedy: the farthest way point that a straight piece reaches, as wide as the features
+     * let it be (few long pieces cut the mesh less than many short ones) */
+    for (size_t i = 0; i + 1 < way.size();) {
+        bool done = false;
+        for (size_t j = way.size() - 1; j > i && !done; j--) {
+            Vec2 a = m.img[v], b = way[j];
+            double len = norm(b - a);
+            if (!(len > 0)) { i = j; done = true; break; }
+            Vec2 u = (1.0 / len) * (b - a), n = {-u.y, u.x};
+            /* a long piece only when it can be wide: a thin one leaves slivers in the mesh */
+            double floor_s = j == i + 1 ? 0.25 * std::min(len, room[i]) / 64 : len / 16;
+            for (double s = 0.25 * len; s >= floor_s && !done; s *= 0.7) {
+                /* skewed so that no spoke from v runs along the path or across it at a right
+                 * angle: the last piece's fan meets v there, and a spoke along one of its
+                 * edges would overlap it */
+                Vec2 R[6] = {a - s * u + 0.5 * s * n, a - 0.25 * s * u - s * n, b + 0.25 * s * u - s * n,
+                             b + s * u - 0.5 * s * n, b + 0.25 * s * u + s * n, a - 0.25 * s * u + s * n};
+                if (orient(R[0], R[1], R[2]) < 0) std::reverse(R, R + 6);
+                if (push_piece(m, v, b, R, feature)) { done = true; i = j; }
+            }
+        }
+        if (!done) return false;
+    }
+    m.locked[v] = 1;
+    return true;
+}
+
 morph_status build_map(const morph_shape *src, const morph_shape *dst, const BuildOptions &O, morph_map *M,
-                       morph_diagnostic *diag) {
+                       morph_diagnostic *diag, const mvec<PushedPoint> *pushes = nullptr) {
     BuildCtx ctx;
     ctx.opt = &O;
     double t0 = now_ms();
@@ -5603,14 +5977,49 @@ morph_status build_map(const morph_shape *src, const morph_shape *dst, const Bui
     }
     if (coarse_left > 0) {
         if (diag) *diag = coarse_report;
+        M->info.inverted_coarse = C.inverted_before; /* for a retry with travelling points */
         return MORPH_ERR_FOLDOVER;
     }
+    /* travelling points, left out of the mesh so far, are pushed in; the target mesh is then
+     * the image of the source mesh, the same map both ways */
+    int npush = pushes ? (int)pushes->size() : 0;
+    if (npush > 0) {
+        PushMesh pm{stri, spatch, sxy, smap, locked, vedge};
+        auto feature = [&](int a, int b) { return feature_edge(a, b, ns, C, vedge, edge_of); };
+        for (const PushedPoint &pp : *pushes)
+            if (!push_point(pm, pp.s, pp.d, feature)) {
+                diag_set(diag, MORPH_ERR_FOLDOVER, "the point at (%g, %g) could not be carried to its target (%g, %g)", pp.s.x,
+                         pp.s.y, pp.d.x, pp.d.y);
+                if (diag) diag->x = pp.s.x, diag->y = pp.s.y;
+                return MORPH_ERR_FOLDOVER;
+            }
+        M->nbr0 = edge_neighbours(stri);
+        nt = (int)stri.size() / 3;
+        nv = (int)sxy.size();
+        dxy.assign(smap.begin(), smap.end());
+        dmap.assign(sxy.begin(), sxy.end());
+        dtri.assign(stri.begin(), stri.end());
+        dpatch.assign(spatch.begin(), spatch.end());
+    }
     ctx.t_compose = now_ms() - t3 - ctx.t_solve;
-    /* coarse mesh for the API */
+    /* coarse mesh for the API; a pushed point is a sample but no coarse triangle's corner */
     M->cs = S.s;
     M->cd = S.d;
     M->ctri = C.tri;
     M->cpatch = C.tri_patch;
+    if (npush > 0) {
+        int total = ns + npush;
+        mvec<char> pushed(total, 0);
+        for (const PushedPoint &pp : *pushes) pushed[pp.sample] = 1;
+        mvec<int> renum(ns);
+        for (int i = 0, j = 0; i < total; i++)
+            if (!pushed[i]) renum[j++] = i;
+        M->cs.assign(total, Vec2{0, 0});
+        M->cd.assign(total, Vec2{0, 0});
+        for (int j = 0; j < ns; j++) M->cs[renum[j]] = S.s[j], M->cd[renum[j]] = S.d[j];
+        for (const PushedPoint &pp : *pushes) M->cs[pp.sample] = pp.s, M->cd[pp.sample] = pp.d;
+        for (int &v : M->ctri) v = renum[v];
+    }
     /* outline of the source dense mesh, for coverage */
     M->outline.clear();
     for (int t = 0; t < nt; t++)
@@ -5625,8 +6034,8 @@ morph_status build_map(const morph_shape *src, const morph_shape *dst, const Bui
     /* figures */
     morph_map_info &I = M->info;
     std::memset(&I, 0, sizeof I);
-    I.num_constraints = S.nc;
-    I.num_samples = ns;
+    I.num_constraints = S.nc + npush;
+    I.num_samples = ns + npush;
     I.num_coarse_triangles = (int)C.tri.size() / 3;
     I.num_patches = np;
     for (auto &P : C.patches) I.num_polygon_patches += P.polygon;
@@ -5672,11 +6081,11 @@ morph_status build_map(const morph_shape *src, const morph_shape *dst, const Bui
     I.conformal_mean = cw > 0 ? cm / cw : 1;
     I.conformal_max = cmax;
     I.area_distortion_max = amax;
-    /* feature error: each sample pushed through the dense maps, both ways */
+    /* feature error: each sample (pushed points too) through the dense maps, both ways */
     double fe = 0;
-    for (int i = 0; i < ns; i++) {
+    for (size_t i = 0; i < M->cs.size(); i++) {
         for (int s = 0; s < 2; s++) {
-            Vec2 q = s == 0 ? S.s[i] : S.d[i], want = s == 0 ? S.d[i] : S.s[i];
+            Vec2 q = s == 0 ? M->cs[i] : M->cd[i], want = s == 0 ? M->cd[i] : M->cs[i];
             double b[3];
             int t = grid_locate(M->grid[s], M->xy[s], M->tri[s], q, b);
             if (t < 0) { fe = std::max(fe, 1e300); continue; }
@@ -5715,6 +6124,48 @@ morph_status build_map(const morph_shape *src, const morph_shape *dst, const Bui
         return MORPH_ERR_FOLDOVER;
     }
     return MORPH_OK;
+}
+
+/* The retry for travelling points, after a build that failed with a fold: the same shapes
+ * without their isolated point features (those that are no junction), whose points are then
+ * pushed into the map. The samples of the rest must come out exactly as before, so every
+ * sample keeps its index. */
+morph_status build_with_pushed_points(const morph_shape *src, const morph_shape *dst, const BuildOptions &O, morph_map *M,
+                                      morph_diagnostic *diag) {
+    Sampled full;
+    BuildError E;
+    if (!sample_shapes(src, dst, O.spacing, full, E)) return E.st;
+    mvec<int> uses(full.s.size(), 0);
+    for (int id : full.chain) uses[id]++;
+    mvec<PushedPoint> pushes;
+    mvec<char> drop(full.nc, 0);
+    for (int c = 0; c < full.nc; c++) {
+        if (full.kind[c] != MORPH_POINT) continue;
+        int id = full.chain[full.chain_start[c]];
+        if (uses[id] != 1) continue;
+        drop[c] = 1;
+        pushes.push_back({full.s[id], full.d[id], id});
+    }
+    if (pushes.empty() || (int)src->items.size() != full.nc || (int)dst->items.size() != full.nc) return MORPH_ERR_FOLDOVER;
+    std::sort(pushes.begin(), pushes.end(), [](const PushedPoint &a, const PushedPoint &b) { return a.sample < b.sample; });
+    morph_shape rs, rd;
+    rs.hook = src->hook;
+    rd.hook = dst->hook;
+    for (int c = 0; c < full.nc; c++)
+        if (!drop[c]) {
+            rs.items.push_back(src->items[c]);
+            rd.items.push_back(dst->items[c]);
+        }
+    Sampled rest;
+    if (!sample_shapes(&rs, &rd, O.spacing, rest, E)) return E.st;
+    if (rest.s.size() + pushes.size() != full.s.size()) return MORPH_ERR_FOLDOVER;
+    size_t j = 0, k = 0;
+    for (size_t i = 0; i < full.s.size(); i++) {
+        if (k < pushes.size() && pushes[k].sample == (int)i) { k++; continue; }
+        if (!same(rest.s[j], full.s[i]) || !same(rest.d[j], full.d[i])) return MORPH_ERR_FOLDOVER;
+        j++;
+    }
+    return build_map(&rs, &rd, O, M, diag, &pushes);
 }
 
 } /* namespace */
@@ -8035,7 +8486,27 @@ MORPH_API morph_status morph_map_build(const morph_shape *src, const morph_shape
     morph_status s = guarded(diag, [&]() {
         m = hook_new<morph_map>();
         m->hook = hook;
-        return build_map(src, dst, B, m, diag);
+        morph_status st = build_map(src, dst, B, m, diag);
+        if (st != MORPH_ERR_FOLDOVER || B.no_repair) return st;
+        /* a fold no connectivity repairs may be a point that travels round another feature */
+        int inverted_first = m->info.inverted_coarse;
+        morph_map *retry = hook_new<morph_map>();
+        retry->hook = hook;
+        morph_diagnostic scratch;
+        std::memset(&scratch, 0, sizeof scratch);
+        if (build_with_pushed_points(src, dst, B, retry, &scratch) != MORPH_OK) {
+            hook_delete(retry);
+            return st;
+        }
+        hook_delete(m);
+        m = retry;
+        morph_map_info &I = m->info;
+        /* what the first connectivity folded counts as fixed by the Steiner-point layer */
+        int more = std::max(1, inverted_first - I.inverted_coarse);
+        I.inverted_coarse = std::max(I.inverted_coarse, inverted_first);
+        I.repaired_by_layer[3] += more;
+        diag_clear(diag);
+        return MORPH_OK;
     });
     if (s != MORPH_OK) {
         try {
