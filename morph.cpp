@@ -4879,20 +4879,53 @@ int push_insert(PushMesh &m, Vec2 ps) {
     return -1;
 }
 
-/* One piece of a push: vertex v's image goes from a (where it is) to b, through the convex CCW
- * hexagon R around [a, b]. False (the mesh untouched) when R meets a feature or an exact
- * orientation check fails. */
+/* Whether the convex CCW polygon R (n corners) holds no feature of the mesh: no locked vertex
+ * but v inside or on it, no feature edge meeting it. */
 template <class FeatureEdge>
-bool push_piece(PushMesh &m, int v, Vec2 b, const Vec2 R[6], const FeatureEdge &feature) {
-    Vec2 a = m.img[v];
-    int nt = (int)m.tri.size() / 3;
+bool region_free(const PushMesh &m, int v, const Vec2 *R, int n, const FeatureEdge &feature) {
     double x0 = 1e300, y0 = 1e300, x1 = -1e300, y1 = -1e300;
-    for (int i = 0; i < 6; i++) {
+    for (int i = 0; i < n; i++) {
         x0 = std::min(x0, R[i].x); x1 = std::max(x1, R[i].x);
         y0 = std::min(y0, R[i].y); y1 = std::max(y1, R[i].y);
     }
-    /* K: the triangles whose box meets R's box (a superset of those R meets) */
-    mvec<int> K;
+    int nt = (int)m.tri.size() / 3;
+    for (int t = 0; t < nt; t++) {
+        const int *q = &m.tri[3 * t];
+        double bx0 = 1e300, by0 = 1e300, bx1 = -1e300, by1 = -1e300;
+        for (int k = 0; k < 3; k++) {
+            Vec2 p = m.img[q[k]];
+            bx0 = std::min(bx0, p.x); bx1 = std::max(bx1, p.x);
+            by0 = std::min(by0, p.y); by1 = std::max(by1, p.y);
+        }
+        if (bx1 < x0 || bx0 > x1 || by1 < y0 || by0 > y1) continue;
+        for (int k = 0; k < 3; k++) {
+            int g = q[k], h = q[nx3(k)];
+            if (g != v && m.locked[g]) {
+                bool in = true;
+                for (int i = 0; i < n && in; i++) in = orient(R[i], R[(i + 1) % n], m.img[g]) >= 0;
+                if (in) return false;
+            }
+            if (feature(g, h) && segment_meets_convex(m.img[g], m.img[h], R, n)) return false;
+        }
+    }
+    return true;
+}
+
+/* Cuts the mesh's image by a cutter (points cp, index pairs cseg; the point -1 is vertex v) and
+ * moves every image point x to move(x, c), c the cutter point x is (-2 for v, -1 for none).
+ * The cut is the local CDT of the triangles whose box meets the cutter's box, crossings split;
+ * a vertex made on an old edge gets its source position along that edge, any other one by the
+ * old triangle's affine map. False (the mesh untouched) when an exact orientation check fails
+ * on either side or the new triangles do not tile the old ones. */
+template <class Move>
+bool cut_and_map(PushMesh &m, int v, const mvec<Vec2> &cp, const mvec<int> &cseg, const Move &move) {
+    int nt = (int)m.tri.size() / 3;
+    double x0 = m.img[v].x, y0 = m.img[v].y, x1 = x0, y1 = y0;
+    for (Vec2 p : cp) {
+        x0 = std::min(x0, p.x); x1 = std::max(x1, p.x);
+        y0 = std::min(y0, p.y); y1 = std::max(y1, p.y);
+    }
+    mvec<int> K, local, lid(m.src.size(), -1);
     for (int t = 0; t < nt; t++) {
         double bx0 = 1e300, by0 = 1e300, bx1 = -1e300, by1 = -1e300;
         for (int k = 0; k < 3; k++) {
@@ -4902,27 +4935,33 @@ bool push_piece(PushMesh &m, int v, Vec2 b, const Vec2 R[6], const FeatureEdge &
         }
         if (bx1 < x0 || bx0 > x1 || by1 < y0 || by0 > y1) continue;
         K.push_back(t);
-    }
-    /* R holds no feature: no locked vertex but v, no feature edge */
-    mvec<int> local;          /* local index -> global vertex */
-    mvec<int> lid(m.src.size(), -1);
-    for (int t : K)
         for (int k = 0; k < 3; k++) {
             int g = m.tri[3 * t + k];
             if (lid[g] < 0) { lid[g] = (int)local.size(); local.push_back(g); }
-            if (g != v && m.locked[g]) {
-                bool in = true;
-                for (int i = 0; i < 6 && in; i++) in = orient(R[i], R[(i + 1) % 6], m.img[g]) >= 0;
-                if (in) return false;
-            }
-            int h = m.tri[3 * t + nx3(k)];
-            if (feature(g, h) && segment_meets_convex(m.img[g], m.img[h], R, 6)) return false;
         }
+    }
     if (lid[v] < 0) return false;
     int nk = (int)local.size();
-    mvec<Vec2> pts(nk + 6);
+    mvec<Vec2> pts(nk);
     for (int i = 0; i < nk; i++) pts[i] = m.img[local[i]];
-    for (int i = 0; i < 6; i++) pts[nk + i] = R[i];
+    /* cutter points, merged with mesh vertices at the same place */
+    mvec<int> cid(cp.size());
+    mvec<int> cutter_of; /* local point -> cutter point, -1 */
+    cutter_of.assign(nk, -1);
+    for (size_t c = 0; c < cp.size(); c++) {
+        int hit = -1;
+        for (int i = 0; i < nk && hit < 0; i++)
+            if (same(pts[i], cp[c])) hit = i;
+        if (hit < 0) {
+            hit = (int)pts.size();
+            pts.push_back(cp[c]);
+            cutter_of.push_back((int)c);
+        } else if (cutter_of[hit] < 0) {
+            cutter_of[hit] = (int)c;
+        }
+        cid[c] = hit;
+    }
+    int np = (int)pts.size();
     mvec<uint64_t> keys;
     for (int t : K)
         for (int k = 0; k < 3; k++) keys.push_back(ukey(lid[m.tri[3 * t + k]], lid[m.tri[3 * t + nx3(k)]]));
@@ -4935,29 +4974,24 @@ bool push_piece(PushMesh &m, int v, Vec2 b, const Vec2 R[6], const FeatureEdge &
         segs.push_back((int)(k & 0xffffffffu));
     }
     int lv = lid[v];
-    for (int i = 0; i < 6; i++) {
-        segs.push_back(nk + i);
-        segs.push_back(nk + (i + 1) % 6);
-        segs.push_back(lv);
-        segs.push_back(nk + i);
-    }
+    for (size_t i = 0; i < cseg.size(); i++) segs.push_back(cseg[i] < 0 ? lv : cid[cseg[i]]);
     Cdt T;
     CdtSettings st;
     st.split_crossings = true;
     st.region_hull = true;
     CdtResult r;
-    if (cdt_run(T, pts.data(), nk + 6, segs.data(), (int)segs.size() / 2, nullptr, nullptr, 0, st, r) != MORPH_OK) return false;
+    if (cdt_run(T, pts.data(), np, segs.data(), (int)segs.size() / 2, nullptr, nullptr, 0, st, r) != MORPH_OK) return false;
     mvec<int> otri, onbr, oseg;
     T.extract(otri, &onbr, nullptr, &oseg);
     int no = (int)otri.size() / 3, nvo = (int)T.P.size();
-    auto at = [&](int i) { return i < nk + 6 ? pts[i] : T.out_xy(i); };
+    auto at = [&](int i) { return i < np ? pts[i] : T.out_xy(i); };
     /* faces of the old triangles: flood across edges that are not old edges */
-    mvec<int> comp(no, -1), face_of;
+    mvec<int> comp(no, -1), face_of, stack;
     for (int s0 = 0; s0 < no; s0++) {
         if (comp[s0] >= 0) continue;
         int c = (int)face_of.size();
         face_of.push_back(-1);
-        mvec<int> stack = {s0};
+        stack.assign(1, s0);
         comp[s0] = c;
         int big = s0;
         double big_area = -1;
@@ -4983,39 +5017,33 @@ bool push_piece(PushMesh &m, int v, Vec2 b, const Vec2 R[6], const FeatureEdge &
             }
         }
     }
-    /* positions: source by the old triangle's affine map, image by the fan map */
     mvec<int> face_at(nvo, -1);
     for (int t = 0; t < no; t++)
         if (face_of[comp[t]] >= 0)
             for (int k = 0; k < 3; k++) face_at[otri[3 * t + k]] = face_of[comp[t]];
+    for (int i = 0; i < nk; i++)
+        if (face_at[i] < 0) return false;
     mvec<Vec2> osrc(nvo), oimg(nvo);
     for (int i = 0; i < nvo; i++) {
         if (face_at[i] < 0) continue;
         Vec2 x = at(i);
-        if (i < nk) osrc[i] = m.src[local[i]];
-        else {
+        int sg = i >= np ? T.vseg[i] : -1;
+        if (i < nk) {
+            osrc[i] = m.src[local[i]];
+        } else if (sg >= 0 && sg < nke) {
+            int ga = local[segs[2 * sg]], gb = local[segs[2 * sg + 1]];
+            Vec2 d = m.img[gb] - m.img[ga];
+            double tpar = dot(x - m.img[ga], d) / dot(d, d);
+            osrc[i] = lerp(m.src[ga], m.src[gb], std::max(0.0, std::min(1.0, tpar)));
+        } else {
             const int *q = &m.tri[3 * face_at[i]];
             Vec2 p0 = m.img[q[0]], p1 = m.img[q[1]], p2 = m.img[q[2]];
             double A = cross(p1 - p0, p2 - p0);
             double l0 = cross(p2 - p1, x - p1) / A, l1 = cross(p0 - p2, x - p2) / A, l2 = 1 - l0 - l1;
             osrc[i] = l0 * m.src[q[0]] + l1 * m.src[q[1]] + l2 * m.src[q[2]];
         }
-        if (i == lv) { oimg[i] = b; continue; }
-        oimg[i] = x;
-        bool in = true;
-        for (int k = 0; k < 6 && in; k++) in = orient(R[k], R[(k + 1) % 6], x) > 0;
-        if (!in) continue;
-        for (int k = 0; k < 6; k++) {
-            Vec2 r0 = R[k], r1 = R[(k + 1) % 6];
-            if (orient(a, r0, x) < 0 || orient(a, r1, x) > 0) continue;
-            double A = cross(r0 - a, r1 - a);
-            double l0 = cross(r1 - r0, x - r0) / A, l1 = cross(a - r1, x - r1) / A, l2 = 1 - l0 - l1;
-            oimg[i] = l0 * b + l1 * r0 + l2 * r1;
-            break;
-        }
+        oimg[i] = move(x, i == lv ? -2 : (i < np ? cutter_of[i] : -1));
     }
-    for (int i = 0; i < nk; i++)
-        if (face_at[i] < 0) return false;
     /* exact checks, then the splice; the kept faces must tile K exactly (none lost) */
     mvec<int> keep;
     double area_k = 0, area_kept = 0;
@@ -5058,8 +5086,32 @@ bool push_piece(PushMesh &m, int v, Vec2 b, const Vec2 R[6], const FeatureEdge &
     return true;
 }
 
-/* Pushes the point (ps in the source, pd in the target) into the mesh. False when no path or
- * no piece works; the mesh may then be half pushed, and the caller gives the map up. */
+/* The fan map of one piece: v goes from a to b inside the convex CCW hexagon R; the fan of R
+ * from a onto the fan from b, the identity outside R. */
+struct FanMove {
+    Vec2 a, b;
+    const Vec2 *R;
+    Vec2 operator()(Vec2 x, int c) const {
+        if (c == -2) return b;
+        if (c >= 0) return x; /* R's corners stay */
+        for (int k = 0; k < 6; k++)
+            if (orient(R[k], R[(k + 1) % 6], x) <= 0) return x;
+        for (int k = 0; k < 6; k++) {
+            Vec2 r0 = R[k], r1 = R[(k + 1) % 6];
+            if (orient(a, r0, x) < 0 || orient(a, r1, x) > 0) continue;
+            double A = cross(r0 - a, r1 - a);
+            double l0 = cross(r1 - r0, x - r0) / A, l1 = cross(a - r1, x - r1) / A, l2 = 1 - l0 - l1;
+            return l0 * b + l1 * r0 + l2 * r1;
+        }
+        return x;
+    }
+};
+
+/* Pushes the point (ps in the source, pd in the target) into the mesh. The pieces are first
+ * composed on a small mesh of their own (the tube: the union of their hexagons), and the
+ * image mesh is cut by the tube's final triangulation once, so the cuts of one piece are not
+ * cut again by the next. False when no path or no piece works; the mesh may then be half
+ * pushed, and the caller gives the map up. */
 template <class FeatureEdge>
 bool push_point(PushMesh &m, Vec2 ps, Vec2 pd, const FeatureEdge &feature) {
     int v = push_insert(m, ps);
@@ -5067,8 +5119,10 @@ bool push_point(PushMesh &m, Vec2 ps, Vec2 pd, const FeatureEdge &feature) {
     /* a path of triangles from v's star to the one holding pd, across edges on no feature */
     mvec<int> nb = edge_neighbours(m.tri);
     int nt = (int)m.tri.size() / 3;
-    mvec<int> from(nt, -2);
-    mvec<int> queue;
+    for (int t = 0; t < nt; t++)
+        for (int k = 0; k < 3; k++)
+            if (same(m.img[m.tri[3 * t + k]], pd) && m.tri[3 * t + k] != v) return false;
+    mvec<int> from(nt, -2), queue;
     for (int t = 0; t < nt; t++)
         for (int k = 0; k < 3; k++)
             if (m.tri[3 * t + k] == v) { from[t] = -1; queue.push_back(t); }
@@ -5077,9 +5131,6 @@ bool push_point(PushMesh &m, Vec2 ps, Vec2 pd, const FeatureEdge &feature) {
         return orient(m.img[q[0]], m.img[q[1]], pd) >= 0 && orient(m.img[q[1]], m.img[q[2]], pd) >= 0 &&
                orient(m.img[q[2]], m.img[q[0]], pd) >= 0;
     };
-    for (int t = 0; t < nt; t++)
-        for (int k = 0; k < 3; k++)
-            if (same(m.img[m.tri[3 * t + k]], pd) && m.tri[3 * t + k] != v) return false;
     int goal = -1;
     for (size_t h = 0; h < queue.size() && goal < 0; h++) {
         int t = queue[h];
@@ -5095,43 +5146,135 @@ bool push_point(PushMesh &m, Vec2 ps, Vec2 pd, const FeatureEdge &feature) {
     mvec<int> path;
     for (int t = goal; t >= 0; t = from[t]) path.push_back(t);
     std::reverse(path.begin(), path.end());
-    /* the pieces: v -> midpoints of the shared edges -> pd, each inside one path triangle */
+    /* the way: v -> midpoints of the shared edges -> pd, each step inside one path triangle */
     mvec<Vec2> way = {m.img[v]};
     mvec<double> room;
-    for (size_t i = 0; i + 1 < path.size(); i++) {
-        int t = path[i], u = path[i + 1];
-        for (int k = 0; k < 3; k++)
-            if (nb[3 * t + k] == u) way.push_back(0.5 * (m.img[m.tri[3 * t + k]] + m.img[m.tri[3 * t + nx3(k)]]));
+    for (size_t i = 0; i < path.size(); i++) {
+        const int *q = &m.tri[3 * path[i]];
+        room.push_back(std::min(norm(m.img[q[1]] - m.img[q[0]]), std::min(norm(m.img[q[2]] - m.img[q[1]]), norm(m.img[q[0]] - m.img[q[2]]))));
+        if (i + 1 < path.size())
+            for (int k = 0; k < 3; k++)
+                if (nb[3 * path[i] + k] == path[i + 1]) way.push_back(0.5 * (m.img[q[k]] + m.img[q[nx3(k)]]));
     }
     way.push_back(pd);
-    for (size_t i = 0; i + 1 < way.size(); i++) {
-        const int *q = &m.tri[3 * path[i]];
-        double e = std::min(norm(m.img[q[1]] - m.img[q[0]]), std::min(norm(m.img[q[2]] - m.img[q[1]]), norm(m.img[q[0]] - m.img[q[2]])));
-        room.push_back(e);
-    }
-    /* greedy: the farthest way point that a straight piece reaches, as wide as the features
-     * let it be (few long pieces cut the mesh less than many short ones) */
+    /* the pieces, greedy: the farthest way point a straight piece reaches with a hexagon free of
+     * features, as wide as they let it be (a thin one would leave slivers) */
+    struct Piece {
+        Vec2 a, b, R[6];
+    };
+    mvec<Piece> pieces;
+    Vec2 at = m.img[v];
     for (size_t i = 0; i + 1 < way.size();) {
         bool done = false;
         for (size_t j = way.size() - 1; j > i && !done; j--) {
-            Vec2 a = m.img[v], b = way[j];
+            Vec2 a = at, b = way[j];
             double len = norm(b - a);
             if (!(len > 0)) { i = j; done = true; break; }
             Vec2 u = (1.0 / len) * (b - a), n = {-u.y, u.x};
-            /* a long piece only when it can be wide: a thin one leaves slivers in the mesh */
             double floor_s = j == i + 1 ? 0.25 * std::min(len, room[i]) / 64 : len / 16;
             for (double s = 0.25 * len; s >= floor_s && !done; s *= 0.7) {
                 /* skewed so that no spoke from v runs along the path or across it at a right
                  * angle: the last piece's fan meets v there, and a spoke along one of its
                  * edges would overlap it */
+                Piece P;
+                P.a = a;
+                P.b = b;
                 Vec2 R[6] = {a - s * u + 0.5 * s * n, a - 0.25 * s * u - s * n, b + 0.25 * s * u - s * n,
                              b + s * u - 0.5 * s * n, b + 0.25 * s * u + s * n, a - 0.25 * s * u + s * n};
                 if (orient(R[0], R[1], R[2]) < 0) std::reverse(R, R + 6);
-                if (push_piece(m, v, b, R, feature)) { done = true; i = j; }
+                if (!region_free(m, v, R, 6, feature)) continue;
+                std::copy(R, R + 6, P.R);
+                pieces.push_back(P);
+                at = b;
+                i = j;
+                done = true;
             }
         }
         if (!done) return false;
     }
+    /* the tube: the pieces composed on a mesh of their own, first a box round them all (v its
+     * vertex 0); each piece cuts in its hexagon and spokes once */
+    double bx0 = m.img[v].x, by0 = m.img[v].y, bx1 = bx0, by1 = by0;
+    for (const Piece &P : pieces)
+        for (Vec2 c : P.R) {
+            bx0 = std::min(bx0, c.x); bx1 = std::max(bx1, c.x);
+            by0 = std::min(by0, c.y); by1 = std::max(by1, c.y);
+        }
+    double pad = 0.1 * std::max(bx1 - bx0, by1 - by0);
+    mvec<Vec2> tsrc = {m.img[v], {bx0 - pad, by0 - pad}, {bx1 + pad, by0 - pad}, {bx1 + pad, by1 + pad}, {bx0 - pad, by1 + pad}};
+    mvec<int> ttri = {0, 1, 2, 0, 2, 3, 0, 3, 4, 0, 4, 1};
+    mvec<Vec2> timg(tsrc.begin(), tsrc.end());
+    mvec<int> tpatch_(4, 0), tvedge(5, -1);
+    mvec<char> tlocked(5, 0);
+    PushMesh tube{ttri, tpatch_, tsrc, timg, tlocked, tvedge};
+    /* one piece: its hexagon and spokes cut into a mesh, the fan map applied */
+    auto piece_into = [](PushMesh &into, int w, const Piece &P) {
+        mvec<Vec2> cp(P.R, P.R + 6);
+        mvec<int> cs;
+        for (int k = 0; k < 6; k++) {
+            cs.push_back(k);
+            cs.push_back((k + 1) % 6);
+            cs.push_back(-1);
+            cs.push_back(k);
+        }
+        FanMove fan{P.a, P.b, P.R};
+        return cut_and_map(into, w, cp, cs, fan);
+    };
+    /* where the tube's composite does not cut in cleanly (slivers of an earlier push nearby),
+     * the pieces go into the mesh one by one instead */
+    auto piece_by_piece = [&]() {
+        for (const Piece &P : pieces)
+            if (!piece_into(m, v, P)) return false;
+        m.locked[v] = 1;
+        return true;
+    };
+    for (const Piece &P : pieces)
+        if (!piece_into(tube, 0, P)) return piece_by_piece();
+    /* the image mesh cut by the tube's triangles that moved (the rest is the identity), then
+     * moved by them */
+    mvec<int> cs;
+    mvec<char> moved(ttri.size() / 3, 0);
+    for (size_t t = 0; t < ttri.size(); t += 3)
+        for (int k = 0; k < 3; k++)
+            if (!same(tsrc[ttri[t + k]], timg[ttri[t + k]])) moved[t / 3] = 1;
+    {
+        mvec<uint64_t> keys;
+        for (size_t t = 0; t < ttri.size(); t += 3)
+            if (moved[t / 3])
+                for (int k = 0; k < 3; k++) keys.push_back(ukey(ttri[t + k], ttri[t + nx3(k)]));
+        std::sort(keys.begin(), keys.end());
+        keys.erase(std::unique(keys.begin(), keys.end()), keys.end());
+        for (uint64_t k : keys) {
+            cs.push_back((int)(k >> 32));
+            cs.push_back((int)(k & 0xffffffffu));
+        }
+    }
+    /* cutter points: the tube vertices those edges use (v, vertex 0, is the mesh's own v) */
+    mvec<int> cut_of(tsrc.size(), -1), tube_of;
+    mvec<Vec2> cp;
+    for (int &i : cs) {
+        if (i == 0) { i = -1; continue; }
+        if (cut_of[i] < 0) {
+            cut_of[i] = (int)cp.size();
+            cp.push_back(tsrc[i]);
+            tube_of.push_back(i);
+        }
+        i = cut_of[i];
+    }
+    auto through_tube = [&](Vec2 x, int c) -> Vec2 {
+        if (c == -2) return timg[0];
+        if (c >= 0) return timg[tube_of[c]];
+        for (size_t t = 0; t < ttri.size(); t += 3) {
+            if (!moved[t / 3]) continue;
+            Vec2 p0 = tsrc[ttri[t]], p1 = tsrc[ttri[t + 1]], p2 = tsrc[ttri[t + 2]];
+            if (orient(p0, p1, x) < 0 || orient(p1, p2, x) < 0 || orient(p2, p0, x) < 0) continue;
+            double A = cross(p1 - p0, p2 - p0);
+            double l0 = cross(p2 - p1, x - p1) / A, l1 = cross(p0 - p2, x - p2) / A, l2 = 1 - l0 - l1;
+            return l0 * timg[ttri[t]] + l1 * timg[ttri[t + 1]] + l2 * timg[ttri[t + 2]];
+        }
+        return x;
+    };
+    if (!cut_and_map(m, v, cp, cs, through_tube)) return piece_by_piece();
     m.locked[v] = 1;
     return true;
 }

@@ -176,9 +176,9 @@ void expect_refused(const Pair &p, std::initializer_list<morph_status> ok, int c
 
 // ==========================================================================================
 
-// Known limitation: one pair of the 200 is not repaired (seed 283: a feature point that must pass
-// round the free end of a stroke to reach its target; the untangler finds no untangled state with
-// the dense mesh's connectivity). The check allows that one and warns; every other must map.
+// Every folding pair of the corpus must map. Seed 283 is the hard one: a feature point has to pass
+// round the free end of a stroke to reach its target, which no shared connectivity carries; the
+// map is built without it and the point is pushed in (the travelling-point retry).
 // A bound on the corpus' time, so that a repair that hangs fails the test instead of the run;
 // a sanitizer build is about six times slower.
 #if defined(__SANITIZE_ADDRESS__)
@@ -346,8 +346,7 @@ TEST_CASE("repair: a generated corpus of folding pairs all maps") {
     CHECK_FALSE(out_of_time);
     CHECK(kept >= want);
     CHECK(built + refused_after_repair == kept);
-    CHECK(refused_after_repair <= 1);  // the known one above
-    WARN(refused_after_repair == 0);
+    CHECK(refused_after_repair == 0);
     CHECK(fully_clean == built);
     CHECK(unexpected == 0);
     // every layer that changes the mesh took part
@@ -549,9 +548,9 @@ TEST_CASE("repair L4: a fold-over names a target sample to move, and moving it u
     CHECK(applied * 2 >= tried);
 }
 
-// Known limitation: the first four need a feature to travel round another one (or a stroke to
-// turn round), a change of connectivity the untangler does not find; they fail with the L4 report
-TEST_CASE("repair: valid pairs that need more than another connectivity" * doctest::may_fail()) {
+// A point that travels round another feature: the map is built without it, then it is pushed
+// along a path that crosses no feature (the retry after a fold no connectivity repairs).
+TEST_CASE("repair: travelling points and other pairs that need more than another connectivity") {
     Poly big = circle_poly({200, 200}, 150, 64);
     SUBCASE("a point crossing a stroke it was near") {
         Pair p;
@@ -560,26 +559,12 @@ TEST_CASE("repair: valid pairs that need more than another connectivity" * docte
         p.add(MORPH_POINT, {{200, 197}}, {{200, 203}});
         expect_maps(p, "point across a stroke");
     }
-    SUBCASE("a point moving round a hole to its far side") {
-        Pair p;
-        p.add(MORPH_BOUNDARY, big, big);
-        Poly h = circle_poly({200, 200}, 50, 24);
-        p.add(MORPH_HOLE, h, h);
-        p.add(MORPH_POINT, {{200, 290}}, {{200, 110}});
-        expect_maps(p, "point round a hole");
-    }
     SUBCASE("two points swapping places") {
         Pair p;
         p.add(MORPH_BOUNDARY, big, big);
         p.add(MORPH_POINT, {{150, 200}}, {{250, 200}});
         p.add(MORPH_POINT, {{250, 200}}, {{150, 200}});
         expect_maps(p, "swap");
-    }
-    SUBCASE("a stroke turned half round inside a fixed outline") {
-        Pair p;
-        p.add(MORPH_BOUNDARY, big, big);
-        p.add(MORPH_STROKE, {{150, 200}, {200, 190}, {250, 200}}, {{250, 200}, {200, 210}, {150, 200}});
-        expect_maps(p, "stroke turned");
     }
     SUBCASE("a feature point inside a loop moves across it") {
         Pair p;
@@ -615,5 +600,26 @@ TEST_CASE("repair: valid pairs that need more than another connectivity" * docte
             expect_maps(p, "folded ear");
         else
             MESSAGE("folded ear: the test's own target is invalid (" << why << "), skipped");
+    }
+}
+
+// Known limitation: a point whose path round a hole is long (the pushed pieces' cuts pile up into
+// slivers that fail the exact check), and a stroke that turns half round (no point to push: the
+// stroke itself would have to travel); both fail with the L4 report.
+TEST_CASE("repair: a long travel round a hole and a stroke turned round" * doctest::may_fail()) {
+    Poly big = circle_poly({200, 200}, 150, 64);
+    SUBCASE("a point moving round a hole to its far side") {
+        Pair p;
+        p.add(MORPH_BOUNDARY, big, big);
+        Poly h = circle_poly({200, 200}, 50, 24);
+        p.add(MORPH_HOLE, h, h);
+        p.add(MORPH_POINT, {{200, 290}}, {{200, 110}});
+        expect_maps(p, "point round a hole");
+    }
+    SUBCASE("a stroke turned half round inside a fixed outline") {
+        Pair p;
+        p.add(MORPH_BOUNDARY, big, big);
+        p.add(MORPH_STROKE, {{150, 200}, {200, 190}, {250, 200}}, {{250, 200}, {200, 210}, {150, 200}});
+        expect_maps(p, "stroke turned");
     }
 }
