@@ -2133,7 +2133,8 @@ int on_polyline(const Poly &poly, Vec2 q, double *t) {
 }
 
 /* Validates both shapes and samples them. spacing in pixels. */
-bool sample_shapes(const morph_shape *src, const morph_shape *dst, double spacing, Sampled &S, BuildError &E) {
+bool sample_shapes(const morph_shape *src, const morph_shape *dst, double spacing, Sampled &S, BuildError &E,
+                   long long max_samples = 1 << 26) {
     const morph_shape *sh[2] = {src, dst};
     int nc = (int)src->items.size();
     if ((int)dst->items.size() != nc) {
@@ -2574,6 +2575,12 @@ bool sample_shapes(const morph_shape *src, const morph_shape *dst, double spacin
                 sum += count[pc];
                 if (sum > (1 << 26)) {
                     fail(E, MORPH_ERR_LIMIT, i, -1, "%s %d needs more than 2^26 samples", kind_name(k), i);
+                    return false;
+                }
+                /* stop before making them: the vertex limit would refuse the samples anyway */
+                if ((long long)sum + (long long)S.s.size() > max_samples) {
+                    fail(E, MORPH_ERR_LIMIT, i, -1, "%s %d brings the samples past the limit of %lld vertices", kind_name(k), i,
+                         max_samples);
                     return false;
                 }
             }
@@ -4880,34 +4887,39 @@ int push_insert(PushMesh &m, Vec2 ps) {
 }
 
 /* Whether the convex CCW polygon R (n corners) holds no feature of the mesh: no locked vertex
- * but v inside or on it, no feature edge meeting it. */
+ * but v inside or on it, no feature edge meeting it. G is a grid of the mesh's image; seen is
+ * per-triangle scratch (stamp). */
 template <class FeatureEdge>
-bool region_free(const PushMesh &m, int v, const Vec2 *R, int n, const FeatureEdge &feature) {
+bool region_free(const PushMesh &m, int v, const Vec2 *R, int n, const FeatureEdge &feature, const TriGrid &G, mvec<int> &seen,
+                 int stamp) {
     double x0 = 1e300, y0 = 1e300, x1 = -1e300, y1 = -1e300;
     for (int i = 0; i < n; i++) {
         x0 = std::min(x0, R[i].x); x1 = std::max(x1, R[i].x);
         y0 = std::min(y0, R[i].y); y1 = std::max(y1, R[i].y);
     }
-    int nt = (int)m.tri.size() / 3;
-    for (int t = 0; t < nt; t++) {
-        const int *q = &m.tri[3 * t];
-        double bx0 = 1e300, by0 = 1e300, bx1 = -1e300, by1 = -1e300;
-        for (int k = 0; k < 3; k++) {
-            Vec2 p = m.img[q[k]];
-            bx0 = std::min(bx0, p.x); bx1 = std::max(bx1, p.x);
-            by0 = std::min(by0, p.y); by1 = std::max(by1, p.y);
-        }
-        if (bx1 < x0 || bx0 > x1 || by1 < y0 || by0 > y1) continue;
-        for (int k = 0; k < 3; k++) {
-            int g = q[k], h = q[nx3(k)];
-            if (g != v && m.locked[g]) {
-                bool in = true;
-                for (int i = 0; i < n && in; i++) in = orient(R[i], R[(i + 1) % n], m.img[g]) >= 0;
-                if (in) return false;
+    if (G.nx == 0) return false;
+    auto cell = [](double z, double o, double inv, int nc) { return std::max(0, std::min(nc - 1, (int)std::floor((z - o) * inv))); };
+    int i0 = cell(x0, G.x0, G.inv, G.nx), i1 = cell(x1, G.x0, G.inv, G.nx);
+    int j0 = cell(y0, G.y0, G.inv, G.ny), j1 = cell(y1, G.y0, G.inv, G.ny);
+    for (int cj = j0; cj <= j1; cj++)
+        for (int ci = i0; ci <= i1; ci++) {
+            size_t c = (size_t)cj * G.nx + ci;
+            for (int q = G.start[c]; q < G.start[c + 1]; q++) {
+                int t = G.items[q];
+                if (seen[t] == stamp) continue;
+                seen[t] = stamp;
+                const int *tv = &m.tri[3 * t];
+                for (int k = 0; k < 3; k++) {
+                    int g = tv[k], h = tv[nx3(k)];
+                    if (g != v && m.locked[g]) {
+                        bool in = true;
+                        for (int e = 0; e < n && in; e++) in = orient(R[e], R[(e + 1) % n], m.img[g]) >= 0;
+                        if (in) return false;
+                    }
+                    if (feature(g, h) && segment_meets_convex(m.img[g], m.img[h], R, n)) return false;
+                }
             }
-            if (feature(g, h) && segment_meets_convex(m.img[g], m.img[h], R, n)) return false;
         }
-    }
     return true;
 }
 
@@ -5162,11 +5174,16 @@ bool push_point(PushMesh &m, Vec2 ps, Vec2 pd, const FeatureEdge &feature) {
     struct Piece {
         Vec2 a, b, R[6];
     };
+    if (way.size() > 4096) return false; /* bounded effort: a push crosses a few thousand triangles at most */
     mvec<Piece> pieces;
     Vec2 at = m.img[v];
+    TriGrid G;
+    grid_build(G, m.img, m.tri);
+    mvec<int> seen(nt, 0);
+    int stamp = 0;
     for (size_t i = 0; i + 1 < way.size();) {
         bool done = false;
-        for (size_t j = way.size() - 1; j > i && !done; j--) {
+        for (size_t j = std::min(way.size() - 1, i + 48); j > i && !done; j--) {
             Vec2 a = at, b = way[j];
             double len = norm(b - a);
             if (!(len > 0)) { i = j; done = true; break; }
@@ -5182,7 +5199,7 @@ bool push_point(PushMesh &m, Vec2 ps, Vec2 pd, const FeatureEdge &feature) {
                 Vec2 R[6] = {a - s * u + 0.5 * s * n, a - 0.25 * s * u - s * n, b + 0.25 * s * u - s * n,
                              b + s * u - 0.5 * s * n, b + 0.25 * s * u + s * n, a - 0.25 * s * u + s * n};
                 if (orient(R[0], R[1], R[2]) < 0) std::reverse(R, R + 6);
-                if (!region_free(m, v, R, 6, feature)) continue;
+                if (!region_free(m, v, R, 6, feature, G, seen, ++stamp)) continue;
                 std::copy(R, R + 6, P.R);
                 pieces.push_back(P);
                 at = b;
@@ -5286,7 +5303,7 @@ morph_status build_map(const morph_shape *src, const morph_shape *dst, const Bui
     double t0 = now_ms();
     Sampled S;
     BuildError E;
-    if (!sample_shapes(src, dst, O.spacing, S, E)) {
+    if (!sample_shapes(src, dst, O.spacing, S, E, O.max_vertices)) {
         fill_error(diag, E, &S);
         return E.st;
     }
@@ -6277,7 +6294,7 @@ morph_status build_with_pushed_points(const morph_shape *src, const morph_shape 
                                       morph_diagnostic *diag) {
     Sampled full;
     BuildError E;
-    if (!sample_shapes(src, dst, O.spacing, full, E)) return E.st;
+    if (!sample_shapes(src, dst, O.spacing, full, E, O.max_vertices)) return E.st;
     mvec<int> uses(full.s.size(), 0);
     for (int id : full.chain) uses[id]++;
     mvec<PushedPoint> pushes;
@@ -6289,7 +6306,9 @@ morph_status build_with_pushed_points(const morph_shape *src, const morph_shape 
         drop[c] = 1;
         pushes.push_back({full.s[id], full.d[id], id});
     }
-    if (pushes.empty() || (int)src->items.size() != full.nc || (int)dst->items.size() != full.nc) return MORPH_ERR_FOLDOVER;
+    /* a bounded effort: each push walks its own path through the mesh */
+    if (pushes.empty() || pushes.size() > 64 || (int)src->items.size() != full.nc || (int)dst->items.size() != full.nc)
+        return MORPH_ERR_FOLDOVER;
     std::sort(pushes.begin(), pushes.end(), [](const PushedPoint &a, const PushedPoint &b) { return a.sample < b.sample; });
     morph_shape rs, rd;
     rs.hook = src->hook;
@@ -6300,7 +6319,7 @@ morph_status build_with_pushed_points(const morph_shape *src, const morph_shape 
             rd.items.push_back(dst->items[c]);
         }
     Sampled rest;
-    if (!sample_shapes(&rs, &rd, O.spacing, rest, E)) return E.st;
+    if (!sample_shapes(&rs, &rd, O.spacing, rest, E, O.max_vertices)) return E.st;
     if (rest.s.size() + pushes.size() != full.s.size()) return MORPH_ERR_FOLDOVER;
     size_t j = 0, k = 0;
     for (size_t i = 0; i < full.s.size(); i++) {

@@ -1224,7 +1224,12 @@ void add_map_rows() {
         // 200k samples over a lowered vertex limit (at the default 4,000,000 the library first
         // builds the coarse mesh, which once took 45 s before failing).
         c.opt.max_vertices = 50000;
-        map_row("spacing 1e-3 (too many samples)", {MORPH_ERR_LIMIT}, c);
+        // refused while sampling, before the samples are made, naming the constraint that
+        // brings the count past the limit
+        map_row("spacing 1e-3 (too many samples)", {MORPH_ERR_LIMIT}, c, [](morph_status, const morph_diagnostic *d) {
+            CHECK_MESSAGE(d->constraint >= 0, "names the constraint: " << d->message);
+            CHECK_MESSAGE(std::strstr(d->message, "past the limit") != nullptr, d->message);
+        });
         c.opt.max_vertices = 0;
         // At the default limit the area bound (spacing^2) says at once that refinement would
         // need billions of vertices.

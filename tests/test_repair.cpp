@@ -143,6 +143,14 @@ void expect_maps(const Pair &p, const char *what) {
     Verdict v = judge(m.m, C);
     check_verdict(v);
     CHECK(C.info.inverted_dense == 0);
+    // every feature point is a sample of the map, paired with its own target (a pushed point too)
+    for (const Con &c : p.c) {
+        if (c.kind != MORPH_POINT) continue;
+        bool found = false;
+        for (size_t i = 0; i < C.s.size() && !found; ++i)
+            found = C.s[i].x == c.src[0].x && C.s[i].y == c.src[0].y && C.d[i].x == c.dst[0].x && C.d[i].y == c.dst[0].y;
+        CHECK_MESSAGE(found, "point " << fmt(c.src[0]) << " -> " << fmt(c.dst[0]) << " is not a sample pair of the map");
+    }
     MESSAGE(std::string(what) << ": inverted_coarse " << C.info.inverted_coarse << ", by layer " << C.info.repaired_by_layer[0]
                  << "/" << C.info.repaired_by_layer[1] << "/" << C.info.repaired_by_layer[2] << "/"
                  << C.info.repaired_by_layer[3] << "/" << C.info.repaired_by_layer[4]);
