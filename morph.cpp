@@ -11,7 +11,7 @@
  *   [SECTION] SHAPES AND SAMPLING      constraints, validation, junctions, arc-length sampling
  *   [SECTION] SOLVER                   sparse matrices, two-column PCG (IC(0) / Jacobi / multigrid), BiCGSTAB
  *   [SECTION] CORRESPONDENCE           coarse mesh, fold detection and repair, dense mesh, patches
- *   [SECTION] MAPS                     harmonic disk maps, the direct mode, composition, queries
+ *   [SECTION] MAPS                     harmonic disk maps, the direct mode, composition, L3, travelling points
  *   [SECTION] RENDERING                morph frames, exact outline coverage, deformation, inpainting
  *   [SECTION] FILE FORMAT              the .morph reader
  *   [SECTION] C API                    the functions of morph.h; exceptions stop here
@@ -4153,9 +4153,12 @@ int greedy_flips(const Sampled &S, mvec<int> &tris, mvec<int> &con_seg) {
  * paper's h o f in one solve, with the source mesh's own weights); a source vertex's target is
  * g^-1 of its disk image (exact point location in g's disk mesh), and a target vertex's
  * source is found the same way the other direction.
+ * The last repairs live here too, since they edit the composite: the L3 overlay and untangler,
+ * and travelling points (a point pushed into a finished map along a path free of features).
  * Invariants: seam vertices never go through a solve (their target is linear along the
  * coarse edge, once), so neighbouring patches agree exactly; every solved triangle's
- * orientation is checked exactly in the figures.
+ * orientation is checked exactly in the figures; a push changes the map only inside hexagons
+ * that hold no feature, by maps that fix their rims.
  * ========================================================================================== */
 
 namespace {
@@ -5255,10 +5258,28 @@ bool push_point(PushMesh &m, Vec2 ps, Vec2 pd, const FeatureEdge &feature) {
         for (int k = 0; k < 3; k++)
             if (!same(tsrc[ttri[t + k]], timg[ttri[t + k]])) moved[t / 3] = 1;
     {
+        /* an edge between two moved triangles on which the composite is the same affine map
+         * needs no cut: a piece's fan sector keeps every earlier cut inside it, all on one map */
+        int ntt = (int)ttri.size() / 3;
+        mvec<Affine> amap(ntt);
+        for (int t = 0; t < ntt; t++)
+            if (moved[t])
+                amap[t] = affine_from(tsrc[ttri[3 * t]], tsrc[ttri[3 * t + 1]], tsrc[ttri[3 * t + 2]], timg[ttri[3 * t]],
+                                      timg[ttri[3 * t + 1]], timg[ttri[3 * t + 2]]);
+        mvec<int> tnb = edge_neighbours(ttri);
+        auto same_map = [&](int t, int u) {
+            if (u < 0 || !moved[u]) return false;
+            double scale = 1;
+            for (int c = 0; c < 6; c++) scale = std::max(scale, std::fabs(amap[t].m[c]));
+            for (int c = 0; c < 6; c++)
+                if (!(std::fabs(amap[t].m[c] - amap[u].m[c]) <= 1e-12 * scale)) return false;
+            return true;
+        };
         mvec<uint64_t> keys;
-        for (size_t t = 0; t < ttri.size(); t += 3)
-            if (moved[t / 3])
-                for (int k = 0; k < 3; k++) keys.push_back(ukey(ttri[t + k], ttri[t + nx3(k)]));
+        for (int t = 0; t < ntt; t++)
+            if (moved[t])
+                for (int k = 0; k < 3; k++)
+                    if (!same_map(t, tnb[3 * t + k])) keys.push_back(ukey(ttri[3 * t + k], ttri[3 * t + nx3(k)]));
         std::sort(keys.begin(), keys.end());
         keys.erase(std::unique(keys.begin(), keys.end()), keys.end());
         for (uint64_t k : keys) {
@@ -6886,11 +6907,6 @@ inline float coverage_at(const long long *row, int x) {
     return (float)(c >= 1 - 1e-9 ? 1.0 : (c <= 1e-9 ? 0.0 : c));
 }
 
-inline long long floor_div(long long n, long long d) { /* d > 0 */
-    long long q = n / d;
-    return (n % d != 0 && n < 0) ? q - 1 : q;
-}
-
 /* One triangle edge's column limit, row after row. The pixel centres (256 i + 128, py) of a row
  * that pass the edge function E = ex (py - Y) - ey (px - X) (>= 0 on top-left edges, > 0
  * elsewhere) are i <= floor(N / D) where ey > 0 and i >= -floor(N / D) where ey < 0, with
@@ -6898,12 +6914,18 @@ inline long long floor_div(long long n, long long d) { /* d > 0 */
  * 256 ex to N, so the quotient is stepped exactly with its remainder instead of divided again. */
 struct EdgeWalk {
     long long q, r, D, dq, dr;
+    /* floor(n / d) and the remainder, d > 0: a floating-point estimate settled exactly (the
+     * estimate is off by a unit at most, and q * d stays near n, so nothing overflows) */
+    static void divide(long long n, long long d, long long &q, long long &r) {
+        q = (long long)std::floor((double)n / (double)d);
+        r = n - q * d;
+        while (r < 0) { q--; r += d; }
+        while (r >= d) { q++; r -= d; }
+    }
     void start(long long N, long long d, long long step) {
         D = d;
-        q = floor_div(N, D);
-        r = N - q * D;
-        dq = floor_div(step, D);
-        dr = step - dq * D;
+        divide(N, D, q, r);
+        divide(step, D, dq, dr);
     }
     void next() {
         q += dq;
@@ -6927,8 +6949,8 @@ bool raster_ids(const long long X[3], const long long Y[3], int i0, int i1, int 
         bool tl = ey > 0 || (ey == 0 && ex < 0);
         long long ylo = std::min(Y[q], Y[n]), yhi = std::max(Y[q], Y[n]);
         /* rows whose centre py = 256 j + 128 lies in [ylo, yhi] */
-        lo_j[q] = (int)std::max<long long>(j0, floor_div(ylo - 128 + 255, 256));
-        hi_j[q] = (int)std::min<long long>(j1, floor_div(yhi - 128, 256));
+        lo_j[q] = (int)std::max<long long>(j0, (ylo - 128 + 255) >> 8);
+        hi_j[q] = (int)std::min<long long>(j1, (yhi - 128) >> 8);
         side[q] = ey > 0 ? 1 : (ey < 0 ? -1 : 0);
         if (lo_j[q] > hi_j[q]) continue;
         long long py = ((long long)lo_j[q] << 8) + 128;

@@ -332,7 +332,8 @@ typedef struct morph_map_info {
     int inverted_coarse;         /* coarse target triangles inverted or degenerate before repair */
     int repaired_by_layer[5];    /* folds fixed by repair layers L0..L4: coarse triangles for L1 and L2;
                                     for L3 the coarse triangles it untangled plus the dense triangles of
-                                    patch maps it re-meshed or untangled (L0 refuses, L4 reports) */
+                                    patch maps it re-meshed or untangled, or the coarse folds a
+                                    travelling point caused (L0 refuses, L4 reports) */
     int num_dense_vertices[2];   /* per side */
     int num_dense_triangles[2];
     int inverted_dense;          /* inverted dense triangles after everything, both directions (0 on success) */
@@ -351,7 +352,11 @@ typedef struct morph_map_info {
  * segment and location in diag), samples each constraint equally on both sides, triangulates the
  * source samples, copies the connectivity to the target, repairs fold-overs (unless
  * options->no_repair), refines every patch into a dense conforming mesh, and solves the harmonic
- * maps. The result is immutable and may be shared between threads. */
+ * maps. A point feature that has to travel round another feature (across a stroke, round its
+ * free end) folds every shared connectivity: when repair fails, the map is built again without
+ * the isolated points, and each is then pushed in along a path that crosses no feature (the map
+ * stays a bijection, and is strongly distorted along that path). The result is immutable and
+ * may be shared between threads. */
 MORPH_API morph_status morph_map_build(const morph_shape *src, const morph_shape *dst, const morph_map_options *options,
                                        morph_map **out, morph_diagnostic *diag);
 
@@ -366,7 +371,8 @@ MORPH_API morph_status morph_map_get_info(const morph_map *map, morph_map_info *
  * patch_of_triangle (num_coarse_triangles ints: the patch each coarse triangle belongs to; a
  * polygon patch groups several). Any pointer may be NULL. When the last repair layer untangled
  * the dense mesh (a fold no patch could absorb), a coarse triangle may still be inverted in
- * dst_xy: the dense meshes are the map, and the coarse one is where it started. */
+ * dst_xy: the dense meshes are the map, and the coarse one is where it started. A pushed
+ * (travelling) point is a sample but the corner of no coarse triangle. */
 MORPH_API morph_status morph_map_copy_coarse(const morph_map *map, double *src_xy, double *dst_xy, int *triangles,
                                              int *patch_of_triangle);
 
