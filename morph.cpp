@@ -6174,6 +6174,11 @@ morph_status build_map(const morph_shape *src, const morph_shape *dst, const Bui
                 if (diag) diag->x = pp.s.x, diag->y = pp.s.y;
                 return MORPH_ERR_FOLDOVER;
             }
+        if ((int)sxy.size() > O.max_vertices) {
+            diag_set(diag, MORPH_ERR_LIMIT, "pushing the travelling points takes %d dense vertices, over the limit of %d",
+                     (int)sxy.size(), O.max_vertices);
+            return MORPH_ERR_LIMIT;
+        }
         M->nbr0 = edge_neighbours(stri);
         nt = (int)stri.size() / 3;
         nv = (int)sxy.size();

@@ -611,6 +611,33 @@ TEST_CASE("repair: travelling points and other pairs that need more than another
     }
 }
 
+TEST_CASE("repair: a travelling point's push keeps to max_vertices") {
+    Poly big = circle_poly({200, 200}, 150, 64);
+    Pair with, without;
+    for (Pair *p : {&with, &without}) {
+        p->add(MORPH_BOUNDARY, big, big);
+        p->add(MORPH_STROKE, {{140, 200}, {260, 200}}, {{140, 200}, {260, 200}});
+    }
+    with.add(MORPH_POINT, {{200, 197}}, {{200, 203}});
+    MapH base, full;
+    morph_diagnostic d;
+    REQUIRE(build(without, nullptr, base, &d) == MORPH_OK);
+    REQUIRE(build(with, nullptr, full, &d) == MORPH_OK);
+    morph_map_info bi{}, fi{};
+    morph_map_get_info(base.m, &bi);
+    morph_map_get_info(full.m, &fi);
+    REQUIRE(fi.num_dense_vertices[0] > bi.num_dense_vertices[0] + 100);  // the push adds vertices
+    // a limit the first attempt and the map without the point meet, but the pushed map does not:
+    // no success over the limit, the first attempt's fold-over report instead
+    morph_map_options o{};
+    o.max_vertices = fi.num_dense_vertices[0] - 1;
+    MapH m;
+    morph_status st = build(with, &o, m, &d);
+    CHECK(st == MORPH_ERR_FOLDOVER);
+    CHECK(d.inverted_count > 0);
+    CHECK(m.m == nullptr);
+}
+
 // Known limitation: a point whose path round a hole is long (the pushed pieces' cuts pile up into
 // slivers that fail the exact check), and a stroke that turns half round (no point to push: the
 // stroke itself would have to travel); both fail with the L4 report.
