@@ -5032,6 +5032,15 @@ bool cut_and_map(PushMesh &m, int v, const mvec<Vec2> &cp, const mvec<int> &cseg
             }
         }
     }
+    /* each old triangle is exactly one face (the cuts inside it leave its interior connected):
+     * a face lost to rounding, or two faces found in one triangle, and the cut is refused */
+    {
+        mvec<int> hits(nt, 0);
+        for (int f : face_of)
+            if (f >= 0) hits[f]++;
+        for (int t : K)
+            if (hits[t] != 1) return false;
+    }
     mvec<int> face_at(nvo, -1);
     for (int t = 0; t < no; t++)
         if (face_of[comp[t]] >= 0)
