@@ -6176,11 +6176,36 @@ morph_status build_map(const morph_shape *src, const morph_shape *dst, const Bui
     if (npush > 0) {
         PushMesh pm{stri, spatch, sxy, smap, locked, vedge};
         auto feature = [&](int a, int b) { return feature_edge(a, b, ns, C, vedge, edge_of); };
+        /* what a push must not change: the rim (boundary edges, by their length both ways) and
+         * the area covered on either side; with every triangle positive, an unchanged rim makes
+         * the map a bijection, and the areas catch a region lost or covered twice */
+        auto rim_and_area = [&](double out[4]) {
+            mvec<int> nbp = edge_neighbours(stri);
+            out[0] = out[1] = out[2] = out[3] = 0;
+            for (size_t t = 0; t < stri.size() / 3; t++) {
+                const int *q = &stri[3 * t];
+                out[2] += cross(sxy[q[1]] - sxy[q[0]], sxy[q[2]] - sxy[q[0]]);
+                out[3] += cross(smap[q[1]] - smap[q[0]], smap[q[2]] - smap[q[0]]);
+                for (int k = 0; k < 3; k++)
+                    if (nbp[3 * t + k] < 0) {
+                        out[0] += norm(sxy[q[nx3(k)]] - sxy[q[k]]);
+                        out[1] += norm(smap[q[nx3(k)]] - smap[q[k]]);
+                    }
+            }
+        };
+        double before[4], after[4];
+        rim_and_area(before);
         for (const PushedPoint &pp : *pushes)
             if (!push_point(pm, pp.s, pp.d, feature)) {
                 diag_set(diag, MORPH_ERR_FOLDOVER, "the point at (%g, %g) could not be carried to its target (%g, %g)", pp.s.x,
                          pp.s.y, pp.d.x, pp.d.y);
                 if (diag) diag->x = pp.s.x, diag->y = pp.s.y;
+                return MORPH_ERR_FOLDOVER;
+            }
+        rim_and_area(after);
+        for (int k = 0; k < 4; k++)
+            if (!(std::fabs(after[k] - before[k]) <= 1e-9 * std::fabs(before[k]))) {
+                diag_set(diag, MORPH_ERR_FOLDOVER, "pushing the travelling points changed the mesh's %s", k < 2 ? "rim" : "area");
                 return MORPH_ERR_FOLDOVER;
             }
         if ((int)sxy.size() > O.max_vertices) {
