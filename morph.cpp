@@ -4803,6 +4803,13 @@ struct PushMesh {
     mvec<int> &vedge;
 };
 
+/* The point x of triangle (p0, p1, p2) carried to triangle (q0, q1, q2): same barycentrics. */
+inline Vec2 carry(Vec2 p0, Vec2 p1, Vec2 p2, Vec2 x, Vec2 q0, Vec2 q1, Vec2 q2) {
+    double A = cross(p1 - p0, p2 - p0);
+    double l0 = cross(p2 - p1, x - p1) / A, l1 = cross(p0 - p2, x - p2) / A, l2 = 1 - l0 - l1;
+    return l0 * q0 + l1 * q1 + l2 * q2;
+}
+
 /* Closed segment pq against convex CCW polygon R: whether they share a point. */
 bool segment_meets_convex(Vec2 p, Vec2 q, const Vec2 *R, int n) {
     auto inside = [&](Vec2 z) {
@@ -4833,12 +4840,10 @@ int push_insert(PushMesh &m, Vec2 ps) {
             int w = oa != 0 ? a : (ob != 0 ? b : c);
             return m.locked[w] ? -1 : w;
         }
-        double A = cross(m.src[b] - m.src[a], m.src[c] - m.src[a]);
-        double la = cross(m.src[c] - m.src[b], ps - m.src[b]) / A, lb = cross(m.src[a] - m.src[c], ps - m.src[c]) / A;
-        double lc = 1 - la - lb;
         int v = (int)m.src.size();
+        Vec2 q = carry(m.src[a], m.src[b], m.src[c], ps, m.img[a], m.img[b], m.img[c]);
         m.src.push_back(ps);
-        m.img.push_back(la * m.img[a] + lb * m.img[b] + lc * m.img[c]);
+        m.img.push_back(q);
         m.locked.push_back(0);
         m.vedge.push_back(-1);
         if (zeros == 0) {
@@ -5061,10 +5066,7 @@ bool cut_and_map(PushMesh &m, int v, const mvec<Vec2> &cp, const mvec<int> &cseg
             osrc[i] = lerp(m.src[ga], m.src[gb], std::max(0.0, std::min(1.0, tpar)));
         } else {
             const int *q = &m.tri[3 * face_at[i]];
-            Vec2 p0 = m.img[q[0]], p1 = m.img[q[1]], p2 = m.img[q[2]];
-            double A = cross(p1 - p0, p2 - p0);
-            double l0 = cross(p2 - p1, x - p1) / A, l1 = cross(p0 - p2, x - p2) / A, l2 = 1 - l0 - l1;
-            osrc[i] = l0 * m.src[q[0]] + l1 * m.src[q[1]] + l2 * m.src[q[2]];
+            osrc[i] = carry(m.img[q[0]], m.img[q[1]], m.img[q[2]], x, m.src[q[0]], m.src[q[1]], m.src[q[2]]);
         }
         oimg[i] = move(x, i == lv ? -2 : (i < np ? cutter_of[i] : -1));
     }
@@ -5123,9 +5125,7 @@ struct FanMove {
         for (int k = 0; k < 6; k++) {
             Vec2 r0 = R[k], r1 = R[(k + 1) % 6];
             if (orient(a, r0, x) < 0 || orient(a, r1, x) > 0) continue;
-            double A = cross(r0 - a, r1 - a);
-            double l0 = cross(r1 - r0, x - r0) / A, l1 = cross(a - r1, x - r1) / A, l2 = 1 - l0 - l1;
-            return l0 * b + l1 * r0 + l2 * r1;
+            return carry(a, r0, r1, x, b, r0, r1);
         }
         return x;
     }
@@ -5233,9 +5233,9 @@ bool push_point(PushMesh &m, Vec2 ps, Vec2 pd, const FeatureEdge &feature) {
     mvec<Vec2> tsrc = {m.img[v], {bx0 - pad, by0 - pad}, {bx1 + pad, by0 - pad}, {bx1 + pad, by1 + pad}, {bx0 - pad, by1 + pad}};
     mvec<int> ttri = {0, 1, 2, 0, 2, 3, 0, 3, 4, 0, 4, 1};
     mvec<Vec2> timg(tsrc.begin(), tsrc.end());
-    mvec<int> tpatch_(4, 0), tvedge(5, -1);
+    mvec<int> tube_patch(4, 0), tvedge(5, -1);
     mvec<char> tlocked(5, 0);
-    PushMesh tube{ttri, tpatch_, tsrc, timg, tlocked, tvedge};
+    PushMesh tube{ttri, tube_patch, tsrc, timg, tlocked, tvedge};
     /* one piece: its hexagon and spokes cut into a mesh, the fan map applied */
     auto piece_into = [](PushMesh &into, int w, const Piece &P) {
         mvec<Vec2> cp(P.R, P.R + 6);
@@ -5315,9 +5315,7 @@ bool push_point(PushMesh &m, Vec2 ps, Vec2 pd, const FeatureEdge &feature) {
             if (!moved[t / 3]) continue;
             Vec2 p0 = tsrc[ttri[t]], p1 = tsrc[ttri[t + 1]], p2 = tsrc[ttri[t + 2]];
             if (orient(p0, p1, x) < 0 || orient(p1, p2, x) < 0 || orient(p2, p0, x) < 0) continue;
-            double A = cross(p1 - p0, p2 - p0);
-            double l0 = cross(p2 - p1, x - p1) / A, l1 = cross(p0 - p2, x - p2) / A, l2 = 1 - l0 - l1;
-            return l0 * timg[ttri[t]] + l1 * timg[ttri[t + 1]] + l2 * timg[ttri[t + 2]];
+            return carry(p0, p1, p2, x, timg[ttri[t]], timg[ttri[t + 1]], timg[ttri[t + 2]]);
         }
         return x;
     };
