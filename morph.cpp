@@ -6494,6 +6494,25 @@ inline void store(unsigned char *p, int ch, Px c) {
     }
 }
 
+/* Per-triangle affine maps from the output pixel position to the source and target points. */
+struct TriMap {
+    double s[6], d[6];
+    int nsub; /* supersamples per axis (high quality) */
+};
+
+/* A triangle of the intermediate mesh, ready to raster and shade: its corners snapped to
+ * 1/256 px in counter-clockwise order, the box of pixel centres it can hold (clipped to the
+ * output, the same whatever rows are rendered, so every split shades a pixel alike), and its
+ * maps' 32.32 fixed point at the box's corner pixel (i0, j0). Where the maps do not fit fixed
+ * point, or the high-quality mode supersamples, `slow` indexes their floating-point form. */
+struct FrameTri {
+    int X[3], Y[3];
+    int i0, j0, i1, j1;
+    int tri;  /* in the mesh */
+    int slow; /* -1: the fixed-point steps below */
+    long long fc[4], fdx[4], fdy[4];
+};
+
 struct Frame {
     const morph_map *map;
     View src, dst, bgimg;
@@ -6507,15 +6526,11 @@ struct Frame {
     bool deform = false;       /* colours from src only, outline alpha kept for compositing */
     mvec<Vec2> pos;            /* intermediate positions */
     mvec<long long> fx;        /* snapped, 2 per vertex */
-    mvec<int> band_start, band_tris;
+    mvec<int> band_start, band_tris; /* per band, its triangles (into ftri) */
+    mvec<FrameTri> ftri;            /* per mesh triangle */
+    mvec<TriMap> slow;               /* the maps of the triangles shaded in floating point */
     int nbands;
     bool overlaps = true;      /* some intermediate triangle is inverted: spans may overlap */
-};
-
-/* Per-triangle affine maps from the output pixel position to the source and target points. */
-struct TriMap {
-    double s[6], d[6];
-    int nsub; /* supersamples per axis (high quality) */
 };
 
 TriMap tri_map(const Frame &F, int t) {
@@ -6596,16 +6611,26 @@ const double kCoverageScale = 4294967296.0;
 /* An area in 2^-32 px^2 units: integer sums are exact, so a closed outline adds up to whole pixels. */
 inline long long to_area(double a) { return std::llround(a * kCoverageScale); }
 
-/* Adds the signed area of edge (x0,y0)->(x1,y1) to the accumulation rows of a band. */
-void accumulate(double x0, double y0, double x1, double y1, int r0, int r1, int W, long long *acc, int *owner, int tri) {
+/* A pixel's coverage from its summed area, clamped to [0, 1]. */
+inline float coverage_of(long long area) {
+    double c = std::fabs((double)area) * (1.0 / kCoverageScale);
+    return (float)(c >= 1 - 1e-9 ? 1.0 : (c <= 1e-9 ? 0.0 : c));
+}
+
+/* The signed area of edge (x0,y0)->(x1,y1) over the pixel rows [r0, r1), as contributions
+ * add(row, column, area, triangle): a pixel's coverage is the sum of the contributions at or
+ * left of it in its row (the part of an edge's area right of the edge's own pixel goes to the
+ * next column, and area left of the image to column 0). A contribution that names the
+ * triangle marks a pixel the outline passes through, whose colour comes from that triangle. */
+template <class Add>
+void accumulate(double x0, double y0, double x1, double y1, int r0, int r1, int W, int tri, Add add) {
     if (y0 == y1) {
         /* no area, but the pixels it runs through are partly covered: they need its triangle */
         int r = (int)std::floor(y0);
         for (int rr = (y0 == r ? r - 1 : r); rr <= r; rr++) {
             if (rr < r0 || rr >= r1) continue;
             int c0 = std::max(0, (int)std::floor(std::min(x0, x1))), c1 = std::min(W - 1, (int)std::floor(std::max(x0, x1)));
-            int *orow = owner + (size_t)(rr - r0) * W;
-            for (int c = c0; c <= c1; c++) orow[c] = tri;
+            for (int c = c0; c <= c1; c++) add(rr, c, 0ll, tri);
         }
         return;
     }
@@ -6617,20 +6642,17 @@ void accumulate(double x0, double y0, double x1, double y1, int r0, int r1, int 
         double ya = std::max(y0, (double)r), yb = std::min(y1, (double)r + 1);
         if (yb <= ya) continue;
         double xa = x0 + (ya - y0) * dxdy, xb = x0 + (yb - y0) * dxdy;
-        long long *row = acc + (size_t)(r - r0) * (W + 2);
-        int *orow = owner + (size_t)(r - r0) * W;
         double dy = (yb - ya) * dir;
         double lo = std::min(xa, xb), hi = std::max(xa, xb);
         int c0 = (int)std::floor(lo), c1 = (int)std::floor(hi);
         if (c0 == c1 || hi - lo < 1e-12) {
             int c = c0;
             double f = 0.5 * (xa + xb) - c;
-            if (c < 0) row[0] += to_area(dy);
+            if (c < 0) add(r, 0, to_area(dy), -1);
             else if (c < W) {
                 long long whole = to_area(dy), part = to_area(dy * f);
-                row[c] += whole - part;
-                row[c + 1] += part;
-                orow[c] = tri;
+                add(r, c, whole - part, tri);
+                add(r, c + 1, part, -1);
             }
             continue;
         }
@@ -6640,13 +6662,12 @@ void accumulate(double x0, double y0, double x1, double y1, int r0, int r1, int 
             double u0 = std::max(lo, (double)c), u1 = std::min(hi, (double)c + 1);
             if (u1 <= u0) continue;
             double d = (u1 - u0) * slope;
-            if (c < 0) { row[0] += to_area(d); continue; }
+            if (c < 0) { add(r, 0, to_area(d), -1); continue; }
             if (c >= W) continue;
             double f = 0.5 * (u0 + u1) - c;
             long long whole = to_area(d), part = to_area(d * f);
-            row[c] += whole - part;
-            row[c + 1] += part;
-            orow[c] = tri;
+            add(r, c, whole - part, tri);
+            add(r, c + 1, part, -1);
         }
     }
 }
@@ -6921,28 +6942,25 @@ bool triangle_fixed(const TriMap &tm, int i0, int j0, int i1, int j1, long long 
 
 
 
-/* A triangle of a band, ready to shade: its affine maps and, when they fit, their 32.32 fixed
- * point at the corner pixel (i0, j0) of its box. */
-struct BandTri {
-    long long fc[4], fdx[4], fdy[4];
-    int i0, j0, tri;
-    bool fixed;
-    TriMap tm;
+/* A pixel the outline passes: its coverage and the outline triangle that reaches it. */
+struct EdgePixel {
+    int x, row, owner;
+    float cov;
+};
+
+struct CoverPart {
+    long long key; /* row * (W + 1) + column, then the order of arrival */
+    long long area;
+    int owner;
 };
 
 struct BandScratch {
-    mvec<long long> acc; /* signed area, 2^-32 px^2 units, then prefix sums along each row */
-    mvec<int> owner;     /* the outline triangle of each pixel the outline passes, else -1 */
-    mvec<int> ids;       /* per pixel, the band triangle whose fill rule holds its centre, else -1 */
-    mvec<BandTri> tris;
+    mvec<CoverPart> parts; /* the outline's area contributions in the band */
+    mvec<EdgePixel> edge;  /* the pixels the outline passes */
+    mvec<int> ids;         /* per pixel, the triangle whose fill rule holds its centre, else -1 */
     mvec<uint32_t> span;
+    mvec<uint32_t> kept;   /* with the output as background: its old value at each outline pixel */
 };
-
-/* Coverage of pixel x from the prefix-summed accumulation row, clamped to [0, 1]. */
-inline float coverage_at(const long long *row, int x) {
-    double c = std::fabs((double)row[x]) * (1.0 / kCoverageScale);
-    return (float)(c >= 1 - 1e-9 ? 1.0 : (c <= 1e-9 ? 0.0 : c));
-}
 
 /* One triangle edge's column limit, row after row. The pixel centres (256 i + 128, py) of a row
  * that pass the edge function E = ex (py - Y) - ey (px - X) (>= 0 on top-left edges, > 0
@@ -6971,32 +6989,31 @@ struct EdgeWalk {
     }
 };
 
-/* Paints band triangle `id` into the id rows: its pixels under the top-left rule, first come
- * first kept where triangles overlap. Returns false when no pixel of the band is inside. */
-bool raster_ids(const long long X[3], const long long Y[3], int i0, int i1, int j0, int j1, int r0, int W, int id, bool overlaps,
-                int *ids) {
+/* The spans of a triangle's pixels under the top-left rule in rows [ja, jb] of its box:
+ * emit(row, first column, last column) for each row that has one. */
+template <class Emit>
+void raster_spans(const FrameTri &ft, int ja, int jb, Emit emit) {
     int lo_j[3], hi_j[3];
     EdgeWalk walk[3];
     int side[3]; /* +1: the edge limits the span's right end, -1 its left end, 0 horizontal */
     long long hd[3];
-    bool any = false;
     for (int q = 0; q < 3; q++) {
         int n = nx3(q);
-        long long ex = X[n] - X[q], ey = Y[n] - Y[q];
+        long long ex = (long long)ft.X[n] - ft.X[q], ey = (long long)ft.Y[n] - ft.Y[q];
         bool tl = ey > 0 || (ey == 0 && ex < 0);
-        long long ylo = std::min(Y[q], Y[n]), yhi = std::max(Y[q], Y[n]);
+        long long ylo = std::min(ft.Y[q], ft.Y[n]), yhi = std::max(ft.Y[q], ft.Y[n]);
         /* rows whose centre py = 256 j + 128 lies in [ylo, yhi] */
-        lo_j[q] = (int)std::max<long long>(j0, (ylo - 128 + 255) >> 8);
-        hi_j[q] = (int)std::min<long long>(j1, (yhi - 128) >> 8);
+        lo_j[q] = (int)std::max<long long>(ja, (ylo - 128 + 255) >> 8);
+        hi_j[q] = (int)std::min<long long>(jb, (yhi - 128) >> 8);
         side[q] = ey > 0 ? 1 : (ey < 0 ? -1 : 0);
         if (lo_j[q] > hi_j[q]) continue;
         long long py = ((long long)lo_j[q] << 8) + 128;
-        long long d = ex * (py - Y[q]) + ey * X[q] - (tl ? 0 : 1);
+        long long d = ex * (py - ft.Y[q]) + ey * ft.X[q] - (tl ? 0 : 1);
         if (ey == 0) { hd[q] = d; continue; } /* the row py == Y: all of it or none */
         walk[q].start(d - 128 * ey, 256 * (ey > 0 ? ey : -ey), 256 * ex);
     }
-    for (int j = j0; j <= j1; j++) {
-        long long sx0 = i0, sx1 = i1;
+    for (int j = ja; j <= jb; j++) {
+        long long sx0 = ft.i0, sx1 = ft.i1;
         for (int q = 0; q < 3; q++) {
             if (j < lo_j[q] || j > hi_j[q]) continue;
             if (side[q] == 0) {
@@ -7007,50 +7024,99 @@ bool raster_ids(const long long X[3], const long long Y[3], int i0, int i1, int 
             if (side[q] > 0) sx1 = std::min(sx1, walk[q].q);
             else sx0 = std::max(sx0, -walk[q].q);
         }
-        if (sx0 > sx1) continue;
-        any = true;
-        int *row = ids + (size_t)(j - r0) * W;
-        if (!overlaps)
-            for (long long i = sx0; i <= sx1; i++) row[i] = id;
-        else
-            for (long long i = sx0; i <= sx1; i++)
-                if (row[i] < 0) row[i] = id;
+        if (sx0 <= sx1) emit(j, (int)sx0, (int)sx1);
     }
-    return any;
 }
 
-/* The colour of one pixel of a band triangle, premultiplied, in floating point. */
-inline Px band_pixel(const Frame &F, const BandTri &bt, SpanFn colors, SpanArgs &A, int i, int j, uint32_t *tmp) {
-    if (!bt.fixed) return shade(F, bt.tm, i + 0.5, j + 0.5);
-    long long ox = i - bt.i0, oy = j - bt.j0;
+/* Pixels x0..x1 of row j of a triangle, shaded and stored. */
+inline void shade_span(const Frame &F, const FrameTri &ft, SpanFn colors, SpanArgs &A, uint32_t *buf, int j, int x0, int x1) {
+    unsigned char *o = F.out + (size_t)j * F.ostride + (size_t)x0 * F.och;
+    if (ft.slow >= 0) {
+        const TriMap &tm = F.slow[(size_t)ft.slow];
+        for (int k = x0; k <= x1; k++, o += F.och) store(o, F.och, shade(F, tm, k + 0.5, j + 0.5));
+        return;
+    }
+    long long ox = x0 - ft.i0, oy = j - ft.j0;
+    A.n = x1 - x0 + 1;
+    A.su = ft.fc[0] + ox * ft.fdx[0] + oy * ft.fdy[0];
+    A.sv = ft.fc[1] + ox * ft.fdx[1] + oy * ft.fdy[1];
+    A.du = ft.fc[2] + ox * ft.fdx[2] + oy * ft.fdy[2];
+    A.dv = ft.fc[3] + ox * ft.fdx[3] + oy * ft.fdy[3];
+    A.sdu = ft.fdx[0];
+    A.sdv = ft.fdx[1];
+    A.ddu = ft.fdx[2];
+    A.ddv = ft.fdx[3];
+    colors(A, buf);
+    store_span(o, F.och, buf, A.n);
+}
+
+/* The colour of one pixel of a triangle, premultiplied, in floating point. */
+inline Px tri_pixel(const Frame &F, const FrameTri &ft, SpanFn colors, SpanArgs &A, int i, int j, uint32_t *tmp) {
+    if (ft.slow >= 0) return shade(F, F.slow[(size_t)ft.slow], i + 0.5, j + 0.5);
+    long long ox = i - ft.i0, oy = j - ft.j0;
     A.n = 1;
-    A.su = bt.fc[0] + ox * bt.fdx[0] + oy * bt.fdy[0];
-    A.sv = bt.fc[1] + ox * bt.fdx[1] + oy * bt.fdy[1];
-    A.du = bt.fc[2] + ox * bt.fdx[2] + oy * bt.fdy[2];
-    A.dv = bt.fc[3] + ox * bt.fdx[3] + oy * bt.fdy[3];
+    A.su = ft.fc[0] + ox * ft.fdx[0] + oy * ft.fdy[0];
+    A.sv = ft.fc[1] + ox * ft.fdx[1] + oy * ft.fdy[1];
+    A.du = ft.fc[2] + ox * ft.fdx[2] + oy * ft.fdy[2];
+    A.dv = ft.fc[3] + ox * ft.fdx[3] + oy * ft.fdy[3];
     colors(A, tmp);
     return unpack(tmp[0]);
 }
 
-/* Renders rows [r0, r1) of one band: the outline's coverage, then every triangle's pixels into
- * an id buffer, then each row left to right in runs of one triangle (or of background). */
-void render_band(const Frame &F, int r0, int r1, BandScratch &S) {
+/* The first x' >= x with ids[x'] < 0, else n; four at a time past painted pixels. */
+inline int next_unpainted(const int *ids, int x, int n) {
+#if MORPH_SSE2
+    for (; x + 4 <= n; x += 4) {
+        int m = _mm_movemask_ps(_mm_castsi128_ps(_mm_loadu_si128((const __m128i *)(const void *)(ids + x))));
+        if (m) return x + ((m & 1) ? 0 : (m & 2) ? 1 : (m & 4) ? 2 : 3);
+    }
+#endif
+    for (; x < n; x++)
+        if (ids[x] < 0) return x;
+    return n;
+}
+
+/* The outline's pixels in rows [r0, r1) with their exact coverage: the area contributions,
+ * sorted by row and column, summed left to right. */
+void outline_pixels(const Frame &F, int r0, int r1, BandScratch &S) {
     const morph_map *M = F.map;
-    int W = F.ow, rows = r1 - r0;
-    S.acc.assign((size_t)rows * (W + 2), 0);
-    S.owner.assign((size_t)rows * W, -1);
-    S.ids.assign((size_t)rows * W, -1);
-    if (S.span.size() < (size_t)W) S.span.resize((size_t)W);
+    const int W = F.ow;
+    S.parts.clear();
+    S.edge.clear();
+    const long long cols = (long long)W + 1;
+    auto add = [&](int r, int c, long long area, int owner) {
+        S.parts.push_back({((long long)(r - r0) * cols + c) * (1ll << 32) + (long long)S.parts.size(), area, owner});
+    };
     const mvec<int> &ol = M->outline;
     for (size_t i = 0; i < ol.size(); i += 3) {
         Vec2 a = F.pos[ol[i]], b = F.pos[ol[i + 1]];
         if (std::max(a.y, b.y) <= r0 || std::min(a.y, b.y) >= r1) continue;
-        accumulate(a.x, a.y, b.x, b.y, r0, r1, W, S.acc.data(), S.owner.data(), ol[i + 2]);
+        accumulate(a.x, a.y, b.x, b.y, r0, r1, W, ol[i + 2], add);
     }
-    for (int r = 0; r < rows; r++) {
-        long long run = 0, *row = &S.acc[(size_t)r * (W + 2)];
-        for (int x = 0; x < W; x++) row[x] = run += row[x];
+    std::sort(S.parts.begin(), S.parts.end(), [](const CoverPart &p, const CoverPart &q) { return p.key < q.key; });
+    long long run = 0, row_key = -1;
+    for (size_t k = 0; k < S.parts.size();) {
+        long long cell = S.parts[k].key >> 32;
+        long long row = cell / cols;
+        int c = (int)(cell % cols);
+        if (row != row_key) { run = 0; row_key = row; }
+        int owner = -1;
+        for (; k < S.parts.size() && (S.parts[k].key >> 32) == cell; k++) {
+            run += S.parts[k].area;
+            if (S.parts[k].owner >= 0) owner = S.parts[k].owner; /* the last edge through the pixel */
+        }
+        if (owner < 0 || c >= W) continue;
+        S.edge.push_back({c, (int)row + r0, owner, coverage_of(run)});
     }
+}
+
+/* Renders rows [r0, r1) of one band: each triangle's spans shaded straight into the output
+ * (painting an id per pixel), then the pixels no triangle holds take the background, then the
+ * outline's pixels are blended over it by their coverage. */
+void render_band(const Frame &F, int r0, int r1, BandScratch &S) {
+    const int W = F.ow, rows = r1 - r0;
+    S.ids.assign((size_t)rows * W, -1);
+    if (S.span.size() < (size_t)W) S.span.resize((size_t)W);
     uint32_t wq = (uint32_t)std::max(0.0, std::min(256.0, std::round(F.w * 256.0)));
     int mode = wq == 0 ? 0 : (wq == 256 ? 1 : 2);
     SpanFn colors = span_fn(F.src.ch, F.dst.ch, mode);
@@ -7058,126 +7124,96 @@ void render_band(const Frame &F, int r0, int r1, BandScratch &S) {
     A.src = {F.src.data, (long long)F.src.w - 1, (long long)F.src.h - 1, (size_t)F.src.stride};
     A.dst = {F.dst.data, (long long)F.dst.w - 1, (long long)F.dst.h - 1, (size_t)F.dst.stride};
     A.wq = wq;
-    /* the band's triangles into the id rows */
+    uint32_t *buf = S.span.data();
+    /* the outline's pixels first: with the output as background, the ones a triangle will
+     * shade keep their old value for the blend */
+    const bool keep = F.bg == MORPH_BG_KEEP;
+    if (F.aa) {
+        outline_pixels(F, r0, r1, S);
+        if (keep) {
+            S.kept.resize(S.edge.size());
+            for (size_t k = 0; k < S.edge.size(); k++) {
+                const EdgePixel &e = S.edge[k];
+                std::memcpy(&S.kept[k], F.out + (size_t)e.row * F.ostride + (size_t)e.x * F.och, (size_t)F.och);
+            }
+        }
+    }
     int band = r0 / kBand;
-    S.tris.clear();
     for (int k = F.band_start[band]; k < F.band_start[band + 1]; k++) {
         int t = F.band_tris[k];
-        const int *v = &M->tri[0][3 * t];
-        long long X[3], Y[3];
-        for (int q = 0; q < 3; q++) { X[q] = F.fx[2 * v[q]]; Y[q] = F.fx[2 * v[q] + 1]; }
-        long long area = (X[1] - X[0]) * (Y[2] - Y[0]) - (Y[1] - Y[0]) * (X[2] - X[0]);
-        if (area == 0) continue;
-        if (area < 0) { std::swap(X[1], X[2]); std::swap(Y[1], Y[2]); }
-        long long ymin = std::min(Y[0], std::min(Y[1], Y[2])), ymax = std::max(Y[0], std::max(Y[1], Y[2]));
-        long long xmin = std::min(X[0], std::min(X[1], X[2])), xmax = std::max(X[0], std::max(X[1], X[2]));
-        /* pixel rows and columns whose centre (j + 0.5) * 256 lies in [ymin, ymax] */
-        int j0 = (int)std::max<long long>(r0, (ymin - 128 + 255) >> 8), j1 = (int)std::min<long long>(r1 - 1, (ymax - 128) >> 8);
-        int i0 = (int)std::max<long long>(0, (xmin - 128 + 255) >> 8), i1 = (int)std::min<long long>(W - 1, (xmax - 128) >> 8);
-        if (j0 > j1 || i0 > i1) continue;
-        if (!raster_ids(X, Y, i0, i1, j0, j1, r0, W, (int)S.tris.size(), F.overlaps, S.ids.data())) continue;
-        BandTri bt;
-        bt.tm = tri_map(F, t);
-        bt.tri = t;
-        bt.i0 = i0;
-        bt.j0 = j0;
-        bt.fixed = bt.tm.nsub <= 1 && triangle_fixed(bt.tm, i0, j0, i1, j1, bt.fc, bt.fdx, bt.fdy);
-        S.tris.push_back(bt);
+        const FrameTri &ft = F.ftri[(size_t)t];
+        int ja = std::max(ft.j0, r0), jb = std::min(ft.j1, r1 - 1);
+        if (ja > jb) continue;
+        raster_spans(ft, ja, jb, [&](int j, int x0, int x1) {
+            int *idr = &S.ids[(size_t)(j - r0) * W];
+            if (!F.overlaps) {
+                for (int i = x0; i <= x1; i++) idr[i] = t;
+                shade_span(F, ft, colors, A, buf, j, x0, x1);
+                return;
+            }
+            /* first come first kept where triangles overlap */
+            for (int i = x0; i <= x1;) {
+                if (idr[i] >= 0) { i++; continue; }
+                int e = i;
+                while (e < x1 && idr[e + 1] < 0) e++;
+                for (int q = i; q <= e; q++) idr[q] = t;
+                shade_span(F, ft, colors, A, buf, j, i, e);
+                i = e + 1;
+            }
+        });
     }
+    /* the background, where no triangle holds the pixel centre */
     bool flat_bg = F.bg == MORPH_BG_TRANSPARENT || F.bg == MORPH_BG_COLOR || (F.bg == MORPH_BG_IMAGE && !F.have_bg);
     unsigned char flat[4] = {0, 0, 0, 0};
     if (flat_bg) store(flat, F.och, background_at(F, 0, 0, nullptr));
-    uint32_t flat4;
-    std::memcpy(&flat4, flat, 4);
-    uint32_t one[1];
-    for (int j = r0; j < r1; j++) {
-        unsigned char *orow = F.out + (size_t)j * F.ostride;
-        const int *idr = &S.ids[(size_t)(j - r0) * W];
-        const long long *crow = &S.acc[(size_t)(j - r0) * (W + 2)];
-        const int *own = &S.owner[(size_t)(j - r0) * W];
-        for (int x = 0; x < W;) {
-            int id = idr[x];
-            if (!F.aa || own[x] < 0) {
-                /* a run of one triangle, or of background, that the outline does not touch */
+    if (F.bg != MORPH_BG_KEEP)
+        for (int j = r0; j < r1; j++) {
+            unsigned char *orow = F.out + (size_t)j * F.ostride;
+            const int *idr = &S.ids[(size_t)(j - r0) * W];
+            for (int x = next_unpainted(idr, 0, W); x < W; x = next_unpainted(idr, x, W)) {
                 int e = x + 1;
-                if (F.aa)
-                    while (e < W && idr[e] == id && own[e] < 0) e++;
-                else
-                    while (e < W && idr[e] == id) e++;
+                while (e < W && idr[e] < 0) e++;
                 unsigned char *o = orow + (size_t)x * F.och;
-                if (id < 0) {
-                    if (F.bg == MORPH_BG_KEEP) {
-                    } else if (flat_bg && F.och == 4) {
-                        for (int k = x; k < e; k++, o += 4) std::memcpy(o, &flat4, 4);
-                    } else if (flat_bg) {
-                        for (int k = x; k < e; k++, o += F.och) std::memcpy(o, flat, (size_t)F.och);
-                    } else {
-                        for (int k = x; k < e; k++, o += F.och) store(o, F.och, background_at(F, k, j, nullptr));
-                    }
-                } else {
-                    const BandTri &bt = S.tris[(size_t)id];
-                    if (bt.fixed) {
-                        long long ox = x - bt.i0, oy = j - bt.j0;
-                        A.n = e - x;
-                        A.su = bt.fc[0] + ox * bt.fdx[0] + oy * bt.fdy[0];
-                        A.sv = bt.fc[1] + ox * bt.fdx[1] + oy * bt.fdy[1];
-                        A.du = bt.fc[2] + ox * bt.fdx[2] + oy * bt.fdy[2];
-                        A.dv = bt.fc[3] + ox * bt.fdx[3] + oy * bt.fdy[3];
-                        A.sdu = bt.fdx[0];
-                        A.sdv = bt.fdx[1];
-                        A.ddu = bt.fdx[2];
-                        A.ddv = bt.fdx[3];
-                        colors(A, S.span.data());
-                        store_span(o, F.och, S.span.data(), e - x);
-                    } else {
-                        for (int k = x; k < e; k++, o += F.och) store(o, F.och, shade(F, bt.tm, k + 0.5, j + 0.5));
-                    }
-                }
+                if (flat_bg && F.och == 4)
+                    for (int k = x; k < e; k++, o += 4) std::memcpy(o, flat, 4);
+                else if (flat_bg)
+                    for (int k = x; k < e; k++, o += F.och) std::memcpy(o, flat, (size_t)F.och);
+                else
+                    for (int k = x; k < e; k++, o += F.och) store(o, F.och, background_at(F, k, j, nullptr));
                 x = e;
-                continue;
             }
-            /* a pixel the outline passes: its coverage blends it over the background */
-            unsigned char *o = orow + (size_t)x * F.och;
-            float cov = coverage_at(crow, x);
-            if (id >= 0) {
-                const BandTri &bt = S.tris[(size_t)id];
-                if (bt.fixed) {
-                    A.sdu = bt.fdx[0];
-                    A.sdv = bt.fdx[1];
-                    A.ddu = bt.fdx[2];
-                    A.ddv = bt.fdx[3];
-                }
-                Px c = band_pixel(F, bt, colors, A, x, j, one);
-                if (cov >= 1.f || F.deform) {
-                    if (bt.fixed) store_packed(o, F.och, one[0]);
-                    else store(o, F.och, c);
-                } else {
-                    Px b = background_at(F, x, j, nullptr);
-                    float u = 1.f - cov;
-                    store(o, F.och, {c.r * cov + b.r * u, c.g * cov + b.g * u, c.b * cov + b.b * u, c.a * cov + b.a * u});
-                }
-                x++;
-                continue;
-            }
-            /* not inside any triangle, but partly covered: the outline triangle's colour, extrapolated */
-            if (cov <= 0.f) {
-                if (F.bg != MORPH_BG_KEEP) {
-                    if (flat_bg) std::memcpy(o, flat, (size_t)F.och);
-                    else store(o, F.och, background_at(F, x, j, nullptr));
-                }
-                x++;
-                continue;
-            }
-            TriMap tm = tri_map(F, own[x]);
-            Px c = shade(F, tm, x + 0.5, j + 0.5);
-            if (F.deform) {
-                store(o, F.och, c);
-            } else {
-                Px b = background_at(F, x, j, nullptr);
-                float u = 1.f - cov;
-                store(o, F.och, {c.r * cov + b.r * u, c.g * cov + b.g * u, c.b * cov + b.b * u, c.a * cov + b.a * u});
-            }
-            x++;
+        }
+    if (!F.aa) return;
+    /* the outline's pixels, blended over the background by their exact coverage */
+    uint32_t one[1];
+    for (size_t k = 0; k < S.edge.size(); k++) {
+        const EdgePixel &e = S.edge[k];
+        int x = e.x, j = e.row;
+        auto background = [&]() {
+            if (!keep) return background_at(F, x, j, nullptr);
+            View kept = {(const unsigned char *)&S.kept[k], 1, 1, F.och, F.och};
+            return fetch(kept, 0, 0);
+        };
+        unsigned char *o = F.out + (size_t)j * F.ostride + (size_t)x * F.och;
+        int id = S.ids[(size_t)(j - r0) * W + x];
+        if (id >= 0) {
+            if (e.cov >= 1.f || F.deform) continue; /* shaded in full already */
+            Px c = tri_pixel(F, F.ftri[(size_t)id], colors, A, x, j, one);
+            Px b = background();
+            float u = 1.f - e.cov;
+            store(o, F.och, {c.r * e.cov + b.r * u, c.g * e.cov + b.g * u, c.b * e.cov + b.b * u, c.a * e.cov + b.a * u});
+            continue;
+        }
+        /* not inside any triangle, but partly covered: the outline triangle's colour, extrapolated */
+        if (e.cov <= 0.f) continue;
+        TriMap tm = tri_map(F, e.owner);
+        Px c = shade(F, tm, x + 0.5, j + 0.5);
+        if (F.deform) {
+            store(o, F.och, c);
+        } else {
+            Px b = background();
+            float u = 1.f - e.cov;
+            store(o, F.och, {c.r * e.cov + b.r * u, c.g * e.cov + b.g * u, c.b * e.cov + b.b * u, c.a * e.cov + b.a * u});
         }
     }
 }
@@ -7189,8 +7225,9 @@ void render_rows(const Frame &F, int r0, int r1, BandScratch &S) {
     }
 }
 
-/* Prepares the intermediate mesh and the band buckets. */
-morph_status frame_setup(Frame &F) {
+/* Prepares the intermediate mesh; with `shade`, also the triangles that reach rows [r0, r1),
+ * ready to shade, bucketed by band. */
+morph_status frame_setup(Frame &F, int r0 = 0, int r1 = 0, bool shade = false) {
     const morph_map *M = F.map;
     size_t nv = M->xy[0].size();
     F.pos.resize(nv);
@@ -7199,21 +7236,15 @@ morph_status frame_setup(Frame &F) {
         Vec2 p = lerp(M->xy[0][i], M->mapped[0][i], F.t);
         if (F.t >= 1) p = M->mapped[0][i];
         F.pos[i] = p;
-        /* 2^21 px keeps the 1/256-px edge functions' products within 64 bits */
+        /* 2^21 px keeps the 1/256-px edge functions' products within 64 bits (and the snapped
+         * coordinates within 32) */
         if (!(std::fabs(p.x) < (1 << 21)) || !(std::fabs(p.y) < (1 << 21))) return MORPH_ERR_LIMIT;
         F.fx[2 * i] = std::llround(p.x * 256.0);
         F.fx[2 * i + 1] = std::llround(p.y * 256.0);
     }
     F.nbands = (F.oh + kBand - 1) / kBand;
-    F.band_start.assign(F.nbands + 1, 0);
     const mvec<int> &tri = M->tri[0];
     int nt = (int)tri.size() / 3;
-    auto range = [&](int t, int &b0, int &b1) {
-        double y0 = 1e300, y1 = -1e300;
-        for (int k = 0; k < 3; k++) { y0 = std::min(y0, F.pos[tri[3 * t + k]].y); y1 = std::max(y1, F.pos[tri[3 * t + k]].y); }
-        b0 = (int)std::max(0.0, std::floor((y0 - 1) / kBand));
-        b1 = (int)std::min((double)F.nbands - 1, std::floor((y1 + 1) / kBand));
-    };
     /* with every snapped triangle positive the mesh is an embedding, so the fill rule alone
      * writes each pixel once and the per-pixel painted test can be skipped */
     F.overlaps = false;
@@ -7223,31 +7254,92 @@ morph_status frame_setup(Frame &F) {
         long long area = (F.fx[2 * v[1]] - X0) * (F.fx[2 * v[2] + 1] - Y0) - (F.fx[2 * v[1] + 1] - Y0) * (F.fx[2 * v[2]] - X0);
         if (area < 0) F.overlaps = true;
     }
+    if (!shade) return MORPH_OK;
+    /* each triangle's box of pixel centres, (i0, j0, i1, j1); i0 > i1 when it holds none or
+     * does not reach the rows */
+    mvec<int> box(4 * (size_t)nt);
+    mvec<char> flip((size_t)nt);
     for (int t = 0; t < nt; t++) {
-        int b0, b1;
-        range(t, b0, b1);
-        for (int b = b0; b <= b1; b++) F.band_start[b + 1]++;
+        const int *v = &tri[3 * t];
+        int *bx = &box[4 * (size_t)t];
+        bx[0] = 0;
+        bx[2] = -1;
+        long long X0 = F.fx[2 * v[0]], Y0 = F.fx[2 * v[0] + 1];
+        long long area = (F.fx[2 * v[1]] - X0) * (F.fx[2 * v[2] + 1] - Y0) - (F.fx[2 * v[1] + 1] - Y0) * (F.fx[2 * v[2]] - X0);
+        if (area == 0) continue;
+        flip[(size_t)t] = area < 0;
+        long long xmin = X0, xmax = X0, ymin = Y0, ymax = Y0;
+        for (int q = 1; q < 3; q++) {
+            long long x = F.fx[2 * v[q]], y = F.fx[2 * v[q] + 1];
+            xmin = std::min(xmin, x);
+            xmax = std::max(xmax, x);
+            ymin = std::min(ymin, y);
+            ymax = std::max(ymax, y);
+        }
+        /* pixel rows and columns whose centre (j + 0.5) * 256 lies in [ymin, ymax] */
+        int j0 = (int)std::max<long long>(0, (ymin - 128 + 255) >> 8), j1 = (int)std::min<long long>(F.oh - 1, (ymax - 128) >> 8);
+        int i0 = (int)std::max<long long>(0, (xmin - 128 + 255) >> 8), i1 = (int)std::min<long long>(F.ow - 1, (xmax - 128) >> 8);
+        if (j0 > j1 || i0 > i1 || j1 < r0 || j0 >= r1) continue;
+        bx[0] = i0;
+        bx[1] = j0;
+        bx[2] = i1;
+        bx[3] = j1;
+    }
+    /* the order of shading: by the band of the first row, then left to right (by the box's
+     * first column), so that consecutive triangles read neighbouring texels and a band's
+     * records lie together in memory (the dense mesh's own order jumps across the image). Only
+     * for an embedding: where triangles overlap, the first one to paint a pixel keeps it, and
+     * that order stays the mesh's. */
+    mvec<int> order;
+    order.reserve((size_t)nt);
+    if (F.overlaps) {
+        for (int t = 0; t < nt; t++)
+            if (box[4 * (size_t)t] <= box[4 * (size_t)t + 2]) order.push_back(t);
+    } else {
+        mvec<int> first((size_t)F.ow + 1, 0);
+        for (int t = 0; t < nt; t++)
+            if (box[4 * (size_t)t] <= box[4 * (size_t)t + 2]) first[(size_t)box[4 * (size_t)t] + 1]++;
+        for (int c = 0; c < F.ow; c++) first[(size_t)c + 1] += first[(size_t)c];
+        order.resize((size_t)first[(size_t)F.ow]);
+        mvec<int> by_column((size_t)first[(size_t)F.ow]);
+        for (int t = 0; t < nt; t++)
+            if (box[4 * (size_t)t] <= box[4 * (size_t)t + 2]) by_column[(size_t)first[(size_t)box[4 * (size_t)t]]++] = t;
+        mvec<int> band_first((size_t)F.nbands + 1, 0);
+        for (int t : by_column) band_first[(size_t)(box[4 * (size_t)t + 1] / kBand) + 1]++;
+        for (int b = 0; b < F.nbands; b++) band_first[(size_t)b + 1] += band_first[(size_t)b];
+        order.resize(by_column.size());
+        for (int t : by_column) order[(size_t)band_first[(size_t)(box[4 * (size_t)t + 1] / kBand)]++] = t;
+    }
+    size_t n = order.size();
+    F.ftri.resize(n);
+    F.slow.clear();
+    F.band_start.assign(F.nbands + 1, 0);
+    for (size_t k = 0; k < n; k++) {
+        int t = order[k];
+        const int *v = &tri[3 * t];
+        const int *bx = &box[4 * (size_t)t];
+        FrameTri &ft = F.ftri[k];
+        ft.tri = t;
+        for (int q = 0; q < 3; q++) { ft.X[q] = (int)F.fx[2 * v[q]]; ft.Y[q] = (int)F.fx[2 * v[q] + 1]; }
+        if (flip[(size_t)t]) { std::swap(ft.X[1], ft.X[2]); std::swap(ft.Y[1], ft.Y[2]); }
+        ft.i0 = bx[0];
+        ft.j0 = bx[1];
+        ft.i1 = bx[2];
+        ft.j1 = bx[3];
+        TriMap tm = tri_map(F, t);
+        ft.slow = -1;
+        if (tm.nsub > 1 || !triangle_fixed(tm, ft.i0, ft.j0, ft.i1, ft.j1, ft.fc, ft.fdx, ft.fdy)) {
+            ft.slow = (int)F.slow.size();
+            F.slow.push_back(tm);
+        }
+        for (int b = ft.j0 / kBand; b <= ft.j1 / kBand; b++) F.band_start[b + 1]++;
     }
     for (int b = 0; b < F.nbands; b++) F.band_start[b + 1] += F.band_start[b];
-    F.band_tris.assign(F.band_start[F.nbands], 0);
+    F.band_tris.resize((size_t)F.band_start[F.nbands]);
     mvec<int> fill(F.band_start.begin(), F.band_start.end() - 1);
-    for (int t = 0; t < nt; t++) {
-        int b0, b1;
-        range(t, b0, b1);
-        for (int b = b0; b <= b1; b++) F.band_tris[fill[b]++] = t;
-    }
-    /* left to right within a band, so consecutive triangles read neighbouring texels (the
-     * dense mesh's own order jumps across the image). Only for an embedding: where triangles
-     * overlap, the first one to paint a pixel keeps it, and that order stays the mesh's. */
-    if (!F.overlaps) {
-        mvec<long long> key(nt);
-        for (int t = 0; t < nt; t++) {
-            const int *v = &tri[3 * t];
-            key[t] = std::min(F.fx[2 * v[0]], std::min(F.fx[2 * v[1]], F.fx[2 * v[2]])) * (long long)nt + t;
-        }
-        for (int b = 0; b < F.nbands; b++)
-            std::sort(F.band_tris.begin() + F.band_start[b], F.band_tris.begin() + F.band_start[b + 1],
-                      [&](int p, int q) { return key[p] < key[q]; });
+    for (size_t k = 0; k < n; k++) {
+        const FrameTri &ft = F.ftri[k];
+        for (int b = ft.j0 / kBand; b <= ft.j1 / kBand; b++) F.band_tris[(size_t)fill[b]++] = (int)k;
     }
     return MORPH_OK;
 }
@@ -7303,22 +7395,21 @@ morph_status coverage_map(const morph_map *map, double t, int W, int H, mvec<flo
     if (s != MORPH_OK) return s;
     cov.assign((size_t)W * H, 0.f);
     mvec<long long> acc;
-    mvec<int> owner;
     const mvec<int> &ol = map->outline;
     for (int r0 = 0; r0 < H; r0 += kBand) {
         int r1 = std::min(H, r0 + kBand), rows = r1 - r0;
         acc.assign((size_t)rows * (W + 2), 0);
-        owner.assign((size_t)rows * W, -1);
+        auto add = [&](int r, int c, long long area, int) { acc[(size_t)(r - r0) * (W + 2) + c] += area; };
         for (size_t i = 0; i < ol.size(); i += 3) {
             Vec2 a = G.pos[ol[i]], b = G.pos[ol[i + 1]];
             if (std::max(a.y, b.y) <= r0 || std::min(a.y, b.y) >= r1) continue;
-            accumulate(a.x, a.y, b.x, b.y, r0, r1, W, acc.data(), owner.data(), 0);
+            accumulate(a.x, a.y, b.x, b.y, r0, r1, W, 0, add);
         }
         for (int r = 0; r < rows; r++) {
             long long run = 0, *row = &acc[(size_t)r * (W + 2)];
             for (int x = 0; x < W; x++) {
                 row[x] = run += row[x];
-                cov[(size_t)(r0 + r) * W + x] = coverage_at(row, x);
+                cov[(size_t)(r0 + r) * W + x] = coverage_of(row[x]);
             }
         }
     }
@@ -8855,7 +8946,7 @@ MORPH_API morph_status morph_render_frame(const morph_map *map, const morph_imag
                    (float)o.color[2] * o.color[3] / 255.f, (float)o.color[3]};
         F.hq = o.quality == MORPH_QUALITY_HIGH;
         F.aa = !o.no_antialias;
-        morph_status s = frame_setup(F);
+        morph_status s = frame_setup(F, rb, re, true);
         if (s != MORPH_OK) return s;
         return run_rows(F, rb, re, o.threads);
     });
@@ -8906,7 +8997,7 @@ MORPH_API morph_status morph_render_deform(const morph_map *map, const morph_ima
         F.hq = o.quality == MORPH_QUALITY_HIGH;
         F.aa = !o.no_antialias;
         F.deform = true;
-        morph_status s = frame_setup(F);
+        morph_status s = frame_setup(F, 0, H, true);
         if (s != MORPH_OK) return s;
         s = run_rows(F, 0, H, o.threads);
         if (s != MORPH_OK) return s;
