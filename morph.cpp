@@ -52,6 +52,14 @@
 #else
 #define MORPH_SSE2 0
 #endif
+/* AVX2 for the same loop where the compiler can build it beside the baseline (GCC and Clang on
+ * x86-64) and the CPU reports it at run time. MORPH_NO_AVX2 turns it off. */
+#if MORPH_SSE2 && !defined(MORPH_NO_AVX2) && defined(__x86_64__) && (defined(__GNUC__) || defined(__clang__))
+#include <immintrin.h>
+#define MORPH_AVX2 1
+#else
+#define MORPH_AVX2 0
+#endif
 
 namespace {
 
@@ -6396,12 +6404,14 @@ morph_status build_with_pushed_points(const morph_shape *src, const morph_shape 
  * How: the intermediate mesh (linear vertex paths at t) is rasterised triangle by triangle with
  * a top-left rule on vertex positions snapped to 1/256 px (integer edge functions, so a pixel on
  * a shared edge belongs to exactly one triangle). Within a triangle the source and target
- * points are affine in the pixel position, so they are stepped along each span; each is
- * sampled bilinearly (clamped edges) in premultiplied alpha and mixed at w. The outline's exact
- * pixel coverage comes from a signed-area accumulation of the intermediate outline edges, row
- * band by row band; pixels the outline only grazes take the colour of the outline triangle
- * that touches them, extrapolated. Work is split in bands of 16 rows aligned to the image, so
- * any row range or thread split computes every pixel the same way (bit-identical output).
+ * points are affine in the pixel position, so they are stepped along each span in fixed point;
+ * the spans of a band are queued and their pixels sampled bilinearly (clamped edges) in
+ * premultiplied alpha and mixed at w in one pass, eight at a time where the CPU has AVX2 (the
+ * same integers on every path). The outline's exact pixel coverage comes from a signed-area
+ * accumulation of the intermediate outline edges, row band by row band; pixels the outline only
+ * grazes take the colour of the outline triangle that touches them, extrapolated. The
+ * triangles are set up once per frame; work is split in bands of 16 rows aligned to the image,
+ * so any row range or thread split computes every pixel the same way (bit-identical output).
  * Invariants: nothing outside [row_begin, row_end) x [0, width) of the output is written; no
  * buffer is read outside its view.
  * ========================================================================================== */
@@ -6509,7 +6519,8 @@ struct FrameTri {
     int X[3], Y[3];
     int i0, j0, i1, j1;
     int tri;  /* in the mesh */
-    int slow; /* -1: the fixed-point steps below */
+    int slow;   /* -1: the fixed-point steps below */
+    bool small; /* every position in the box lies within 2^22 px: its q8 fits 32 bits unclamped */
     long long fc[4], fdx[4], fdy[4];
 };
 
@@ -6536,24 +6547,35 @@ struct Frame {
 TriMap tri_map(const Frame &F, int t) {
     const morph_map *M = F.map;
     const int *v = &M->tri[0][3 * t];
-    Vec2 p0 = F.pos[v[0]], p1 = F.pos[v[1]], p2 = F.pos[v[2]];
-    Affine A = affine_from(p0, p1, p2, M->xy[0][v[0]], M->xy[0][v[1]], M->xy[0][v[2]]);
-    Affine B = affine_from(p0, p1, p2, M->mapped[0][v[0]], M->mapped[0][v[1]], M->mapped[0][v[2]]);
+    Vec2 p0 = F.pos[v[0]], e1 = F.pos[v[1]] - p0, e2 = F.pos[v[2]] - p0;
+    /* J [e1 e2] = [E1 E2] on each side, with one inverse of the pixel-space triangle */
+    double inv = 1.0 / cross(e1, e2);
+    double i00 = e2.y * inv, i01 = -e2.x * inv, i10 = -e1.y * inv, i11 = e1.x * inv;
     TriMap m;
-    std::memcpy(m.s, A.m, sizeof m.s);
-    std::memcpy(m.d, B.m, sizeof m.d);
+    auto fill = [&](const mvec<Vec2> &to, double *a) {
+        Vec2 b0 = to[v[0]], E1 = to[v[1]] - b0, E2 = to[v[2]] - b0;
+        a[0] = E1.x * i00 + E2.x * i10;
+        a[1] = E1.x * i01 + E2.x * i11;
+        a[3] = E1.y * i00 + E2.y * i10;
+        a[4] = E1.y * i01 + E2.y * i11;
+        a[2] = b0.x - (a[0] * p0.x + a[1] * p0.y);
+        a[5] = b0.y - (a[3] * p0.x + a[4] * p0.y);
+    };
+    fill(M->xy[0], m.s);
+    fill(M->mapped[0], m.d);
     m.nsub = 1;
     if (F.hq) {
         double s1, s2, t1, t2;
-        singular_values(A.m[0], A.m[1], A.m[3], A.m[4], s1, s2);
-        singular_values(B.m[0], B.m[1], B.m[3], B.m[4], t1, t2);
+        singular_values(m.s[0], m.s[1], m.s[3], m.s[4], s1, s2);
+        singular_values(m.d[0], m.d[1], m.d[3], m.d[4], t1, t2);
         double k = std::max(s1, F.w > 0 ? t1 : 0.0);
         if (!(k >= 1)) k = 1;
         m.nsub = (int)std::min(8.0, std::ceil(k - 1e-9));
         if (m.nsub < 1) m.nsub = 1;
     }
-    for (int i = 0; i < 6; i++)
-        if (!std::isfinite(m.s[i]) || !std::isfinite(m.d[i])) { std::memset(m.s, 0, sizeof m.s); std::memset(m.d, 0, sizeof m.d); }
+    bool finite = true;
+    for (int i = 0; i < 6; i++) finite = finite && std::isfinite(m.s[i]) && std::isfinite(m.d[i]);
+    if (!finite) { std::memset(m.s, 0, sizeof m.s); std::memset(m.d, 0, sizeof m.d); }
     return m;
 }
 
@@ -6715,12 +6737,21 @@ struct FixedImage {
     size_t stride;
 };
 
-/* U, V: the sample position minus half a pixel, in 32.32 fixed point. Edges are clamped. */
+/* A sample position in 1/256 px ("q8"): the 32.32 position less half a pixel, rounded to the
+ * nearest 1/256, as floor((U + 2^23) / 2^24). Its integer part is the left (top) tap, its low
+ * byte the weight of the right (bottom) one. A position a pixel or more outside the image
+ * samples the edge pixel whatever its fraction, so clamping it there changes nothing and makes
+ * it fit 32 bits. */
+inline int32_t q8_of(long long U, long long last) {
+    long long v = (U + (1ll << 23)) >> 24;
+    return (int32_t)std::max(-256ll, std::min((last + 1) * 256, v));
+}
+
+/* The bilinear sample at a q8 position, edges clamped. */
 template <int CH>
-MORPH_HOT_INLINE uint32_t bilinear_fixed(const FixedImage &im, long long U, long long V) {
-    long long ur = U + (1ll << 23), vr = V + (1ll << 23);
-    long long xi = ur >> 32, yi = vr >> 32;
-    uint32_t fx = (uint32_t)(ur >> 24) & 255u, fy = (uint32_t)(vr >> 24) & 255u;
+MORPH_HOT_INLINE uint32_t bilinear_q8(const FixedImage &im, int32_t u, int32_t v) {
+    long long xi = u >> 8, yi = v >> 8;
+    uint32_t fx = (uint32_t)u & 255u, fy = (uint32_t)v & 255u;
     size_t x0 = (size_t)std::max(0ll, std::min(im.w1, xi)), x1 = (size_t)std::max(0ll, std::min(im.w1, xi + 1));
     size_t y0 = (size_t)std::max(0ll, std::min(im.h1, yi)), y1 = (size_t)std::max(0ll, std::min(im.h1, yi + 1));
     const unsigned char *r0 = im.data + y0 * im.stride, *r1 = im.data + y1 * im.stride;
@@ -6729,27 +6760,39 @@ MORPH_HOT_INLINE uint32_t bilinear_fixed(const FixedImage &im, long long U, long
     return lerp_px(top, bot, fy);
 }
 
-struct SpanArgs {
+/* ---- the pixel queue ---------------------------------------------------------------------
+ * A dense mesh's triangle covers a few dozen pixels, so its spans are a few pixels long: too
+ * short for a wide loop. A band's spans are therefore queued (each pixel's source and target
+ * positions in q8), the colours of the whole queue are computed in one pass, eight pixels at a
+ * time where the CPU has AVX2, and then stored span by span. Every path computes the same
+ * integers, so the output does not depend on the CPU, the split or the thread count. */
+
+const int kQueue = 4096; /* pixels per pass: the queue's arrays stay in the first-level caches */
+
+struct QueueArgs {
     FixedImage src, dst;
-    long long su, sv, sdu, sdv, du, dv, ddu, ddv; /* start and step, source and target */
-    uint32_t wq;                                    /* colour weight of the target, /256 */
-    int n;
+    uint32_t wq; /* colour weight of the target, /256 */
+    int mode;    /* 0: source only; 1: target only; 2: mixed at wq */
 };
 
-/* MODE 0: source only; 1: target only; 2: mixed at wq. */
+struct PixelQueue {
+    mvec<int32_t> su, sv, du, dv; /* q8 positions, kQueue + 8 */
+    mvec<int32_t> at;             /* where each colour goes in the band's colour buffer */
+    int n = 0;
+};
+
+/* Premultiplied colours of queue entries [a, b), stored at out[at[i]]. */
+using QueueFn = void (*)(const QueueArgs &, const PixelQueue &, int, int, uint32_t *);
+
+/* The colour pass on any CPU. */
 template <int CS, int CD, int MODE>
-void span_colors(const SpanArgs &A, uint32_t *out) {
-    long long su = A.su, sv = A.sv, du = A.du, dv = A.dv;
-    for (int k = 0; k < A.n; k++) {
+void queue_colors(const QueueArgs &A, const PixelQueue &Q, int a, int b, uint32_t *out) {
+    for (int i = a; i < b; i++) {
         uint32_t c;
-        if (MODE == 0) c = bilinear_fixed<CS>(A.src, su, sv);
-        else if (MODE == 1) c = bilinear_fixed<CD>(A.dst, du, dv);
-        else c = lerp_px(bilinear_fixed<CS>(A.src, su, sv), bilinear_fixed<CD>(A.dst, du, dv), A.wq);
-        out[k] = c;
-        su += A.sdu;
-        sv += A.sdv;
-        du += A.ddu;
-        dv += A.ddv;
+        if (MODE == 0) c = bilinear_q8<CS>(A.src, Q.su[i], Q.sv[i]);
+        else if (MODE == 1) c = bilinear_q8<CD>(A.dst, Q.du[i], Q.dv[i]);
+        else c = lerp_px(bilinear_q8<CS>(A.src, Q.su[i], Q.sv[i]), bilinear_q8<CD>(A.dst, Q.du[i], Q.dv[i]), A.wq);
+        out[Q.at[i]] = c;
     }
 }
 
@@ -6768,12 +6811,11 @@ struct Tap {
     bool inner;
 };
 
-MORPH_HOT_INLINE Tap tap_of(const FixedImage &im, long long U, long long V) {
-    long long ur = U + (1ll << 23), vr = V + (1ll << 23);
-    long long xi = ur >> 32, yi = vr >> 32;
+MORPH_HOT_INLINE Tap tap_of(const FixedImage &im, int32_t u, int32_t v) {
+    long long xi = u >> 8, yi = v >> 8;
     Tap t;
-    t.fx = (uint32_t)(ur >> 24) & 255u;
-    t.fy = (uint32_t)(vr >> 24) & 255u;
+    t.fx = (uint32_t)u & 255u;
+    t.fy = (uint32_t)v & 255u;
     t.inner = (unsigned long long)xi < (unsigned long long)im.w1 && (unsigned long long)yi < (unsigned long long)im.h1;
     size_t off = t.inner ? (size_t)yi * im.stride + (size_t)xi * 4 : 0;
     t.row0 = im.data + off;
@@ -6789,12 +6831,11 @@ MORPH_HOT_INLINE bool opaque_pair(__m128i a, __m128i b) {
 
 /* RGBA sources, the two samples of a pixel side by side in one register: source in the low
  * four lanes, target in the high four; the same integer steps as lerp_px. */
-void span_colors_sse2_mix(const SpanArgs &A, uint32_t *out) {
+void queue_colors_sse2_mix(const QueueArgs &A, const PixelQueue &Q, int a, int b, uint32_t *out) {
     const __m128i zero = _mm_setzero_si128(), half = _mm_set1_epi16(128);
     const __m128i mix = weights2(256 - A.wq, A.wq);
-    long long su = A.su, sv = A.sv, du = A.du, dv = A.dv;
-    for (int k = 0; k < A.n; k++, su += A.sdu, sv += A.sdv, du += A.ddu, dv += A.ddv) {
-        Tap ts = tap_of(A.src, su, sv), td = tap_of(A.dst, du, dv);
+    for (int k = a; k < b; k++) {
+        Tap ts = tap_of(A.src, Q.su[k], Q.sv[k]), td = tap_of(A.dst, Q.du[k], Q.dv[k]);
         __m128i s0, s1, d0, d1;
         if (ts.inner && td.inner) {
             s0 = _mm_loadl_epi64((const __m128i *)(const void *)ts.row0);
@@ -6803,7 +6844,7 @@ void span_colors_sse2_mix(const SpanArgs &A, uint32_t *out) {
             d1 = _mm_loadl_epi64((const __m128i *)(const void *)td.row1);
         }
         if (!ts.inner || !td.inner || !opaque_pair(s0, s1) || !opaque_pair(d0, d1)) {
-            out[k] = lerp_px(bilinear_fixed<4>(A.src, su, sv), bilinear_fixed<4>(A.dst, du, dv), A.wq);
+            out[Q.at[k]] = lerp_px(bilinear_q8<4>(A.src, Q.su[k], Q.sv[k]), bilinear_q8<4>(A.dst, Q.du[k], Q.dv[k]), A.wq);
             continue;
         }
         __m128i ws = weights2(256 - ts.fx, ts.fx), wd = weights2(256 - td.fx, td.fx);
@@ -6819,26 +6860,25 @@ void span_colors_sse2_mix(const SpanArgs &A, uint32_t *out) {
         __m128i m = _mm_mullo_epi16(v, mix);
         m = _mm_add_epi16(_mm_add_epi16(m, _mm_srli_si128(m, 8)), half);
         m = _mm_srli_epi16(m, 8);
-        out[k] = (uint32_t)_mm_cvtsi128_si32(_mm_packus_epi16(m, m));
+        out[Q.at[k]] = (uint32_t)_mm_cvtsi128_si32(_mm_packus_epi16(m, m));
     }
 }
 
 /* One RGBA source: the two rows of the neighbourhood side by side. */
 template <bool TARGET>
-void span_colors_sse2_one(const SpanArgs &A, uint32_t *out) {
+void queue_colors_sse2_one(const QueueArgs &A, const PixelQueue &Q, int a, int b, uint32_t *out) {
     const __m128i zero = _mm_setzero_si128(), half = _mm_set1_epi16(128);
     const FixedImage &im = TARGET ? A.dst : A.src;
-    long long u = TARGET ? A.du : A.su, v = TARGET ? A.dv : A.sv;
-    long long du = TARGET ? A.ddu : A.sdu, dv = TARGET ? A.ddv : A.sdv;
-    for (int k = 0; k < A.n; k++, u += du, v += dv) {
-        Tap t = tap_of(im, u, v);
+    const int32_t *us = TARGET ? Q.du.data() : Q.su.data(), *vs = TARGET ? Q.dv.data() : Q.sv.data();
+    for (int k = a; k < b; k++) {
+        Tap t = tap_of(im, us[k], vs[k]);
         __m128i r0, r1;
         if (t.inner) {
             r0 = _mm_loadl_epi64((const __m128i *)(const void *)t.row0);
             r1 = _mm_loadl_epi64((const __m128i *)(const void *)t.row1);
         }
         if (!t.inner || !opaque_pair(r0, r1)) {
-            out[k] = bilinear_fixed<4>(im, u, v);
+            out[Q.at[k]] = bilinear_q8<4>(im, us[k], vs[k]);
             continue;
         }
         __m128i wx = weights2(256 - t.fx, t.fx);
@@ -6848,30 +6888,132 @@ void span_colors_sse2_one(const SpanArgs &A, uint32_t *out) {
         __m128i m = _mm_mullo_epi16(tb, weights2(256 - t.fy, t.fy));
         m = _mm_add_epi16(_mm_add_epi16(m, _mm_srli_si128(m, 8)), half);
         m = _mm_srli_epi16(m, 8);
-        out[k] = (uint32_t)_mm_cvtsi128_si32(_mm_packus_epi16(m, m));
+        out[Q.at[k]] = (uint32_t)_mm_cvtsi128_si32(_mm_packus_epi16(m, m));
     }
 }
 #endif
 
-using SpanFn = void (*)(const SpanArgs &, uint32_t *);
+#if MORPH_AVX2
+/* Eight queued pixels at a time, compiled for AVX2 by a function attribute and taken only where
+ * the CPU reports it: the integers of lerp_px on eight packed colours per register. A group
+ * with a neighbourhood outside the image, or a pixel that is not opaque, goes to the scalar
+ * path (premultiplying and clamping), which gives the same integers. */
+#define MORPH_TARGET_AVX2 __attribute__((target("avx2"), always_inline))
+
+MORPH_TARGET_AVX2 inline __m256i lerp8(__m256i a, __m256i b, __m256i f, __m256i g) {
+    const __m256i lo = _mm256_set1_epi32(0x00FF00FF), half = _mm256_set1_epi16(128);
+    __m256i rb = _mm256_add_epi16(_mm256_mullo_epi16(_mm256_and_si256(a, lo), g), _mm256_mullo_epi16(_mm256_and_si256(b, lo), f));
+    rb = _mm256_srli_epi16(_mm256_add_epi16(rb, half), 8);
+    __m256i ag = _mm256_add_epi16(_mm256_mullo_epi16(_mm256_srli_epi16(a, 8), g), _mm256_mullo_epi16(_mm256_srli_epi16(b, 8), f));
+    ag = _mm256_andnot_si256(lo, _mm256_add_epi16(ag, half));
+    return _mm256_or_si256(rb, ag);
+}
+
+/* The weight f (0..256) in both 16-bit halves of each lane (fw), and 256 - f likewise (gw). */
+MORPH_TARGET_AVX2 inline void weights8(__m256i f, __m256i &fw, __m256i &gw) {
+    fw = _mm256_or_si256(f, _mm256_slli_epi32(f, 16));
+    gw = _mm256_sub_epi16(_mm256_set1_epi16(256), fw);
+}
+
+/* The bilinear samples at eight q8 positions; false unless every neighbourhood lies inside
+ * the image and is opaque. */
+MORPH_TARGET_AVX2 inline bool bilinear8(const FixedImage &im, __m256i u, __m256i v, __m256i &out) {
+    __m256i xi = _mm256_srai_epi32(u, 8), yi = _mm256_srai_epi32(v, 8);
+    __m256i wl = _mm256_set1_epi32((int)im.w1 - 1), hl = _mm256_set1_epi32((int)im.h1 - 1);
+    __m256i in = _mm256_and_si256(_mm256_cmpeq_epi32(_mm256_min_epu32(xi, wl), xi), _mm256_cmpeq_epi32(_mm256_min_epu32(yi, hl), yi));
+    if (_mm256_movemask_epi8(in) != -1) return false;
+    __m256i off = _mm256_add_epi32(_mm256_mullo_epi32(yi, _mm256_set1_epi32((int)im.stride)), _mm256_slli_epi32(xi, 2));
+    /* each neighbourhood's two rows are two 8-byte loads (gathers are slow on some CPUs),
+     * placed so that the even and odd 32-bit lanes of the pairs split into pixel order */
+    alignas(32) int o[8];
+    _mm256_store_si256((__m256i *)(void *)o, off);
+    const unsigned char *d0 = im.data, *d1 = im.data + im.stride;
+    auto q = [](const unsigned char *p) {
+        long long v;
+        std::memcpy(&v, p, 8);
+        return v;
+    };
+    __m256i ta = _mm256_setr_epi64x(q(d0 + o[0]), q(d0 + o[1]), q(d0 + o[4]), q(d0 + o[5]));
+    __m256i tb = _mm256_setr_epi64x(q(d0 + o[2]), q(d0 + o[3]), q(d0 + o[6]), q(d0 + o[7]));
+    __m256i ba = _mm256_setr_epi64x(q(d1 + o[0]), q(d1 + o[1]), q(d1 + o[4]), q(d1 + o[5]));
+    __m256i bb = _mm256_setr_epi64x(q(d1 + o[2]), q(d1 + o[3]), q(d1 + o[6]), q(d1 + o[7]));
+    __m256i p00 = _mm256_castps_si256(_mm256_shuffle_ps(_mm256_castsi256_ps(ta), _mm256_castsi256_ps(tb), 0x88));
+    __m256i p01 = _mm256_castps_si256(_mm256_shuffle_ps(_mm256_castsi256_ps(ta), _mm256_castsi256_ps(tb), 0xDD));
+    __m256i p10 = _mm256_castps_si256(_mm256_shuffle_ps(_mm256_castsi256_ps(ba), _mm256_castsi256_ps(bb), 0x88));
+    __m256i p11 = _mm256_castps_si256(_mm256_shuffle_ps(_mm256_castsi256_ps(ba), _mm256_castsi256_ps(bb), 0xDD));
+    const __m256i amask = _mm256_set1_epi32((int)0xFF000000u);
+    __m256i a = _mm256_and_si256(_mm256_and_si256(p00, p01), _mm256_and_si256(p10, p11));
+    if (_mm256_movemask_epi8(_mm256_cmpeq_epi32(_mm256_and_si256(a, amask), amask)) != -1) return false;
+    const __m256i m255 = _mm256_set1_epi32(255);
+    __m256i fw, gw, hw, iw;
+    weights8(_mm256_and_si256(u, m255), fw, gw);
+    weights8(_mm256_and_si256(v, m255), hw, iw);
+    out = lerp8(lerp8(p00, p01, fw, gw), lerp8(p10, p11, fw, gw), hw, iw);
+    return true;
+}
+
+/* The offsets in the gathers are 32-bit: images under 2 GiB and 2^22 px a side. */
+inline bool avx2_fits(const FixedImage &im) {
+    return im.w1 < (1 << 22) && im.h1 < (1 << 22) && im.stride * (size_t)(im.h1 + 1) < ((size_t)1 << 31);
+}
+
+template <int MODE>
+__attribute__((target("avx2"))) void queue_colors_avx2(const QueueArgs &A, const PixelQueue &Q, int a, int b, uint32_t *out) {
+    int k = a;
+    if ((MODE == 1 || avx2_fits(A.src)) && (MODE == 0 || avx2_fits(A.dst))) {
+        __m256i mf, mg;
+        weights8(_mm256_set1_epi32((int)A.wq), mf, mg);
+        for (; k + 8 <= b; k += 8) {
+            __m256i s, d, c;
+            bool good = true;
+            if (MODE != 1)
+                good = bilinear8(A.src, _mm256_loadu_si256((const __m256i *)(const void *)(Q.su.data() + k)),
+                                 _mm256_loadu_si256((const __m256i *)(const void *)(Q.sv.data() + k)), s);
+            if (good && MODE != 0)
+                good = bilinear8(A.dst, _mm256_loadu_si256((const __m256i *)(const void *)(Q.du.data() + k)),
+                                 _mm256_loadu_si256((const __m256i *)(const void *)(Q.dv.data() + k)), d);
+            if (!good) {
+                queue_colors<4, 4, MODE>(A, Q, k, k + 8, out);
+                continue;
+            }
+            c = MODE == 0 ? s : MODE == 1 ? d : lerp8(s, d, mf, mg);
+            alignas(32) uint32_t v[8];
+            _mm256_store_si256((__m256i *)(void *)v, c);
+            const int32_t *to = Q.at.data() + k;
+            for (int i = 0; i < 8; i++) out[to[i]] = v[i];
+        }
+    }
+    queue_colors<4, 4, MODE>(A, Q, k, b, out);
+}
+
+bool cpu_has_avx2() { return __builtin_cpu_supports("avx2"); }
+#endif
 
 template <int CS, int CD>
-SpanFn span_fn_mode(int mode) {
-    return mode == 0 ? span_colors<CS, CD, 0> : mode == 1 ? span_colors<CS, CD, 1> : span_colors<CS, CD, 2>;
+QueueFn queue_fn_mode(int mode) {
+    return mode == 0 ? queue_colors<CS, CD, 0> : mode == 1 ? queue_colors<CS, CD, 1> : queue_colors<CS, CD, 2>;
 }
 
 template <int CS>
-SpanFn span_fn_dst(int cd, int mode) {
-    return cd == 4 ? span_fn_mode<CS, 4>(mode) : cd == 3 ? span_fn_mode<CS, 3>(mode) : span_fn_mode<CS, 1>(mode);
+QueueFn queue_fn_dst(int cd, int mode) {
+    return cd == 4 ? queue_fn_mode<CS, 4>(mode) : cd == 3 ? queue_fn_mode<CS, 3>(mode) : queue_fn_mode<CS, 1>(mode);
 }
 
-SpanFn span_fn(int cs, int cd, int mode) {
-#if MORPH_SSE2
-    if (mode == 0 && cs == 4) return span_colors_sse2_one<false>;
-    if (mode == 1 && cd == 4) return span_colors_sse2_one<true>;
-    if (mode == 2 && cs == 4 && cd == 4) return span_colors_sse2_mix;
+/* The fastest colour pass for the images' channels and the mode, on this CPU. */
+QueueFn queue_fn(int cs, int cd, int mode) {
+#if MORPH_AVX2
+    if (cpu_has_avx2()) {
+        if (mode == 0 && cs == 4) return queue_colors_avx2<0>;
+        if (mode == 1 && cd == 4) return queue_colors_avx2<1>;
+        if (mode == 2 && cs == 4 && cd == 4) return queue_colors_avx2<2>;
+    }
 #endif
-    return cs == 4 ? span_fn_dst<4>(cd, mode) : cs == 3 ? span_fn_dst<3>(cd, mode) : span_fn_dst<1>(cd, mode);
+#if MORPH_SSE2
+    if (mode == 0 && cs == 4) return queue_colors_sse2_one<false>;
+    if (mode == 1 && cd == 4) return queue_colors_sse2_one<true>;
+    if (mode == 2 && cs == 4 && cd == 4) return queue_colors_sse2_mix;
+#endif
+    return cs == 4 ? queue_fn_dst<4>(cd, mode) : cs == 3 ? queue_fn_dst<3>(cd, mode) : queue_fn_dst<1>(cd, mode);
 }
 
 inline Px unpack(uint32_t c) {
@@ -6900,20 +7042,35 @@ inline void store_packed(unsigned char *p, int ch, uint32_t c) {
     }
 }
 
-/* n packed premultiplied colours to pixels; an opaque RGBA colour is its own pixel. */
-void store_span(unsigned char *p, int ch, const uint32_t *c, int n) {
-    if (ch == 4) {
-        for (int k = 0; k < n; k++, p += 4) {
-            uint32_t v = c[k];
-            if ((v >> 24) != 255) { store_packed(p, 4, v); continue; }
-            p[0] = (unsigned char)v;
-            p[1] = (unsigned char)(v >> 8);
-            p[2] = (unsigned char)(v >> 16);
-            p[3] = 255;
+/* The colour buffer's mark of a pixel no triangle holds: no premultiplied colour has colour
+ * above its alpha. */
+const uint32_t kUnpainted = 0x00FFFFFFu;
+
+inline void store_colour_rgba(unsigned char *p, uint32_t v, uint32_t bg) {
+    if (v == kUnpainted) v = bg;
+    else if ((v >> 24) != 255) { store_packed(p, 4, v); return; }
+    std::memcpy(p, &v, 4);
+}
+
+/* A row of the colour buffer to RGBA pixels: unpainted ones take the colour bg, opaque ones
+ * are their own pixel, others are divided by their alpha. */
+void store_row_rgba(unsigned char *p, const uint32_t *c, int n, uint32_t bg) {
+    int k = 0;
+#if MORPH_SSE2
+    const __m128i unpainted = _mm_set1_epi32((int)kUnpainted), alpha = _mm_set1_epi32((int)0xFF000000u), bgv = _mm_set1_epi32((int)bg);
+    for (; k + 4 <= n; k += 4) {
+        __m128i v = _mm_loadu_si128((const __m128i *)(const void *)(c + k));
+        __m128i un = _mm_cmpeq_epi32(v, unpainted);
+        __m128i opaque = _mm_cmpeq_epi32(_mm_and_si128(v, alpha), alpha);
+        if (_mm_movemask_epi8(_mm_or_si128(un, opaque)) != 0xFFFF) {
+            for (int i = k; i < k + 4; i++) store_colour_rgba(p + 4 * (size_t)i, c[i], bg);
+            continue;
         }
-        return;
+        v = _mm_or_si128(_mm_and_si128(un, bgv), _mm_andnot_si128(un, v));
+        _mm_storeu_si128((__m128i *)(void *)(p + 4 * (size_t)k), v);
     }
-    for (int k = 0; k < n; k++, p += ch) store_packed(p, ch, c[k]);
+#endif
+    for (; k < n; k++) store_colour_rgba(p + 4 * (size_t)k, c[k], bg);
 }
 
 inline long long round_half_away(double v) { return (long long)(v >= 0 ? v + 0.5 : v - 0.5); }
@@ -6921,18 +7078,20 @@ inline long long round_half_away(double v) { return (long long)(v >= 0 ? v + 0.5
 /* 32.32 fixed point of the four sample coordinates over a triangle's pixel box [i0, i1] x
  * [j0, j1]: fc the value at pixel centre (i0, j0) less half a pixel, fdx and fdy the steps per
  * pixel. False when a value in the box reaches 2^28 px or a scale 2^8 (the float path then
- * takes the triangle), which also keeps every span start below 2^63. */
-bool triangle_fixed(const TriMap &tm, int i0, int j0, int i1, int j1, long long fc[4], long long fdx[4], long long fdy[4]) {
+ * takes the triangle), which also keeps every span start below 2^63. `small` when every value
+ * in the box lies within 2^22 px. */
+bool triangle_fixed(const TriMap &tm, int i0, int j0, int i1, int j1, long long fc[4], long long fdx[4], long long fdy[4], bool &small) {
     const double lim = 1 << 28, scale = 4294967296.0;
+    small = true;
     const double *rows[4] = {&tm.s[0], &tm.s[3], &tm.d[0], &tm.d[3]};
     double w = i1 - i0 + 1.0, h = j1 - j0 + 1.0;
     for (int k = 0; k < 4; k++) {
         const double *m = rows[k];
         if (!(std::fabs(m[0]) <= 256) || !(std::fabs(m[1]) <= 256)) return false;
         double a = m[0] * (i0 + 0.5) + m[1] * (j0 + 0.5) + m[2] - 0.5;
-        double corners[4] = {a, a + m[0] * w, a + m[1] * h, a + m[0] * w + m[1] * h};
-        for (double c : corners)
-            if (!(std::fabs(c) < lim)) return false;
+        double reach = std::fabs(a) + std::fabs(m[0]) * w + std::fabs(m[1]) * h; /* bounds every value in the box */
+        if (!(reach < lim)) return false;
+        if (!(reach < 4194304.0)) small = false;
         fc[k] = round_half_away(a * scale);
         fdx[k] = round_half_away(m[0] * scale);
         fdy[k] = round_half_away(m[1] * scale);
@@ -6954,12 +7113,19 @@ struct CoverPart {
     int owner;
 };
 
+/* An outline pixel's final colour, premultiplied. */
+struct FixPixel {
+    int x, row;
+    Px c;
+};
+
 struct BandScratch {
     mvec<CoverPart> parts; /* the outline's area contributions in the band */
     mvec<EdgePixel> edge;  /* the pixels the outline passes */
-    mvec<int> ids;         /* per pixel, the triangle whose fill rule holds its centre, else -1 */
-    mvec<uint32_t> span;
-    mvec<uint32_t> kept;   /* with the output as background: its old value at each outline pixel */
+    mvec<FixPixel> fix;
+    mvec<uint32_t> col;    /* per pixel, its premultiplied colour, or kUnpainted */
+    mvec<int> ids;         /* where triangles overlap: per pixel, the first to hold it, else -1 */
+    PixelQueue queue;      /* the band's pixels to shade */
 };
 
 /* One triangle edge's column limit, row after row. The pixel centres (256 i + 128, py) of a row
@@ -7028,52 +7194,107 @@ void raster_spans(const FrameTri &ft, int ja, int jb, Emit emit) {
     }
 }
 
-/* Pixels x0..x1 of row j of a triangle, shaded and stored. */
-inline void shade_span(const Frame &F, const FrameTri &ft, SpanFn colors, SpanArgs &A, uint32_t *buf, int j, int x0, int x1) {
-    unsigned char *o = F.out + (size_t)j * F.ostride + (size_t)x0 * F.och;
+/* The q8 positions of n pixels along a span, from the 32.32 position of the first and the
+ * step per pixel. */
+inline void queue_positions(int32_t *q, long long U, long long step, int n, long long last) {
+    for (int k = 0; k < n; k++, U += step) q[k] = q8_of(U, last);
+}
+
+/* Computes the queued pixels' colours into the band's colour buffer. */
+inline void flush_queue(const QueueArgs &A, QueueFn colors, PixelQueue &Q, uint32_t *col) {
+    if (Q.n == 0) return;
+    colors(A, Q, 0, Q.n, col);
+    Q.n = 0;
+}
+
+/* Queues pixels x0..x1 of row j of a fixed-point triangle (at most kQueue), whose colours go to
+ * the colour buffer from index `to` on. */
+inline void queue_span(const QueueArgs &A, PixelQueue &Q, const FrameTri &ft, int j, int x0, int x1, int to) {
+    int n = x1 - x0 + 1, at = Q.n;
+    for (int k = 0; k < n; k++) Q.at[(size_t)at + k] = to + k;
+    long long ox = x0 - ft.i0, oy = j - ft.j0;
+    if (A.mode != 1) {
+        queue_positions(&Q.su[(size_t)at], ft.fc[0] + ox * ft.fdx[0] + oy * ft.fdy[0], ft.fdx[0], n, A.src.w1);
+        queue_positions(&Q.sv[(size_t)at], ft.fc[1] + ox * ft.fdx[1] + oy * ft.fdy[1], ft.fdx[1], n, A.src.h1);
+    }
+    if (A.mode != 0) {
+        queue_positions(&Q.du[(size_t)at], ft.fc[2] + ox * ft.fdx[2] + oy * ft.fdy[2], ft.fdx[2], n, A.dst.w1);
+        queue_positions(&Q.dv[(size_t)at], ft.fc[3] + ox * ft.fdx[3] + oy * ft.fdy[3], ft.fdx[3], n, A.dst.h1);
+    }
+    Q.n += n;
+}
+
+#if MORPH_AVX2
+/* A triangle's steps along a row for eight lanes: k * step for k = 0..7, split at bit 24 (H the
+ * q8 part, L the 24 bits below), so that the q8 position at lane k of a span starting at U
+ * (biased by 2^23) is (U >> 24) + H_k + (((U & 0xFFFFFF) + L_k) >> 24): exact in 32-bit lanes
+ * when the triangle is small. */
+struct LaneSteps {
+    __m256i H[4], L[4];
+};
+
+__attribute__((target("avx2"))) void lane_steps(const FrameTri &ft, LaneSteps &ls) {
+    const __m256i k = _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7), m24 = _mm256_set1_epi32(0xFFFFFF);
+    for (int c = 0; c < 4; c++) {
+        long long st = ft.fdx[c];
+        __m256i kl = _mm256_mullo_epi32(k, _mm256_set1_epi32((int)(st & 0xFFFFFF)));
+        ls.H[c] = _mm256_add_epi32(_mm256_mullo_epi32(k, _mm256_set1_epi32((int)(st >> 24))), _mm256_srli_epi32(kl, 24));
+        ls.L[c] = _mm256_and_si256(kl, m24);
+    }
+}
+
+/* queue_span for a small triangle, eight positions per store (the queue has room past its end) */
+__attribute__((target("avx2"))) void queue_span_avx2(const QueueArgs &A, PixelQueue &Q, const FrameTri &ft, const LaneSteps &ls, int j,
+                                                     int x0, int x1, int to) {
+    int n = x1 - x0 + 1, at = Q.n;
+    long long ox = x0 - ft.i0, oy = j - ft.j0;
+    int32_t *dst[4] = {Q.su.data() + at, Q.sv.data() + at, Q.du.data() + at, Q.dv.data() + at};
+    const __m256i m24 = _mm256_set1_epi32(0xFFFFFF), lane = _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7);
+    for (int k = 0; k < n; k += 8)
+        _mm256_storeu_si256((__m256i *)(void *)(Q.at.data() + at + k), _mm256_add_epi32(_mm256_set1_epi32(to + k), lane));
+    for (int c = A.mode == 1 ? 2 : 0; c < (A.mode == 0 ? 2 : 4); c++) {
+        long long U = ft.fc[c] + ox * ft.fdx[c] + oy * ft.fdy[c] + (1ll << 23);
+        for (int k = 0; k < n; k += 8, U += 8 * ft.fdx[c]) {
+            __m256i h = _mm256_add_epi32(_mm256_set1_epi32((int)(U >> 24)), ls.H[c]);
+            __m256i l = _mm256_add_epi32(_mm256_and_si256(_mm256_set1_epi32((int)U), m24), ls.L[c]);
+            _mm256_storeu_si256((__m256i *)(void *)(dst[c] + k), _mm256_add_epi32(h, _mm256_srli_epi32(l, 24)));
+        }
+    }
+    Q.n += n;
+}
+#else
+struct LaneSteps {};
+#endif
+
+/* A floating-point colour, premultiplied, packed like the colour pass's (r, g, b <= a). */
+inline uint32_t pack_px(Px c) {
+    unsigned a = to_u8(c.a);
+    unsigned r = std::min<unsigned>(a, to_u8(c.r)), g = std::min<unsigned>(a, to_u8(c.g)), b = std::min<unsigned>(a, to_u8(c.b));
+    return r | g << 8 | b << 16 | a << 24;
+}
+
+/* Pixels x0..x1 of row j of a triangle into the colour buffer `col` (of rows from r0): queued
+ * (with `ls`, eight positions at a time), or shaded in floating point. */
+inline void shade_span(const Frame &F, const FrameTri &ft, const QueueArgs &A, QueueFn colors, PixelQueue &Q, const LaneSteps *ls, int j,
+                       int x0, int x1, int r0, uint32_t *col) {
+    int to = (j - r0) * F.ow + x0;
     if (ft.slow >= 0) {
         const TriMap &tm = F.slow[(size_t)ft.slow];
-        for (int k = x0; k <= x1; k++, o += F.och) store(o, F.och, shade(F, tm, k + 0.5, j + 0.5));
+        for (int k = x0; k <= x1; k++) col[to++] = pack_px(shade(F, tm, k + 0.5, j + 0.5));
         return;
     }
-    long long ox = x0 - ft.i0, oy = j - ft.j0;
-    A.n = x1 - x0 + 1;
-    A.su = ft.fc[0] + ox * ft.fdx[0] + oy * ft.fdy[0];
-    A.sv = ft.fc[1] + ox * ft.fdx[1] + oy * ft.fdy[1];
-    A.du = ft.fc[2] + ox * ft.fdx[2] + oy * ft.fdy[2];
-    A.dv = ft.fc[3] + ox * ft.fdx[3] + oy * ft.fdy[3];
-    A.sdu = ft.fdx[0];
-    A.sdv = ft.fdx[1];
-    A.ddu = ft.fdx[2];
-    A.ddv = ft.fdx[3];
-    colors(A, buf);
-    store_span(o, F.och, buf, A.n);
-}
-
-/* The colour of one pixel of a triangle, premultiplied, in floating point. */
-inline Px tri_pixel(const Frame &F, const FrameTri &ft, SpanFn colors, SpanArgs &A, int i, int j, uint32_t *tmp) {
-    if (ft.slow >= 0) return shade(F, F.slow[(size_t)ft.slow], i + 0.5, j + 0.5);
-    long long ox = i - ft.i0, oy = j - ft.j0;
-    A.n = 1;
-    A.su = ft.fc[0] + ox * ft.fdx[0] + oy * ft.fdy[0];
-    A.sv = ft.fc[1] + ox * ft.fdx[1] + oy * ft.fdy[1];
-    A.du = ft.fc[2] + ox * ft.fdx[2] + oy * ft.fdy[2];
-    A.dv = ft.fc[3] + ox * ft.fdx[3] + oy * ft.fdy[3];
-    colors(A, tmp);
-    return unpack(tmp[0]);
-}
-
-/* The first x' >= x with ids[x'] < 0, else n; four at a time past painted pixels. */
-inline int next_unpainted(const int *ids, int x, int n) {
-#if MORPH_SSE2
-    for (; x + 4 <= n; x += 4) {
-        int m = _mm_movemask_ps(_mm_castsi128_ps(_mm_loadu_si128((const __m128i *)(const void *)(ids + x))));
-        if (m) return x + ((m & 1) ? 0 : (m & 2) ? 1 : (m & 4) ? 2 : 3);
-    }
+    (void)ls;
+    while (x0 <= x1) {
+        int e = std::min(x1, x0 + kQueue - 1);
+        if (Q.n + (e - x0 + 1) > kQueue) flush_queue(A, colors, Q, col);
+#if MORPH_AVX2
+        if (ls) queue_span_avx2(A, Q, ft, *ls, j, x0, e, to);
+        else
 #endif
-    for (; x < n; x++)
-        if (ids[x] < 0) return x;
-    return n;
+            queue_span(A, Q, ft, j, x0, e, to);
+        to += e - x0 + 1;
+        x0 = e + 1;
+    }
 }
 
 /* The outline's pixels in rows [r0, r1) with their exact coverage: the area contributions,
@@ -7110,112 +7331,110 @@ void outline_pixels(const Frame &F, int r0, int r1, BandScratch &S) {
     }
 }
 
-/* Renders rows [r0, r1) of one band: each triangle's spans shaded straight into the output
- * (painting an id per pixel), then the pixels no triangle holds take the background, then the
- * outline's pixels are blended over it by their coverage. */
+/* Renders rows [r0, r1) of one band: each triangle's spans are queued and their colours
+ * computed into the band's colour buffer; the outline's pixels are blended by their coverage;
+ * then each row goes to the output, the background where no triangle holds the pixel. */
 void render_band(const Frame &F, int r0, int r1, BandScratch &S) {
     const int W = F.ow, rows = r1 - r0;
-    S.ids.assign((size_t)rows * W, -1);
-    if (S.span.size() < (size_t)W) S.span.resize((size_t)W);
+    S.col.assign((size_t)rows * W, kUnpainted);
+    if (F.overlaps) S.ids.assign((size_t)rows * W, -1);
+    uint32_t *col = S.col.data();
     uint32_t wq = (uint32_t)std::max(0.0, std::min(256.0, std::round(F.w * 256.0)));
-    int mode = wq == 0 ? 0 : (wq == 256 ? 1 : 2);
-    SpanFn colors = span_fn(F.src.ch, F.dst.ch, mode);
-    SpanArgs A;
+    QueueArgs A;
     A.src = {F.src.data, (long long)F.src.w - 1, (long long)F.src.h - 1, (size_t)F.src.stride};
     A.dst = {F.dst.data, (long long)F.dst.w - 1, (long long)F.dst.h - 1, (size_t)F.dst.stride};
     A.wq = wq;
-    uint32_t *buf = S.span.data();
-    /* the outline's pixels first: with the output as background, the ones a triangle will
-     * shade keep their old value for the blend */
-    const bool keep = F.bg == MORPH_BG_KEEP;
-    if (F.aa) {
-        outline_pixels(F, r0, r1, S);
-        if (keep) {
-            S.kept.resize(S.edge.size());
-            for (size_t k = 0; k < S.edge.size(); k++) {
-                const EdgePixel &e = S.edge[k];
-                std::memcpy(&S.kept[k], F.out + (size_t)e.row * F.ostride + (size_t)e.x * F.och, (size_t)F.och);
-            }
-        }
-    }
+    A.mode = wq == 0 ? 0 : (wq == 256 ? 1 : 2);
+    QueueFn colors = queue_fn(F.src.ch, F.dst.ch, A.mode);
+#if MORPH_AVX2
+    const bool avx2 = cpu_has_avx2();
+#endif
+    PixelQueue &Q = S.queue;
+    for (mvec<int32_t> *v : {&Q.su, &Q.sv, &Q.du, &Q.dv, &Q.at})
+        if (v->size() < (size_t)kQueue + 8) v->resize((size_t)kQueue + 8, 0);
+    Q.n = 0;
     int band = r0 / kBand;
     for (int k = F.band_start[band]; k < F.band_start[band + 1]; k++) {
         int t = F.band_tris[k];
         const FrameTri &ft = F.ftri[(size_t)t];
         int ja = std::max(ft.j0, r0), jb = std::min(ft.j1, r1 - 1);
         if (ja > jb) continue;
+        LaneSteps steps;
+        const LaneSteps *ls = nullptr;
+#if MORPH_AVX2
+        if (avx2 && ft.small && ft.slow < 0) {
+            lane_steps(ft, steps);
+            ls = &steps;
+        }
+#endif
+        if (!F.overlaps) {
+            raster_spans(ft, ja, jb, [&](int j, int x0, int x1) { shade_span(F, ft, A, colors, Q, ls, j, x0, x1, r0, col); });
+            continue;
+        }
+        /* first come first kept where triangles overlap */
         raster_spans(ft, ja, jb, [&](int j, int x0, int x1) {
             int *idr = &S.ids[(size_t)(j - r0) * W];
-            if (!F.overlaps) {
-                for (int i = x0; i <= x1; i++) idr[i] = t;
-                shade_span(F, ft, colors, A, buf, j, x0, x1);
-                return;
-            }
-            /* first come first kept where triangles overlap */
             for (int i = x0; i <= x1;) {
                 if (idr[i] >= 0) { i++; continue; }
                 int e = i;
                 while (e < x1 && idr[e + 1] < 0) e++;
                 for (int q = i; q <= e; q++) idr[q] = t;
-                shade_span(F, ft, colors, A, buf, j, i, e);
+                shade_span(F, ft, A, colors, Q, ls, j, i, e, r0, col);
                 i = e + 1;
             }
         });
     }
-    /* the background, where no triangle holds the pixel centre */
+    flush_queue(A, colors, Q, col);
+    /* the outline's pixels, blended over the background by their exact coverage; computed
+     * before the rows go out, since the background may be the output as it was */
+    S.fix.clear();
+    if (F.aa) {
+        outline_pixels(F, r0, r1, S);
+        for (const EdgePixel &e : S.edge) {
+            int x = e.x, j = e.row;
+            uint32_t c = col[(size_t)(j - r0) * W + x];
+            if (c != kUnpainted) {
+                if (e.cov >= 1.f || F.deform) continue; /* shaded in full already */
+                Px p = unpack(c), b = background_at(F, x, j, nullptr);
+                float u = 1.f - e.cov;
+                S.fix.push_back({x, j, {p.r * e.cov + b.r * u, p.g * e.cov + b.g * u, p.b * e.cov + b.b * u, p.a * e.cov + b.a * u}});
+                continue;
+            }
+            /* not inside any triangle, but partly covered: the outline triangle's colour, extrapolated */
+            if (e.cov <= 0.f) continue;
+            TriMap tm = tri_map(F, e.owner);
+            Px p = shade(F, tm, x + 0.5, j + 0.5);
+            if (F.deform) {
+                S.fix.push_back({x, j, p});
+            } else {
+                Px b = background_at(F, x, j, nullptr);
+                float u = 1.f - e.cov;
+                S.fix.push_back({x, j, {p.r * e.cov + b.r * u, p.g * e.cov + b.g * u, p.b * e.cov + b.b * u, p.a * e.cov + b.a * u}});
+            }
+        }
+    }
+    /* the rows to the output */
     bool flat_bg = F.bg == MORPH_BG_TRANSPARENT || F.bg == MORPH_BG_COLOR || (F.bg == MORPH_BG_IMAGE && !F.have_bg);
     unsigned char flat[4] = {0, 0, 0, 0};
     if (flat_bg) store(flat, F.och, background_at(F, 0, 0, nullptr));
-    if (F.bg != MORPH_BG_KEEP)
-        for (int j = r0; j < r1; j++) {
-            unsigned char *orow = F.out + (size_t)j * F.ostride;
-            const int *idr = &S.ids[(size_t)(j - r0) * W];
-            for (int x = next_unpainted(idr, 0, W); x < W; x = next_unpainted(idr, x, W)) {
-                int e = x + 1;
-                while (e < W && idr[e] < 0) e++;
-                unsigned char *o = orow + (size_t)x * F.och;
-                if (flat_bg && F.och == 4)
-                    for (int k = x; k < e; k++, o += 4) std::memcpy(o, flat, 4);
-                else if (flat_bg)
-                    for (int k = x; k < e; k++, o += F.och) std::memcpy(o, flat, (size_t)F.och);
-                else
-                    for (int k = x; k < e; k++, o += F.och) store(o, F.och, background_at(F, k, j, nullptr));
-                x = e;
-            }
-        }
-    if (!F.aa) return;
-    /* the outline's pixels, blended over the background by their exact coverage */
-    uint32_t one[1];
-    for (size_t k = 0; k < S.edge.size(); k++) {
-        const EdgePixel &e = S.edge[k];
-        int x = e.x, j = e.row;
-        auto background = [&]() {
-            if (!keep) return background_at(F, x, j, nullptr);
-            View kept = {(const unsigned char *)&S.kept[k], 1, 1, F.och, F.och};
-            return fetch(kept, 0, 0);
-        };
-        unsigned char *o = F.out + (size_t)j * F.ostride + (size_t)x * F.och;
-        int id = S.ids[(size_t)(j - r0) * W + x];
-        if (id >= 0) {
-            if (e.cov >= 1.f || F.deform) continue; /* shaded in full already */
-            Px c = tri_pixel(F, F.ftri[(size_t)id], colors, A, x, j, one);
-            Px b = background();
-            float u = 1.f - e.cov;
-            store(o, F.och, {c.r * e.cov + b.r * u, c.g * e.cov + b.g * u, c.b * e.cov + b.b * u, c.a * e.cov + b.a * u});
+    for (int j = r0; j < r1; j++) {
+        unsigned char *orow = F.out + (size_t)j * F.ostride;
+        const uint32_t *crow = col + (size_t)(j - r0) * W;
+        if (F.och == 4 && flat_bg) {
+            uint32_t bg;
+            std::memcpy(&bg, flat, 4);
+            store_row_rgba(orow, crow, W, bg);
             continue;
         }
-        /* not inside any triangle, but partly covered: the outline triangle's colour, extrapolated */
-        if (e.cov <= 0.f) continue;
-        TriMap tm = tri_map(F, e.owner);
-        Px c = shade(F, tm, x + 0.5, j + 0.5);
-        if (F.deform) {
-            store(o, F.och, c);
-        } else {
-            Px b = background();
-            float u = 1.f - e.cov;
-            store(o, F.och, {c.r * e.cov + b.r * u, c.g * e.cov + b.g * u, c.b * e.cov + b.b * u, c.a * e.cov + b.a * u});
+        for (int x = 0; x < W; x++) {
+            unsigned char *o = orow + (size_t)x * F.och;
+            uint32_t c = crow[x];
+            if (c != kUnpainted) store_packed(o, F.och, c);
+            else if (flat_bg) std::memcpy(o, flat, (size_t)F.och);
+            else if (F.bg != MORPH_BG_KEEP) store(o, F.och, background_at(F, x, j, nullptr));
         }
     }
+    for (const FixPixel &f : S.fix) store(F.out + (size_t)f.row * F.ostride + (size_t)f.x * F.och, F.och, f.c);
 }
 
 void render_rows(const Frame &F, int r0, int r1, BandScratch &S) {
@@ -7328,7 +7547,7 @@ morph_status frame_setup(Frame &F, int r0 = 0, int r1 = 0, bool shade = false) {
         ft.j1 = bx[3];
         TriMap tm = tri_map(F, t);
         ft.slow = -1;
-        if (tm.nsub > 1 || !triangle_fixed(tm, ft.i0, ft.j0, ft.i1, ft.j1, ft.fc, ft.fdx, ft.fdy)) {
+        if (tm.nsub > 1 || !triangle_fixed(tm, ft.i0, ft.j0, ft.i1, ft.j1, ft.fc, ft.fdx, ft.fdy, ft.small)) {
             ft.slow = (int)F.slow.size();
             F.slow.push_back(tm);
         }

@@ -1,47 +1,66 @@
 #!/usr/bin/env bash
-# Builds the library and tests/test_determinism.cpp with g++ and with clang++ at the same flags,
-# runs the "reference hash" test case of each, and compares the hashes they print: the same
-# source and input must give bit-identical triangulations, maps, frames and deformations
-# whichever compiler built them. Exit status 0 when they agree, 1 when they differ, 2 when a
-# compiler is missing or a build fails.
+# Builds the library and tests/test_determinism.cpp several ways at the same flags (g++, clang++,
+# and g++ without its AVX2 path and without any SIMD), runs the "reference hash" test case of
+# each, and compares the hashes they print: the same source and input must give bit-identical
+# triangulations, maps, frames and deformations whichever compiler built them and whichever
+# colour path the CPU takes. Exit status 0 when they agree, 1 when they differ, 2 when a build
+# fails or no build could be made. A missing compiler is skipped with a note.
 #
 #   tests/compare_compilers.sh                 # -std=c++17 -O2
 #   FLAGS="-std=c++17 -O3" tests/compare_compilers.sh
+#   VARIANTS="g++ g++:-DMORPH_NO_SIMD" tests/compare_compilers.sh
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
 flags=${FLAGS:--std=c++17 -O2}
+variants=${VARIANTS:-g++ clang++ g++:-DMORPH_NO_AVX2 g++:-DMORPH_NO_SIMD}
 out=${BUILD:-build}/compare
 mkdir -p "$out"
 printf '#define DOCTEST_CONFIG_IMPLEMENT_WITH_MAIN\n#include "doctest.h"\n' > "$out/main.cpp"
 
+names=()
 declare -A hashes
-for cxx in g++ clang++; do
+for v in $variants; do
+    cxx=${v%%:*}
+    extra=""
+    [ "$v" != "$cxx" ] && extra=${v#*:}
     if ! command -v "$cxx" >/dev/null 2>&1; then
-        echo "compare_compilers: $cxx not found" >&2
-        exit 2
+        echo "compare_compilers: $cxx not found, skipping $v"
+        continue
     fi
-    echo "+ $cxx $flags: build"
-    $cxx $flags -c morph.cpp -o "$out/morph-$cxx.o" || exit 2
-    $cxx $flags -I. -isystem /usr/include/doctest "$out/main.cpp" tests/test_determinism.cpp "$out/morph-$cxx.o" \
-        -o "$out/determinism-$cxx" -lpthread -lm || exit 2
-    line=$("$out/determinism-$cxx" -tc='determinism: reference hash' | grep '^determinism-hash' || true)
+    tag=$(echo "$cxx$extra" | tr -c 'A-Za-z0-9+\n' '_')
+    echo "+ $cxx $flags $extra: build"
+    $cxx $flags $extra -c morph.cpp -o "$out/morph-$tag.o" || exit 2
+    $cxx $flags -I. -isystem /usr/include/doctest "$out/main.cpp" tests/test_determinism.cpp "$out/morph-$tag.o" \
+        -o "$out/determinism-$tag" -lpthread -lm || exit 2
+    line=$("$out/determinism-$tag" -tc='determinism: reference hash' | grep '^determinism-hash' || true)
     if [ -z "$line" ]; then
-        echo "compare_compilers: the $cxx build printed no hash" >&2
+        echo "compare_compilers: the $v build printed no hash" >&2
         exit 2
     fi
-    echo "  $cxx: $line"
-    hashes[$cxx]=$line
+    echo "  $v: $line"
+    names+=("$v")
+    hashes[$v]=$line
 done
 
-if [ "${hashes[g++]}" = "${hashes[clang++]}" ]; then
-    echo "compare_compilers: g++ and clang++ builds agree ($flags)"
-    exit 0
+if [ ${#names[@]} -eq 0 ]; then
+    echo "compare_compilers: no build could be made" >&2
+    exit 2
 fi
-echo "compare_compilers: g++ and clang++ builds DIFFER ($flags)" >&2
-for key in cdt map render deform; do
-    a=$(echo "${hashes[g++]}" | grep -o "$key=[0-9a-f]*")
-    b=$(echo "${hashes[clang++]}" | grep -o "$key=[0-9a-f]*")
-    [ "$a" = "$b" ] || echo "  $key: g++ $a, clang++ $b" >&2
+first=${names[0]}
+status=0
+for v in "${names[@]}"; do
+    [ "${hashes[$v]}" = "${hashes[$first]}" ] && continue
+    status=1
+    for key in cdt map render deform fast; do
+        a=$(echo "${hashes[$first]}" | grep -o "$key=[0-9a-f]*")
+        b=$(echo "${hashes[$v]}" | grep -o "$key=[0-9a-f]*")
+        [ "$a" = "$b" ] || echo "  $key: $first $a, $v $b" >&2
+    done
 done
-exit 1
+if [ $status -eq 0 ]; then
+    echo "compare_compilers: ${#names[@]} builds agree ($flags): ${names[*]}"
+else
+    echo "compare_compilers: builds DIFFER ($flags)" >&2
+fi
+exit $status

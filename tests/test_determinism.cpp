@@ -414,7 +414,8 @@ TEST_CASE("determinism: deformations and exports are identical across runs and t
 
 TEST_CASE("determinism: reference hash") {
     // Not compared against a stored value (that would only restate the implementation): printed
-    // so that tests/compare_compilers.sh can compare builds by two compilers at the same flags.
+    // so that tests/compare_compilers.sh can compare builds by two compilers at the same flags,
+    // and builds without AVX2 or without SIMD (every path must compute the same integers).
     std::vector<double> pts;
     std::vector<int> segs;
     cdt_input(2000, pts, segs);
@@ -437,8 +438,24 @@ TEST_CASE("determinism: reference hash") {
     morph_render_options ro = ropt(1, 0);
     REQUIRE(morph_render_deform(m, &sc.ia, &io, MORPH_FILL_INPAINT, &ro, nullptr) == MORPH_OK);
     uint64_t hd = fnv(out);
-    std::printf("determinism-hash cdt=%016llx map=%016llx render=%016llx deform=%016llx\n", (unsigned long long)hash(c),
-                (unsigned long long)hash(d), (unsigned long long)hr, (unsigned long long)hd);
+    // Fast frames over opaque images, which take the wide colour paths, with a translucent
+    // stripe that takes their fallback; and RGB and grey sources, which take the generic one.
+    uint64_t hf = 1469598103934665603ULL;
+    for (int ch : {4, 3, 1}) {
+        std::vector<unsigned char> a = texture(sc.W, sc.H, ch, 3), b = texture(sc.W, sc.H, ch, 4);
+        if (ch == 4)
+            for (size_t i = 3; i < a.size(); i += 4)
+                if ((int)(i / 4 % sc.W) > 30) a[i] = b[i] = 255;
+        morph_image ia{a.data(), sc.W, sc.H, 0, ch}, ib{b.data(), sc.W, sc.H, 0, ch};
+        for (double t : {0.0, 0.4, 1.0})
+            for (double w : {0.0, 0.35, 1.0}) {
+                morph_render_options fo = ropt(t, w, 1);
+                REQUIRE(morph_render_frame(m, &ia, &ib, &io, &fo) == MORPH_OK);
+                hf = fnv(out, hf);
+            }
+    }
+    std::printf("determinism-hash cdt=%016llx map=%016llx render=%016llx deform=%016llx fast=%016llx\n", (unsigned long long)hash(c),
+                (unsigned long long)hash(d), (unsigned long long)hr, (unsigned long long)hd, (unsigned long long)hf);
     std::fflush(stdout);
     morph_map_destroy(m);
 }
