@@ -7148,49 +7148,48 @@ struct EdgeWalk {
         divide(N, D, q, r);
         divide(step, D, dq, dr);
     }
-    void next() {
+    void next() { /* without a branch: which way it goes is a coin toss row after row */
         q += dq;
         r += dr;
-        if (r >= D) { q++; r -= D; }
+        long long carry = r >= D;
+        q += carry;
+        r -= D & -carry;
     }
 };
 
 /* The spans of a triangle's pixels under the top-left rule in rows [ja, jb] of its box:
- * emit(row, first column, last column) for each row that has one. */
+ * emit(row, first column, last column) for each row that has one. Every edge's half-plane
+ * holds the triangle on every row (not only on the rows the edge spans), so each row takes
+ * all three limits without a test of which edges reach it. */
 template <class Emit>
 void raster_spans(const FrameTri &ft, int ja, int jb, Emit emit) {
-    int lo_j[3], hi_j[3];
-    EdgeWalk walk[3];
-    int side[3]; /* +1: the edge limits the span's right end, -1 its left end, 0 horizontal */
-    long long hd[3];
+    EdgeWalk right[3], left[3];
+    int nr = 0, nl = 0;
+    long long skip_row = -1; /* a row on a horizontal edge that the fill rule leaves out */
+    long long py = ((long long)ja << 8) + 128;
     for (int q = 0; q < 3; q++) {
         int n = nx3(q);
         long long ex = (long long)ft.X[n] - ft.X[q], ey = (long long)ft.Y[n] - ft.Y[q];
         bool tl = ey > 0 || (ey == 0 && ex < 0);
-        long long ylo = std::min(ft.Y[q], ft.Y[n]), yhi = std::max(ft.Y[q], ft.Y[n]);
-        /* rows whose centre py = 256 j + 128 lies in [ylo, yhi] */
-        lo_j[q] = (int)std::max<long long>(ja, (ylo - 128 + 255) >> 8);
-        hi_j[q] = (int)std::min<long long>(jb, (yhi - 128) >> 8);
-        side[q] = ey > 0 ? 1 : (ey < 0 ? -1 : 0);
-        if (lo_j[q] > hi_j[q]) continue;
-        long long py = ((long long)lo_j[q] << 8) + 128;
+        if (ey == 0) {
+            if (!tl && ((ft.Y[q] - 128) & 255) == 0) skip_row = (ft.Y[q] - 128) >> 8;
+            continue;
+        }
         long long d = ex * (py - ft.Y[q]) + ey * ft.X[q] - (tl ? 0 : 1);
-        if (ey == 0) { hd[q] = d; continue; } /* the row py == Y: all of it or none */
-        walk[q].start(d - 128 * ey, 256 * (ey > 0 ? ey : -ey), 256 * ex);
+        EdgeWalk &w = ey > 0 ? right[nr++] : left[nl++];
+        w.start(d - 128 * ey, 256 * (ey > 0 ? ey : -ey), 256 * ex);
     }
     for (int j = ja; j <= jb; j++) {
         long long sx0 = ft.i0, sx1 = ft.i1;
-        for (int q = 0; q < 3; q++) {
-            if (j < lo_j[q] || j > hi_j[q]) continue;
-            if (side[q] == 0) {
-                if (hd[q] < 0) sx1 = sx0 - 1;
-                continue;
-            }
-            if (j > lo_j[q]) walk[q].next();
-            if (side[q] > 0) sx1 = std::min(sx1, walk[q].q);
-            else sx0 = std::max(sx0, -walk[q].q);
+        for (int k = 0; k < nr; k++) {
+            sx1 = std::min(sx1, right[k].q);
+            right[k].next();
         }
-        if (sx0 <= sx1) emit(j, (int)sx0, (int)sx1);
+        for (int k = 0; k < nl; k++) {
+            sx0 = std::max(sx0, -left[k].q);
+            left[k].next();
+        }
+        if (sx0 <= sx1 && j != skip_row) emit(j, (int)sx0, (int)sx1);
     }
 }
 
