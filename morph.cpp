@@ -7157,41 +7157,52 @@ struct EdgeWalk {
     }
 };
 
-/* The spans of a triangle's pixels under the top-left rule in rows [ja, jb] of its box:
- * emit(row, first column, last column) for each row that has one. Every edge's half-plane
- * holds the triangle on every row (not only on the rows the edge spans), so each row takes
- * all three limits without a test of which edges reach it. */
-template <class Emit>
-void raster_spans(const FrameTri &ft, int ja, int jb, Emit emit) {
+/* The spans of a triangle's pixels under the top-left rule in rows [ja, jb] of its box, one
+ * row after another. Every edge's half-plane holds the triangle on every row (not only on the
+ * rows the edge spans), so each row takes all three limits without a test of which edges
+ * reach it. */
+struct SpanWalker {
     EdgeWalk right[3], left[3];
-    int nr = 0, nl = 0;
-    long long skip_row = -1; /* a row on a horizontal edge that the fill rule leaves out */
-    long long py = ((long long)ja << 8) + 128;
-    for (int q = 0; q < 3; q++) {
-        int n = nx3(q);
-        long long ex = (long long)ft.X[n] - ft.X[q], ey = (long long)ft.Y[n] - ft.Y[q];
-        bool tl = ey > 0 || (ey == 0 && ex < 0);
-        if (ey == 0) {
-            if (!tl && ((ft.Y[q] - 128) & 255) == 0) skip_row = (ft.Y[q] - 128) >> 8;
-            continue;
+    int nr = 0, nl = 0, j, jb;
+    long long i0, i1, skip_row = -1; /* a row on a horizontal edge that the fill rule leaves out */
+
+    SpanWalker(const FrameTri &ft, int ja, int jb_) : j(ja), jb(jb_), i0(ft.i0), i1(ft.i1) {
+        long long py = ((long long)ja << 8) + 128;
+        for (int q = 0; q < 3; q++) {
+            int n = nx3(q);
+            long long ex = (long long)ft.X[n] - ft.X[q], ey = (long long)ft.Y[n] - ft.Y[q];
+            bool tl = ey > 0 || (ey == 0 && ex < 0);
+            if (ey == 0) {
+                if (!tl && ((ft.Y[q] - 128) & 255) == 0) skip_row = (ft.Y[q] - 128) >> 8;
+                continue;
+            }
+            long long d = ex * (py - ft.Y[q]) + ey * ft.X[q] - (tl ? 0 : 1);
+            EdgeWalk &w = ey > 0 ? right[nr++] : left[nl++];
+            w.start(d - 128 * ey, 256 * (ey > 0 ? ey : -ey), 256 * ex);
         }
-        long long d = ex * (py - ft.Y[q]) + ey * ft.X[q] - (tl ? 0 : 1);
-        EdgeWalk &w = ey > 0 ? right[nr++] : left[nl++];
-        w.start(d - 128 * ey, 256 * (ey > 0 ? ey : -ey), 256 * ex);
     }
-    for (int j = ja; j <= jb; j++) {
-        long long sx0 = ft.i0, sx1 = ft.i1;
-        for (int k = 0; k < nr; k++) {
-            sx1 = std::min(sx1, right[k].q);
-            right[k].next();
+    /* the next row that has pixels: false when none is left */
+    bool next(int &row, int &x0, int &x1) {
+        while (j <= jb) {
+            long long sx0 = i0, sx1 = i1;
+            for (int k = 0; k < nr; k++) {
+                sx1 = std::min(sx1, right[k].q);
+                right[k].next();
+            }
+            for (int k = 0; k < nl; k++) {
+                sx0 = std::max(sx0, -left[k].q);
+                left[k].next();
+            }
+            row = j++;
+            if (sx0 <= sx1 && row != skip_row) {
+                x0 = (int)sx0;
+                x1 = (int)sx1;
+                return true;
+            }
         }
-        for (int k = 0; k < nl; k++) {
-            sx0 = std::max(sx0, -left[k].q);
-            left[k].next();
-        }
-        if (sx0 <= sx1 && j != skip_row) emit(j, (int)sx0, (int)sx1);
+        return false;
     }
-}
+};
 
 /* The q8 positions of n pixels along a span, from the 32.32 position of the first and the
  * step per pixel. */
@@ -7232,7 +7243,7 @@ struct LaneSteps {
     __m256i H[4], L[4];
 };
 
-__attribute__((target("avx2"))) void lane_steps(const FrameTri &ft, LaneSteps &ls) {
+MORPH_TARGET_AVX2 inline void lane_steps(const FrameTri &ft, LaneSteps &ls) {
     const __m256i k = _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7), m24 = _mm256_set1_epi32(0xFFFFFF);
     for (int c = 0; c < 4; c++) {
         long long st = ft.fdx[c];
@@ -7243,7 +7254,7 @@ __attribute__((target("avx2"))) void lane_steps(const FrameTri &ft, LaneSteps &l
 }
 
 /* queue_span for a small triangle, eight positions per store (the queue has room past its end) */
-__attribute__((target("avx2"))) void queue_span_avx2(const QueueArgs &A, PixelQueue &Q, const FrameTri &ft, const LaneSteps &ls, int j,
+MORPH_TARGET_AVX2 inline void queue_span_avx2(const QueueArgs &A, PixelQueue &Q, const FrameTri &ft, const LaneSteps &ls, int j,
                                                      int x0, int x1, int to) {
     int n = x1 - x0 + 1, at = Q.n;
     long long ox = x0 - ft.i0, oy = j - ft.j0;
@@ -7261,8 +7272,6 @@ __attribute__((target("avx2"))) void queue_span_avx2(const QueueArgs &A, PixelQu
     }
     Q.n += n;
 }
-#else
-struct LaneSteps {};
 #endif
 
 /* A floating-point colour, premultiplied, packed like the colour pass's (r, g, b <= a). */
@@ -7272,29 +7281,53 @@ inline uint32_t pack_px(Px c) {
     return r | g << 8 | b << 16 | a << 24;
 }
 
-/* Pixels x0..x1 of row j of a triangle into the colour buffer `col` (of rows from r0): queued
- * (with `ls`, eight positions at a time), or shaded in floating point. */
-inline void shade_span(const Frame &F, const FrameTri &ft, const QueueArgs &A, QueueFn colors, PixelQueue &Q, const LaneSteps *ls, int j,
-                       int x0, int x1, int r0, uint32_t *col) {
+/* Pixels x0..x1 of row j of a triangle into the colour buffer `col` (of rows from r0): queued,
+ * or shaded in floating point. */
+inline void shade_span(const Frame &F, const FrameTri &ft, const QueueArgs &A, QueueFn colors, PixelQueue &Q, int j, int x0, int x1,
+                       int r0, uint32_t *col) {
     int to = (j - r0) * F.ow + x0;
     if (ft.slow >= 0) {
         const TriMap &tm = F.slow[(size_t)ft.slow];
         for (int k = x0; k <= x1; k++) col[to++] = pack_px(shade(F, tm, k + 0.5, j + 0.5));
         return;
     }
-    (void)ls;
     while (x0 <= x1) {
         int e = std::min(x1, x0 + kQueue - 1);
         if (Q.n + (e - x0 + 1) > kQueue) flush_queue(A, colors, Q, col);
-#if MORPH_AVX2
-        if (ls) queue_span_avx2(A, Q, ft, *ls, j, x0, e, to);
-        else
-#endif
-            queue_span(A, Q, ft, j, x0, e, to);
+        queue_span(A, Q, ft, j, x0, e, to);
         to += e - x0 + 1;
         x0 = e + 1;
     }
 }
+
+/* A triangle's pixels in rows [ja, jb], where no other triangle holds them. */
+void shade_triangle(const Frame &F, const FrameTri &ft, const QueueArgs &A, QueueFn colors, PixelQueue &Q, int ja, int jb, int r0,
+                    uint32_t *col) {
+    SpanWalker w(ft, ja, jb);
+    int j, x0, x1;
+    while (w.next(j, x0, x1)) shade_span(F, ft, A, colors, Q, j, x0, x1, r0, col);
+}
+
+#if MORPH_AVX2
+/* shade_triangle for a small fixed-point triangle, its positions queued eight at a time */
+__attribute__((target("avx2"))) void shade_triangle_avx2(const FrameTri &ft, const QueueArgs &A, QueueFn colors, PixelQueue &Q, int ja,
+                                                         int jb, int r0, int W, uint32_t *col) {
+    LaneSteps ls;
+    lane_steps(ft, ls);
+    SpanWalker w(ft, ja, jb);
+    int j, x0, x1;
+    while (w.next(j, x0, x1)) {
+        int to = (j - r0) * W + x0;
+        while (x0 <= x1) {
+            int e = std::min(x1, x0 + kQueue - 1);
+            if (Q.n + (e - x0 + 1) > kQueue) flush_queue(A, colors, Q, col);
+            queue_span_avx2(A, Q, ft, ls, j, x0, e, to);
+            to += e - x0 + 1;
+            x0 = e + 1;
+        }
+    }
+}
+#endif
 
 /* The outline's pixels in rows [r0, r1) with their exact coverage: the area contributions,
  * sorted by row and column, summed left to right. */
@@ -7358,30 +7391,30 @@ void render_band(const Frame &F, int r0, int r1, BandScratch &S) {
         const FrameTri &ft = F.ftri[(size_t)t];
         int ja = std::max(ft.j0, r0), jb = std::min(ft.j1, r1 - 1);
         if (ja > jb) continue;
-        LaneSteps steps;
-        const LaneSteps *ls = nullptr;
-#if MORPH_AVX2
-        if (avx2 && ft.small && ft.slow < 0) {
-            lane_steps(ft, steps);
-            ls = &steps;
-        }
-#endif
         if (!F.overlaps) {
-            raster_spans(ft, ja, jb, [&](int j, int x0, int x1) { shade_span(F, ft, A, colors, Q, ls, j, x0, x1, r0, col); });
+#if MORPH_AVX2
+            if (avx2 && ft.small && ft.slow < 0) {
+                shade_triangle_avx2(ft, A, colors, Q, ja, jb, r0, W, col);
+                continue;
+            }
+#endif
+            shade_triangle(F, ft, A, colors, Q, ja, jb, r0, col);
             continue;
         }
         /* first come first kept where triangles overlap */
-        raster_spans(ft, ja, jb, [&](int j, int x0, int x1) {
+        SpanWalker w(ft, ja, jb);
+        int j, x0, x1;
+        while (w.next(j, x0, x1)) {
             int *idr = &S.ids[(size_t)(j - r0) * W];
             for (int i = x0; i <= x1;) {
                 if (idr[i] >= 0) { i++; continue; }
                 int e = i;
                 while (e < x1 && idr[e + 1] < 0) e++;
                 for (int q = i; q <= e; q++) idr[q] = t;
-                shade_span(F, ft, A, colors, Q, ls, j, i, e, r0, col);
+                shade_span(F, ft, A, colors, Q, j, i, e, r0, col);
                 i = e + 1;
             }
-        });
+        }
     }
     flush_queue(A, colors, Q, col);
     /* the outline's pixels, blended over the background by their exact coverage; computed
