@@ -6973,6 +6973,7 @@ __attribute__((target("avx2"))) void queue_colors_avx2(const QueueArgs &A, const
                 good = bilinear8(A.dst, _mm256_loadu_si256((const __m256i *)(const void *)(Q.du.data() + k)),
                                  _mm256_loadu_si256((const __m256i *)(const void *)(Q.dv.data() + k)), d);
             if (!good) {
+                _mm256_zeroupper();
                 queue_colors<4, 4, MODE>(A, Q, k, k + 8, out);
                 continue;
             }
@@ -6983,6 +6984,9 @@ __attribute__((target("avx2"))) void queue_colors_avx2(const QueueArgs &A, const
             for (int i = 0; i < 8; i++) out[to[i]] = v[i];
         }
     }
+    /* the upper halves of the wide registers are left clear: code built without AVX (the rest
+     * of the library, the caller's) runs slowly on some CPUs while they hold anything */
+    _mm256_zeroupper();
     queue_colors<4, 4, MODE>(A, Q, k, b, out);
 }
 
@@ -7326,6 +7330,7 @@ __attribute__((target("avx2"))) void shade_triangle_avx2(const FrameTri &ft, con
             x0 = e + 1;
         }
     }
+    _mm256_zeroupper(); /* as in queue_colors_avx2 */
 }
 #endif
 
