@@ -7258,21 +7258,32 @@ MORPH_TARGET_AVX2 inline void lane_steps(const FrameTri &ft, LaneSteps &ls) {
 }
 
 /* queue_span for a small triangle, eight positions per store (the queue has room past its end) */
+MORPH_TARGET_AVX2 inline void q8_lanes(int32_t *dst, long long U, long long step, __m256i H, __m256i L, int n) {
+    const __m256i m24 = _mm256_set1_epi32(0xFFFFFF);
+    for (int k = 0;;) {
+        __m256i h = _mm256_add_epi32(_mm256_set1_epi32((int)(U >> 24)), H);
+        __m256i l = _mm256_add_epi32(_mm256_and_si256(_mm256_set1_epi32((int)U), m24), L);
+        _mm256_storeu_si256((__m256i *)(void *)(dst + k), _mm256_add_epi32(h, _mm256_srli_epi32(l, 24)));
+        if ((k += 8) >= n) break;
+        U += 8 * step;
+    }
+}
+
 MORPH_TARGET_AVX2 inline void queue_span_avx2(const QueueArgs &A, PixelQueue &Q, const FrameTri &ft, const LaneSteps &ls, int j,
-                                                     int x0, int x1, int to) {
+                                              int x0, int x1, int to) {
     int n = x1 - x0 + 1, at = Q.n;
     long long ox = x0 - ft.i0, oy = j - ft.j0;
-    int32_t *dst[4] = {Q.su.data() + at, Q.sv.data() + at, Q.du.data() + at, Q.dv.data() + at};
-    const __m256i m24 = _mm256_set1_epi32(0xFFFFFF), lane = _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7);
+    const __m256i lane = _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7);
     for (int k = 0; k < n; k += 8)
         _mm256_storeu_si256((__m256i *)(void *)(Q.at.data() + at + k), _mm256_add_epi32(_mm256_set1_epi32(to + k), lane));
-    for (int c = A.mode == 1 ? 2 : 0; c < (A.mode == 0 ? 2 : 4); c++) {
-        long long U = ft.fc[c] + ox * ft.fdx[c] + oy * ft.fdy[c] + (1ll << 23);
-        for (int k = 0; k < n; k += 8, U += 8 * ft.fdx[c]) {
-            __m256i h = _mm256_add_epi32(_mm256_set1_epi32((int)(U >> 24)), ls.H[c]);
-            __m256i l = _mm256_add_epi32(_mm256_and_si256(_mm256_set1_epi32((int)U), m24), ls.L[c]);
-            _mm256_storeu_si256((__m256i *)(void *)(dst[c] + k), _mm256_add_epi32(h, _mm256_srli_epi32(l, 24)));
-        }
+    const long long bias = 1ll << 23;
+    if (A.mode != 1) {
+        q8_lanes(Q.su.data() + at, ft.fc[0] + ox * ft.fdx[0] + oy * ft.fdy[0] + bias, ft.fdx[0], ls.H[0], ls.L[0], n);
+        q8_lanes(Q.sv.data() + at, ft.fc[1] + ox * ft.fdx[1] + oy * ft.fdy[1] + bias, ft.fdx[1], ls.H[1], ls.L[1], n);
+    }
+    if (A.mode != 0) {
+        q8_lanes(Q.du.data() + at, ft.fc[2] + ox * ft.fdx[2] + oy * ft.fdy[2] + bias, ft.fdx[2], ls.H[2], ls.L[2], n);
+        q8_lanes(Q.dv.data() + at, ft.fc[3] + ox * ft.fdx[3] + oy * ft.fdy[3] + bias, ft.fdx[3], ls.H[3], ls.L[3], n);
     }
     Q.n += n;
 }
