@@ -6542,6 +6542,7 @@ struct Frame {
     mvec<TriMap> slow;               /* the maps of the triangles shaded in floating point */
     int nbands;
     bool overlaps = true;      /* some intermediate triangle is inverted: spans may overlap */
+    bool avx2 = false;         /* the CPU has AVX2 (and the build its path) */
 };
 
 TriMap tri_map(const Frame &F, int t) {
@@ -6990,7 +6991,10 @@ __attribute__((target("avx2"))) void queue_colors_avx2(const QueueArgs &A, const
     queue_colors<4, 4, MODE>(A, Q, k, b, out);
 }
 
-bool cpu_has_avx2() { return __builtin_cpu_supports("avx2"); }
+bool cpu_has_avx2() {
+    __builtin_cpu_init(); /* idempotent; needed only where this runs before constructors */
+    return __builtin_cpu_supports("avx2");
+}
 #endif
 
 template <int CS, int CD>
@@ -7003,10 +7007,11 @@ QueueFn queue_fn_dst(int cd, int mode) {
     return cd == 4 ? queue_fn_mode<CS, 4>(mode) : cd == 3 ? queue_fn_mode<CS, 3>(mode) : queue_fn_mode<CS, 1>(mode);
 }
 
-/* The fastest colour pass for the images' channels and the mode, on this CPU. */
-QueueFn queue_fn(int cs, int cd, int mode) {
+/* The fastest colour pass for the images' channels and the mode (avx2: the CPU has it). */
+QueueFn queue_fn(int cs, int cd, int mode, bool avx2) {
+    (void)avx2;
 #if MORPH_AVX2
-    if (cpu_has_avx2()) {
+    if (avx2) {
         if (mode == 0 && cs == 4) return queue_colors_avx2<0>;
         if (mode == 1 && cd == 4) return queue_colors_avx2<1>;
         if (mode == 2 && cs == 4 && cd == 4) return queue_colors_avx2<2>;
@@ -7393,10 +7398,7 @@ void render_band(const Frame &F, int r0, int r1, BandScratch &S) {
     A.dst = {F.dst.data, (long long)F.dst.w - 1, (long long)F.dst.h - 1, (size_t)F.dst.stride};
     A.wq = wq;
     A.mode = wq == 0 ? 0 : (wq == 256 ? 1 : 2);
-    QueueFn colors = queue_fn(F.src.ch, F.dst.ch, A.mode);
-#if MORPH_AVX2
-    const bool avx2 = cpu_has_avx2();
-#endif
+    QueueFn colors = queue_fn(F.src.ch, F.dst.ch, A.mode, F.avx2);
     PixelQueue &Q = S.queue;
     for (mvec<int32_t> *v : {&Q.su, &Q.sv, &Q.du, &Q.dv, &Q.at})
         if (v->size() < (size_t)kQueue + 8) v->resize((size_t)kQueue + 8, 0);
@@ -7409,7 +7411,7 @@ void render_band(const Frame &F, int r0, int r1, BandScratch &S) {
         if (ja > jb) continue;
         if (!F.overlaps) {
 #if MORPH_AVX2
-            if (avx2 && ft.small && ft.slow < 0) {
+            if (F.avx2 && ft.small && ft.slow < 0) {
                 shade_triangle_avx2(ft, A, colors, Q, ja, jb, r0, W, col);
                 continue;
             }
@@ -7522,6 +7524,9 @@ morph_status frame_setup(Frame &F, int r0 = 0, int r1 = 0, bool shade = false) {
         if (area < 0) F.overlaps = true;
     }
     if (!shade) return MORPH_OK;
+#if MORPH_AVX2
+    F.avx2 = cpu_has_avx2();
+#endif
     /* each triangle's box of pixel centres, (i0, j0, i1, j1); i0 > i1 when it holds none or
      * does not reach the rows */
     mvec<int> box(4 * (size_t)nt);
