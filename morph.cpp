@@ -2853,27 +2853,53 @@ bool cg2(const Csr &A, const mvec<double> &B, mvec<double> &X, double tol, int m
     return done[0] && done[1];
 }
 
-/* The triangle across each edge (v_k, v_k+1) of a triangle list, -1 at the border: edges
- * matched by sorting their vertex pairs (key min << 32 | max, with 3 t + k), which are handed
- * back in `sorted` when asked. */
+/* The half-edges 3 t + k (from v_k to v_k+1) of a triangle list in the order of their edge key
+ * (min << 32 | max of the two vertices), ties by half-edge: the order a sort of (key, 3 t + k)
+ * pairs gives, made in linear time. Half-edges are counted into groups by their lower vertex,
+ * and each group (the few edges of one vertex) is sorted by its higher vertex in place. */
+void half_edges_by_key(const mvec<int> &tri, mvec<int> &list) {
+    size_t nh = tri.size();
+    int nv = 0;
+    for (int v : tri) nv = std::max(nv, v + 1);
+    mvec<int> start((size_t)nv + 1, 0);
+    auto lo = [&](size_t h) { return std::min(tri[h], tri[h - h % 3 + (h % 3 == 2 ? 0 : h % 3 + 1)]); };
+    auto hi = [&](size_t h) { return std::max(tri[h], tri[h - h % 3 + (h % 3 == 2 ? 0 : h % 3 + 1)]); };
+    for (size_t h = 0; h < nh; h++) start[(size_t)lo(h) + 1]++;
+    for (int v = 0; v < nv; v++) start[(size_t)v + 1] += start[(size_t)v];
+    list.resize(nh);
+    {
+        mvec<int> fill(start.begin(), start.end() - 1);
+        for (size_t h = 0; h < nh; h++) list[(size_t)fill[(size_t)lo(h)]++] = (int)h;
+    }
+    for (int v = 0; v < nv; v++)
+        for (int i = start[(size_t)v] + 1; i < start[(size_t)v + 1]; i++) { /* insertion sort, stable */
+            int h = list[(size_t)i], key = hi((size_t)h), j = i;
+            for (; j > start[(size_t)v] && hi((size_t)list[(size_t)j - 1]) > key; j--) list[(size_t)j] = list[(size_t)j - 1];
+            list[(size_t)j] = h;
+        }
+}
+
+/* The triangle across each edge (v_k, v_k+1) of a triangle list, -1 at the border: the
+ * half-edges in key order (half_edges_by_key), equal keys paired in turn; the (key, 3 t + k)
+ * pairs are handed back in `sorted` when asked. */
 mvec<int> edge_neighbours(const mvec<int> &tri, mvec<std::pair<uint64_t, int>> *sorted = nullptr) {
     int nt = (int)tri.size() / 3;
     mvec<int> nbr(3 * (size_t)nt, -1);
-    mvec<std::pair<uint64_t, int>> local;
-    mvec<std::pair<uint64_t, int>> &e = sorted ? *sorted : local;
-    e.clear();
-    e.reserve(3 * (size_t)nt);
-    for (int t = 0; t < nt; t++)
-        for (int k = 0; k < 3; k++) {
-            uint32_t a = (uint32_t)tri[3 * t + k], b = (uint32_t)tri[3 * t + nx3(k)];
-            uint64_t key = a < b ? ((uint64_t)a << 32 | b) : ((uint64_t)b << 32 | a);
-            e.push_back({key, 3 * t + k});
-        }
-    std::sort(e.begin(), e.end());
-    for (size_t i = 0; i + 1 < e.size(); i++)
-        if (e[i].first == e[i + 1].first) {
-            nbr[e[i].second] = e[i + 1].second / 3;
-            nbr[e[i + 1].second] = e[i].second / 3;
+    mvec<int> list;
+    half_edges_by_key(tri, list);
+    auto key = [&](int h) {
+        uint32_t a = (uint32_t)tri[(size_t)h], b = (uint32_t)tri[(size_t)(3 * (h / 3) + nx3(h % 3))];
+        return a < b ? ((uint64_t)a << 32 | b) : ((uint64_t)b << 32 | a);
+    };
+    if (sorted) {
+        sorted->clear();
+        sorted->reserve(list.size());
+        for (int h : list) sorted->push_back({key(h), h});
+    }
+    for (size_t i = 0; i + 1 < list.size(); i++)
+        if (key(list[i]) == key(list[i + 1])) {
+            nbr[(size_t)list[i]] = list[i + 1] / 3;
+            nbr[(size_t)list[i + 1]] = list[i] / 3;
             i++;
         }
     return nbr;
@@ -3181,8 +3207,7 @@ void locate_in(const LocalMesh &m, const mvec<int> &idx, const LocalMesh &C, mve
  * the mean magnitude of the per-triangle terms (the scale for the thresholds below). */
 void cot_weights(const LocalMesh &m, mvec<std::pair<uint64_t, double>> &we, double *mean_abs) {
     int nt = (int)m.tri.size() / 3;
-    mvec<std::pair<uint64_t, double>> w;
-    w.reserve(3 * (size_t)nt);
+    mvec<double> w(3 * (size_t)nt);
     double wsum = 0;
     for (int t = 0; t < nt; t++)
         for (int k = 0; k < 3; k++) {
@@ -3190,15 +3215,17 @@ void cot_weights(const LocalMesh &m, mvec<std::pair<uint64_t, double>> &we, doub
             Vec2 u = m.p[a] - m.p[c], v = m.p[b] - m.p[c];
             double cr = std::fabs(cross(u, v));
             double cot = cr > 0 ? dot(u, v) / cr : 0.0;
-            uint32_t x = (uint32_t)std::min(a, b), y = (uint32_t)std::max(a, b);
-            w.push_back({(uint64_t)x << 32 | y, 0.5 * cot});
+            w[3 * (size_t)t + k] = 0.5 * cot;
             wsum += std::fabs(0.5 * cot);
         }
-    std::sort(w.begin(), w.end(), [](const std::pair<uint64_t, double> &a, const std::pair<uint64_t, double> &b) { return a.first < b.first; });
+    mvec<int> list;
+    half_edges_by_key(m.tri, list);
     we.clear();
-    for (auto &e : w) {
-        if (!we.empty() && we.back().first == e.first) we.back().second += e.second;
-        else we.push_back(e);
+    for (int h : list) {
+        uint32_t a = (uint32_t)m.tri[(size_t)h], b = (uint32_t)m.tri[(size_t)(3 * (h / 3) + nx3(h % 3))];
+        uint64_t key = a < b ? ((uint64_t)a << 32 | b) : ((uint64_t)b << 32 | a);
+        if (!we.empty() && we.back().first == key) we.back().second += w[(size_t)h];
+        else we.push_back({key, w[(size_t)h]});
     }
     *mean_abs = wsum / std::max<size_t>(1, w.size());
 }
@@ -6514,14 +6541,15 @@ struct TriMap {
  * 1/256 px in counter-clockwise order, the box of pixel centres it can hold (clipped to the
  * output, the same whatever rows are rendered, so every split shades a pixel alike), and its
  * maps' 32.32 fixed point at the box's corner pixel (i0, j0). Where the maps do not fit fixed
- * point, or the high-quality mode supersamples, `slow` indexes their floating-point form. */
+ * point, or the high-quality mode supersamples, `slow` is set and `tm` is used. */
 struct FrameTri {
     int X[3], Y[3];
     int i0, j0, i1, j1;
-    int tri;  /* in the mesh */
-    int slow;   /* -1: the fixed-point steps below */
+    int tri;    /* in the mesh */
+    bool slow;  /* shaded in floating point with tm */
     bool small; /* every position in the box lies within 2^22 px: its q8 fits 32 bits unclamped */
     long long fc[4], fdx[4], fdy[4];
+    TriMap tm;
 };
 
 struct Frame {
@@ -6537,9 +6565,7 @@ struct Frame {
     bool deform = false;       /* colours from src only, outline alpha kept for compositing */
     mvec<Vec2> pos;            /* intermediate positions */
     mvec<long long> fx;        /* snapped, 2 per vertex */
-    mvec<int> band_start, band_tris; /* per band, its triangles (into ftri) */
-    mvec<FrameTri> ftri;            /* per mesh triangle */
-    mvec<TriMap> slow;               /* the maps of the triangles shaded in floating point */
+    mvec<int> band_start, band_tris; /* per band, its triangles in the order of shading */
     int nbands;
     bool overlaps = true;      /* some intermediate triangle is inverted: spans may overlap */
     bool avx2 = false;         /* the CPU has AVX2 (and the build its path) */
@@ -7110,6 +7136,33 @@ bool triangle_fixed(const TriMap &tm, int i0, int j0, int i1, int j1, long long 
 
 
 
+/* A triangle's snapped corners, counter-clockwise, and its box of pixel centres; false when it
+ * has no area or holds no pixel centre of the output. */
+bool tri_box(const Frame &F, int t, FrameTri &ft) {
+    const int *v = &F.map->tri[0][3 * (size_t)t];
+    for (int q = 0; q < 3; q++) { ft.X[q] = (int)F.fx[2 * v[q]]; ft.Y[q] = (int)F.fx[2 * v[q] + 1]; }
+    long long area = ((long long)ft.X[1] - ft.X[0]) * ((long long)ft.Y[2] - ft.Y[0]) - ((long long)ft.Y[1] - ft.Y[0]) * ((long long)ft.X[2] - ft.X[0]);
+    if (area == 0) return false;
+    if (area < 0) { std::swap(ft.X[1], ft.X[2]); std::swap(ft.Y[1], ft.Y[2]); }
+    long long ymin = std::min(ft.Y[0], std::min(ft.Y[1], ft.Y[2])), ymax = std::max(ft.Y[0], std::max(ft.Y[1], ft.Y[2]));
+    long long xmin = std::min(ft.X[0], std::min(ft.X[1], ft.X[2])), xmax = std::max(ft.X[0], std::max(ft.X[1], ft.X[2]));
+    /* pixel rows and columns whose centre (j + 0.5) * 256 lies in [ymin, ymax] */
+    ft.j0 = (int)std::max<long long>(0, (ymin - 128 + 255) >> 8);
+    ft.j1 = (int)std::min<long long>(F.oh - 1, (ymax - 128) >> 8);
+    ft.i0 = (int)std::max<long long>(0, (xmin - 128 + 255) >> 8);
+    ft.i1 = (int)std::min<long long>(F.ow - 1, (xmax - 128) >> 8);
+    return ft.j0 <= ft.j1 && ft.i0 <= ft.i1;
+}
+
+/* tri_box, then the triangle's maps, in fixed point where they fit. */
+bool frame_tri(const Frame &F, int t, FrameTri &ft) {
+    if (!tri_box(F, t, ft)) return false;
+    ft.tri = t;
+    ft.tm = tri_map(F, t);
+    ft.slow = ft.tm.nsub > 1 || !triangle_fixed(ft.tm, ft.i0, ft.j0, ft.i1, ft.j1, ft.fc, ft.fdx, ft.fdy, ft.small);
+    return true;
+}
+
 /* A pixel the outline passes: its coverage and the outline triangle that reaches it. */
 struct EdgePixel {
     int x, row, owner;
@@ -7135,6 +7188,8 @@ struct BandScratch {
     mvec<uint32_t> col;    /* per pixel, its premultiplied colour, or kUnpainted */
     mvec<int> ids;         /* where triangles overlap: per pixel, the first to hold it, else -1 */
     PixelQueue queue;      /* the band's pixels to shade */
+    mvec<FrameTri> carry, next_carry; /* set-up triangles that reach the next band */
+    int carry_band = -2;
 };
 
 /* One triangle edge's column limit, row after row. The pixel centres (256 i + 128, py) of a row
@@ -7306,8 +7361,8 @@ inline uint32_t pack_px(Px c) {
 inline void shade_span(const Frame &F, const FrameTri &ft, const QueueArgs &A, QueueFn colors, PixelQueue &Q, int j, int x0, int x1,
                        int r0, uint32_t *col) {
     int to = (j - r0) * F.ow + x0;
-    if (ft.slow >= 0) {
-        const TriMap &tm = F.slow[(size_t)ft.slow];
+    if (ft.slow) {
+        const TriMap &tm = ft.tm;
         for (int k = x0; k <= x1; k++) col[to++] = pack_px(shade(F, tm, k + 0.5, j + 0.5));
         return;
     }
@@ -7404,14 +7459,24 @@ void render_band(const Frame &F, int r0, int r1, BandScratch &S) {
         if (v->size() < (size_t)kQueue + 8) v->resize((size_t)kQueue + 8, 0);
     Q.n = 0;
     int band = r0 / kBand;
+    /* the triangles of the band before that reach into this one come first, in the same
+     * order: set up there, they are taken over */
+    bool take_over = S.carry_band == band - 1;
+    size_t ci = 0;
+    S.next_carry.clear();
     for (int k = F.band_start[band]; k < F.band_start[band + 1]; k++) {
         int t = F.band_tris[k];
-        const FrameTri &ft = F.ftri[(size_t)t];
+        FrameTri fresh;
+        const FrameTri *p = &fresh;
+        if (take_over && ci < S.carry.size() && S.carry[ci].tri == t) p = &S.carry[ci++];
+        else if (!frame_tri(F, t, fresh)) continue;
+        const FrameTri &ft = *p;
+        if (ft.j1 >= r1) S.next_carry.push_back(ft);
         int ja = std::max(ft.j0, r0), jb = std::min(ft.j1, r1 - 1);
         if (ja > jb) continue;
         if (!F.overlaps) {
 #if MORPH_AVX2
-            if (F.avx2 && ft.small && ft.slow < 0) {
+            if (F.avx2 && ft.small && !ft.slow) {
                 shade_triangle_avx2(ft, A, colors, Q, ja, jb, r0, W, col);
                 continue;
             }
@@ -7435,6 +7500,8 @@ void render_band(const Frame &F, int r0, int r1, BandScratch &S) {
         }
     }
     flush_queue(A, colors, Q, col);
+    S.carry.swap(S.next_carry);
+    S.carry_band = band;
     /* the outline's pixels, blended over the background by their exact coverage; computed
      * before the rows go out, since the background may be the output as it was */
     S.fix.clear();
@@ -7527,92 +7594,48 @@ morph_status frame_setup(Frame &F, int r0 = 0, int r1 = 0, bool shade = false) {
 #if MORPH_AVX2
     F.avx2 = cpu_has_avx2();
 #endif
-    /* each triangle's box of pixel centres, (i0, j0, i1, j1); i0 > i1 when it holds none or
-     * does not reach the rows */
-    mvec<int> box(4 * (size_t)nt);
-    mvec<char> flip((size_t)nt);
-    for (int t = 0; t < nt; t++) {
-        const int *v = &tri[3 * t];
-        int *bx = &box[4 * (size_t)t];
-        bx[0] = 0;
-        bx[2] = -1;
-        long long X0 = F.fx[2 * v[0]], Y0 = F.fx[2 * v[0] + 1];
-        long long area = (F.fx[2 * v[1]] - X0) * (F.fx[2 * v[2] + 1] - Y0) - (F.fx[2 * v[1] + 1] - Y0) * (F.fx[2 * v[2]] - X0);
-        if (area == 0) continue;
-        flip[(size_t)t] = area < 0;
-        long long xmin = X0, xmax = X0, ymin = Y0, ymax = Y0;
-        for (int q = 1; q < 3; q++) {
-            long long x = F.fx[2 * v[q]], y = F.fx[2 * v[q] + 1];
-            xmin = std::min(xmin, x);
-            xmax = std::max(xmax, x);
-            ymin = std::min(ymin, y);
-            ymax = std::max(ymax, y);
-        }
-        /* pixel rows and columns whose centre (j + 0.5) * 256 lies in [ymin, ymax] */
-        int j0 = (int)std::max<long long>(0, (ymin - 128 + 255) >> 8), j1 = (int)std::min<long long>(F.oh - 1, (ymax - 128) >> 8);
-        int i0 = (int)std::max<long long>(0, (xmin - 128 + 255) >> 8), i1 = (int)std::min<long long>(F.ow - 1, (xmax - 128) >> 8);
-        if (j0 > j1 || i0 > i1 || j1 < r0 || j0 >= r1) continue;
-        bx[0] = i0;
-        bx[1] = j0;
-        bx[2] = i1;
-        bx[3] = j1;
-    }
     /* the order of shading: by the band of the first row, then left to right (by the box's
-     * first column), so that consecutive triangles read neighbouring texels and a band's
-     * records lie together in memory (the dense mesh's own order jumps across the image). Only
-     * for an embedding: where triangles overlap, the first one to paint a pixel keeps it, and
-     * that order stays the mesh's. */
+     * first column), so that consecutive triangles read neighbouring texels (the dense mesh's
+     * own order jumps across the image). Only for an embedding: where triangles overlap, the
+     * first one to paint a pixel keeps it, and that order stays the mesh's. Each triangle is
+     * set up for shading where a band takes it (render_band): a table of them for the frame
+     * would take some 170 bytes a triangle. */
+    mvec<int> rows_of(2 * (size_t)nt); /* j0, j1 */
     mvec<int> order;
     order.reserve((size_t)nt);
-    if (F.overlaps) {
-        for (int t = 0; t < nt; t++)
-            if (box[4 * (size_t)t] <= box[4 * (size_t)t + 2]) order.push_back(t);
-    } else {
-        mvec<int> first((size_t)F.ow + 1, 0);
-        for (int t = 0; t < nt; t++)
-            if (box[4 * (size_t)t] <= box[4 * (size_t)t + 2]) first[(size_t)box[4 * (size_t)t] + 1]++;
-        for (int c = 0; c < F.ow; c++) first[(size_t)c + 1] += first[(size_t)c];
-        order.resize((size_t)first[(size_t)F.ow]);
-        mvec<int> by_column((size_t)first[(size_t)F.ow]);
-        for (int t = 0; t < nt; t++)
-            if (box[4 * (size_t)t] <= box[4 * (size_t)t + 2]) by_column[(size_t)first[(size_t)box[4 * (size_t)t]]++] = t;
-        mvec<int> band_first((size_t)F.nbands + 1, 0);
-        for (int t : by_column) band_first[(size_t)(box[4 * (size_t)t + 1] / kBand) + 1]++;
-        for (int b = 0; b < F.nbands; b++) band_first[(size_t)b + 1] += band_first[(size_t)b];
-        order.resize(by_column.size());
-        for (int t : by_column) order[(size_t)band_first[(size_t)(box[4 * (size_t)t + 1] / kBand)]++] = t;
-    }
-    size_t n = order.size();
-    F.ftri.resize(n);
-    F.slow.clear();
-    F.band_start.assign(F.nbands + 1, 0);
-    for (size_t k = 0; k < n; k++) {
-        int t = order[k];
-        const int *v = &tri[3 * t];
-        const int *bx = &box[4 * (size_t)t];
-        FrameTri &ft = F.ftri[k];
-        ft.tri = t;
-        for (int q = 0; q < 3; q++) { ft.X[q] = (int)F.fx[2 * v[q]]; ft.Y[q] = (int)F.fx[2 * v[q] + 1]; }
-        if (flip[(size_t)t]) { std::swap(ft.X[1], ft.X[2]); std::swap(ft.Y[1], ft.Y[2]); }
-        ft.i0 = bx[0];
-        ft.j0 = bx[1];
-        ft.i1 = bx[2];
-        ft.j1 = bx[3];
-        TriMap tm = tri_map(F, t);
-        ft.slow = -1;
-        if (tm.nsub > 1 || !triangle_fixed(tm, ft.i0, ft.j0, ft.i1, ft.j1, ft.fc, ft.fdx, ft.fdy, ft.small)) {
-            ft.slow = (int)F.slow.size();
-            F.slow.push_back(tm);
+    {
+        mvec<int> first((size_t)F.ow + 1, 0), col((size_t)nt, -1); /* col: -1 when no pixel of the rows */
+        for (int t = 0; t < nt; t++) {
+            FrameTri ft;
+            if (!tri_box(F, t, ft) || ft.j1 < r0 || ft.j0 >= r1) continue;
+            rows_of[2 * (size_t)t] = ft.j0;
+            rows_of[2 * (size_t)t + 1] = ft.j1;
+            col[(size_t)t] = ft.i0;
+            first[(size_t)ft.i0 + 1]++;
         }
-        for (int b = ft.j0 / kBand; b <= ft.j1 / kBand; b++) F.band_start[b + 1]++;
+        if (F.overlaps) {
+            for (int t = 0; t < nt; t++)
+                if (col[(size_t)t] >= 0) order.push_back(t);
+        } else {
+            for (int c = 0; c < F.ow; c++) first[(size_t)c + 1] += first[(size_t)c];
+            mvec<int> by_column((size_t)first[(size_t)F.ow]);
+            for (int t = 0; t < nt; t++)
+                if (col[(size_t)t] >= 0) by_column[(size_t)first[(size_t)col[(size_t)t]]++] = t;
+            mvec<int> band_first((size_t)F.nbands + 1, 0);
+            for (int t : by_column) band_first[(size_t)(rows_of[2 * (size_t)t] / kBand) + 1]++;
+            for (int b = 0; b < F.nbands; b++) band_first[(size_t)b + 1] += band_first[(size_t)b];
+            order.resize(by_column.size());
+            for (int t : by_column) order[(size_t)band_first[(size_t)(rows_of[2 * (size_t)t] / kBand)]++] = t;
+        }
     }
+    F.band_start.assign(F.nbands + 1, 0);
+    for (int t : order)
+        for (int b = rows_of[2 * (size_t)t] / kBand; b <= rows_of[2 * (size_t)t + 1] / kBand; b++) F.band_start[b + 1]++;
     for (int b = 0; b < F.nbands; b++) F.band_start[b + 1] += F.band_start[b];
     F.band_tris.resize((size_t)F.band_start[F.nbands]);
     mvec<int> fill(F.band_start.begin(), F.band_start.end() - 1);
-    for (size_t k = 0; k < n; k++) {
-        const FrameTri &ft = F.ftri[k];
-        for (int b = ft.j0 / kBand; b <= ft.j1 / kBand; b++) F.band_tris[(size_t)fill[b]++] = (int)k;
-    }
+    for (int t : order)
+        for (int b = rows_of[2 * (size_t)t] / kBand; b <= rows_of[2 * (size_t)t + 1] / kBand; b++) F.band_tris[(size_t)fill[b]++] = t;
     return MORPH_OK;
 }
 
@@ -7634,10 +7657,12 @@ morph_status run_rows(const Frame &F, int r0, int r1, int threads) {
         try {
             BandScratch S; /* one per thread: scratch of a band's size is mapped and faulted in afresh if freed */
             for (;;) {
-                int b = next.fetch_add(1);
+                /* a few bands at a time: a band takes over the triangles the one before set up */
+                const int chunk = 4;
+                int b = next.fetch_add(chunk);
                 if (b >= nb || failed.load()) break;
                 int a = r0 + b * kBand;
-                int e = std::min(a + kBand, r1);
+                int e = std::min(a + chunk * kBand, r1);
                 render_rows(F, a, e, S);
             }
         } catch (...) {
