@@ -7181,16 +7181,6 @@ struct FixPixel {
     Px c;
 };
 
-struct BandScratch {
-    mvec<CoverPart> parts; /* the outline's area contributions in the band */
-    mvec<EdgePixel> edge;  /* the pixels the outline passes */
-    mvec<FixPixel> fix;
-    mvec<uint32_t> col;    /* per pixel, its premultiplied colour, or kUnpainted */
-    mvec<int> ids;         /* where triangles overlap: per pixel, the first to hold it, else -1 */
-    PixelQueue queue;      /* the band's pixels to shade */
-    mvec<FrameTri> carry, next_carry; /* set-up triangles that reach the next band */
-    int carry_band = -2;
-};
 
 /* One triangle edge's column limit, row after row. The pixel centres (256 i + 128, py) of a row
  * that pass the edge function E = ex (py - Y) - ey (px - X) (>= 0 on top-left edges, > 0
@@ -7199,18 +7189,20 @@ struct BandScratch {
  * 256 ex to N, so the quotient is stepped exactly with its remainder instead of divided again. */
 struct EdgeWalk {
     long long q, r, D, dq, dr;
-    /* floor(n / d) and the remainder, d > 0: a floating-point estimate settled exactly (the
-     * estimate is off by a unit at most, and q * d stays near n, so nothing overflows) */
-    static void divide(long long n, long long d, long long &q, long long &r) {
-        q = (long long)std::floor((double)n / (double)d);
+    /* floor(n / d) and the remainder, d > 0, from a floating-point estimate (n times 1 / d)
+     * settled exactly: the estimate is off by a unit or two at most, and q * d stays near n,
+     * so nothing overflows */
+    static void divide(long long n, long long d, double inv_d, long long &q, long long &r) {
+        q = (long long)std::floor((double)n * inv_d);
         r = n - q * d;
         while (r < 0) { q--; r += d; }
         while (r >= d) { q++; r -= d; }
     }
     void start(long long N, long long d, long long step) {
         D = d;
-        divide(N, D, q, r);
-        divide(step, D, dq, dr);
+        double inv = 1.0 / (double)d;
+        divide(N, D, inv, q, r);
+        divide(step, D, inv, dq, dr);
     }
     void next() { /* without a branch: which way it goes is a coin toss row after row */
         q += dq;
@@ -7227,10 +7219,18 @@ struct EdgeWalk {
  * reach it. */
 struct SpanWalker {
     EdgeWalk right[3], left[3];
-    int nr = 0, nl = 0, j, jb;
-    long long i0, i1, skip_row = -1; /* a row on a horizontal edge that the fill rule leaves out */
+    int nr = 0, nl = 0, j = 0, jb = -1;
+    long long i0 = 0, i1 = -1, skip_row = -1; /* skip_row: on a horizontal edge, left out by the fill rule */
 
-    SpanWalker(const FrameTri &ft, int ja, int jb_) : j(ja), jb(jb_), i0(ft.i0), i1(ft.i1) {
+    SpanWalker() = default;
+    SpanWalker(const FrameTri &ft, int ja, int jb_) { init(ft, ja, jb_); }
+    void init(const FrameTri &ft, int ja, int jb_) {
+        nr = nl = 0;
+        j = ja;
+        jb = jb_;
+        i0 = ft.i0;
+        i1 = ft.i1;
+        skip_row = -1;
         long long py = ((long long)ja << 8) + 128;
         for (int q = 0; q < 3; q++) {
             int n = nx3(q);
@@ -7266,6 +7266,23 @@ struct SpanWalker {
         }
         return false;
     }
+};
+
+/* A triangle set up for shading, and its walk down the rows. */
+struct SetUpTri {
+    FrameTri ft;
+    SpanWalker w;
+};
+
+struct BandScratch {
+    mvec<CoverPart> parts; /* the outline's area contributions in the band */
+    mvec<EdgePixel> edge;  /* the pixels the outline passes */
+    mvec<FixPixel> fix;
+    mvec<uint32_t> col;    /* per pixel, its premultiplied colour, or kUnpainted */
+    mvec<int> ids;         /* where triangles overlap: per pixel, the first to hold it, else -1 */
+    PixelQueue queue;      /* the band's pixels to shade */
+    mvec<SetUpTri> carry, next_carry; /* set-up triangles that reach the next band */
+    int carry_band = -2;
 };
 
 /* The q8 positions of n pixels along a span, from the 32.32 position of the first and the
@@ -7376,20 +7393,18 @@ inline void shade_span(const Frame &F, const FrameTri &ft, const QueueArgs &A, Q
 }
 
 /* A triangle's pixels in rows [ja, jb], where no other triangle holds them. */
-void shade_triangle(const Frame &F, const FrameTri &ft, const QueueArgs &A, QueueFn colors, PixelQueue &Q, int ja, int jb, int r0,
+void shade_triangle(const Frame &F, const FrameTri &ft, const QueueArgs &A, QueueFn colors, PixelQueue &Q, SpanWalker &w, int r0,
                     uint32_t *col) {
-    SpanWalker w(ft, ja, jb);
     int j, x0, x1;
     while (w.next(j, x0, x1)) shade_span(F, ft, A, colors, Q, j, x0, x1, r0, col);
 }
 
 #if MORPH_AVX2
 /* shade_triangle for a small fixed-point triangle, its positions queued eight at a time */
-__attribute__((target("avx2"))) void shade_triangle_avx2(const FrameTri &ft, const QueueArgs &A, QueueFn colors, PixelQueue &Q, int ja,
-                                                         int jb, int r0, int W, uint32_t *col) {
+__attribute__((target("avx2"))) void shade_triangle_avx2(const FrameTri &ft, const QueueArgs &A, QueueFn colors, PixelQueue &Q,
+                                                         SpanWalker &w, int r0, int W, uint32_t *col) {
     LaneSteps ls;
     lane_steps(ft, ls);
-    SpanWalker w(ft, ja, jb);
     int j, x0, x1;
     while (w.next(j, x0, x1)) {
         int to = (j - r0) * W + x0;
@@ -7466,26 +7481,35 @@ void render_band(const Frame &F, int r0, int r1, BandScratch &S) {
     S.next_carry.clear();
     for (int k = F.band_start[band]; k < F.band_start[band + 1]; k++) {
         int t = F.band_tris[k];
-        FrameTri fresh;
-        const FrameTri *p = &fresh;
-        if (take_over && ci < S.carry.size() && S.carry[ci].tri == t) p = &S.carry[ci++];
-        else if (!frame_tri(F, t, fresh)) continue;
-        const FrameTri &ft = *p;
-        if (ft.j1 >= r1) S.next_carry.push_back(ft);
-        int ja = std::max(ft.j0, r0), jb = std::min(ft.j1, r1 - 1);
-        if (ja > jb) continue;
+        SetUpTri fresh;
+        SetUpTri *p = &fresh;
+        int jb;
+        if (take_over && ci < S.carry.size() && S.carry[ci].ft.tri == t) {
+            p = &S.carry[ci++];
+            jb = std::min(p->ft.j1, r1 - 1);
+            p->w.jb = jb; /* its walk stopped at this band's first row */
+        } else {
+            if (!frame_tri(F, t, fresh.ft)) continue;
+            int ja = std::max(fresh.ft.j0, r0);
+            jb = std::min(fresh.ft.j1, r1 - 1);
+            if (ja > jb) continue;
+            fresh.w.init(fresh.ft, ja, jb);
+        }
+        const FrameTri &ft = p->ft;
+        SpanWalker &w = p->w;
         if (!F.overlaps) {
 #if MORPH_AVX2
             if (F.avx2 && ft.small && !ft.slow) {
-                shade_triangle_avx2(ft, A, colors, Q, ja, jb, r0, W, col);
+                shade_triangle_avx2(ft, A, colors, Q, w, r0, W, col);
+                if (ft.j1 >= r1) S.next_carry.push_back(*p);
                 continue;
             }
 #endif
-            shade_triangle(F, ft, A, colors, Q, ja, jb, r0, col);
+            shade_triangle(F, ft, A, colors, Q, w, r0, col);
+            if (ft.j1 >= r1) S.next_carry.push_back(*p);
             continue;
         }
         /* first come first kept where triangles overlap */
-        SpanWalker w(ft, ja, jb);
         int j, x0, x1;
         while (w.next(j, x0, x1)) {
             int *idr = &S.ids[(size_t)(j - r0) * W];
@@ -7498,6 +7522,7 @@ void render_band(const Frame &F, int r0, int r1, BandScratch &S) {
                 i = e + 1;
             }
         }
+        if (ft.j1 >= r1) S.next_carry.push_back(*p);
     }
     flush_queue(A, colors, Q, col);
     S.carry.swap(S.next_carry);
