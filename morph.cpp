@@ -7280,7 +7280,7 @@ struct BandScratch {
     mvec<FixPixel> fix;
     mvec<uint32_t> col;    /* per pixel, its premultiplied colour, or kUnpainted */
     mvec<int> ids;         /* where triangles overlap: per pixel, the first to hold it, else -1 */
-    PixelQueue queue;      /* the band's pixels to shade */
+    PixelQueue queue, one; /* the band's pixels to shade; one pixel */
     mvec<SetUpTri> carry, next_carry; /* set-up triangles that reach the next band */
     int carry_band = -2;
 };
@@ -7472,6 +7472,8 @@ void render_band(const Frame &F, int r0, int r1, BandScratch &S) {
     PixelQueue &Q = S.queue;
     for (mvec<int32_t> *v : {&Q.su, &Q.sv, &Q.du, &Q.dv, &Q.at})
         if (v->size() < (size_t)kQueue + 8) v->resize((size_t)kQueue + 8, 0);
+    for (mvec<int32_t> *v : {&S.one.su, &S.one.sv, &S.one.du, &S.one.dv, &S.one.at})
+        if (v->size() < 8) v->resize(8, 0);
     Q.n = 0;
     int band = r0 / kBand;
     /* the triangles of the band before that reach into this one come first, in the same
@@ -7531,6 +7533,9 @@ void render_band(const Frame &F, int r0, int r1, BandScratch &S) {
      * before the rows go out, since the background may be the output as it was */
     S.fix.clear();
     if (F.aa) {
+        FrameTri owner;
+        int owner_tri = -1;
+        bool owner_ok = false;
         outline_pixels(F, r0, r1, S);
         for (const EdgePixel &e : S.edge) {
             int x = e.x, j = e.row;
@@ -7542,10 +7547,24 @@ void render_band(const Frame &F, int r0, int r1, BandScratch &S) {
                 S.fix.push_back({x, j, {p.r * e.cov + b.r * u, p.g * e.cov + b.g * u, p.b * e.cov + b.b * u, p.a * e.cov + b.a * u}});
                 continue;
             }
-            /* not inside any triangle, but partly covered: the outline triangle's colour, extrapolated */
+            /* not inside any triangle, but partly covered: the outline triangle's colour,
+             * extrapolated (its fixed-point maps hold a pixel beyond its box as well) */
             if (e.cov <= 0.f) continue;
-            TriMap tm = tri_map(F, e.owner);
-            Px p = shade(F, tm, x + 0.5, j + 0.5);
+            if (owner_tri != e.owner) {
+                owner_tri = e.owner;
+                owner_ok = frame_tri(F, e.owner, owner);
+                if (!owner_ok) owner.tm = tri_map(F, e.owner);
+            }
+            Px p;
+            if (owner_ok && !owner.slow) {
+                S.one.n = 0;
+                queue_span(A, S.one, owner, j, x, x, 0);
+                uint32_t c1;
+                colors(A, S.one, 0, 1, &c1);
+                p = unpack(c1);
+            } else {
+                p = shade(F, owner.tm, x + 0.5, j + 0.5);
+            }
             if (F.deform) {
                 S.fix.push_back({x, j, p});
             } else {
