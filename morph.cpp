@@ -6436,9 +6436,10 @@ morph_status build_with_pushed_points(const morph_shape *src, const morph_shape 
  * premultiplied alpha and mixed at w in one pass, eight at a time where the CPU has AVX2 (the
  * same integers on every path). The outline's exact pixel coverage comes from a signed-area
  * accumulation of the intermediate outline edges, row band by row band; pixels the outline only
- * grazes take the colour of the outline triangle that touches them, extrapolated. The
- * triangles are set up once per frame; work is split in bands of 16 rows aligned to the image,
- * so any row range or thread split computes every pixel the same way (bit-identical output).
+ * grazes take the colour of the outline triangle that touches them, extrapolated. Work is
+ * split in bands of 16 rows aligned to the image (a triangle is set up in the first band it
+ * reaches and handed on to the next), so any row range or thread split computes every pixel
+ * the same way (bit-identical output).
  * Invariants: nothing outside [row_begin, row_end) x [0, width) of the output is written; no
  * buffer is read outside its view.
  * ========================================================================================== */
@@ -6790,9 +6791,10 @@ MORPH_HOT_INLINE uint32_t bilinear_q8(const FixedImage &im, int32_t u, int32_t v
 /* ---- the pixel queue ---------------------------------------------------------------------
  * A dense mesh's triangle covers a few dozen pixels, so its spans are a few pixels long: too
  * short for a wide loop. A band's spans are therefore queued (each pixel's source and target
- * positions in q8), the colours of the whole queue are computed in one pass, eight pixels at a
- * time where the CPU has AVX2, and then stored span by span. Every path computes the same
- * integers, so the output does not depend on the CPU, the split or the thread count. */
+ * positions in q8, and where its colour goes), the colours of the whole queue are computed in
+ * one pass, eight pixels at a time where the CPU has AVX2, into the band's colour buffer. Every
+ * path computes the same integers, so the output does not depend on the CPU, the split or the
+ * thread count. */
 
 const int kQueue = 4096; /* pixels per pass: the queue's arrays stay in the first-level caches */
 
@@ -6979,7 +6981,7 @@ MORPH_TARGET_AVX2 inline bool bilinear8(const FixedImage &im, __m256i u, __m256i
     return true;
 }
 
-/* The offsets in the gathers are 32-bit: images under 2 GiB and 2^22 px a side. */
+/* The wide path computes its load offsets in 32-bit lanes: images under 2 GiB and 2^22 px a side. */
 inline bool avx2_fits(const FixedImage &im) {
     return im.w1 < (1 << 22) && im.h1 < (1 << 22) && im.stride * (size_t)(im.h1 + 1) < ((size_t)1 << 31);
 }
@@ -7222,8 +7224,6 @@ struct SpanWalker {
     int nr = 0, nl = 0, j = 0, jb = -1;
     long long i0 = 0, i1 = -1, skip_row = -1; /* skip_row: on a horizontal edge, left out by the fill rule */
 
-    SpanWalker() = default;
-    SpanWalker(const FrameTri &ft, int ja, int jb_) { init(ft, ja, jb_); }
     void init(const FrameTri &ft, int ja, int jb_) {
         nr = nl = 0;
         j = ja;
@@ -7282,7 +7282,7 @@ struct BandScratch {
     mvec<int> ids;         /* where triangles overlap: per pixel, the first to hold it, else -1 */
     PixelQueue queue, one; /* the band's pixels to shade; one pixel */
     mvec<SetUpTri> carry, next_carry; /* set-up triangles that reach the next band */
-    int carry_band = -2;
+    int carry_row = -1;                /* the row their walks have reached */
 };
 
 /* The q8 positions of n pixels along a span, from the 32.32 position of the first and the
@@ -7477,8 +7477,8 @@ void render_band(const Frame &F, int r0, int r1, BandScratch &S) {
     Q.n = 0;
     int band = r0 / kBand;
     /* the triangles of the band before that reach into this one come first, in the same
-     * order: set up there, they are taken over */
-    bool take_over = S.carry_band == band - 1;
+     * order: set up there, they are taken over, their walks at this band's first row */
+    bool take_over = S.carry_row == r0;
     size_t ci = 0;
     S.next_carry.clear();
     for (int k = F.band_start[band]; k < F.band_start[band + 1]; k++) {
@@ -7489,7 +7489,7 @@ void render_band(const Frame &F, int r0, int r1, BandScratch &S) {
         if (take_over && ci < S.carry.size() && S.carry[ci].ft.tri == t) {
             p = &S.carry[ci++];
             jb = std::min(p->ft.j1, r1 - 1);
-            p->w.jb = jb; /* its walk stopped at this band's first row */
+            p->w.jb = jb;
         } else {
             if (!frame_tri(F, t, fresh.ft)) continue;
             int ja = std::max(fresh.ft.j0, r0);
@@ -7528,7 +7528,7 @@ void render_band(const Frame &F, int r0, int r1, BandScratch &S) {
     }
     flush_queue(A, colors, Q, col);
     S.carry.swap(S.next_carry);
-    S.carry_band = band;
+    S.carry_row = r1;
     /* the outline's pixels, blended over the background by their exact coverage; computed
      * before the rows go out, since the background may be the output as it was */
     S.fix.clear();
