@@ -5772,6 +5772,14 @@ morph_status build_map(const morph_shape *src, const morph_shape *dst, const Bui
                 if (u >= 0 && spatch[u] == -1) { spatch[u] = -2; st.push_back(u); }
             }
         }
+        if (pid < 0) {
+            /* a region that no coarse edge names a patch for: only inputs at the edge of what
+             * floating point resolves get here (points 1e-139 apart on a 100-pixel shape) */
+            const Vec2 &q = sxy[stri[3 * t]];
+            diag_set(diag, MORPH_ERR_DEGENERATE_INPUT, "the dense mesh has a region in no patch near (%g, %g): the input is too degenerate",
+                     q.x, q.y);
+            return MORPH_ERR_DEGENERATE_INPUT;
+        }
         for (int x : comp) spatch[x] = pid;
     }
     ctx.t_dense = now_ms() - t2;
@@ -7161,6 +7169,7 @@ bool frame_tri(const Frame &F, int t, FrameTri &ft) {
     if (!tri_box(F, t, ft)) return false;
     ft.tri = t;
     ft.tm = tri_map(F, t);
+    ft.small = false;
     ft.slow = ft.tm.nsub > 1 || !triangle_fixed(ft.tm, ft.i0, ft.j0, ft.i1, ft.j1, ft.fc, ft.fdx, ft.fdy, ft.small);
     return true;
 }
@@ -7501,7 +7510,7 @@ void render_band(const Frame &F, int r0, int r1, BandScratch &S) {
         SpanWalker &w = p->w;
         if (!F.overlaps) {
 #if MORPH_AVX2
-            if (F.avx2 && ft.small && !ft.slow) {
+            if (F.avx2 && !ft.slow && ft.small) {
                 shade_triangle_avx2(ft, A, colors, Q, w, r0, W, col);
                 if (ft.j1 >= r1) S.next_carry.push_back(*p);
                 continue;

@@ -1098,6 +1098,17 @@ void add_map_rows() {
     }
     map_row("two empty shapes", {MORPH_ERR_NO_INTERIOR, INVALID, MORPH_ERR_TOO_FEW_POINTS}, MapCase{});
     {
+        // fuzzing found it: three corners 1e-139 apart or less make a dense region that no
+        // coarse edge names a patch for (it indexed an array at -1)
+        MapCase c;
+        c.src.push_back(con(MORPH_BOUNDARY, {1.8832093821262503e-183, 8.2889195776527596e-317, 164, 252, 2.0087766792235489e-139,
+                                             3.7543434664154232e-308, 0, 0}, 4));
+        c.dst.push_back(con(MORPH_BOUNDARY, {6, 13.125, 162.5, 252, 2.0087766792235489e-139, 3.7543434664154232e-308, 0, 0}, 4));
+        c.opt.spacing = 9;
+        c.opt.max_vertices = 1500;
+        map_row("corners 1e-139 apart", {MORPH_ERR_DEGENERATE_INPUT, MORPH_ERR_FOLDOVER, MORPH_ERR_SELF_INTERSECTION}, c);
+    }
+    {
         MapCase c;
         c.src.push_back(con(MORPH_STROKE, {10, 10, 20, 20}));
         c.dst.push_back(con(MORPH_STROKE, {10, 10, 20, 25}));
