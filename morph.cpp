@@ -6989,9 +6989,11 @@ MORPH_TARGET_AVX2 inline bool bilinear8(const FixedImage &im, __m256i u, __m256i
     return true;
 }
 
-/* The wide path computes its load offsets in 32-bit lanes: images under 2 GiB and 2^22 px a side. */
+/* The wide path computes its load offsets in 32-bit lanes (images under 2 GiB and 2^22 px a
+ * side) and its inside test as x <= w1 - 1 unsigned (an image one pixel wide or high would pass
+ * it everywhere: the scalar path takes those). */
 inline bool avx2_fits(const FixedImage &im) {
-    return im.w1 < (1 << 22) && im.h1 < (1 << 22) && im.stride * (size_t)(im.h1 + 1) < ((size_t)1 << 31);
+    return im.w1 >= 1 && im.h1 >= 1 && im.w1 < (1 << 22) && im.h1 < (1 << 22) && im.stride * (size_t)(im.h1 + 1) < ((size_t)1 << 31);
 }
 
 template <int MODE>

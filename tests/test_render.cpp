@@ -673,6 +673,37 @@ TEST_CASE("render: grey sources expand into RGB and RGBA") {
     }
 }
 
+TEST_CASE("render: sources one pixel wide or high give the same colours as RGB sources") {
+    // An opaque RGBA source takes the wide colour paths, an RGB one the generic path: the two
+    // must agree pixel for pixel. A source one pixel wide (or high) has no inner neighbourhood
+    // at all, which a wide path must notice (fuzzing found one that read past the row).
+    Pair p = blob_pair([](V v) { return v; }, true);
+    MapH m;
+    REQUIRE(build(p, nullptr, m) == MORPH_OK);
+    const int W = 256, H = 256;
+    for (int shape = 0; shape < 3; ++shape) {
+        int sw = shape == 0 ? 1 : (shape == 1 ? 97 : 2), sh = shape == 1 ? 1 : (shape == 0 ? 113 : 2);
+        Img a4 = texture(sw, sh, 4, 3), b4 = texture(sw, sh, 4, 4), a3(sw, sh, 3), b3(sw, sh, 3);
+        for (int y = 0; y < sh; ++y)
+            for (int x = 0; x < sw; ++x)
+                for (int k = 0; k < 3; ++k) {
+                    a3.px(x, y)[k] = a4.px(x, y)[k];
+                    b3.px(x, y)[k] = b4.px(x, y)[k];
+                }
+        for (double w : {0.0, 0.5, 1.0}) {
+            Img o4(W, H, 4), o3(W, H, 4);
+            morph_image ia4 = a4.view(), ib4 = b4.view(), ia3 = a3.view(), ib3 = b3.view(), v4 = o4.view(), v3 = o3.view();
+            morph_render_options ro = ropts(0.5, w);
+            REQUIRE(morph_render_frame(m.m, &ia4, &ib4, &v4, &ro) == MORPH_OK);
+            REQUIRE(morph_render_frame(m.m, &ia3, &ib3, &v3, &ro) == MORPH_OK);
+            int differ = 0;
+            for (int y = 0; y < H; ++y)
+                for (int x = 0; x < W; ++x) differ += std::memcmp(o4.px(x, y), o3.px(x, y), 4) != 0;
+            CHECK_MESSAGE(differ == 0, differ << " pixels differ, source " << sw << "x" << sh << ", w = " << w);
+        }
+    }
+}
+
 TEST_SUITE("threads") {
     TEST_CASE("render threads: row splits and thread counts give bit-identical frames") {
         Pair p = blob_pair(Sim::make({128, 128}, 35, 1.2, {8, -6}));
