@@ -2853,17 +2853,26 @@ bool cg2(const Csr &A, const mvec<double> &B, mvec<double> &X, double tol, int m
     return done[0] && done[1];
 }
 
+/* An undirected edge's key: low index << 32 | high index. */
+uint64_t ukey(int a, int b) {
+    if (a > b) std::swap(a, b);
+    return ((uint64_t)(uint32_t)a << 32) | (uint32_t)b;
+}
+
+/* The half-edge after h in its triangle (h = 3 t + k runs from v_k to v_k+1). */
+inline size_t next_half_edge(size_t h) { return h - h % 3 + (h % 3 == 2 ? 0 : h % 3 + 1); }
+
 /* The half-edges 3 t + k (from v_k to v_k+1) of a triangle list in the order of their edge key
- * (min << 32 | max of the two vertices), ties by half-edge: the order a sort of (key, 3 t + k)
- * pairs gives, made in linear time. Half-edges are counted into groups by their lower vertex,
- * and each group (the few edges of one vertex) is sorted by its higher vertex in place. */
+ * (ukey of the two vertices), ties by half-edge: the order a sort of (key, 3 t + k) pairs
+ * gives, made in linear time. Half-edges are counted into groups by their lower vertex, and
+ * each group (the few edges of one vertex) is sorted by its higher vertex in place. */
 void half_edges_by_key(const mvec<int> &tri, mvec<int> &list) {
     size_t nh = tri.size();
     int nv = 0;
     for (int v : tri) nv = std::max(nv, v + 1);
     mvec<int> start((size_t)nv + 1, 0);
-    auto lo = [&](size_t h) { return std::min(tri[h], tri[h - h % 3 + (h % 3 == 2 ? 0 : h % 3 + 1)]); };
-    auto hi = [&](size_t h) { return std::max(tri[h], tri[h - h % 3 + (h % 3 == 2 ? 0 : h % 3 + 1)]); };
+    auto lo = [&](size_t h) { return std::min(tri[h], tri[next_half_edge(h)]); };
+    auto hi = [&](size_t h) { return std::max(tri[h], tri[next_half_edge(h)]); };
     for (size_t h = 0; h < nh; h++) start[(size_t)lo(h) + 1]++;
     for (int v = 0; v < nv; v++) start[(size_t)v + 1] += start[(size_t)v];
     list.resize(nh);
@@ -2887,10 +2896,7 @@ mvec<int> edge_neighbours(const mvec<int> &tri, mvec<std::pair<uint64_t, int>> *
     mvec<int> nbr(3 * (size_t)nt, -1);
     mvec<int> list;
     half_edges_by_key(tri, list);
-    auto key = [&](int h) {
-        uint32_t a = (uint32_t)tri[(size_t)h], b = (uint32_t)tri[(size_t)(3 * (h / 3) + nx3(h % 3))];
-        return a < b ? ((uint64_t)a << 32 | b) : ((uint64_t)b << 32 | a);
-    };
+    auto key = [&](int h) { return ukey(tri[(size_t)h], tri[next_half_edge((size_t)h)]); };
     if (sorted) {
         sorted->clear();
         sorted->reserve(list.size());
@@ -3222,8 +3228,7 @@ void cot_weights(const LocalMesh &m, mvec<std::pair<uint64_t, double>> &we, doub
     half_edges_by_key(m.tri, list);
     we.clear();
     for (int h : list) {
-        uint32_t a = (uint32_t)m.tri[(size_t)h], b = (uint32_t)m.tri[(size_t)(3 * (h / 3) + nx3(h % 3))];
-        uint64_t key = a < b ? ((uint64_t)a << 32 | b) : ((uint64_t)b << 32 | a);
+        uint64_t key = ukey(m.tri[(size_t)h], m.tri[next_half_edge((size_t)h)]);
         if (!we.empty() && we.back().first == key) we.back().second += w[(size_t)h];
         else we.push_back({key, w[(size_t)h]});
     }
@@ -3667,10 +3672,6 @@ struct Coarse {
     int fixed_by[5] = {0, 0, 0, 0, 0};
 };
 
-uint64_t ukey(int a, int b) {
-    if (a > b) std::swap(a, b);
-    return ((uint64_t)(uint32_t)a << 32) | (uint32_t)b;
-}
 
 /* A coarse target triangle the dense meshes can use: positive, and not so flat that the
  * rounding of its seam points could fold it (area above 1e-9 of its longest edge squared). */
@@ -7188,6 +7189,12 @@ struct CoverPart {
     int owner;
 };
 
+/* Colour c over background b at coverage cov, premultiplied. */
+inline Px over(Px c, Px b, float cov) {
+    float u = 1.f - cov;
+    return {c.r * cov + b.r * u, c.g * cov + b.g * u, c.b * cov + b.b * u, c.a * cov + b.a * u};
+}
+
 /* An outline pixel's final colour, premultiplied. */
 struct FixPixel {
     int x, row;
@@ -7553,9 +7560,7 @@ void render_band(const Frame &F, int r0, int r1, BandScratch &S) {
             uint32_t c = col[(size_t)(j - r0) * W + x];
             if (c != kUnpainted) {
                 if (e.cov >= 1.f || F.deform) continue; /* shaded in full already */
-                Px p = unpack(c), b = background_at(F, x, j, nullptr);
-                float u = 1.f - e.cov;
-                S.fix.push_back({x, j, {p.r * e.cov + b.r * u, p.g * e.cov + b.g * u, p.b * e.cov + b.b * u, p.a * e.cov + b.a * u}});
+                S.fix.push_back({x, j, over(unpack(c), background_at(F, x, j, nullptr), e.cov)});
                 continue;
             }
             /* not inside any triangle, but partly covered: the outline triangle's colour,
@@ -7579,9 +7584,7 @@ void render_band(const Frame &F, int r0, int r1, BandScratch &S) {
             if (F.deform) {
                 S.fix.push_back({x, j, p});
             } else {
-                Px b = background_at(F, x, j, nullptr);
-                float u = 1.f - e.cov;
-                S.fix.push_back({x, j, {p.r * e.cov + b.r * u, p.g * e.cov + b.g * u, p.b * e.cov + b.b * u, p.a * e.cov + b.a * u}});
+                S.fix.push_back({x, j, over(p, background_at(F, x, j, nullptr), e.cov)});
             }
         }
     }
