@@ -178,6 +178,38 @@ struct SplitMix {
     }
 };
 
+/* Stable sort of (key << 32 | index) words by their upper 32 bits: three passes of 11 bits
+ * (LSD radix). Words that come in ascending index order leave equal keys in index order, which
+ * is what sorting the (key, index) pairs gives. */
+template <class Vec>
+void radix_sort_by_key32(Vec &a, Vec &tmp) {
+    const size_t n = a.size();
+    if (n < 2) return;
+    tmp.resize(n);
+    uint32_t count[2048];
+    for (int pass = 0; pass < 3; pass++) {
+        const int shift = 32 + 11 * pass;
+        std::memset(count, 0, sizeof count);
+        for (size_t i = 0; i < n; i++) count[(a[i] >> shift) & 2047u]++;
+        if (count[(a[0] >> shift) & 2047u] == n) continue; /* one bucket: this digit sorts nothing */
+        uint32_t sum = 0;
+        for (uint32_t &c : count) {
+            uint32_t k = c;
+            c = sum;
+            sum += k;
+        }
+        for (size_t i = 0; i < n; i++) tmp[count[(a[i] >> shift) & 2047u]++] = a[i];
+        a.swap(tmp);
+    }
+}
+
+inline int popcount64(uint64_t x) {
+    x = x - ((x >> 1) & 0x5555555555555555ull);
+    x = (x & 0x3333333333333333ull) + ((x >> 2) & 0x3333333333333333ull);
+    x = (x + (x >> 4)) & 0x0F0F0F0F0F0F0F0Full;
+    return (int)((x * 0x0101010101010101ull) >> 56);
+}
+
 void diag_clear(morph_diagnostic *d) {
     if (!d) return;
     std::memset(d, 0, sizeof *d);
@@ -484,6 +516,18 @@ int seg_intersect(Vec2 a, Vec2 b, Vec2 c, Vec2 d) {
 
 const int kGhost = -1;
 
+/* Where a triangulation's input points are read: an array of points, or interleaved x, y
+ * doubles, optionally through a permutation (point i is input point perm[i]). */
+struct PointSource {
+    const Vec2 *pts = nullptr;
+    const double *xy = nullptr;
+    const int *perm = nullptr;
+    Vec2 operator()(int i) const {
+        int j = perm ? perm[i] : i;
+        return pts ? pts[j] : Vec2{xy[2 * (size_t)j], xy[2 * (size_t)j + 1]};
+    }
+};
+
 struct Tri {
     int v[3];
     int n[3];
@@ -502,7 +546,8 @@ struct CdtSettings {
     bool split_crossings = false;
     bool reject_duplicates = false;
     bool freeze_segments = false; /* refinement may not split segments (target patches) */
-    bool presorted = false;       /* the points come in Hilbert order (spatial_order): sorting is checked, not redone */
+    const uint32_t *sorted_keys = nullptr; /* the points come in Hilbert order (spatial_order), with these
+                                              keys: the order is checked, not sorted again */
 };
 
 struct CdtResult {
@@ -523,7 +568,6 @@ struct Cdt {
     mvec<int> vertex_of_point;
     mvec<int> vseg;       /* segment an added vertex lies on, or -1 */
     mvec<double> vt;      /* its parameter along that segment */
-    mvec<char> vinput;    /* 1 for input vertices (never moved, apexes of shells) */
     /* topology */
     mvec<Tri> T;
     mvec<int> cons;       /* 3 per triangle */
@@ -556,8 +600,13 @@ struct Cdt {
     /* scratch */
     mvec<int> cavity, stack, bnd_a, bnd_b, bnd_t, bnd_k, start_of, outer_n, outer_c;
     mvec<char> regions;
-    mvec<int> visit_mark;
-    int visit_stamp = 0;
+    mvec<unsigned char> mark; /* per triangle: in the cavity being grown; cleared after each use */
+    struct UnmarkCavity {     /* clears the marks of `cavity` on every way out of a search */
+        Cdt &c;
+        ~UnmarkCavity() {
+            for (int t : c.cavity) c.mark[t] = 0;
+        }
+    };
 
     Vec2 out_xy(int v) const { return out_xy_of(P[v]); }
     Vec2 out_xy_of(Vec2 p) const { return {p.x / scale + center.x, p.y / scale + center.y}; }
@@ -579,7 +628,7 @@ struct Cdt {
             cons.push_back(-1);
             inside.push_back(1);
             dead.push_back(0);
-            visit_mark.push_back(0);
+            mark.push_back(0);
         }
         cons[3 * t] = cons[3 * t + 1] = cons[3 * t + 2] = -1;
         return t;
@@ -677,19 +726,19 @@ struct Cdt {
             sa = T[split_t].v[split_k];
             sb = T[split_t].v[nx3(split_k)];
         }
-        ++visit_stamp;
         cavity.clear();
+        UnmarkCavity unmark{*this};
         stack.clear();
         auto add = [&](int t) {
-            visit_mark[t] = visit_stamp;
+            mark[t] = 1;
             cavity.push_back(t);
             stack.push_back(t);
         };
         add(t0);
         if (split_t >= 0) {
             int u = T[split_t].n[split_k];
-            if (visit_mark[split_t] != visit_stamp) add(split_t);
-            if (visit_mark[u] != visit_stamp) add(u);
+            if (!mark[split_t]) add(split_t);
+            if (!mark[u]) add(u);
         }
         bnd_a.clear();
         bnd_b.clear();
@@ -700,7 +749,7 @@ struct Cdt {
             stack.pop_back();
             for (int k = 0; k < 3; k++) {
                 int u = T[t].n[k];
-                if (visit_mark[u] == visit_stamp) continue;
+                if (mark[u]) continue;
                 int a = T[t].v[k], b = T[t].v[nx3(k)];
                 bool constrained = cons[3 * t + k] >= 0;
                 bool is_split = split_t >= 0 && ((a == sa && b == sb) || (a == sb && b == sa));
@@ -724,7 +773,7 @@ struct Cdt {
                 int r = a == kGhost ? b : a;
                 if (same(P[r], p)) return false;
             }
-            if (visit_mark[T[bnd_t[i]].n[bnd_k[i]]] == visit_stamp) return false;
+            if (mark[T[bnd_t[i]].n[bnd_k[i]]]) return false;
         }
         /* Each boundary vertex must start exactly one boundary edge (a simple cycle). A small
          * cavity (the usual case) finds the successor edges by a scan that stays in cache; a big
@@ -892,11 +941,11 @@ struct Cdt {
     /* Spatially coherent insertion order: BRIO rounds, each sorted along a Hilbert curve. */
     /* Position of (x, y), 16 bits each, along the Hilbert curve. Branch-free: the turns depend
      * on the data, and mispredicted branches made this the cost of sorting. */
-    static uint64_t hilbert(uint32_t x, uint32_t y) {
-        uint64_t d = 0;
+    static uint32_t hilbert(uint32_t x, uint32_t y) {
+        uint32_t d = 0;
         for (int b = 15; b >= 0; b--) {
             uint32_t rx = (x >> b) & 1u, ry = (y >> b) & 1u;
-            d += (uint64_t)((3u * rx) ^ ry) << (2 * b);
+            d += ((3u * rx) ^ ry) << (2 * b);
             uint32_t swap = ry - 1u;              /* all ones when ry == 0 */
             uint32_t flip = (0u - (rx & ~ry & 1u)) & 0xFFFFu; /* 65535 - v when rx == 1, ry == 0 */
             x ^= flip;
@@ -908,17 +957,17 @@ struct Cdt {
         return d;
     }
 
-    /* Hilbert keys of the points `ord` (over their bounding box) into key (indexed by point). */
-    void hilbert_keys(const mvec<int> &ord, mvec<uint64_t> &key) const {
+    /* Hilbert keys of all points (over their bounding box), indexed by point. */
+    void hilbert_keys(mvec<uint32_t> &key) const {
         double minx = 1e300, miny = 1e300, maxx = -1e300, maxy = -1e300;
-        for (int i : ord) {
-            minx = std::min(minx, P[i].x); maxx = std::max(maxx, P[i].x);
-            miny = std::min(miny, P[i].y); maxy = std::max(maxy, P[i].y);
+        for (const Vec2 &p : P) {
+            minx = std::min(minx, p.x); maxx = std::max(maxx, p.x);
+            miny = std::min(miny, p.y); maxy = std::max(maxy, p.y);
         }
         double ext = std::max(maxx - minx, maxy - miny);
         if (!(ext > 0)) ext = 1;
         key.resize(P.size());
-        for (int i : ord) {
+        for (size_t i = 0; i < P.size(); i++) {
             uint32_t hx = (uint32_t)std::min(65535.0, (P[i].x - minx) / ext * 65535.0);
             uint32_t hy = (uint32_t)std::min(65535.0, (P[i].y - miny) / ext * 65535.0);
             key[i] = hilbert(hx, hy);
@@ -929,7 +978,7 @@ struct Cdt {
      * ascending index order; `in_order` says the keys already ascend with the index (points
      * numbered along the same curve), so each round is put in index order by one counting pass
      * instead of a sort: the same order. */
-    void order_points(mvec<int> &ord, const mvec<uint64_t> &key, bool in_order) {
+    void order_points(mvec<int> &ord, const uint32_t *key, bool in_order) {
         int n = (int)ord.size();
         mvec<int> ascending;
         if (in_order) ascending.assign(ord.begin(), ord.end());
@@ -957,7 +1006,7 @@ struct Cdt {
 
     /* ---- building ---------------------------------------------------------------------- */
 
-    morph_status build_points(const Vec2 *pts, int n, const CdtSettings &st, CdtResult &res) {
+    morph_status build_points(const PointSource &pts, int n, const CdtSettings &st, CdtResult &res) {
         /* a Cdt may be reused (the target patches): start clean but keep the capacity */
         num_input = n;
         num_duplicates = num_steiner = unrefined_small = unrefined_budget = 0;
@@ -965,13 +1014,16 @@ struct Cdt {
         rng = SplitMix();
         last = 0;
         double minx = 1e300, miny = 1e300, maxx = -1e300, maxy = -1e300;
+        P.resize(n);
         for (int i = 0; i < n; i++) {
-            if (!std::isfinite(pts[i].x) || !std::isfinite(pts[i].y)) {
+            Vec2 p = pts(i);
+            if (!std::isfinite(p.x) || !std::isfinite(p.y)) {
                 res.bad_point = i;
                 return MORPH_ERR_NON_FINITE;
             }
-            minx = std::min(minx, pts[i].x); maxx = std::max(maxx, pts[i].x);
-            miny = std::min(miny, pts[i].y); maxy = std::max(maxy, pts[i].y);
+            P[i] = p;
+            minx = std::min(minx, p.x); maxx = std::max(maxx, p.x);
+            miny = std::min(miny, p.y); maxy = std::max(maxy, p.y);
         }
         if (n < 3) return MORPH_ERR_DEGENERATE_INPUT;
         /* Translate only where the subtraction is exact for every point (Sterbenz: all values
@@ -989,18 +1041,19 @@ struct Cdt {
         int e;
         std::frexp(ext, &e);
         scale = std::ldexp(1.0, -e);
-        P.resize(n);
-        for (int i = 0; i < n; i++) P[i] = to_norm(pts[i]);
         /* the normalisation must be exact (a subnormal scaled down loses bits): else work raw */
         normalised = true;
-        for (int i = 0; i < n; i++)
-            if (!same(out_xy_of(P[i]), pts[i])) {
+        for (int i = 0; i < n; i++) {
+            Vec2 q = to_norm(P[i]);
+            if (!same(out_xy_of(q), P[i])) {
                 center = {0, 0};
                 scale = 1.0;
-                for (int j = 0; j < n; j++) P[j] = pts[j];
+                for (int j = 0; j < i; j++) P[j] = pts(j);
                 normalised = false;
                 break;
             }
+            P[i] = q;
+        }
         /* The cavity checks can be skipped only where no predicate's products can overflow or
          * underflow: coordinates normalised into [-1, 1] whose nonzero magnitudes are at least
          * 2^-200 (so every nonzero difference is above 2^-253 and degree-4 terms stay normal).
@@ -1012,9 +1065,8 @@ struct Cdt {
         vertex_of_point.assign(n, -1);
         vseg.assign(n, -1);
         vt.assign(n, 0.0);
-        vinput.assign(n, 1);
         vtri.assign(n, -1);
-        T.clear(); cons.clear(); inside.clear(); dead.clear(); free_slots.clear(); visit_mark.clear();
+        T.clear(); cons.clear(); inside.clear(); dead.clear(); free_slots.clear(); mark.clear();
         /* about 2n triangles with their ghosts; reserving them all avoids the copies and the
          * doubled peak of growing */
         size_t cap = 2 * (size_t)n + 16;
@@ -1022,13 +1074,18 @@ struct Cdt {
         cons.reserve(3 * cap);
         inside.reserve(cap);
         dead.reserve(cap);
-        visit_mark.reserve(cap);
-        /* Hilbert keys; for points that come in Hilbert order, check that they do */
+        mark.reserve(cap);
+        /* Hilbert keys (given with points that come sorted along the curve); keys that do not
+         * ascend mean the order is not trusted and the rounds are sorted */
         mvec<int> ord(n);
         for (int i = 0; i < n; i++) ord[i] = i;
-        mvec<uint64_t> key;
-        hilbert_keys(ord, key); /* duplicates do not change the box: the same keys as without them */
-        bool in_order = st.presorted;
+        mvec<uint32_t> own_key;
+        const uint32_t *key = st.sorted_keys;
+        if (!key) {
+            hilbert_keys(own_key); /* duplicates do not change the box: the same keys as without them */
+            key = own_key.data();
+        }
+        bool in_order = st.sorted_keys != nullptr;
         for (int i = 1; i < n && in_order; i++) in_order = key[i - 1] <= key[i];
         /* exact duplicates first: sorted by position, each merged into its lowest index. Equal
          * points have equal keys, so points in key order need only each run of equal keys sorted. */
@@ -1103,12 +1160,11 @@ struct Cdt {
         P.push_back(p);
         vseg.push_back(s);
         vt.push_back(t);
-        vinput.push_back(0);
         vtri.push_back(-1);
         return v;
     }
     void pop_vertex() {
-        P.pop_back(); vseg.pop_back(); vt.pop_back(); vinput.pop_back(); vtri.pop_back();
+        P.pop_back(); vseg.pop_back(); vt.pop_back(); vtri.pop_back();
     }
 
     /* Parameter of vertex v along input segment s. */
@@ -1653,7 +1709,7 @@ struct Cdt {
         int s = cons[3 * t + k];
         double len = norm(P[b] - P[a]);
         if (len < 2.0 * min_len) return false;
-        bool ia = vinput[a] != 0, ib = vinput[b] != 0;
+        bool ia = a < num_input, ib = b < num_input; /* input vertices: apexes of shells */
         double frac = 0.5;
         if (ia != ib || (ia && ib)) {
             /* power-of-two shell around the input end */
@@ -1758,7 +1814,7 @@ struct Cdt {
             double est = std::min(area / area_bound, (double)max_steiner);
             if (est > 250000 && est < 1e8) {
                 size_t nv = P.size() + (size_t)(1.1 * est), ntri = (size_t)(2.2 * est) + T.size();
-                P.reserve(nv); vseg.reserve(nv); vt.reserve(nv); vinput.reserve(nv); vtri.reserve(nv);
+                P.reserve(nv); vseg.reserve(nv); vt.reserve(nv); vtri.reserve(nv);
                 T.reserve(ntri); cons.reserve(3 * ntri); inside.reserve(ntri); dead.reserve(ntri);
             }
         }
@@ -1837,10 +1893,10 @@ struct Cdt {
      * of a constrained edge on its boundary (the first such edge in *et, *ek). */
     bool cavity_encroaches(int v, int t0, int *et, int *ek) {
         Vec2 p = P[v];
-        ++visit_stamp;
         cavity.clear();
+        UnmarkCavity unmark{*this};
         stack.clear();
-        visit_mark[t0] = visit_stamp;
+        mark[t0] = 1;
         cavity.push_back(t0);
         stack.push_back(t0);
         while (!stack.empty()) {
@@ -1848,14 +1904,14 @@ struct Cdt {
             stack.pop_back();
             for (int k = 0; k < 3; k++) {
                 int u = T[t].n[k];
-                if (visit_mark[u] == visit_stamp) continue;
+                if (mark[u]) continue;
                 if (cons[3 * t + k] >= 0) {
                     int a = T[t].v[k], b = T[t].v[nx3(k)];
                     if (dot(P[a] - p, P[b] - p) < 0) { *et = t; *ek = k; return true; }
                     continue;
                 }
                 if (in_circum(u, p)) {
-                    visit_mark[u] = visit_stamp;
+                    mark[u] = 1;
                     cavity.push_back(u);
                     stack.push_back(u);
                 }
@@ -1865,6 +1921,41 @@ struct Cdt {
     }
 
     /* ---- output ------------------------------------------------------------------------ */
+
+    bool kept(int t) const { return t >= 0 && !dead[t] && inside[t] && !is_ghost(t); }
+
+    /* Rewrites T in place as the kept triangles only, in slot order: vertex v < n becomes
+     * perm[v] (when perm is given), a neighbour outside the kept set becomes -1. con gets 1 per
+     * constrained edge. A slot's new number is its rank among the kept slots, found from a bit
+     * set with a count per word, so no table per slot is needed. The Cdt is unusable after. */
+    void compact_kept(const int *perm, int n, mvec<unsigned char> &con) {
+        const size_t ns = T.size(), words = (ns + 63) / 64;
+        mvec<uint64_t> bits(words, 0);
+        mvec<int> before(words + 1, 0);
+        for (size_t t = 0; t < ns; t++)
+            if (kept((int)t)) bits[t >> 6] |= 1ull << (t & 63);
+        for (size_t i = 0; i < words; i++) before[i + 1] = before[i] + popcount64(bits[i]);
+        auto rank = [&](int t) -> int {
+            if (t < 0) return -1;
+            uint64_t w = bits[(size_t)t >> 6], below = w & ((1ull << (t & 63)) - 1);
+            if (!((w >> (t & 63)) & 1)) return -1;
+            return before[(size_t)t >> 6] + popcount64(below);
+        };
+        con.resize(3 * (size_t)before[words]);
+        size_t out = 0;
+        for (size_t t = 0; t < ns; t++) {
+            if (!((bits[t >> 6] >> (t & 63)) & 1)) continue;
+            Tri r;
+            for (int k = 0; k < 3; k++) {
+                int v = T[t].v[k];
+                r.v[k] = perm && v < n ? perm[v] : v;
+                r.n[k] = rank(T[t].n[k]);
+                con[3 * out + k] = cons[3 * t + k] >= 0 ? 1 : 0;
+            }
+            T[out++] = r; /* out <= t: slots not yet read are never written */
+        }
+        T.resize(out);
+    }
 
     /* Compacts the kept triangles. out_tris: 3 per triangle; out_nbr/out_con similarly. */
     void extract(mvec<int> &tris, mvec<int> *nbr, mvec<unsigned char> *con, mvec<int> *con_seg) const {
@@ -1890,8 +1981,8 @@ struct Cdt {
 };
 
 /* Runs the whole pipeline on input coordinates. */
-morph_status cdt_run(Cdt &cdt, const Vec2 *pts, int n, const int *segs, int m, const char *bounding, const Vec2 *holes,
-                     int nh, const CdtSettings &st, CdtResult &res) {
+morph_status cdt_run(Cdt &cdt, const PointSource &pts, int n, const int *segs, int m, const char *bounding,
+                     const Vec2 *holes, int nh, const CdtSettings &st, CdtResult &res) {
     morph_status s = cdt.build_points(pts, n, st, res);
     if (s != MORPH_OK) return s;
     s = cdt.insert_segments(segs, m, bounding, st, res);
@@ -1909,6 +2000,13 @@ morph_status cdt_run(Cdt &cdt, const Vec2 *pts, int n, const int *segs, int m, c
         return s;
     }
     return MORPH_OK;
+}
+
+morph_status cdt_run(Cdt &cdt, const Vec2 *pts, int n, const int *segs, int m, const char *bounding, const Vec2 *holes,
+                     int nh, const CdtSettings &st, CdtResult &res) {
+    PointSource src;
+    src.pts = pts;
+    return cdt_run(cdt, src, n, segs, m, bounding, holes, nh, st, res);
 }
 
 } /* namespace */
@@ -4712,7 +4810,7 @@ struct Untangler {
 };
 
 /* Hilbert key of p in the box (lo, inv = 65535 / extent). */
-inline uint64_t hilbert_key(Vec2 p, Vec2 lo, double inv) {
+inline uint32_t hilbert_key(Vec2 p, Vec2 lo, double inv) {
     uint32_t hx = (uint32_t)std::max(0.0, std::min(65535.0, (p.x - lo.x) * inv));
     uint32_t hy = (uint32_t)std::max(0.0, std::min(65535.0, (p.y - lo.y) * inv));
     return Cdt::hilbert(hx, hy);
@@ -4732,13 +4830,13 @@ void spatial_renumber(int first, mvec<Vec2> &xy, mvec<int> &vseg, mvec<double> &
     }
     double ext = std::max(hi.x - lo.x, hi.y - lo.y);
     double inv = ext > 0 && std::isfinite(ext) ? 65535.0 / ext : 0.0;
-    mvec<std::pair<uint64_t, int>> key;
+    mvec<uint64_t> key, tmp; /* key << 32 | index */
     key.reserve((size_t)std::max(nv - first, nt));
-    for (int v = first; v < nv; v++) key.push_back({hilbert_key(xy[v], lo, inv), v});
-    std::sort(key.begin(), key.end());
+    for (int v = first; v < nv; v++) key.push_back((uint64_t)hilbert_key(xy[v], lo, inv) << 32 | (uint32_t)v);
+    if (!key.empty()) radix_sort_by_key32(key, tmp);
     mvec<int> nid(nv);
     for (int v = 0; v < first && v < nv; v++) nid[v] = v;
-    for (size_t i = 0; i < key.size(); i++) nid[key[i].second] = first + (int)i;
+    for (size_t i = 0; i < key.size(); i++) nid[(uint32_t)key[i]] = first + (int)i;
     {
         mvec<Vec2> x2(nv);
         mvec<int> s2(nv);
@@ -4755,11 +4853,11 @@ void spatial_renumber(int first, mvec<Vec2> &xy, mvec<int> &vseg, mvec<double> &
     key.clear();
     for (int t = 0; t < nt; t++) {
         Vec2 c = (1.0 / 3.0) * (xy[nid[tri[3 * t]]] + xy[nid[tri[3 * t + 1]]] + xy[nid[tri[3 * t + 2]]]);
-        key.push_back({hilbert_key(c, lo, inv), t});
+        key.push_back((uint64_t)hilbert_key(c, lo, inv) << 32 | (uint32_t)t);
     }
-    std::sort(key.begin(), key.end());
+    radix_sort_by_key32(key, tmp);
     mvec<int> tid(nt);
-    for (int i = 0; i < nt; i++) tid[key[i].second] = i;
+    for (int i = 0; i < nt; i++) tid[(uint32_t)key[i]] = i;
     mvec<int> tri2(tri.size()), nbr2(nbr.size()), con2(con.size());
     for (int t = 0; t < nt; t++) {
         int u = tid[t];
@@ -8680,7 +8778,8 @@ morph_status morph_parse_file(const char *path, int frame_w, int frame_h, const 
 namespace {
 /* Input indices sorted along a Hilbert curve over the points' box (ties by index, so duplicates
  * keep their input order); left empty when the box is not finite. */
-void spatial_order(const double *xy, int n, mvec<int> &perm) {
+/* Hilbert order of the input points: perm[i] is the input point at place i, keys[i] its key. */
+void spatial_order(const double *xy, int n, mvec<int> &perm, mvec<uint32_t> &keys) {
     auto pts = [xy](int i) { return Vec2{xy[2 * i], xy[2 * i + 1]}; };
     double minx = 1e300, miny = 1e300, maxx = -1e300, maxy = -1e300;
     for (int i = 0; i < n; i++) {
@@ -8692,22 +8791,28 @@ void spatial_order(const double *xy, int n, mvec<int> &perm) {
     double ext = std::max(maxx - minx, maxy - miny);
     if (!std::isfinite(ext)) return;
     if (!(ext > 0)) ext = 1;
-    mvec<std::pair<uint64_t, int>> key(n);
+    mvec<uint64_t> word(n), tmp;
     for (int i = 0; i < n; i++) {
         uint32_t hx = (uint32_t)std::min(65535.0, (pts(i).x - minx) / ext * 65535.0);
         uint32_t hy = (uint32_t)std::min(65535.0, (pts(i).y - miny) / ext * 65535.0);
-        key[i] = {Cdt::hilbert(hx, hy), i};
+        word[i] = (uint64_t)Cdt::hilbert(hx, hy) << 32 | (uint32_t)i;
     }
-    std::sort(key.begin(), key.end());
+    radix_sort_by_key32(word, tmp);
+    tmp = mvec<uint64_t>();
     perm.resize(n);
-    for (int i = 0; i < n; i++) perm[i] = key[i].second;
+    keys.resize(n);
+    for (int i = 0; i < n; i++) {
+        perm[i] = (int)(uint32_t)word[i];
+        keys[i] = (uint32_t)(word[i] >> 32);
+    }
 }
 }  // namespace
 
 struct morph_cdt {
     HookState hook;
-    mvec<double> xy;
-    mvec<int> tris, nbr, vseg, vop;
+    mvec<Vec2> xy;
+    mvec<Tri> tri; /* vertices and neighbours (-1 at the border) */
+    mvec<int> vseg, vop;
     mvec<double> vt;
     mvec<unsigned char> con;
     morph_cdt_info info;
@@ -8817,29 +8922,23 @@ MORPH_API morph_status morph_triangulate(const morph_cdt_input *in, const morph_
          * mesh are close in memory (at a million random points, cache misses on vertices otherwise
          * take most of the time); every index is mapped back on output. */
         mvec<int> perm; /* internal vertex -> input point; empty: the identity */
-        mvec<Vec2> spts;
         mvec<int> ssegs;
-        if (n >= 2048) spatial_order(in->points, n, perm);
-        st.presorted = !perm.empty();
+        mvec<uint32_t> perm_keys;
+        if (n >= 2048) spatial_order(in->points, n, perm, perm_keys);
+        st.sorted_keys = perm.empty() ? nullptr : perm_keys.data();
         auto input_xy = [in](int i) { return Vec2{in->points[2 * i], in->points[2 * i + 1]}; };
-        mvec<Vec2> pts; /* the input as points, when it is not renumbered */
-        if (perm.empty()) {
-            pts.resize(n);
-            for (int i = 0; i < n; i++) pts[i] = input_xy(i);
-        }
-        const Vec2 *run_pts = pts.data();
+        PointSource run_pts;
+        run_pts.xy = in->points;
         const int *run_segs = in->segments;
         if (!perm.empty()) {
-            mvec<int> inv(n);
-            spts.resize(n);
-            for (int i = 0; i < n; i++) {
-                inv[perm[i]] = i;
-                spts[i] = input_xy(perm[i]);
+            run_pts.perm = perm.data();
+            if (m > 0) {
+                mvec<int> inv(n);
+                for (int i = 0; i < n; i++) inv[perm[i]] = i;
+                ssegs.resize(2 * (size_t)m);
+                for (size_t i = 0; i < 2 * (size_t)m; i++) ssegs[i] = inv[in->segments[i]];
+                run_segs = ssegs.data();
             }
-            ssegs.resize(2 * (size_t)m);
-            for (size_t i = 0; i < 2 * (size_t)m; i++) ssegs[i] = inv[in->segments[i]];
-            run_pts = spts.data();
-            run_segs = ssegs.data();
         }
         auto input_of = [&](int v) { return v >= 0 && v < n && !perm.empty() ? perm[v] : v; };
         Cdt cdt;
@@ -8884,34 +8983,22 @@ MORPH_API morph_status morph_triangulate(const morph_cdt_input *in, const morph_
         res = hook_new<morph_cdt>();
         res->hook = hook;
         int nv = (int)cdt.P.size();
-        res->xy.resize(2 * (size_t)nv);
-        res->vseg.resize(nv);
-        res->vt.resize(nv);
-        res->vop.resize((size_t)std::min(nv, (int)cdt.vertex_of_point.size()));
-        for (int v = 0; v < nv; v++) {
-            int w = input_of(v);
-            Vec2 q = v < n ? input_xy(w) : cdt.out_xy(v); /* input points exactly as given */
-            res->xy[2 * (size_t)w] = q.x;
-            res->xy[2 * (size_t)w + 1] = q.y;
-            res->vseg[w] = cdt.vseg[v];
-            res->vt[w] = cdt.vt[v];
-            if (v < (int)res->vop.size()) res->vop[w] = input_of(cdt.vertex_of_point[v]);
-        }
-        cdt.extract(res->tris, &res->nbr, &res->con, nullptr);
         morph_cdt_info &inf = res->info;
         std::memset(&inf, 0, sizeof inf);
         inf.num_vertices = nv;
-        inf.num_triangles = (int)res->tris.size() / 3;
-        int ce = 0;
+        /* Quality figures over the kept triangles, in normalised coordinates (angles and areas
+         * without overflow or underflow). A constrained edge is counted from its lower slot. */
+        int ce = 0, kept = 0;
         double min_tan = 1e300, maxar = 0;
-        for (int t = 0; t < inf.num_triangles; t++) {
+        for (int t = 0; t < (int)cdt.T.size(); t++) {
+            if (!cdt.kept(t)) continue;
+            kept++;
             Vec2 p[3];
             for (int k = 0; k < 3; k++) {
-                int v = res->tris[3 * t + k];
-                p[k] = cdt.P[v]; /* normalised: angles and areas without overflow or underflow */
+                p[k] = cdt.P[cdt.T[t].v[k]];
+                int u = cdt.T[t].n[k];
+                if (cdt.cons[3 * t + k] >= 0 && (!cdt.kept(u) || u > t)) ce++;
             }
-            for (int k = 0; k < 3; k++)
-                if (res->con[3 * t + k] && (res->nbr[3 * t + k] < 0 || res->nbr[3 * t + k] > t)) ce++;
             /* the smallest angle faces the shortest edge and is acute: compare tangents */
             int k = 0;
             double best = 1e300;
@@ -8929,11 +9016,29 @@ MORPH_API morph_status morph_triangulate(const morph_cdt_input *in, const morph_
             min_tan = std::min(min_tan, tn);
             maxar = std::max(maxar, std::fabs(Cdt::tri_area(p[0], p[1], p[2])));
         }
+        inf.num_triangles = kept;
         /* back to input units: the normalisation scales by a power of two (one factor at a time:
          * the square could over- or underflow where the area does not) */
         maxar = maxar / cdt.scale / cdt.scale;
-        if (!perm.empty())
-            for (int &v : res->tris) v = input_of(v);
+        /* The result takes the triangulation's own arrays, rewritten in place: the kept
+         * triangles compacted with input point numbers, the positions in input order. At a
+         * million points, fresh output arrays cost more in page faults than the copying. */
+        cdt.compact_kept(perm.empty() ? nullptr : perm.data(), n, res->con);
+        for (int v = n; v < nv; v++) cdt.P[v] = cdt.out_xy(v);
+        for (int w = 0; w < n; w++) cdt.P[w] = input_xy(w); /* input points exactly as given */
+        /* input points lie on no segment (-1, parameter 0): numbering does not change them */
+        res->xy.swap(cdt.P);
+        res->vseg.swap(cdt.vseg);
+        res->vt.swap(cdt.vt);
+        res->tri.swap(cdt.T);
+        if (perm.empty() || cdt.num_duplicates == 0) {
+            res->vop.swap(cdt.vertex_of_point);
+            if (!perm.empty())
+                for (int w = 0; w < n; w++) res->vop[w] = w;
+        } else {
+            res->vop.resize(n);
+            for (int v = 0; v < n; v++) res->vop[perm[v]] = perm[cdt.vertex_of_point[v]];
+        }
         inf.num_constrained_edges = ce;
         inf.num_duplicates = cdt.num_duplicates;
         inf.num_steiner = cdt.num_steiner;
@@ -8972,9 +9077,16 @@ MORPH_API morph_status morph_cdt_get_info(const morph_cdt *cdt, morph_cdt_info *
 MORPH_API morph_status morph_cdt_copy(const morph_cdt *cdt, double *xy, int *triangles, int *neighbors,
                                       unsigned char *constrained) {
     if (!cdt) return MORPH_ERR_INVALID_ARGUMENT;
-    if (xy) std::memcpy(xy, cdt->xy.data(), cdt->xy.size() * sizeof(double));
-    if (triangles) std::memcpy(triangles, cdt->tris.data(), cdt->tris.size() * sizeof(int));
-    if (neighbors) std::memcpy(neighbors, cdt->nbr.data(), cdt->nbr.size() * sizeof(int));
+    if (xy)
+        for (size_t v = 0; v < cdt->xy.size(); v++) {
+            xy[2 * v] = cdt->xy[v].x;
+            xy[2 * v + 1] = cdt->xy[v].y;
+        }
+    for (size_t t = 0; t < cdt->tri.size() && (triangles || neighbors); t++)
+        for (int k = 0; k < 3; k++) {
+            if (triangles) triangles[3 * t + k] = cdt->tri[t].v[k];
+            if (neighbors) neighbors[3 * t + k] = cdt->tri[t].n[k];
+        }
     if (constrained) std::memcpy(constrained, cdt->con.data(), cdt->con.size());
     return MORPH_OK;
 }
