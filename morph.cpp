@@ -599,6 +599,10 @@ struct Cdt {
     int unrefined_small = 0, unrefined_budget = 0;
     /* scratch */
     mvec<int> cavity, stack, bnd_a, bnd_b, bnd_t, bnd_k, start_of, outer_n, outer_c;
+    struct DigFrame { int t, k, left; };
+    struct RimEdge { int a, b, outer, j; };
+    mvec<DigFrame> dig;
+    mvec<RimEdge> rim;
     mvec<char> regions;
     mvec<unsigned char> mark; /* per triangle: in the cavity being grown; cleared after each use */
     struct UnmarkCavity {     /* clears the marks of `cavity` on every way out of a search */
@@ -855,6 +859,58 @@ struct Cdt {
         vtri[v] = nt[0];
         last = nt[0];
         return true;
+    }
+
+    /* Bowyer-Watson insertion of a new input point v into the Delaunay triangulation before any
+     * segment exists (the `trusted` case of insert_vertex), from t0 that contains it. The
+     * cavity of a Delaunay triangulation is a disk whose every vertex is on its rim, so its
+     * triangles form a tree across their shared edges: a depth-first walk that tries each
+     * triangle's edges counter-clockwise meets the rim edges in order round v, needs no marks,
+     * and the new triangles link to their neighbours on the rim by position. The cavity's slots
+     * are reused for the first new triangles. */
+    void insert_point_trusted(int v, int t0) {
+        const Vec2 p = P[v];
+        cavity.clear();
+        rim.clear();
+        dig.clear();
+        cavity.push_back(t0);
+        dig.push_back({t0, 0, 3});
+        while (!dig.empty()) {
+            DigFrame &f = dig.back();
+            if (f.left == 0) {
+                dig.pop_back();
+                continue;
+            }
+            const int t = f.t, k = f.k;
+            f.k = nx3(k);
+            f.left--;
+            const int u = T[t].n[k], a = T[t].v[k], b = T[t].v[nx3(k)];
+            const int j = edge_index(u, b, a);
+            if (in_circum(u, p)) {
+                cavity.push_back(u);
+                dig.push_back({u, nx3(j), 2}); /* f may dangle from here on */
+            } else {
+                rim.push_back({a, b, u, j});
+            }
+        }
+        const size_t m = rim.size(); /* = cavity.size() + 2 */
+        mvec<int> &nt = stack;
+        nt.assign(cavity.begin(), cavity.end());
+        while (nt.size() < m) nt.push_back(new_tri());
+        for (size_t i = 0; i < m; i++) {
+            const RimEdge &e = rim[i];
+            Tri &tr = T[nt[i]];
+            tr.v[0] = e.a;
+            tr.v[1] = e.b;
+            tr.v[2] = v;
+            tr.n[0] = e.outer;
+            tr.n[1] = nt[i + 1 == m ? 0 : i + 1];
+            tr.n[2] = nt[i == 0 ? m - 1 : i - 1];
+            T[e.outer].n[e.j] = nt[i];
+            if (e.a != kGhost) vtri[e.a] = nt[i];
+        }
+        vtri[v] = nt[0];
+        last = nt[0];
     }
 
     /* Sets up the first real triangle and its three ghosts. */
@@ -1145,7 +1201,10 @@ struct Cdt {
                 if (w != kGhost && same(P[w], P[v])) dup = w;
             }
             if (dup >= 0) return MORPH_ERR_INTERNAL; /* duplicates were merged above */
-            if (!insert_vertex(v, t, -1, -1, trusted_cavities)) return MORPH_ERR_INTERNAL;
+            if (trusted_cavities)
+                insert_point_trusted(v, t);
+            else if (!insert_vertex(v, t, -1, -1, false))
+                return MORPH_ERR_INTERNAL;
             vertex_of_point[v] = v;
         }
         return MORPH_OK;
