@@ -400,21 +400,13 @@ inline int orient(Vec2 a, Vec2 b, Vec2 c) {
     double detl = (a.x - c.x) * (b.y - c.y);
     double detr = (a.y - c.y) * (b.x - c.x);
     double det = detl - detr;
-    double sum;
-    if (detl > 0) {
-        if (detr <= 0) return det > 0 ? 1 : (det < 0 ? -1 : 0);
-        sum = detl + detr;
-    } else if (detl < 0) {
-        if (detr >= 0) return det > 0 ? 1 : (det < 0 ? -1 : 0);
-        sum = -detl - detr;
-    } else {
-        if (std::fabs(detr) < kTiny) return orient_exact(a, b, c);
-        return det > 0 ? 1 : (det < 0 ? -1 : 0);
+    /* products of opposite signs give |det| = sum > bound, so they need no case of their own */
+    double sum = std::fabs(detl) + std::fabs(detr);
+    if (sum >= kTiny) { /* below it, products near underflow: the bound is void */
+        double bound = kOrientBound * sum;
+        if (det > bound) return 1;
+        if (det < -bound) return -1;
     }
-    if (sum < kTiny) return orient_exact(a, b, c); /* products near underflow: the bound is void */
-    double bound = kOrientBound * sum;
-    if (det > bound) return 1;
-    if (-det > bound) return -1;
     return orient_exact(a, b, c);
 }
 
@@ -599,9 +591,7 @@ struct Cdt {
     int unrefined_small = 0, unrefined_budget = 0;
     /* scratch */
     mvec<int> cavity, stack, bnd_a, bnd_b, bnd_t, bnd_k, start_of, outer_n, outer_c;
-    struct DigFrame { int t, k, left; };
-    struct RimEdge { int a, b, outer, j; };
-    mvec<DigFrame> dig;
+    struct RimEdge { int a, b, outer, j; }; /* j: the successor's index */
     mvec<RimEdge> rim;
     mvec<char> regions;
     mvec<unsigned char> mark; /* per triangle: in the cavity being grown; cleared after each use */
@@ -691,12 +681,12 @@ struct Cdt {
                 t = tr.n[nx3(g)]; /* across the real edge (a, b) */
                 continue;
             }
-            int k0 = (int)(rng.next() % 3);
+            int k = (int)(rng.next() % 3);
             bool moved = false;
-            for (int j = 0; j < 3; j++) {
-                int k = (k0 + j) % 3;
+            for (int j = 0; j < 3; j++, k = nx3(k)) {
+                int u = tr.n[k];
                 if (orient(P[tr.v[k]], P[tr.v[nx3(k)]], p) < 0) {
-                    t = tr.n[k];
+                    t = u;
                     moved = true;
                     break;
                 }
@@ -862,41 +852,54 @@ struct Cdt {
     }
 
     /* Bowyer-Watson insertion of a new input point v into the Delaunay triangulation before any
-     * segment exists (the `trusted` case of insert_vertex), from t0 that contains it. The
-     * cavity of a Delaunay triangulation is a disk whose every vertex is on its rim, so its
-     * triangles form a tree across their shared edges: a depth-first walk that tries each
-     * triangle's edges counter-clockwise meets the rim edges in order round v, needs no marks,
-     * and the new triangles link to their neighbours on the rim by position. The cavity's slots
-     * are reused for the first new triangles. */
+     * segment exists (the `trusted` case of insert_vertex), from t0 that contains it. No edge
+     * is constrained and every triangle is inside, so the rim needs no checks and carries no
+     * segment or region. It visits, numbers and links exactly as insert_vertex does, so both
+     * give the same triangulation with the same triangle numbers. */
     void insert_point_trusted(int v, int t0) {
         const Vec2 p = P[v];
         cavity.clear();
+        UnmarkCavity unmark{*this};
+        stack.clear();
         rim.clear();
-        dig.clear();
+        mark[t0] = 1;
         cavity.push_back(t0);
-        dig.push_back({t0, 0, 3});
-        while (!dig.empty()) {
-            DigFrame &f = dig.back();
-            if (f.left == 0) {
-                dig.pop_back();
-                continue;
-            }
-            const int t = f.t, k = f.k;
-            f.k = nx3(k);
-            f.left--;
-            const int u = T[t].n[k], a = T[t].v[k], b = T[t].v[nx3(k)];
-            const int j = edge_index(u, b, a);
-            if (in_circum(u, p)) {
-                cavity.push_back(u);
-                dig.push_back({u, nx3(j), 2}); /* f may dangle from here on */
-            } else {
-                rim.push_back({a, b, u, j});
+        stack.push_back(t0);
+        while (!stack.empty()) {
+            const int t = stack.back();
+            stack.pop_back();
+            for (int k = 0; k < 3; k++) {
+                const int u = T[t].n[k];
+                if (mark[u]) continue;
+                if (in_circum(u, p)) {
+                    mark[u] = 1;
+                    cavity.push_back(u);
+                    stack.push_back(u);
+                } else {
+                    rim.push_back({T[t].v[k], T[t].v[nx3(k)], u, 0});
+                }
             }
         }
-        const size_t m = rim.size(); /* = cavity.size() + 2 */
+        const size_t m = rim.size();
+        /* the successor of each rim edge: the one that starts where it ends */
+        for (size_t i = 0; i < m; i++) {
+            if (m <= 24) {
+                for (size_t j = 0; j < m; j++)
+                    if (rim[j].a == rim[i].b) rim[i].j = (int)j;
+            } else {
+                size_t need = (size_t)P.size() + 1;
+                if (start_of.size() < need) start_of.resize(need, -1);
+                if (i == 0)
+                    for (size_t q = 0; q < m; q++) start_of[rim[q].a + 1] = (int)q;
+                rim[i].j = start_of[rim[i].b + 1];
+                if (i + 1 == m)
+                    for (size_t q = 0; q < m; q++) start_of[rim[q].a + 1] = -1;
+            }
+        }
+        /* new triangles take the cavity's slots last first (as kill_tri then new_tri would) */
         mvec<int> &nt = stack;
-        nt.assign(cavity.begin(), cavity.end());
-        while (nt.size() < m) nt.push_back(new_tri());
+        nt.clear();
+        for (size_t i = 0; i < m; i++) nt.push_back(i < cavity.size() ? cavity[cavity.size() - 1 - i] : new_tri());
         for (size_t i = 0; i < m; i++) {
             const RimEdge &e = rim[i];
             Tri &tr = T[nt[i]];
@@ -904,10 +907,14 @@ struct Cdt {
             tr.v[1] = e.b;
             tr.v[2] = v;
             tr.n[0] = e.outer;
-            tr.n[1] = nt[i + 1 == m ? 0 : i + 1];
-            tr.n[2] = nt[i == 0 ? m - 1 : i - 1];
-            T[e.outer].n[e.j] = nt[i];
-            if (e.a != kGhost) vtri[e.a] = nt[i];
+            T[e.outer].n[edge_index(e.outer, e.b, e.a)] = nt[i];
+            tr.n[1] = nt[e.j];
+            T[nt[e.j]].n[2] = nt[i];
+        }
+        for (size_t i = 0; i < m; i++) {
+            const Tri &tr = T[nt[i]];
+            if (tr.v[0] != kGhost) vtri[tr.v[0]] = nt[i];
+            if (tr.v[1] != kGhost) vtri[tr.v[1]] = nt[i];
         }
         vtri[v] = nt[0];
         last = nt[0];
