@@ -3376,27 +3376,28 @@ void locate_in(const LocalMesh &m, const mvec<int> &idx, const LocalMesh &C, mve
  * value: half the sum of the cotangents of the opposite angles), sorted by key; *mean_abs is
  * the mean magnitude of the per-triangle terms (the scale for the thresholds below). */
 void cot_weights(const LocalMesh &m, mvec<std::pair<uint64_t, double>> &we, double *mean_abs) {
-    int nt = (int)m.tri.size() / 3;
-    mvec<double> w(3 * (size_t)nt);
-    double wsum = 0;
-    for (int t = 0; t < nt; t++)
-        for (int k = 0; k < 3; k++) {
-            int a = m.tri[3 * t + k], b = m.tri[3 * t + nx3(k)], c = m.tri[3 * t + pv3(k)];
-            Vec2 u = m.p[a] - m.p[c], v = m.p[b] - m.p[c];
-            double cr = std::fabs(cross(u, v));
-            double cot = cr > 0 ? dot(u, v) / cr : 0.0;
-            w[3 * (size_t)t + k] = 0.5 * cot;
-            wsum += std::fabs(0.5 * cot);
-        }
+    /* half the cotangent of the angle facing half-edge h = 3 t + k */
+    auto half_cot = [&](size_t h) {
+        size_t t = h / 3;
+        int k = (int)(h % 3);
+        int a = m.tri[3 * t + k], b = m.tri[3 * t + nx3(k)], c = m.tri[3 * t + pv3(k)];
+        Vec2 u = m.p[a] - m.p[c], v = m.p[b] - m.p[c];
+        double cr = std::fabs(cross(u, v));
+        return 0.5 * (cr > 0 ? dot(u, v) / cr : 0.0);
+    };
     mvec<int> list;
     half_edges_by_key(m.tri, list);
     we.clear();
+    we.reserve(list.size() / 2 + 64); /* interior edges have two half-edges: growing would touch twice the memory */
+    double wsum = 0;
     for (int h : list) {
         uint64_t key = ukey(m.tri[(size_t)h], m.tri[next_half_edge((size_t)h)]);
-        if (!we.empty() && we.back().first == key) we.back().second += w[(size_t)h];
-        else we.push_back({key, w[(size_t)h]});
+        double w = half_cot((size_t)h);
+        wsum += std::fabs(w);
+        if (!we.empty() && we.back().first == key) we.back().second += w;
+        else we.push_back({key, w});
     }
-    *mean_abs = wsum / std::max<size_t>(1, w.size());
+    *mean_abs = wsum / std::max<size_t>(1, m.tri.size());
 }
 
 /* The Laplace system of m's free vertices (idx >= 0, n of them) from edge weights clamped to
@@ -3567,18 +3568,34 @@ struct Multigrid : Preconditioner {
         return true;
     }
 
+    /* One Gauss-Seidel sweep. A sweep is a chain: each row reads the rows just solved. So the
+     * neighbour sum runs in two accumulators (half the additions in a row), and the row ends in
+     * a multiply by the reciprocal diagonal, whose division does not wait for the chain. */
     static void gauss_seidel(const Csr &A, const mvec<double> &bb, mvec<double> &xx, bool forward) {
-        int n = A.n;
+        const int n = A.n;
+        const int *row = A.row.data(), *col = A.col.data();
+        const double *val = A.val.data(), *diag = A.diag.data(), *b = bb.data();
+        double *x = xx.data();
         for (int s = 0; s < n; s++) {
-            int i = forward ? s : n - 1 - s;
-            double sx = bb[2 * i], sy = bb[2 * i + 1];
-            for (int q = A.row[i]; q < A.row[i + 1]; q++) {
-                int j = A.col[q];
-                sx -= A.val[q] * xx[2 * j];
-                sy -= A.val[q] * xx[2 * j + 1];
+            const int i = forward ? s : n - 1 - s;
+            const double inv = 1.0 / diag[i];
+            double x0 = 0, y0 = 0, x1 = 0, y1 = 0;
+            int q = row[i];
+            const int e = row[i + 1];
+            for (; q + 1 < e; q += 2) {
+                const int j = col[q], k = col[q + 1];
+                x0 += val[q] * x[2 * j];
+                y0 += val[q] * x[2 * j + 1];
+                x1 += val[q + 1] * x[2 * k];
+                y1 += val[q + 1] * x[2 * k + 1];
             }
-            xx[2 * i] = sx / A.diag[i];
-            xx[2 * i + 1] = sy / A.diag[i];
+            if (q < e) {
+                const int j = col[q];
+                x0 += val[q] * x[2 * j];
+                y0 += val[q] * x[2 * j + 1];
+            }
+            x[2 * i] = (b[2 * i] - (x0 + x1)) * inv;
+            x[2 * i + 1] = (b[2 * i + 1] - (y0 + y1)) * inv;
         }
     }
 
