@@ -6373,8 +6373,10 @@ morph_status build_map(const morph_shape *src, const morph_shape *dst, const Bui
                 for (size_t v = 0; v < sxy.size(); v++)
                     if (depth[v] < 0) near_lock[v] = 1;
                 Untangler U(stri, sxy, smap, near_lock);
-                /* a bounded effort (under a second here; more for a big mesh) */
-                U.budget = std::max(6e7, 30.0 * nt);
+                /* A bounded effort in proportion to the triangles that move: the corpus's
+                 * successful untangles use at most ~3700 evaluations per moving triangle, and a
+                 * fixed floor of 6e7 let a hopeless small one run for over a second. */
+                U.budget = std::max(5e6, 4000.0 * (double)U.active.size());
                 clean = U.run(80, 300);
             }
             ctx.t_untangle = now_ms() - tu;
