@@ -4899,61 +4899,64 @@ inline uint32_t hilbert_key(Vec2 p, Vec2 lo, double inv) {
     return Cdt::hilbert(hx, hy);
 }
 
-/* Renumbers vertices first..n-1 and all triangles of a mesh along a Hilbert curve (vertices by
- * position, triangles by centroid), carrying the per-vertex and per-triangle arrays along;
- * vertices below `first` keep their numbers. */
-void spatial_renumber(int first, mvec<Vec2> &xy, mvec<int> &vseg, mvec<double> &vt, mvec<int> &tri, mvec<int> &nbr,
-                      mvec<int> &con) {
-    int nv = (int)xy.size(), nt = (int)tri.size() / 3;
-    if (nv == 0 || nt == 0) return;
-    Vec2 lo = xy[0], hi = xy[0];
-    for (const Vec2 &p : xy) {
+/* The kept part of triangulation D as a mesh renumbered along a Hilbert curve: vertices below
+ * `first` keep their numbers, the other vertices follow by position and all triangles by
+ * centroid (ties by their order in D). Written once, with no copy of the mesh in D's order in
+ * between (at a million vertices that copy and its renumbered twin were some 130 MB of fresh
+ * pages). Vertex v's position is pts[v] below `first`, D's output position above. */
+void extract_renumbered(const Cdt &D, int first, const mvec<Vec2> &pts, mvec<Vec2> &xy, mvec<int> &vseg,
+                        mvec<double> &vt, mvec<int> &tri, mvec<int> &nbr, mvec<int> &con) {
+    const int nv = (int)D.P.size();
+    auto pos = [&](int v) { return v < first ? pts[v] : D.out_xy(v); };
+    Vec2 lo = pos(0), hi = lo;
+    for (int v = 0; v < nv; v++) {
+        Vec2 p = pos(v);
         lo.x = std::min(lo.x, p.x); lo.y = std::min(lo.y, p.y);
         hi.x = std::max(hi.x, p.x); hi.y = std::max(hi.y, p.y);
     }
     double ext = std::max(hi.x - lo.x, hi.y - lo.y);
     double inv = ext > 0 && std::isfinite(ext) ? 65535.0 / ext : 0.0;
-    mvec<uint64_t> key, tmp; /* key << 32 | index */
-    key.reserve((size_t)std::max(nv - first, nt));
-    for (int v = first; v < nv; v++) key.push_back((uint64_t)hilbert_key(xy[v], lo, inv) << 32 | (uint32_t)v);
+    mvec<uint64_t> key, tmp; /* key << 32 | old index, sorted */
+    key.reserve((size_t)std::max(0, nv - first));
+    for (int v = first; v < nv; v++) key.push_back((uint64_t)hilbert_key(pos(v), lo, inv) << 32 | (uint32_t)v);
     if (!key.empty()) radix_sort_by_key32(key, tmp);
     mvec<int> nid(nv);
-    for (int v = 0; v < first && v < nv; v++) nid[v] = v;
-    for (size_t i = 0; i < key.size(); i++) nid[(uint32_t)key[i]] = first + (int)i;
-    {
-        mvec<Vec2> x2(nv);
-        mvec<int> s2(nv);
-        mvec<double> t2(nv);
-        for (int v = 0; v < nv; v++) {
-            x2[nid[v]] = xy[v];
-            s2[nid[v]] = vseg[v];
-            t2[nid[v]] = vt[v];
-        }
-        xy.swap(x2);
-        vseg.swap(s2);
-        vt.swap(t2);
+    xy.resize(nv);
+    vseg.resize(nv);
+    vt.resize(nv);
+    for (int i = 0; i < nv; i++) {
+        int v = i < first ? i : (int)(uint32_t)key[(size_t)(i - first)];
+        nid[v] = i;
+        xy[i] = pos(v);
+        vseg[i] = D.vseg[v];
+        vt[i] = D.vt[v];
     }
+    /* triangles: compact number = rank among the kept slots, the tie-break of the sort */
+    mvec<int> slot_of;
+    for (int t = 0; t < (int)D.T.size(); t++)
+        if (D.kept(t)) slot_of.push_back(t);
+    const int nt = (int)slot_of.size();
     key.clear();
-    for (int t = 0; t < nt; t++) {
-        Vec2 c = (1.0 / 3.0) * (xy[nid[tri[3 * t]]] + xy[nid[tri[3 * t + 1]]] + xy[nid[tri[3 * t + 2]]]);
-        key.push_back((uint64_t)hilbert_key(c, lo, inv) << 32 | (uint32_t)t);
+    key.reserve((size_t)nt);
+    for (int i = 0; i < nt; i++) {
+        const Tri &T = D.T[slot_of[i]];
+        Vec2 c = (1.0 / 3.0) * (pos(T.v[0]) + pos(T.v[1]) + pos(T.v[2]));
+        key.push_back((uint64_t)hilbert_key(c, lo, inv) << 32 | (uint32_t)i);
     }
     radix_sort_by_key32(key, tmp);
-    mvec<int> tid(nt);
-    for (int i = 0; i < nt; i++) tid[(uint32_t)key[i]] = i;
-    mvec<int> tri2(tri.size()), nbr2(nbr.size()), con2(con.size());
-    for (int t = 0; t < nt; t++) {
-        int u = tid[t];
+    mvec<int> new_of_slot(D.T.size(), -1);
+    for (int u = 0; u < nt; u++) new_of_slot[slot_of[(uint32_t)key[u]]] = u;
+    tri.resize(3 * (size_t)nt);
+    nbr.resize(3 * (size_t)nt);
+    con.resize(3 * (size_t)nt);
+    for (int u = 0; u < nt; u++) {
+        const int s = slot_of[(uint32_t)key[u]];
         for (int k = 0; k < 3; k++) {
-            tri2[3 * (size_t)u + k] = nid[tri[3 * (size_t)t + k]];
-            int w = nbr[3 * (size_t)t + k];
-            nbr2[3 * (size_t)u + k] = w >= 0 ? tid[w] : w;
-            con2[3 * (size_t)u + k] = con[3 * (size_t)t + k];
+            tri[3 * (size_t)u + k] = nid[D.T[s].v[k]];
+            nbr[3 * (size_t)u + k] = new_of_slot[D.T[s].n[k]];
+            con[3 * (size_t)u + k] = D.cons[3 * (size_t)s + k];
         }
     }
-    tri.swap(tri2);
-    nbr.swap(nbr2);
-    con.swap(con2);
 }
 
 /* Arc-length angles of a closed ring of points, starting at index 0. */
@@ -5909,19 +5912,25 @@ morph_status build_map(const morph_shape *src, const morph_shape *dst, const Bui
     }
     mvec<int> &stri = M->tri[0];
     mvec<int> scon;
-    D.extract(stri, &M->nbr0, nullptr, &scon);
-    int nv = (int)D.P.size(), nt = (int)stri.size() / 3;
     mvec<Vec2> &sxy = M->xy[0];
-    sxy.resize(nv);
-    for (int v = 0; v < nv; v++) sxy[v] = v < ns ? S.s[v] : D.out_xy(v);
+    mvec<int> dvseg;
+    mvec<double> dvt;
+    int nv = (int)D.P.size();
     /* Refinement numbers its vertices in the order it inserts them, scattered over the region;
      * every later stage (patches, maps, statistics, point location, rendering) walks the mesh,
      * so a mesh too big for the caches has its added vertices and all triangles renumbered along
      * a Hilbert curve (a third less build time at a million vertices; below the threshold the
      * sort costs more than it saves). The samples keep their indices. */
-    mvec<int> dvseg(D.vseg.begin(), D.vseg.end());
-    mvec<double> dvt(D.vt.begin(), D.vt.end());
-    if (nv - ns >= 32768) spatial_renumber(ns, sxy, dvseg, dvt, stri, M->nbr0, scon);
+    if (nv - ns >= 32768) {
+        extract_renumbered(D, ns, S.s, sxy, dvseg, dvt, stri, M->nbr0, scon);
+    } else {
+        D.extract(stri, &M->nbr0, nullptr, &scon);
+        sxy.resize(nv);
+        for (int v = 0; v < nv; v++) sxy[v] = v < ns ? S.s[v] : D.out_xy(v);
+        dvseg.assign(D.vseg.begin(), D.vseg.end());
+        dvt.assign(D.vt.begin(), D.vt.end());
+    }
+    int nt = (int)stri.size() / 3;
     /* parameter of a dense vertex along coarse edge e */
     auto param = [&](int v, int e) -> double {
         if (v == C.edges[e].p) return 0.0;
