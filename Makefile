@@ -70,7 +70,7 @@ EXAMPLE_BIN := $(if $(EXAMPLE_SRC),$(BUILD)/example)
 
 .SUFFIXES:
 .DELETE_ON_ERROR:
-.PHONY: all lib deps test test-sanitize test-tsan fuzz fuzz-deps bench demo install clean
+.PHONY: all lib deps test test-sanitize test-tsan fuzz fuzz-deps bench bench-peers demo install clean
 
 all: lib $(CLI_BIN) $(EXAMPLE_BIN)
 
@@ -228,6 +228,10 @@ else
 bench: $(BENCH_BINS)
 	@for b in $(BENCH_BINS); do echo "$$b"; $$b || exit 1; done
 endif
+
+# morph's and CGAL's triangulation benchmarks in one go (needs libcgal-dev and ../shared/peers)
+bench-peers:
+	sh bench/peers.sh
 
 # ---------------------------------------------------------------------------------------------
 
