@@ -9014,11 +9014,13 @@ MORPH_API morph_status morph_triangulate(const morph_cdt_input *in, const morph_
             }
         /* The triangulation numbers the points in Hilbert order, so that vertices close in the
          * mesh are close in memory (at a million random points, cache misses on vertices otherwise
-         * take most of the time); every index is mapped back on output. */
+         * take most of the time), and points in that order need no sort of their own for the
+         * insertion rounds or the duplicate search (a quarter of the time at 1000 points); every
+         * index is mapped back on output. */
         mvec<int> perm; /* internal vertex -> input point; empty: the identity */
         mvec<int> ssegs;
         mvec<uint32_t> perm_keys;
-        if (n >= 2048) spatial_order(in->points, n, perm, perm_keys);
+        if (n >= 256) spatial_order(in->points, n, perm, perm_keys);
         st.sorted_keys = perm.empty() ? nullptr : perm_keys.data();
         auto input_xy = [in](int i) { return Vec2{in->points[2 * i], in->points[2 * i + 1]}; };
         PointSource run_pts;

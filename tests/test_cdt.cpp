@@ -2625,7 +2625,7 @@ TEST_CASE("cdt random: uniform point sets, Delaunay only") {
 }
 
 TEST_CASE("cdt large inputs: every index survives the spatial renumbering") {
-    // From 2048 points on, the triangulation numbers vertices along a Hilbert curve and maps
+    // From 256 points on, the triangulation numbers vertices along a Hilbert curve and maps
     // every output index back; an input with loops, a hole, duplicates and refinement checks
     // that triangles, segment chains, origins and duplicates all come back in input numbering.
     Report rep;
@@ -2657,7 +2657,7 @@ TEST_CASE("cdt large inputs: every index survives the spatial renumbering") {
         int o = originals[(size_t)(g.next() % originals.size())];
         dups.push_back({in.add(in.pts[2 * (size_t)o], in.pts[2 * (size_t)o + 1]), o});
     }
-    REQUIRE(in.np() >= 2048);
+    REQUIRE(in.np() >= 256);
     SegStats st = analyse(in);
     Result h = hull_run(rep, in, st);
     enclosed_run(rep, in, h, 1.0L - 0.04L);
