@@ -504,6 +504,10 @@ int seg_intersect(Vec2 a, Vec2 b, Vec2 c, Vec2 d) {
  * triangles of the kept region once regions are classified.
  * Coordinates are normalised (translated to the box centre, scaled by a power of two) before
  * anything is built, so magnitude never matters; outputs are mapped back.
+ * Speed: points come in BRIO rounds along a Hilbert curve (morph_triangulate numbers them along
+ * it first), each found by a walk from the last; until the first segment the insertion takes a
+ * lean path that skips the checks exact arithmetic makes needless. The public result takes the
+ * triangulation's own arrays, compacted in place.
  * ========================================================================================== */
 
 const int kGhost = -1;
