@@ -594,10 +594,14 @@ struct Cdt {
     int num_steiner = 0;
     int unrefined_small = 0, unrefined_budget = 0;
     /* scratch */
-    mvec<int> cavity, stack, bnd_a, bnd_b, bnd_t, bnd_k, start_of, outer_n, outer_c;
-    struct RimEdge { int a, b, outer, j; }; /* j: the successor's index */
+    mvec<int> cavity, stack, start_of;
+    struct RimEdge {     /* an edge (a, b) of a cavity's rim */
+        int a, b, outer; /* the triangle beyond it */
+        int j;           /* the rim edge that follows it */
+    };
     mvec<RimEdge> rim;
-    mvec<char> regions;
+    mvec<int> rim_seg;     /* insert_vertex: the segment on each rim edge, or -1 */
+    mvec<char> rim_region; /* and `inside` of the cavity triangle it bounded */
     mvec<unsigned char> mark; /* per triangle: in the cavity being grown; cleared after each use */
     struct UnmarkCavity {     /* clears the marks of `cavity` on every way out of a search */
         Cdt &c;
@@ -713,10 +717,8 @@ struct Cdt {
      * contains it. split_t/split_k name a constrained edge v lies on (or near) that may be
      * crossed; the two halves inherit its segment. Returns false, changing nothing, when the
      * cavity would not be star-shaped (a rounded point off its edge) or v duplicates a vertex.
-     * `trusted`: no constrained edge exists yet and v is a new input point, so the exact cavity
-     * is star-shaped from v (a point on an edge is strictly inside both its triangles' circles)
-     * and the checks are skipped. */
-    bool insert_vertex(int v, int t0, int split_t = -1, int split_k = -1, bool trusted = false) {
+     * (insert_point_trusted is the case where no check can fail.) */
+    bool insert_vertex(int v, int t0, int split_t = -1, int split_k = -1) {
         Vec2 p = P[v];
         int split_seg = -1, sa = -1, sb = -1;
         if (split_t >= 0) {
@@ -727,6 +729,9 @@ struct Cdt {
         cavity.clear();
         UnmarkCavity unmark{*this};
         stack.clear();
+        rim.clear();
+        rim_seg.clear();
+        rim_region.clear();
         auto add = [&](int t) {
             mark[t] = 1;
             cavity.push_back(t);
@@ -738,10 +743,6 @@ struct Cdt {
             if (!mark[split_t]) add(split_t);
             if (!mark[u]) add(u);
         }
-        bnd_a.clear();
-        bnd_b.clear();
-        bnd_t.clear();
-        bnd_k.clear();
         while (!stack.empty()) {
             int t = stack.back();
             stack.pop_back();
@@ -754,16 +755,15 @@ struct Cdt {
                 if ((!constrained || is_split) && in_circum(u, p)) {
                     add(u);
                 } else {
-                    bnd_a.push_back(a);
-                    bnd_b.push_back(b);
-                    bnd_t.push_back(t);
-                    bnd_k.push_back(k);
+                    rim.push_back({a, b, u, -1});
+                    rim_seg.push_back(cons[3 * t + k]);
+                    rim_region.push_back(inside[t]);
                 }
             }
         }
         /* Boundary edges that border the cavity on both sides would mean a non-disk cavity. */
-        for (size_t i = 0; i < (trusted ? 0 : bnd_a.size()); i++) {
-            int a = bnd_a[i], b = bnd_b[i];
+        for (size_t i = 0; i < rim.size(); i++) {
+            int a = rim[i].a, b = rim[i].b;
             if (a == v || b == v) return false;
             if (a != kGhost && b != kGhost) {
                 if (orient(P[a], P[b], p) <= 0) return false;
@@ -771,137 +771,69 @@ struct Cdt {
                 int r = a == kGhost ? b : a;
                 if (same(P[r], p)) return false;
             }
-            if (mark[T[bnd_t[i]].n[bnd_k[i]]]) return false;
+            if (mark[rim[i].outer]) return false;
         }
-        /* Each boundary vertex must start exactly one boundary edge (a simple cycle). A small
-         * cavity (the usual case) finds the successor edges by a scan that stays in cache; a big
-         * one uses a table indexed by vertex. */
-        const size_t m = bnd_a.size();
-        const bool small = m <= 24;
-        mvec<int> &succ = outer_n; /* reused below; filled first with successor indices */
-        succ.clear();
-        if (small) {
-            for (size_t i = 0; i < m; i++) {
-                int found = -1, count = 0;
-                for (size_t j = 0; j < m; j++)
-                    if (bnd_a[j] == bnd_b[i]) { found = (int)j; count++; }
-                if (count != 1 && !trusted) return false;
-                succ.push_back(found);
-            }
-            if (!trusted)
-                for (size_t i = 0; i < m; i++)
-                    for (size_t j = i + 1; j < m; j++)
-                        if (bnd_a[i] == bnd_a[j]) return false;
-        } else {
-            size_t need = (size_t)P.size() + 1;
-            if (start_of.size() < need) start_of.resize(need, -1);
-            bool ok = true;
-            for (size_t i = 0; i < m; i++) {
-                int key = bnd_a[i] + 1;
-                if (start_of[key] != -1) ok = false;
-                start_of[key] = (int)i;
-            }
-            for (size_t i = 0; ok && i < m; i++) {
-                int s = start_of[bnd_b[i] + 1];
-                if (s < 0) ok = false;
-                succ.push_back(s);
-            }
-            for (size_t i = 0; i < m; i++) start_of[bnd_a[i] + 1] = -1;
-            if (!ok) return false;
-        }
-        /* Commit: new triangles (a, b, v) per boundary edge. */
+        if (!rim_successors(true)) return false;
         mvec<int> &nt = stack; /* reuse */
-        nt.clear();
-        regions.clear();
-        for (size_t i = 0; i < bnd_a.size(); i++) regions.push_back(inside[bnd_t[i]]);
-        mvec<int> &outer = bnd_k; /* bnd_k is not needed once the outer triangles are known */
-        outer_c.clear();
-        for (size_t i = 0; i < m; i++) {
-            int t = bnd_t[i], k = bnd_k[i];
-            outer_c.push_back(cons[3 * t + k]);
-            outer[i] = T[t].n[k];
-        }
-        for (int t : cavity) kill_tri(t);
-        for (size_t i = 0; i < bnd_a.size(); i++) {
-            int t = new_tri();
-            nt.push_back(t);
-            T[t].v[0] = bnd_a[i];
-            T[t].v[1] = bnd_b[i];
-            T[t].v[2] = v;
-            inside[t] = regions[i];
-        }
-        for (size_t i = 0; i < bnd_a.size(); i++) {
+        fan_rim(v, nt);
+        for (size_t i = 0; i < rim.size(); i++) {
             int t = nt[i];
-            int u = outer[i];
-            int j = edge_index(u, bnd_b[i], bnd_a[i]);
-            link(t, 0, u, j);
-            cons[3 * t] = outer_c[i];
-            /* edge (b, v) pairs with the new triangle starting at b, its edge (v, b) = index 2 */
-            int s = succ[i];
-            T[t].n[1] = nt[s];
-            T[nt[s]].n[2] = t;
-            if (split_seg >= 0 && (bnd_b[i] == sa || bnd_b[i] == sb)) {
-                cons[3 * t + 1] = split_seg;
-                cons[3 * nt[s] + 2] = split_seg;
-            }
+            inside[t] = rim_region[i];
+            cons[3 * t] = rim_seg[i];
+            cons[3 * t + 1] = cons[3 * t + 2] = -1;
         }
-        for (size_t i = 0; i < bnd_a.size(); i++) {
-            int t = nt[i];
-            if (T[t].v[0] != kGhost) vtri[T[t].v[0]] = t;
-            if (T[t].v[1] != kGhost) vtri[T[t].v[1]] = t;
-        }
-        vtri[v] = nt[0];
-        last = nt[0];
+        /* edge (b, v) of the triangle on rim edge (a, b) pairs with edge (v, b) of its successor */
+        if (split_seg >= 0)
+            for (size_t i = 0; i < rim.size(); i++)
+                if (rim[i].b == sa || rim[i].b == sb) {
+                    cons[3 * nt[i] + 1] = split_seg;
+                    cons[3 * nt[rim[i].j] + 2] = split_seg;
+                }
         return true;
     }
 
-    /* Bowyer-Watson insertion of a new input point v into the Delaunay triangulation before any
-     * segment exists (the `trusted` case of insert_vertex), from t0 that contains it. No edge
-     * is constrained and every triangle is inside, so the rim needs no checks and carries no
-     * segment or region. It visits, numbers and links exactly as insert_vertex does, so both
-     * give the same triangulation with the same triangle numbers. */
-    void insert_point_trusted(int v, int t0) {
-        const Vec2 p = P[v];
-        cavity.clear();
-        UnmarkCavity unmark{*this};
-        stack.clear();
-        rim.clear();
-        mark[t0] = 1;
-        cavity.push_back(t0);
-        stack.push_back(t0);
-        while (!stack.empty()) {
-            const int t = stack.back();
-            stack.pop_back();
-            for (int k = 0; k < 3; k++) {
-                const int u = T[t].n[k];
-                if (mark[u]) continue;
-                if (in_circum(u, p)) {
-                    mark[u] = 1;
-                    cavity.push_back(u);
-                    stack.push_back(u);
-                } else {
-                    rim.push_back({T[t].v[k], T[t].v[nx3(k)], u, 0});
-                }
-            }
-        }
+    /* Each rim edge's successor, the one that starts where it ends, into rim[i].j. With
+     * `check`, false unless the rim is one simple cycle (each vertex starts exactly one edge). A
+     * small cavity (the usual case) finds them by a scan that stays in cache; a big one uses a
+     * table indexed by vertex. */
+    bool rim_successors(bool check) {
         const size_t m = rim.size();
-        /* the successor of each rim edge: the one that starts where it ends */
-        for (size_t i = 0; i < m; i++) {
-            if (m <= 24) {
+        if (m <= 24) {
+            for (size_t i = 0; i < m; i++) {
+                int found = -1, count = 0;
                 for (size_t j = 0; j < m; j++)
-                    if (rim[j].a == rim[i].b) rim[i].j = (int)j;
-            } else {
-                size_t need = (size_t)P.size() + 1;
-                if (start_of.size() < need) start_of.resize(need, -1);
-                if (i == 0)
-                    for (size_t q = 0; q < m; q++) start_of[rim[q].a + 1] = (int)q;
-                rim[i].j = start_of[rim[i].b + 1];
-                if (i + 1 == m)
-                    for (size_t q = 0; q < m; q++) start_of[rim[q].a + 1] = -1;
+                    if (rim[j].a == rim[i].b) { found = (int)j; count++; }
+                if (check && count != 1) return false;
+                rim[i].j = found;
             }
+            if (check)
+                for (size_t i = 0; i < m; i++)
+                    for (size_t j = i + 1; j < m; j++)
+                        if (rim[i].a == rim[j].a) return false;
+            return true;
         }
-        /* new triangles take the cavity's slots last first (as kill_tri then new_tri would) */
-        mvec<int> &nt = stack;
+        size_t need = (size_t)P.size() + 1;
+        if (start_of.size() < need) start_of.resize(need, -1);
+        bool ok = true;
+        for (size_t i = 0; i < m; i++) {
+            int key = rim[i].a + 1;
+            if (start_of[key] != -1) ok = false;
+            start_of[key] = (int)i;
+        }
+        for (size_t i = 0; ok && i < m; i++) {
+            rim[i].j = start_of[rim[i].b + 1];
+            if (rim[i].j < 0) ok = false;
+        }
+        for (size_t i = 0; i < m; i++) start_of[rim[i].a + 1] = -1;
+        return ok;
+    }
+
+    /* Replaces the cavity by the fan of triangles (a, b, v) on the rim edges, linked to the
+     * rim's outer triangles and to each other through the successors. The cavity's slots are
+     * reused last first, then new_tri's, in the order kill_tri then new_tri would give them.
+     * nt gets the new triangles in rim order; their segments and regions are the caller's. */
+    void fan_rim(int v, mvec<int> &nt) {
+        const size_t m = rim.size();
         nt.clear();
         for (size_t i = 0; i < m; i++) nt.push_back(i < cavity.size() ? cavity[cavity.size() - 1 - i] : new_tri());
         for (size_t i = 0; i < m; i++) {
@@ -922,6 +854,40 @@ struct Cdt {
         }
         vtri[v] = nt[0];
         last = nt[0];
+    }
+
+    /* Bowyer-Watson insertion of a new input point v into the Delaunay triangulation before any
+     * segment exists, from t0 that contains it, where insert_vertex's checks cannot fail: the
+     * exact cavity is star-shaped from a new point (one on an edge is strictly inside both its
+     * triangles' circles). No edge is constrained and every triangle is inside, so the new
+     * triangles keep their slots' (unconstrained, inside). It visits, numbers and links exactly
+     * as insert_vertex does: the same triangulation with the same triangle numbers. */
+    void insert_point_trusted(int v, int t0) {
+        const Vec2 p = P[v];
+        cavity.clear();
+        UnmarkCavity unmark{*this};
+        stack.clear();
+        rim.clear();
+        mark[t0] = 1;
+        cavity.push_back(t0);
+        stack.push_back(t0);
+        while (!stack.empty()) {
+            const int t = stack.back();
+            stack.pop_back();
+            for (int k = 0; k < 3; k++) {
+                const int u = T[t].n[k];
+                if (mark[u]) continue;
+                if (in_circum(u, p)) {
+                    mark[u] = 1;
+                    cavity.push_back(u);
+                    stack.push_back(u);
+                } else {
+                    rim.push_back({T[t].v[k], T[t].v[nx3(k)], u, -1});
+                }
+            }
+        }
+        rim_successors(false);
+        fan_rim(v, stack);
     }
 
     /* Sets up the first real triangle and its three ghosts. */
@@ -1214,7 +1180,7 @@ struct Cdt {
             if (dup >= 0) return MORPH_ERR_INTERNAL; /* duplicates were merged above */
             if (trusted_cavities)
                 insert_point_trusted(v, t);
-            else if (!insert_vertex(v, t, -1, -1, false))
+            else if (!insert_vertex(v, t))
                 return MORPH_ERR_INTERNAL;
             vertex_of_point[v] = v;
         }
