@@ -29,6 +29,7 @@
 #include "morph.h"
 
 #include <algorithm>
+#include <array>
 #include <atomic>
 #include <chrono>
 #include <cerrno>
@@ -512,6 +513,32 @@ int seg_intersect(Vec2 a, Vec2 b, Vec2 c, Vec2 d) {
 
 const int kGhost = -1;
 
+/* The Hilbert curve a level at a time: at each level the quadrant bits (rx, ry) of the point,
+ * read in the curve's current orientation (x and y swapped or not, both mirrored or not), give
+ * the key digit (3 rx) ^ ry; ry = 0 swaps the orientation, and rx = 1 with it also mirrors it.
+ * The table does four levels at once: entry (orientation, 4 bits of x, 4 bits of y) holds the 8
+ * key bits and the orientation after them. Built at compile time; immutable. */
+constexpr std::array<uint16_t, 1024> hilbert_table() {
+    std::array<uint16_t, 1024> tab{};
+    for (int s = 0; s < 4; s++)
+        for (int xi = 0; xi < 16; xi++)
+            for (int yi = 0; yi < 16; yi++) {
+                int swapped = s & 1, mirrored = s >> 1, d = 0;
+                for (int b = 3; b >= 0; b--) {
+                    int xb = (xi >> b) & 1, yb = (yi >> b) & 1;
+                    int rx = (swapped ? yb : xb) ^ mirrored, ry = (swapped ? xb : yb) ^ mirrored;
+                    d = (d << 2) | ((3 * rx) ^ ry);
+                    if (ry == 0) {
+                        if (rx == 1) mirrored ^= 1;
+                        swapped ^= 1;
+                    }
+                }
+                tab[(size_t)(s << 8 | xi << 4 | yi)] = (uint16_t)((swapped | mirrored << 1) << 8 | d);
+            }
+    return tab;
+}
+constexpr std::array<uint16_t, 1024> kHilbertTable = hilbert_table();
+
 /* Where a triangulation's input points are read: an array of points, or interleaved x, y
  * doubles, optionally through a permutation (point i is input point perm[i]). */
 struct PointSource {
@@ -972,20 +999,14 @@ struct Cdt {
     }
 
     /* Spatially coherent insertion order: BRIO rounds, each sorted along a Hilbert curve. */
-    /* Position of (x, y), 16 bits each, along the Hilbert curve. Branch-free: the turns depend
-     * on the data, and mispredicted branches made this the cost of sorting. */
+    /* Position of (x, y), 16 bits each, along the Hilbert curve: four bits of each at a time
+     * through a table of the curve's four orientations (hilbert_table). */
     static uint32_t hilbert(uint32_t x, uint32_t y) {
-        uint32_t d = 0;
-        for (int b = 15; b >= 0; b--) {
-            uint32_t rx = (x >> b) & 1u, ry = (y >> b) & 1u;
-            d += ((3u * rx) ^ ry) << (2 * b);
-            uint32_t swap = ry - 1u;              /* all ones when ry == 0 */
-            uint32_t flip = (0u - (rx & ~ry & 1u)) & 0xFFFFu; /* 65535 - v when rx == 1, ry == 0 */
-            x ^= flip;
-            y ^= flip;
-            uint32_t t = (x ^ y) & swap;
-            x ^= t;
-            y ^= t;
+        uint32_t d = 0, state = 0;
+        for (int nib = 3; nib >= 0; nib--) {
+            uint32_t e = kHilbertTable[state << 8 | ((x >> (4 * nib)) & 15u) << 4 | ((y >> (4 * nib)) & 15u)];
+            d = d << 8 | (e & 255u);
+            state = e >> 8;
         }
         return d;
     }
