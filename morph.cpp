@@ -857,12 +857,15 @@ struct Cdt {
 
     /* Replaces the cavity by the fan of triangles (a, b, v) on the rim edges, linked to the
      * rim's outer triangles and to each other through the successors. The cavity's slots are
-     * reused last first, then new_tri's, in the order kill_tri then new_tri would give them.
+     * reused last first, then new_tri's, in the order kill_tri then new_tri would give them;
+     * cavity slots left over are freed (a rim shorter than the cavity's two more triangles: a
+     * vertex inside the cavity, which rounded predicates on raw subnormal input can give).
      * nt gets the new triangles in rim order; their segments and regions are the caller's. */
     void fan_rim(int v, mvec<int> &nt) {
-        const size_t m = rim.size();
+        const size_t m = rim.size(), q = cavity.size();
         nt.clear();
-        for (size_t i = 0; i < m; i++) nt.push_back(i < cavity.size() ? cavity[cavity.size() - 1 - i] : new_tri());
+        for (size_t i = 0; i + m < q; i++) kill_tri(cavity[i]);
+        for (size_t i = 0; i < m; i++) nt.push_back(i < q ? cavity[q - 1 - i] : new_tri());
         for (size_t i = 0; i < m; i++) {
             const RimEdge &e = rim[i];
             Tri &tr = T[nt[i]];
