@@ -6423,6 +6423,12 @@ morph_status build_map(const morph_shape *src, const morph_shape *dst, const Bui
         };
         double before[4], after[4];
         rim_and_area(before);
+        /* the pushes fix every locked vertex in exact arithmetic; carried through their fan maps
+         * in floating point, one on a hexagon's rim can come back an ulp off, which puts its
+         * feature sample outside the mesh: such vertices get their exact positions back */
+        mvec<std::pair<int, Vec2>> fixed_at;
+        for (size_t v = 0; v < smap.size() && v < locked.size(); v++)
+            if (locked[v]) fixed_at.push_back({(int)v, smap[v]});
         for (const PushedPoint &pp : *pushes)
             if (!push_point(pm, pp.s, pp.d, feature)) {
                 diag_set(diag, MORPH_ERR_FOLDOVER, "the point at (%g, %g) could not be carried to its target (%g, %g)", pp.s.x,
@@ -6430,6 +6436,16 @@ morph_status build_map(const morph_shape *src, const morph_shape *dst, const Bui
                 if (diag) diag->x = pp.s.x, diag->y = pp.s.y;
                 return MORPH_ERR_FOLDOVER;
             }
+        {
+            mvec<std::pair<int, Vec2>> pushed_at;
+            for (auto &f : fixed_at)
+                if (!same(smap[f.first], f.second)) {
+                    pushed_at.push_back({f.first, smap[f.first]});
+                    smap[f.first] = f.second;
+                }
+            if (!pushed_at.empty() && count_folds(stri, smap) > 0)
+                for (auto &f : pushed_at) smap[f.first] = f.second; /* a rounded fold: keep the pushed ones */
+        }
         rim_and_area(after);
         for (int k = 0; k < 4; k++)
             if (!(std::fabs(after[k] - before[k]) <= 1e-9 * std::fabs(before[k]))) {
