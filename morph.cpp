@@ -3025,25 +3025,41 @@ inline size_t next_half_edge(size_t h) { return h - h % 3 + (h % 3 == 2 ? 0 : h 
  * gives, made in linear time. Half-edges are counted into groups by their lower vertex, and
  * each group (the few edges of one vertex) is sorted by its higher vertex in place. */
 void half_edges_by_key(const mvec<int> &tri, mvec<int> &list) {
-    size_t nh = tri.size();
+    const size_t nh = tri.size();
     int nv = 0;
     for (int v : tri) nv = std::max(nv, v + 1);
-    mvec<int> start((size_t)nv + 1, 0);
-    auto lo = [&](size_t h) { return std::min(tri[h], tri[next_half_edge(h)]); };
-    auto hi = [&](size_t h) { return std::max(tri[h], tri[next_half_edge(h)]); };
-    for (size_t h = 0; h < nh; h++) start[(size_t)lo(h) + 1]++;
-    for (int v = 0; v < nv; v++) start[(size_t)v + 1] += start[(size_t)v];
-    list.resize(nh);
-    {
-        mvec<int> fill(start.begin(), start.end() - 1);
-        for (size_t h = 0; h < nh; h++) list[(size_t)fill[(size_t)lo(h)]++] = (int)h;
+    /* end[v]: first counts, then where v's group ends (it begins at end[v - 1]) */
+    mvec<int> end((size_t)nv + 1, 0), hi_of(nh);
+    for (size_t h = 0; h + 2 < nh; h += 3) {
+        const int a = tri[h], b = tri[h + 1], c = tri[h + 2];
+        end[(size_t)std::min(a, b) + 1]++;
+        end[(size_t)std::min(b, c) + 1]++;
+        end[(size_t)std::min(c, a) + 1]++;
     }
-    for (int v = 0; v < nv; v++)
-        for (int i = start[(size_t)v] + 1; i < start[(size_t)v + 1]; i++) { /* insertion sort, stable */
-            int h = list[(size_t)i], key = hi((size_t)h), j = i;
-            for (; j > start[(size_t)v] && hi((size_t)list[(size_t)j - 1]) > key; j--) list[(size_t)j] = list[(size_t)j - 1];
-            list[(size_t)j] = h;
+    for (int v = 0; v < nv; v++) end[(size_t)v + 1] += end[(size_t)v];
+    list.resize(nh);
+    for (size_t h = 0; h + 2 < nh; h += 3)
+        for (size_t k = 0; k < 3; k++) {
+            const int a = tri[h + k], b = tri[h + (k == 2 ? 0 : k + 1)];
+            const int at = end[(size_t)std::min(a, b)]++;
+            list[(size_t)at] = (int)(h + k);
+            hi_of[(size_t)at] = std::max(a, b);
         }
+    /* each group by its higher vertex, in place: an insertion sort, stable (ties stay in
+     * half-edge order), on the higher vertices kept beside the list */
+    for (int v = 0; v < nv; v++) {
+        const int first = v == 0 ? 0 : end[(size_t)v - 1], last = end[(size_t)v];
+        for (int i = first + 1; i < last; i++) {
+            const int h = list[(size_t)i], key = hi_of[(size_t)i];
+            int j = i;
+            for (; j > first && hi_of[(size_t)j - 1] > key; j--) {
+                list[(size_t)j] = list[(size_t)j - 1];
+                hi_of[(size_t)j] = hi_of[(size_t)j - 1];
+            }
+            list[(size_t)j] = h;
+            hi_of[(size_t)j] = key;
+        }
+    }
 }
 
 /* The triangle across each edge (v_k, v_k+1) of a triangle list, -1 at the border: the
@@ -3288,12 +3304,28 @@ constexpr int kBigPatchUnknowns = 8192;
 bool harmonic(const LocalMesh &m, const mvec<char> &fixed, mvec<Vec2> &pos, double tol, SolveStats &st,
               bool mean_value = false);
 
+/* The half-edges of a triangle list that have no twin, in ascending order, from the key-ordered
+ * list of half_edges_by_key: of each run of equal keys the last one when the run is odd (the
+ * pairs edge_neighbours makes). */
+void border_half_edges(const mvec<int> &tri, const mvec<int> &list, mvec<int> &border) {
+    border.clear();
+    auto key = [&](int h) { return ukey(tri[(size_t)h], tri[next_half_edge((size_t)h)]); };
+    for (size_t i = 0; i < list.size();) {
+        size_t j = i + 1;
+        const uint64_t k = key(list[i]);
+        while (j < list.size() && key(list[j]) == k) j++;
+        if ((j - i) % 2 == 1) border.push_back(list[j - 1]);
+        i = j;
+    }
+    std::sort(border.begin(), border.end());
+}
+
 /* A coarser mesh of a patch: every fixed vertex and about one free vertex in `ratio` (one per
- * cell of a grid), their CDT inside the patch's rim. cv maps its vertices to the patch's. */
-bool coarsen(const LocalMesh &m, const mvec<char> &fixed, int n, double ratio, LocalMesh &C, mvec<char> &cfixed,
-             mvec<int> &cv) {
+ * cell of a grid), their CDT inside the patch's rim (its border half-edges, border_half_edges).
+ * cv maps its vertices to the patch's. */
+bool coarsen(const LocalMesh &m, const mvec<int> &border, const mvec<char> &fixed, int n, double ratio, LocalMesh &C,
+             mvec<char> &cfixed, mvec<int> &cv) {
     int nv = (int)m.p.size(), nt = (int)m.tri.size() / 3;
-    mvec<int> nb = edge_neighbours(m.tri);
     double area = 0, x0 = 1e300, y0 = 1e300, x1 = -1e300, y1 = -1e300;
     for (int t = 0; t < nt; t++)
         area += 0.5 * std::fabs(cross(m.p[m.tri[3 * t + 1]] - m.p[m.tri[3 * t]], m.p[m.tri[3 * t + 2]] - m.p[m.tri[3 * t]]));
@@ -3318,14 +3350,13 @@ bool coarsen(const LocalMesh &m, const mvec<char> &fixed, int n, double ratio, L
         cv.push_back(v);
     }
     mvec<int> segs;
-    for (int t = 0; t < nt; t++)
-        for (int k = 0; k < 3; k++)
-            if (nb[3 * t + k] < 0) {
-                int a = m.tri[3 * t + k], b = m.tri[3 * t + nx3(k)];
-                if (local[a] < 0 || local[b] < 0) return false;
-                segs.push_back(local[a]);
-                segs.push_back(local[b]);
-            }
+    segs.reserve(2 * border.size());
+    for (int h : border) {
+        int a = m.tri[(size_t)h], b = m.tri[next_half_edge((size_t)h)];
+        if (local[a] < 0 || local[b] < 0) return false;
+        segs.push_back(local[a]);
+        segs.push_back(local[b]);
+    }
     mvec<char> bounding(segs.size() / 2, 1);
     Cdt cdt;
     CdtSettings cs;
@@ -3368,8 +3399,10 @@ void locate_in(const LocalMesh &m, const mvec<int> &idx, const LocalMesh &C, mve
 
 /* Cotangent weights of m's edges, one per undirected edge (key: low index << 32 | high index,
  * value: half the sum of the cotangents of the opposite angles), sorted by key; *mean_abs is
- * the mean magnitude of the per-triangle terms (the scale for the thresholds below). */
-void cot_weights(const LocalMesh &m, mvec<std::pair<uint64_t, double>> &we, double *mean_abs) {
+ * the mean magnitude of the per-triangle terms (the scale for the thresholds below). With
+ * `border`, also the mesh's border half-edges (border_half_edges), which coarsen needs: the
+ * edges are matched once for both. */
+void cot_weights(const LocalMesh &m, mvec<std::pair<uint64_t, double>> &we, double *mean_abs, mvec<int> *border = nullptr) {
     /* half the cotangent of the angle facing half-edge h = 3 t + k */
     auto half_cot = [&](size_t h) {
         size_t t = h / 3;
@@ -3392,6 +3425,7 @@ void cot_weights(const LocalMesh &m, mvec<std::pair<uint64_t, double>> &we, doub
         else we.push_back({key, w});
     }
     *mean_abs = wsum / std::max<size_t>(1, m.tri.size());
+    if (border) border_half_edges(m.tri, list, *border);
 }
 
 /* The Laplace system of m's free vertices (idx >= 0, n of them) from edge weights clamped to
@@ -3437,8 +3471,10 @@ void coarse_start(const LocalMesh &m, const mvec<char> &fixed, const mvec<Vec2> 
                   double tol, SolveStats &st, mvec<double> &X) {
     LocalMesh C;
     mvec<char> cfixed;
-    mvec<int> cv;
-    if (!coarsen(m, fixed, n, 16.0, C, cfixed, cv)) return;
+    mvec<int> cv, list, border;
+    half_edges_by_key(m.tri, list);
+    border_half_edges(m.tri, list, border);
+    if (!coarsen(m, border, fixed, n, 16.0, C, cfixed, cv)) return;
     int nc = (int)C.p.size();
     mvec<Vec2> cpos(nc, {0, 0});
     for (int i = 0; i < nc; i++)
@@ -3462,8 +3498,8 @@ void coarse_start(const LocalMesh &m, const mvec<char> &fixed, const mvec<Vec2> 
 /* A geometric multigrid V-cycle as CG's preconditioner for a big patch: levels made by coarsen
  * (one free vertex in sixteen each) down to a few hundred unknowns, each with its rediscretised
  * cotangent matrix; linear interpolation from the next level (its transpose restricts);
- * symmetric Gauss-Seidel smoothing (forward going down, backward coming up, so the cycle is a
- * symmetric operator); the coarsest level solved by a dense Cholesky factor. */
+ * symmetric over-relaxed Gauss-Seidel smoothing (forward going down, backward coming up, so the
+ * cycle is a symmetric operator); the coarsest level solved by a dense Cholesky factor. */
 struct Multigrid : Preconditioner {
     struct Level {
         Csr own;
@@ -3476,7 +3512,8 @@ struct Multigrid : Preconditioner {
     int nc = 0;
     mutable mvec<mvec<double>> b, x, r;
 
-    bool build(const LocalMesh &m0, const mvec<char> &fixed0, const mvec<int> &idx0, int n0, const Csr &A0) {
+    bool build(const LocalMesh &m0, const mvec<int> &border0, const mvec<char> &fixed0, const mvec<int> &idx0, int n0,
+               const Csr &A0) {
         lv.clear();
         lv.push_back(Level());
         lv[0].A = &A0;
@@ -3485,6 +3522,7 @@ struct Multigrid : Preconditioner {
         const LocalMesh *cur = &m0;
         const mvec<char> *cfix = &fixed0;
         const mvec<int> *cidx = &idx0;
+        mvec<int> border = border0;
         LocalMesh held;
         mvec<char> held_fixed;
         mvec<int> held_idx;
@@ -3493,7 +3531,7 @@ struct Multigrid : Preconditioner {
             LocalMesh C;
             mvec<char> f2;
             mvec<int> cv;
-            if (!coarsen(*cur, *cfix, n, 16.0, C, f2, cv)) return false;
+            if (!coarsen(*cur, border, *cfix, n, 16.0, C, f2, cv)) return false;
             mvec<int> idx2(C.p.size(), -1);
             int n2 = 0;
             for (size_t i = 0; i < C.p.size(); i++)
@@ -3518,7 +3556,7 @@ struct Multigrid : Preconditioner {
             lv.push_back(Level());
             mvec<std::pair<uint64_t, double>> we;
             double mean_abs;
-            cot_weights(C, we, &mean_abs);
+            cot_weights(C, we, &mean_abs, &border);
             cot_system(we, 1e-8 * mean_abs, idx2, n2, lv.back().own, nullptr, nullptr);
             held = std::move(C);
             held_fixed = std::move(f2);
@@ -3562,7 +3600,13 @@ struct Multigrid : Preconditioner {
         return true;
     }
 
-    /* One Gauss-Seidel sweep. A sweep is a chain: each row reads the rows just solved. So the
+    /* Over-relaxation of the smoother's sweeps: 1.4 takes the 10k- and 100k-unknown loop
+     * interiors of the bench from 15 to 12 iterations (1.0 is plain Gauss-Seidel; at 1.7 it is
+     * back at 15). The same factor forward going down and backward coming up keeps the cycle
+     * symmetric, as CG needs. */
+    static constexpr double kSmootherOmega = 1.4;
+
+    /* One over-relaxed Gauss-Seidel sweep. A sweep is a chain: each row reads the rows just solved. So the
      * neighbour sum runs in two accumulators (half the additions in a row), and the row ends in
      * a multiply by the reciprocal diagonal, whose division does not wait for the chain. */
     static void gauss_seidel(const Csr &A, const mvec<double> &bb, mvec<double> &xx, bool forward) {
@@ -3588,8 +3632,8 @@ struct Multigrid : Preconditioner {
                 x0 += val[q] * x[2 * j];
                 y0 += val[q] * x[2 * j + 1];
             }
-            x[2 * i] = (b[2 * i] - (x0 + x1)) * inv;
-            x[2 * i + 1] = (b[2 * i + 1] - (y0 + y1)) * inv;
+            x[2 * i] += kSmootherOmega * ((b[2 * i] - (x0 + x1)) * inv - x[2 * i]);
+            x[2 * i + 1] += kSmootherOmega * ((b[2 * i + 1] - (y0 + y1)) * inv - x[2 * i + 1]);
         }
     }
 
@@ -3662,7 +3706,8 @@ bool harmonic(const LocalMesh &m, const mvec<char> &fixed, mvec<Vec2> &pos, doub
     if (n == 0) return true;
     mvec<std::pair<uint64_t, double>> we;
     double scale;
-    cot_weights(m, we, &scale);
+    mvec<int> border;
+    cot_weights(m, we, &scale, n >= kBigPatchUnknowns ? &border : nullptr);
     /* a negative cotangent weight on an edge that moves means the mesh is not Delaunay there:
      * the patch then takes mean-value weights, positive on any mesh (a cocircular pair of
      * triangles sums to zero, which rounding may leave a hair below) */
@@ -3687,7 +3732,7 @@ bool harmonic(const LocalMesh &m, const mvec<char> &fixed, mvec<Vec2> &pos, doub
     bool ok = false, solved = false;
     if (n >= kBigPatchUnknowns) {
         Multigrid mg;
-        if (mg.build(m, fixed, idx, n, A)) {
+        if (mg.build(m, border, fixed, idx, n, A)) {
             mvec<double> X0(X.begin(), X.end());
             SolveStats ms;
             ok = cg2(A, B, X, tol, 200, ms, &mg);
