@@ -3373,16 +3373,47 @@ bool coarsen(const LocalMesh &m, const mvec<int> &border, const mvec<char> &fixe
     return true;
 }
 
-/* For each free vertex of m (idx >= 0), the triangle of C containing it (a walk from the last
- * one found; -1 when the walk leaves C) and its barycentric weights there. */
+/* For each free vertex of m (idx >= 0), the triangle of C containing it and its barycentric
+ * weights there (tri_of -1 when it is in none). The walk goes from the last triangle found,
+ * across the edge facing the most negative weight, and stops where no weight is below -1e-12:
+ * floating point is enough for an interpolation (a vertex on an edge may take either side,
+ * with the same weights), and a walk that meets the rim or runs long is done again with the
+ * exact orientation test. */
 void locate_in(const LocalMesh &m, const mvec<int> &idx, const LocalMesh &C, mvec<int> &tri_of, mvec<double> &bary) {
     int nv = (int)m.p.size(), ct = (int)C.tri.size() / 3, t = 0;
     tri_of.assign(nv, -1);
     bary.assign(3 * (size_t)nv, 0.0);
-    for (int v = 0; v < nv; v++) {
-        if (idx[v] < 0) continue;
+    if (ct == 0) return;
+    /* The vertices are visited cell by cell of a grid about as fine as C's triangles, along
+     * rows that turn at each end, so that each walk starts a triangle or two away (a patch's
+     * vertices come in the order refinement made them, which is all over the patch). */
+    double x0 = 1e300, y0 = 1e300, x1 = -1e300, y1 = -1e300;
+    for (const Vec2 &q : C.p) { x0 = std::min(x0, q.x); x1 = std::max(x1, q.x); y0 = std::min(y0, q.y); y1 = std::max(y1, q.y); }
+    const int G = std::max(1, std::min(1024, (int)std::sqrt(0.5 * ct)));
+    const double sx = G / std::max(x1 - x0, 1e-300), sy = G / std::max(y1 - y0, 1e-300);
+    auto cell_of = [&](Vec2 q) {
+        double fx = (q.x - x0) * sx, fy = (q.y - y0) * sy;
+        int cx = fx >= 0 ? (int)std::min<double>(G - 1, fx) : 0, cy = fy >= 0 ? (int)std::min<double>(G - 1, fy) : 0;
+        return cy * G + (cy % 2 ? G - 1 - cx : cx);
+    };
+    mvec<int> first((size_t)G * G + 1, 0), order;
+    for (int v = 0; v < nv; v++)
+        if (idx[v] >= 0) first[(size_t)cell_of(m.p[v]) + 1]++;
+    for (size_t c = 0; c + 1 < first.size(); c++) first[c + 1] += first[c];
+    order.resize((size_t)first.back());
+    for (int v = 0; v < nv; v++)
+        if (idx[v] >= 0) order[(size_t)first[(size_t)cell_of(m.p[v])]++] = v;
+    for (int v : order) {
         Vec2 z = m.p[v];
+        double *b = &bary[3 * (size_t)v];
         bool found = false;
+        for (int step = 0; step < 64 && !found; step++) {
+            C.barycentric(t, z, b);
+            int k = b[0] <= b[1] ? (b[0] <= b[2] ? 0 : 2) : (b[1] <= b[2] ? 1 : 2);
+            if (b[k] >= -1e-12) found = true;
+            else if (C.nbr[3 * (size_t)t + (size_t)nx3(k)] < 0) break;
+            else t = C.nbr[3 * (size_t)t + (size_t)nx3(k)];
+        }
         for (int step = 0; step < ct + 8 && !found; step++) {
             int out = -1;
             for (int k = 0; k < 3 && out < 0; k++)
@@ -3391,9 +3422,13 @@ void locate_in(const LocalMesh &m, const mvec<int> &idx, const LocalMesh &C, mve
             else if (C.nbr[3 * t + out] < 0) break;
             else t = C.nbr[3 * t + out];
         }
-        if (!found) { t = 0; continue; }
+        if (!found) {
+            t = 0;
+            b[0] = b[1] = b[2] = 0;
+            continue;
+        }
         tri_of[v] = t;
-        C.barycentric(t, z, &bary[3 * (size_t)v]);
+        C.barycentric(t, z, b);
     }
 }
 
@@ -3504,8 +3539,12 @@ struct Multigrid : Preconditioner {
     struct Level {
         Csr own;
         const Csr *A = nullptr; /* the patch's own matrix at level 0, `own` below */
-        mvec<int> pc;     /* 3 per unknown: unknowns of the next level (-1: none) */
-        mvec<double> pw;  /* their interpolation weights */
+        mvec<int> pc;     /* 3 per unknown: unknowns of the next level */
+        mvec<double> pw;  /* their interpolation weights (0 where a corner is fixed) */
+        /* the transpose, by unknown of the next level: rs[c] .. rs[c + 1] index rf (unknowns of
+         * this level, ascending) and rw (weights), so restriction is a gather */
+        mvec<int> rs, rf;
+        mvec<double> rw;
     };
     mvec<Level> lv;
     mvec<double> chol; /* coarsest: dense lower factor, row-major */
@@ -3541,7 +3580,7 @@ struct Multigrid : Preconditioner {
             mvec<double> bary;
             locate_in(*cur, *cidx, C, tri_of, bary);
             Level &L = lv.back();
-            L.pc.assign(3 * (size_t)n, -1);
+            L.pc.assign(3 * (size_t)n, 0);
             L.pw.assign(3 * (size_t)n, 0.0);
             for (size_t v = 0; v < cur->p.size(); v++) {
                 int i = (*cidx)[v];
@@ -3552,6 +3591,24 @@ struct Multigrid : Preconditioner {
                     L.pc[3 * (size_t)i + k] = idx2[cvtx];
                     L.pw[3 * (size_t)i + k] = bary[3 * v + k];
                 }
+            }
+            L.rs.assign((size_t)n2 + 1, 0);
+            for (int i = 0; i < n; i++)
+                for (int k = 0; k < 3; k++)
+                    if (L.pw[3 * (size_t)i + k] != 0) L.rs[(size_t)L.pc[3 * (size_t)i + k] + 1]++;
+            for (int c = 0; c < n2; c++) L.rs[(size_t)c + 1] += L.rs[(size_t)c];
+            L.rf.resize((size_t)L.rs[(size_t)n2]);
+            L.rw.resize((size_t)L.rs[(size_t)n2]);
+            {
+                mvec<int> at(L.rs.begin(), L.rs.end() - 1);
+                for (int i = 0; i < n; i++)
+                    for (int k = 0; k < 3; k++) {
+                        double w = L.pw[3 * (size_t)i + k];
+                        if (w == 0) continue;
+                        int c = L.pc[3 * (size_t)i + k], q = at[(size_t)c]++;
+                        L.rf[(size_t)q] = i;
+                        L.rw[(size_t)q] = w;
+                    }
             }
             lv.push_back(Level());
             mvec<std::pair<uint64_t, double>> we;
@@ -3593,8 +3650,10 @@ struct Multigrid : Preconditioner {
         x.assign(nl, mvec<double>());
         r.assign(nl, mvec<double>());
         for (size_t l = 0; l < nl; l++) {
-            b[l].assign(2 * (size_t)lv[l].A->n, 0.0);
-            x[l].assign(2 * (size_t)lv[l].A->n, 0.0);
+            if (l > 0) { /* level 0 works in CG's own vectors */
+                b[l].assign(2 * (size_t)lv[l].A->n, 0.0);
+                x[l].assign(2 * (size_t)lv[l].A->n, 0.0);
+            }
             r[l].assign(2 * (size_t)lv[l].A->n, 0.0);
         }
         return true;
@@ -3609,11 +3668,10 @@ struct Multigrid : Preconditioner {
     /* One over-relaxed Gauss-Seidel sweep. A sweep is a chain: each row reads the rows just solved. So the
      * neighbour sum runs in two accumulators (half the additions in a row), and the row ends in
      * a multiply by the reciprocal diagonal, whose division does not wait for the chain. */
-    static void gauss_seidel(const Csr &A, const mvec<double> &bb, mvec<double> &xx, bool forward) {
+    static void gauss_seidel(const Csr &A, const double *b, double *x, bool forward) {
         const int n = A.n;
         const int *row = A.row.data(), *col = A.col.data();
-        const double *val = A.val.data(), *diag = A.diag.data(), *b = bb.data();
-        double *x = xx.data();
+        const double *val = A.val.data(), *diag = A.diag.data();
         for (int s = 0; s < n; s++) {
             const int i = forward ? s : n - 1 - s;
             const double inv = 1.0 / diag[i];
@@ -3637,10 +3695,9 @@ struct Multigrid : Preconditioner {
         }
     }
 
-    void cycle(size_t l) const {
-        mvec<double> &xx = x[l];
-        const mvec<double> &bb = b[l];
-        std::fill(xx.begin(), xx.end(), 0.0);
+    /* xx = the cycle's approximation of A_l^-1 bb (2 n_l values each) */
+    void cycle(size_t l, const double *bb, double *xx) const {
+        std::fill(xx, xx + 2 * (size_t)lv[l].A->n, 0.0);
         if (l + 1 == lv.size()) {
             int n = nc;
             for (int c = 0; c < 2; c++) {
@@ -3662,37 +3719,46 @@ struct Multigrid : Preconditioner {
         int n = A.n;
         gauss_seidel(A, bb, xx, true);
         gauss_seidel(A, bb, xx, true);
-        /* residual, restricted */
-        mvec<double> &rr = r[l], &bc = b[l + 1];
-        csr_mul2(A, xx, rr);
-        for (size_t i = 0; i < rr.size(); i++) rr[i] = bb[i] - rr[i];
-        std::fill(bc.begin(), bc.end(), 0.0);
-        for (int i = 0; i < n; i++)
-            for (int k = 0; k < 3; k++) {
-                int c = L.pc[3 * (size_t)i + k];
-                if (c < 0) continue;
-                double w = L.pw[3 * (size_t)i + k];
-                bc[2 * c] += w * rr[2 * i];
-                bc[2 * c + 1] += w * rr[2 * i + 1];
+        /* the residual, restricted */
+        double *rr = r[l].data(), *bc = b[l + 1].data();
+        for (int i = 0; i < n; i++) {
+            double sx = A.diag[(size_t)i] * xx[2 * i], sy = A.diag[(size_t)i] * xx[2 * i + 1];
+            for (int k = A.row[(size_t)i]; k < A.row[(size_t)i + 1]; k++) {
+                const int j = A.col[(size_t)k];
+                sx += A.val[(size_t)k] * xx[2 * j];
+                sy += A.val[(size_t)k] * xx[2 * j + 1];
             }
-        cycle(l + 1);
-        const mvec<double> &xc = x[l + 1];
-        for (int i = 0; i < n; i++)
-            for (int k = 0; k < 3; k++) {
-                int c = L.pc[3 * (size_t)i + k];
-                if (c < 0) continue;
-                double w = L.pw[3 * (size_t)i + k];
-                xx[2 * i] += w * xc[2 * c];
-                xx[2 * i + 1] += w * xc[2 * c + 1];
+            rr[2 * i] = bb[2 * i] - sx;
+            rr[2 * i + 1] = bb[2 * i + 1] - sy;
+        }
+        const int ncoarse = (int)L.rs.size() - 1;
+        for (int c = 0; c < ncoarse; c++) {
+            double sx = 0, sy = 0;
+            for (int q = L.rs[(size_t)c]; q < L.rs[(size_t)c + 1]; q++) {
+                const int i = L.rf[(size_t)q];
+                sx += L.rw[(size_t)q] * rr[2 * (size_t)i];
+                sy += L.rw[(size_t)q] * rr[2 * (size_t)i + 1];
             }
+            bc[2 * (size_t)c] = sx;
+            bc[2 * (size_t)c + 1] = sy;
+        }
+        const double *xc = x[l + 1].data();
+        cycle(l + 1, bc, x[l + 1].data());
+        const int *pc = L.pc.data();
+        const double *pw = L.pw.data();
+        for (int i = 0; i < n; i++) {
+            const int *c = pc + 3 * (size_t)i;
+            const double *w = pw + 3 * (size_t)i;
+            xx[2 * i] += w[0] * xc[2 * c[0]] + w[1] * xc[2 * c[1]] + w[2] * xc[2 * c[2]];
+            xx[2 * i + 1] += w[0] * xc[2 * c[0] + 1] + w[1] * xc[2 * c[1] + 1] + w[2] * xc[2 * c[2] + 1];
+        }
         gauss_seidel(A, bb, xx, false);
         gauss_seidel(A, bb, xx, false);
     }
 
     void apply(const mvec<double> &rin, mvec<double> &zout) const override {
-        b[0].assign(rin.begin(), rin.end());
-        cycle(0);
-        zout.assign(x[0].begin(), x[0].end());
+        zout.resize(rin.size());
+        cycle(0, rin.data(), zout.data());
     }
 };
 
