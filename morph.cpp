@@ -3791,7 +3791,10 @@ bool harmonic(const LocalMesh &m, const mvec<char> &fixed, mvec<Vec2> &pos, doub
     for (int v = 0; v < nv; v++)
         if (fixed[v]) { avg = avg + pos[v]; nb++; }
     if (nb) avg = (1.0 / nb) * avg;
-    for (int i = 0; i < n; i++) { X[2 * i] = avg.x; X[2 * i + 1] = avg.y; }
+    auto flat_start = [&] {
+        for (int i = 0; i < n; i++) { X[2 * i] = avg.x; X[2 * i + 1] = avg.y; }
+    };
+    flat_start();
     /* a big patch: CG preconditioned by a multigrid cycle (some 15 iterations where IC(0) needs
      * hundreds); when the hierarchy cannot be built or CG does not converge with it, IC(0)
      * from the coarse start */
@@ -3799,7 +3802,6 @@ bool harmonic(const LocalMesh &m, const mvec<char> &fixed, mvec<Vec2> &pos, doub
     if (n >= kBigPatchUnknowns) {
         Multigrid mg;
         if (mg.build(m, border, fixed, idx, n, A)) {
-            mvec<double> X0(X.begin(), X.end());
             SolveStats ms;
             ok = cg2(A, B, X, tol, 200, ms, &mg);
             st.iterations += ms.iterations;
@@ -3807,7 +3809,7 @@ bool harmonic(const LocalMesh &m, const mvec<char> &fixed, mvec<Vec2> &pos, doub
                 st.residual = std::max(st.residual, ms.residual);
                 solved = true;
             } else {
-                X.swap(X0);
+                flat_start();
             }
         }
         if (!solved) coarse_start(m, fixed, pos, idx, n, tol, st, X);

@@ -29,10 +29,15 @@
 
 #include "../tests/fold_pairs.h"
 
+#if defined(__GLIBC__)
+#include <malloc.h>
+#endif
+
 namespace {
 
 bool g_quick = false;
 std::string g_only;
+const char *g_suffix = ""; /* "_warmheap" for the second allocator mode */
 
 bool wanted(const char *name) {
     if (g_only.empty()) return true;
@@ -132,7 +137,7 @@ long vm_hwm_kb() {
 }
 
 void line(const char *name, long long size, const Stats &s, double ns_per_item, const std::string &extra) {
-    std::printf("bench name=%s size=%lld median_ms=%.4g min_ms=%.4g reps=%d ns_per_item=%.4g cpu_ms=%.4g%s%s\n", name, size,
+    std::printf("bench name=%s%s size=%lld median_ms=%.4g min_ms=%.4g reps=%d ns_per_item=%.4g cpu_ms=%.4g%s%s\n", name, g_suffix, size,
                 s.median, s.min, s.reps, ns_per_item, s.cpu_median, extra.empty() ? "" : " ", extra.c_str());
     std::fflush(stdout);
 }
@@ -748,7 +753,11 @@ void bench_harmonic() {
     morph_shape_add(src, MORPH_LOOP, ls.data(), (int)ls.size() / 2, nullptr, nullptr);
     morph_shape_add(dst, MORPH_LOOP, ld.data(), (int)ld.size() / 2, nullptr, nullptr);
     const long long targets[] = {10000, 100000};
-    const double peer_ldlt[] = {9.5, 350};
+    // Eigen's SimplicialLDLT analyse + factorisation, and its whole harmonic map (assembly,
+    // factorisation, two solves), in the allocator mode of the line (../shared/peers/RESULTS.md C)
+    const bool warm = std::strcmp(g_suffix, "") != 0;
+    const double peer_ldlt[] = {warm ? 9.02 : 9.46, warm ? 196.0 : 391.0};
+    const double peer_whole[] = {warm ? 1.43 + 9.02 + 0.523 : 19.1 + 9.46 + 0.549, warm ? 28.1 + 196 + 14.7 : 252 + 391 + 16.2};
     for (int k = 0; k < 2; ++k) {
         if (g_quick && k > 0) break;
         // refinement leaves about 1.2 vertices per area bound: aim at `target` inside the loop
@@ -778,7 +787,7 @@ void bench_harmonic() {
         line("harmonic_solve", nv, s, s.median * 1e6 / (double)nv,
              join({kvi("dense_vertices", nv), kvi("patches", info.num_patches), kvi("polygon_patches", info.num_polygon_patches),
                    kvi("cg_iterations", info.cg_iterations), kv("cg_max_residual", info.cg_max_residual),
-                   kv("peer_eigen_ldlt_ms", peer_ldlt[k])}));
+                   kv("peer_eigen_ldlt_ms", peer_ldlt[k]), kv("peer_eigen_whole_ms", peer_whole[k])}));
     }
     morph_shape_destroy(src);
     morph_shape_destroy(dst);
@@ -801,6 +810,19 @@ int main() {
     if (wanted("render")) bench_render();
     if (wanted("deform")) bench_deform();
     if (wanted("repair")) bench_repair();
+#if defined(__GLIBC__)
+    // The peers' second allocator mode (../shared/peers/RESULTS.md, "warmheap"): freed memory
+    // stays mapped and is reused, so a build's temporaries cost no first-touch page faults
+    // (about 9 us per 4 KiB page here). The same as GLIBC_TUNABLES=glibc.malloc.mmap_max=0:
+    // glibc.malloc.trim_threshold=4294967295, set from here for the lines that follow.
+    if (wanted("harmonic") || wanted("map")) {
+        mallopt(M_MMAP_MAX, 0);
+        mallopt(M_TRIM_THRESHOLD, 2147483647);
+        g_suffix = "_warmheap";
+        if (wanted("harmonic")) bench_harmonic();
+        if (wanted("map")) bench_map();
+    }
+#endif
     std::printf("bench name=total size=0 median_ms=%.0f min_ms=0 reps=1 ns_per_item=0 vm_hwm_mb=%.1f\n", now_ms() - t0,
                 vm_hwm_kb() / 1024.0);
     return 0;
