@@ -3534,7 +3534,7 @@ void coarse_start(const LocalMesh &m, const mvec<char> &fixed, const mvec<Vec2> 
  * (one free vertex in sixteen each) down to a few hundred unknowns, each with its rediscretised
  * cotangent matrix; linear interpolation from the next level (its transpose restricts);
  * symmetric over-relaxed Gauss-Seidel smoothing (forward going down, backward coming up, so the
- * cycle is a symmetric operator); the coarsest level solved by a dense Cholesky factor. */
+ * cycle is a symmetric operator); CG starts from the map solved on the first coarse mesh; the coarsest level solved by a dense Cholesky factor. */
 struct Multigrid : Preconditioner {
     struct Level {
         Csr own;
@@ -3550,9 +3550,15 @@ struct Multigrid : Preconditioner {
     mvec<double> chol; /* coarsest: dense lower factor, row-major */
     int nc = 0;
     mutable mvec<mvec<double>> b, x, r;
+    /* the start: the first coarse mesh's own right-hand side (its fixed vertices at their
+     * places), and where each vertex of the patch lies in that mesh */
+    mvec<double> start_b;
+    mvec<int> start_tri, start_idx, start_at;
+    mvec<Vec2> start_fixed;
+    mvec<double> start_bary;
 
     bool build(const LocalMesh &m0, const mvec<int> &border0, const mvec<char> &fixed0, const mvec<int> &idx0, int n0,
-               const Csr &A0) {
+               const Csr &A0, const mvec<Vec2> &pos0) {
         lv.clear();
         lv.push_back(Level());
         lv[0].A = &A0;
@@ -3614,7 +3620,18 @@ struct Multigrid : Preconditioner {
             mvec<std::pair<uint64_t, double>> we;
             double mean_abs;
             cot_weights(C, we, &mean_abs, &border);
-            cot_system(we, 1e-8 * mean_abs, idx2, n2, lv.back().own, nullptr, nullptr);
+            if (lv.size() == 2) {
+                start_fixed.assign(C.p.size(), {0, 0});
+                for (size_t i = 0; i < C.p.size(); i++)
+                    if (f2[i]) start_fixed[i] = pos0[cv[i]];
+                cot_system(we, 1e-8 * mean_abs, idx2, n2, lv.back().own, &start_b, &start_fixed);
+                start_tri = C.tri;
+                start_idx = idx2;
+                start_at = std::move(tri_of);
+                start_bary = std::move(bary);
+            } else {
+                cot_system(we, 1e-8 * mean_abs, idx2, n2, lv.back().own, nullptr, nullptr);
+            }
             held = std::move(C);
             held_fixed = std::move(f2);
             held_idx = std::move(idx2);
@@ -3664,6 +3681,9 @@ struct Multigrid : Preconditioner {
      * back at 15). The same factor forward going down and backward coming up keeps the cycle
      * symmetric, as CG needs. */
     static constexpr double kSmootherOmega = 1.4;
+    /* Sweeps before and after the coarse correction. With the coarse start, three give 6
+     * iterations at 10k unknowns and 5 at 100k (two: 9 and 8; four: 5 and 5), the fastest. */
+    static constexpr int kSweeps = 3;
 
     /* One over-relaxed Gauss-Seidel sweep. A sweep is a chain: each row reads the rows just solved. So the
      * neighbour sum runs in two accumulators (half the additions in a row), and the row ends in
@@ -3717,8 +3737,7 @@ struct Multigrid : Preconditioner {
         const Level &L = lv[l];
         const Csr &A = *L.A;
         int n = A.n;
-        gauss_seidel(A, bb, xx, true);
-        gauss_seidel(A, bb, xx, true);
+        for (int q = 0; q < kSweeps; q++) gauss_seidel(A, bb, xx, true);
         /* the residual, restricted */
         double *rr = r[l].data(), *bc = b[l + 1].data();
         for (int i = 0; i < n; i++) {
@@ -3752,13 +3771,46 @@ struct Multigrid : Preconditioner {
             xx[2 * i] += w[0] * xc[2 * c[0]] + w[1] * xc[2 * c[1]] + w[2] * xc[2 * c[2]];
             xx[2 * i + 1] += w[0] * xc[2 * c[0] + 1] + w[1] * xc[2 * c[1] + 1] + w[2] * xc[2 * c[2] + 1];
         }
-        gauss_seidel(A, bb, xx, false);
-        gauss_seidel(A, bb, xx, false);
+        for (int q = 0; q < kSweeps; q++) gauss_seidel(A, bb, xx, false);
     }
 
     void apply(const mvec<double> &rin, mvec<double> &zout) const override {
         zout.resize(rin.size());
         cycle(0, rin.data(), zout.data());
+    }
+
+    /* CG's start for the patch (idx: its unknowns): the map solved on the first coarse mesh,
+     * by eight cycles from there, and interpolated linearly (a vertex outside that mesh keeps
+     * X). It takes the smooth part of the error away before the first iteration: with two
+     * sweeps a side, 12 -> 9 iterations on the bench's 10k loop interior and 12 -> 8 at 100k
+     * (two cycles here: 11 and 10; sixteen: no faster). */
+    void start(const mvec<int> &idx, mvec<double> &X) {
+        if (lv.size() < 2 || start_b.empty()) return;
+        const Csr &A1 = *lv[1].A;
+        size_t n1 = 2 * (size_t)A1.n;
+        mvec<double> x1(n1), z(n1), res(n1);
+        cycle(1, start_b.data(), x1.data());
+        for (int k = 1; k < 8; k++) {
+            csr_mul2(A1, x1, res);
+            for (size_t i = 0; i < n1; i++) res[i] = start_b[i] - res[i];
+            cycle(1, res.data(), z.data());
+            for (size_t i = 0; i < n1; i++) x1[i] += z[i];
+        }
+        for (size_t v = 0; v < idx.size(); v++) {
+            int i = idx[v], t = v < start_at.size() ? start_at[v] : -1;
+            if (i < 0 || t < 0) continue;
+            Vec2 q = {0, 0};
+            for (int k = 0; k < 3; k++) {
+                int c = start_tri[3 * (size_t)t + k], j = start_idx[(size_t)c];
+                Vec2 at = j >= 0 ? Vec2{x1[2 * (size_t)j], x1[2 * (size_t)j + 1]} : start_fixed[(size_t)c];
+                q = q + start_bary[3 * v + k] * at;
+            }
+            X[2 * (size_t)i] = q.x;
+            X[2 * (size_t)i + 1] = q.y;
+        }
+        /* needed once: freed before CG allocates its vectors */
+        mvec<double>().swap(start_bary);
+        mvec<int>().swap(start_at);
     }
 };
 
@@ -3801,7 +3853,8 @@ bool harmonic(const LocalMesh &m, const mvec<char> &fixed, mvec<Vec2> &pos, doub
     bool ok = false, solved = false;
     if (n >= kBigPatchUnknowns) {
         Multigrid mg;
-        if (mg.build(m, border, fixed, idx, n, A)) {
+        if (mg.build(m, border, fixed, idx, n, A, pos)) {
+            mg.start(idx, X);
             SolveStats ms;
             ok = cg2(A, B, X, tol, 200, ms, &mg);
             st.iterations += ms.iterations;

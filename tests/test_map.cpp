@@ -1324,8 +1324,9 @@ TEST_CASE("a polygon patch with many vertices: a big loop interior solves to the
                          << " CG iterations, residual " << info.cg_max_residual << ", " << info.ms_total << " ms");
     CHECK(info.num_dense_vertices[0] > 20000);
     CHECK(info.cg_max_residual <= 1e-10);
-    // a patch this big is solved by multigrid-preconditioned CG: some 15 iterations (IC(0)
-    // from a flat start needs about 190 here, Jacobi 552); more would mean the cycle fell back
+    // a patch this big is solved by multigrid-preconditioned CG from the coarse mesh's map: a
+    // few iterations (IC(0) from a flat start needs about 190 here, Jacobi 552); more would
+    // mean the cycle fell back
     CHECK(info.cg_iterations < 60);
     check_all(m.m, p, nullptr, 4, 37);
 }
