@@ -52,7 +52,7 @@ status=0
 for v in "${names[@]}"; do
     [ "${hashes[$v]}" = "${hashes[$first]}" ] && continue
     status=1
-    for key in cdt map render deform fast; do
+    for key in cdt map render deform fast big; do
         a=$(echo "${hashes[$first]}" | grep -o "$key=[0-9a-f]*")
         b=$(echo "${hashes[$v]}" | grep -o "$key=[0-9a-f]*")
         [ "$a" = "$b" ] || echo "  $key: $first $a, $v $b" >&2

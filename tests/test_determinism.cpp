@@ -454,8 +454,47 @@ TEST_CASE("determinism: reference hash") {
                 hf = fnv(out, hf);
             }
     }
-    std::printf("determinism-hash cdt=%016llx map=%016llx render=%016llx deform=%016llx fast=%016llx\n", (unsigned long long)hash(c),
-                (unsigned long long)hash(d), (unsigned long long)hr, (unsigned long long)hd, (unsigned long long)hf);
+    // A loop interior of some 10k unknowns: solved by the multigrid-preconditioned CG, whose
+    // sweeps and start have their own floating-point paths.
+    uint64_t hb = 0;
+    {
+        morph_shape *bs = nullptr, *bd = nullptr;
+        morph_shape_create(nullptr, &bs);
+        morph_shape_create(nullptr, &bd);
+        std::vector<double> os, od, ls, ld;
+        for (int i = 0; i < 96; ++i) {
+            double a = 2 * M_PI * i / 96;
+            os.push_back(150 + 130 * std::cos(a));
+            os.push_back(150 + 130 * std::sin(a));
+            od.push_back(150 + 150 * std::cos(a));
+            od.push_back(150 + 115 * std::sin(a));
+            ls.push_back(150 + 120 * std::cos(a));
+            ls.push_back(150 + 120 * std::sin(a) + 10 * std::sin(3 * a));
+            ld.push_back(150 + 140 * std::cos(a));
+            ld.push_back(150 + 100 * std::sin(a));
+        }
+        morph_shape_add(bs, MORPH_BOUNDARY, os.data(), 96, nullptr, nullptr);
+        morph_shape_add(bd, MORPH_BOUNDARY, od.data(), 96, nullptr, nullptr);
+        morph_shape_add(bs, MORPH_LOOP, ls.data(), 96, nullptr, nullptr);
+        morph_shape_add(bd, MORPH_LOOP, ld.data(), 96, nullptr, nullptr);
+        morph_map_options bo{};
+        bo.spacing = 4;
+        bo.max_area = 3.6;
+        morph_map *bm = nullptr;
+        morph_diagnostic bdg{};
+        REQUIRE_MESSAGE(morph_map_build(bs, bd, &bo, &bm, &bdg) == MORPH_OK, bdg.message);
+        morph_map_info bi{};
+        REQUIRE(morph_map_get_info(bm, &bi) == MORPH_OK);
+        CHECK(bi.num_dense_vertices[0] > 10000);
+        MESSAGE("big loop: " << bi.num_dense_vertices[0] << " dense vertices, " << bi.cg_iterations << " CG iterations");
+        hb = hash(dump(bm));
+        morph_map_destroy(bm);
+        morph_shape_destroy(bs);
+        morph_shape_destroy(bd);
+    }
+    std::printf("determinism-hash cdt=%016llx map=%016llx render=%016llx deform=%016llx fast=%016llx big=%016llx\n",
+                (unsigned long long)hash(c), (unsigned long long)hash(d), (unsigned long long)hr, (unsigned long long)hd,
+                (unsigned long long)hf, (unsigned long long)hb);
     std::fflush(stdout);
     morph_map_destroy(m);
 }
