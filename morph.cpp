@@ -5076,8 +5076,12 @@ void extract_renumbered(const Cdt &D, int first, const mvec<Vec2> &pts, mvec<Vec
     }
     double ext = std::max(hi.x - lo.x, hi.y - lo.y);
     double inv = ext > 0 && std::isfinite(ext) ? 65535.0 / ext : 0.0;
+    /* the kept triangles, counted first so that the keys' arrays are sized once for both sorts */
+    int nt = 0;
+    for (int t = 0; t < (int)D.T.size(); t++) nt += D.kept(t);
     mvec<uint64_t> key, tmp; /* key << 32 | old index, sorted */
-    key.reserve((size_t)std::max(0, nv - first));
+    key.reserve((size_t)std::max(std::max(0, nv - first), nt));
+    tmp.reserve(key.capacity());
     for (int v = first; v < nv; v++) key.push_back((uint64_t)hilbert_key(pos(v), lo, inv) << 32 | (uint32_t)v);
     if (!key.empty()) radix_sort_by_key32(key, tmp);
     mvec<int> nid(nv);
@@ -5091,26 +5095,22 @@ void extract_renumbered(const Cdt &D, int first, const mvec<Vec2> &pts, mvec<Vec
         vseg[i] = D.vseg[v];
         vt[i] = D.vt[v];
     }
-    /* triangles: compact number = rank among the kept slots, the tie-break of the sort */
-    mvec<int> slot_of;
-    for (int t = 0; t < (int)D.T.size(); t++)
-        if (D.kept(t)) slot_of.push_back(t);
-    const int nt = (int)slot_of.size();
+    /* triangles by centroid, ties by slot (the order of their compact numbers) */
     key.clear();
-    key.reserve((size_t)nt);
-    for (int i = 0; i < nt; i++) {
-        const Tri &T = D.T[slot_of[i]];
+    for (int t = 0; t < (int)D.T.size(); t++) {
+        if (!D.kept(t)) continue;
+        const Tri &T = D.T[t];
         Vec2 c = (1.0 / 3.0) * (pos(T.v[0]) + pos(T.v[1]) + pos(T.v[2]));
-        key.push_back((uint64_t)hilbert_key(c, lo, inv) << 32 | (uint32_t)i);
+        key.push_back((uint64_t)hilbert_key(c, lo, inv) << 32 | (uint32_t)t);
     }
     radix_sort_by_key32(key, tmp);
     mvec<int> new_of_slot(D.T.size(), -1);
-    for (int u = 0; u < nt; u++) new_of_slot[slot_of[(uint32_t)key[u]]] = u;
+    for (int u = 0; u < nt; u++) new_of_slot[(uint32_t)key[u]] = u;
     tri.resize(3 * (size_t)nt);
     nbr.resize(3 * (size_t)nt);
     con.resize(3 * (size_t)nt);
     for (int u = 0; u < nt; u++) {
-        const int s = slot_of[(uint32_t)key[u]];
+        const int s = (int)(uint32_t)key[(size_t)u];
         for (int k = 0; k < 3; k++) {
             tri[3 * (size_t)u + k] = nid[D.T[s].v[k]];
             nbr[3 * (size_t)u + k] = new_of_slot[D.T[s].n[k]];
