@@ -7577,11 +7577,12 @@ struct FixPixel {
  * 256 ex to N, so the quotient is stepped exactly with its remainder instead of divided again. */
 struct EdgeWalk {
     long long q, r, D, dq, dr;
-    /* floor(n / d) and the remainder, d > 0, from a floating-point estimate (n times 1 / d)
-     * settled exactly: the estimate is off by a unit or two at most, and q * d stays near n,
-     * so nothing overflows */
+    /* floor(n / d) and the remainder, d > 0, from a floating-point estimate (n times 1 / d,
+     * truncated: a call to floor costs more than the step the loops below take for it) settled
+     * exactly: the estimate is off by a unit or two at most, and q * d stays near n, so nothing
+     * overflows */
     static void divide(long long n, long long d, double inv_d, long long &q, long long &r) {
-        q = (long long)std::floor((double)n * inv_d);
+        q = (long long)((double)n * inv_d);
         r = n - q * d;
         while (r < 0) { q--; r += d; }
         while (r >= d) { q++; r -= d; }
