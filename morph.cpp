@@ -3534,7 +3534,8 @@ void coarse_start(const LocalMesh &m, const mvec<char> &fixed, const mvec<Vec2> 
  * (one free vertex in sixteen each) down to a few hundred unknowns, each with its rediscretised
  * cotangent matrix; linear interpolation from the next level (its transpose restricts);
  * symmetric over-relaxed Gauss-Seidel smoothing (forward going down, backward coming up, so the
- * cycle is a symmetric operator); CG starts from the map solved on the first coarse mesh; the coarsest level solved by a dense Cholesky factor. */
+ * cycle is a symmetric operator); the coarsest level solved by a dense Cholesky factor. CG
+ * starts from the map solved on the first coarse mesh (start). */
 struct Multigrid : Preconditioner {
     struct Level {
         Csr own;
@@ -3676,18 +3677,19 @@ struct Multigrid : Preconditioner {
         return true;
     }
 
-    /* Over-relaxation of the smoother's sweeps: 1.4 takes the 10k- and 100k-unknown loop
-     * interiors of the bench from 15 to 12 iterations (1.0 is plain Gauss-Seidel; at 1.7 it is
-     * back at 15). The same factor forward going down and backward coming up keeps the cycle
-     * symmetric, as CG needs. */
+    /* The smoother's over-relaxation and its sweeps before and after the coarse correction,
+     * measured on the bench's 10k- and 100k-unknown loop interiors: plain Gauss-Seidel (1.0)
+     * with two sweeps took 15 iterations, 1.4 took 12 (1.7: 15 again); with the coarse start,
+     * three sweeps take 6 and 5 iterations (two: 9 and 8; four: 5 and 5, slower), and 1.4 stays
+     * the fastest factor (1.2: 7 and 6). The same factor forward going down and backward coming
+     * up keeps the cycle symmetric, as CG needs. */
     static constexpr double kSmootherOmega = 1.4;
-    /* Sweeps before and after the coarse correction. With the coarse start, three give 6
-     * iterations at 10k unknowns and 5 at 100k (two: 9 and 8; four: 5 and 5), the fastest. */
     static constexpr int kSweeps = 3;
 
-    /* One over-relaxed Gauss-Seidel sweep. A sweep is a chain: each row reads the rows just solved. So the
-     * neighbour sum runs in two accumulators (half the additions in a row), and the row ends in
-     * a multiply by the reciprocal diagonal, whose division does not wait for the chain. */
+    /* One over-relaxed Gauss-Seidel sweep. A sweep is a chain: each row reads the rows just
+     * solved. So the neighbour sum runs in two accumulators (half the additions in a row), and
+     * the row ends in a multiply by the reciprocal diagonal, whose division does not wait for
+     * the chain. */
     static void gauss_seidel(const Csr &A, const double *b, double *x, bool forward) {
         const int n = A.n;
         const int *row = A.row.data(), *col = A.col.data();
@@ -3847,9 +3849,9 @@ bool harmonic(const LocalMesh &m, const mvec<char> &fixed, mvec<Vec2> &pos, doub
         for (int i = 0; i < n; i++) { X[2 * i] = avg.x; X[2 * i + 1] = avg.y; }
     };
     flat_start();
-    /* a big patch: CG preconditioned by a multigrid cycle (some 15 iterations where IC(0) needs
-     * hundreds); when the hierarchy cannot be built or CG does not converge with it, IC(0)
-     * from the coarse start */
+    /* a big patch: CG preconditioned by a multigrid cycle, from the cycle's coarse start (5 or
+     * 6 iterations where IC(0) needs hundreds); when the hierarchy cannot be built or CG does
+     * not converge with it, IC(0) from the coarse start */
     bool ok = false, solved = false;
     if (n >= kBigPatchUnknowns) {
         Multigrid mg;
