@@ -3497,6 +3497,21 @@ void cot_system(const mvec<std::pair<uint64_t, double>> &we, double floor_w, con
     }
 }
 
+/* X at the free vertices of a patch (idx >= 0): a coarser mesh's vertex positions cpos,
+ * interpolated linearly in the coarse triangles tri_of / bary that locate_in found (a vertex it
+ * found in none keeps its X). */
+void interpolate_coarse(const mvec<int> &idx, const mvec<int> &ctri, const mvec<Vec2> &cpos, const mvec<int> &tri_of,
+                        const mvec<double> &bary, mvec<double> &X) {
+    for (size_t v = 0; v < idx.size() && v < tri_of.size(); v++) {
+        if (idx[v] < 0 || tri_of[v] < 0) continue;
+        const int *c = &ctri[3 * (size_t)tri_of[v]];
+        const double *b = &bary[3 * v];
+        Vec2 q = b[0] * cpos[(size_t)c[0]] + b[1] * cpos[(size_t)c[1]] + b[2] * cpos[(size_t)c[2]];
+        X[2 * (size_t)idx[v]] = q.x;
+        X[2 * (size_t)idx[v] + 1] = q.y;
+    }
+}
+
 /* The coarse-to-fine start of a big patch's solve (CG from a flat start needs hundreds of
  * iterations at tens of thousands of unknowns, most of them spent on the smoothest error): the
  * same map is solved on a coarser mesh of the patch (coarsen, one free vertex in sixteen) and
@@ -3520,14 +3535,7 @@ void coarse_start(const LocalMesh &m, const mvec<char> &fixed, const mvec<Vec2> 
     mvec<int> tri_of;
     mvec<double> bary;
     locate_in(m, idx, C, tri_of, bary);
-    for (size_t v = 0; v < m.p.size(); v++) {
-        if (idx[v] < 0 || tri_of[v] < 0) continue;
-        const int *c = &C.tri[3 * tri_of[v]];
-        const double *b = &bary[3 * v];
-        Vec2 q = b[0] * cpos[c[0]] + b[1] * cpos[c[1]] + b[2] * cpos[c[2]];
-        X[2 * idx[v]] = q.x;
-        X[2 * idx[v] + 1] = q.y;
-    }
+    interpolate_coarse(idx, C.tri, cpos, tri_of, bary, X);
 }
 
 /* A geometric multigrid V-cycle as CG's preconditioner for a big patch: levels made by coarsen
@@ -3552,7 +3560,7 @@ struct Multigrid : Preconditioner {
     int nc = 0;
     mutable mvec<mvec<double>> b, x, r;
     /* the start: the first coarse mesh's own right-hand side (its fixed vertices at their
-     * places), and where each vertex of the patch lies in that mesh */
+     * places, start_fixed), and where each vertex of the patch lies in that mesh */
     mvec<double> start_b;
     mvec<int> start_tri, start_idx, start_at;
     mvec<Vec2> start_fixed;
@@ -3798,18 +3806,10 @@ struct Multigrid : Preconditioner {
             cycle(1, res.data(), z.data());
             for (size_t i = 0; i < n1; i++) x1[i] += z[i];
         }
-        for (size_t v = 0; v < idx.size(); v++) {
-            int i = idx[v], t = v < start_at.size() ? start_at[v] : -1;
-            if (i < 0 || t < 0) continue;
-            Vec2 q = {0, 0};
-            for (int k = 0; k < 3; k++) {
-                int c = start_tri[3 * (size_t)t + k], j = start_idx[(size_t)c];
-                Vec2 at = j >= 0 ? Vec2{x1[2 * (size_t)j], x1[2 * (size_t)j + 1]} : start_fixed[(size_t)c];
-                q = q + start_bary[3 * v + k] * at;
-            }
-            X[2 * (size_t)i] = q.x;
-            X[2 * (size_t)i + 1] = q.y;
-        }
+        mvec<Vec2> cpos(start_fixed);
+        for (size_t c = 0; c < cpos.size(); c++)
+            if (start_idx[c] >= 0) cpos[c] = {x1[2 * (size_t)start_idx[c]], x1[2 * (size_t)start_idx[c] + 1]};
+        interpolate_coarse(idx, start_tri, cpos, start_at, start_bary, X);
         /* needed once: freed before CG allocates its vectors */
         mvec<double>().swap(start_bary);
         mvec<int>().swap(start_at);
