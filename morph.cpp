@@ -3406,7 +3406,7 @@ void locate_in(const LocalMesh &m, const mvec<int> &idx, const LocalMesh &C, mve
     for (int v : order) {
         Vec2 z = m.p[v];
         double *b = &bary[3 * (size_t)v];
-        bool found = false;
+        bool found = false, exact = false;
         for (int step = 0; step < 64 && !found; step++) {
             C.barycentric(t, z, b);
             int k = b[0] <= b[1] ? (b[0] <= b[2] ? 0 : 2) : (b[1] <= b[2] ? 1 : 2);
@@ -3415,6 +3415,7 @@ void locate_in(const LocalMesh &m, const mvec<int> &idx, const LocalMesh &C, mve
             else t = C.nbr[3 * (size_t)t + (size_t)nx3(k)];
         }
         for (int step = 0; step < ct + 8 && !found; step++) {
+            exact = true;
             int out = -1;
             for (int k = 0; k < 3 && out < 0; k++)
                 if (orient(C.p[C.tri[3 * t + k]], C.p[C.tri[3 * t + nx3(k)]], z) < 0) out = k;
@@ -3428,7 +3429,7 @@ void locate_in(const LocalMesh &m, const mvec<int> &idx, const LocalMesh &C, mve
             continue;
         }
         tri_of[v] = t;
-        C.barycentric(t, z, b);
+        if (exact) C.barycentric(t, z, b); /* the fast walk has them already */
     }
 }
 
