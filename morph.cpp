@@ -7494,26 +7494,31 @@ void store_row_rgba(unsigned char *p, const uint32_t *c, int n, uint32_t bg) {
 
 inline long long round_half_away(double v) { return (long long)(v >= 0 ? v + 0.5 : v - 0.5); }
 
-/* 32.32 fixed point of the four sample coordinates over a triangle's pixel box [i0, i1] x
- * [j0, j1]: fc the value at pixel centre (i0, j0) less half a pixel, fdx and fdy the steps per
- * pixel. False when a value in the box reaches 2^28 px or a scale 2^8 (the float path then
- * takes the triangle), which also keeps every span start below 2^63. `small` when every value
- * in the box lies within 2^22 px. */
+/* Fixed point of the four sample coordinates over a triangle's pixel box [i0, i1] x [j0, j1]:
+ * fc the value at pixel centre (i0, j0) less half a pixel, fdx and fdy the steps per pixel.
+ * False when a value in the box reaches 2^28 px or a scale 2^8 (the float path then takes the
+ * triangle), which also keeps every span start below 2^63. Where every value in the box lies
+ * within 2^14 px (`small`, nearly every triangle of an image-sized mesh) the point is 16.16,
+ * so that a pixel's value and a row of eight fit 32-bit lanes and are stepped there exactly;
+ * elsewhere it is 32.32. */
 bool triangle_fixed(const TriMap &tm, int i0, int j0, int i1, int j1, long long fc[4], long long fdx[4], long long fdy[4], bool &small) {
-    const double lim = 1 << 28, scale = 4294967296.0;
-    small = true;
+    const double lim = 1 << 28;
     const double *rows[4] = {&tm.s[0], &tm.s[3], &tm.d[0], &tm.d[3]};
-    double w = i1 - i0 + 1.0, h = j1 - j0 + 1.0;
+    double w = i1 - i0 + 1.0, h = j1 - j0 + 1.0, a[4], worst = 0;
     for (int k = 0; k < 4; k++) {
         const double *m = rows[k];
         if (!(std::fabs(m[0]) <= 256) || !(std::fabs(m[1]) <= 256)) return false;
-        double a = m[0] * (i0 + 0.5) + m[1] * (j0 + 0.5) + m[2] - 0.5;
-        double reach = std::fabs(a) + std::fabs(m[0]) * w + std::fabs(m[1]) * h; /* bounds every value in the box */
+        a[k] = m[0] * (i0 + 0.5) + m[1] * (j0 + 0.5) + m[2] - 0.5;
+        double reach = std::fabs(a[k]) + std::fabs(m[0]) * w + std::fabs(m[1]) * h; /* bounds every value in the box */
         if (!(reach < lim)) return false;
-        if (!(reach < 4194304.0)) small = false;
-        fc[k] = round_half_away(a * scale);
-        fdx[k] = round_half_away(m[0] * scale);
-        fdy[k] = round_half_away(m[1] * scale);
+        worst = std::max(worst, reach);
+    }
+    small = worst < 16384.0;
+    const double scale = small ? 65536.0 : 4294967296.0;
+    for (int k = 0; k < 4; k++) {
+        fc[k] = round_half_away(a[k] * scale);
+        fdx[k] = round_half_away(rows[k][0] * scale);
+        fdy[k] = round_half_away(rows[k][1] * scale);
     }
     return true;
 }
@@ -7681,6 +7686,12 @@ inline void queue_positions(int32_t *q, long long U, long long step, int n, long
     for (int k = 0; k < n; k++, U += step) q[k] = q8_of(U, last);
 }
 
+/* The same from a 16.16 position (a small triangle's): rounded to the nearest 1/256. Every
+ * value is within 2^14 px, so it needs no clamp to fit. */
+inline void queue_positions16(int32_t *q, long long U, long long step, int n) {
+    for (int k = 0; k < n; k++, U += step) q[k] = (int32_t)((U + 128) >> 8);
+}
+
 /* Computes the queued pixels' colours into the band's colour buffer. */
 inline void flush_queue(const QueueArgs &A, QueueFn colors, PixelQueue &Q, uint32_t *col) {
     if (Q.n == 0) return;
@@ -7694,46 +7705,35 @@ inline void queue_span(const QueueArgs &A, PixelQueue &Q, const FrameTri &ft, in
     int n = x1 - x0 + 1, at = Q.n;
     for (int k = 0; k < n; k++) Q.at[(size_t)at + k] = to + k;
     long long ox = x0 - ft.i0, oy = j - ft.j0;
-    if (A.mode != 1) {
-        queue_positions(&Q.su[(size_t)at], ft.fc[0] + ox * ft.fdx[0] + oy * ft.fdy[0], ft.fdx[0], n, A.src.w1);
-        queue_positions(&Q.sv[(size_t)at], ft.fc[1] + ox * ft.fdx[1] + oy * ft.fdy[1], ft.fdx[1], n, A.src.h1);
-    }
-    if (A.mode != 0) {
-        queue_positions(&Q.du[(size_t)at], ft.fc[2] + ox * ft.fdx[2] + oy * ft.fdy[2], ft.fdx[2], n, A.dst.w1);
-        queue_positions(&Q.dv[(size_t)at], ft.fc[3] + ox * ft.fdx[3] + oy * ft.fdy[3], ft.fdx[3], n, A.dst.h1);
+    int32_t *qs[4] = {&Q.su[(size_t)at], &Q.sv[(size_t)at], &Q.du[(size_t)at], &Q.dv[(size_t)at]};
+    const long long last[4] = {A.src.w1, A.src.h1, A.dst.w1, A.dst.h1};
+    for (int c = A.mode == 1 ? 2 : 0; c < (A.mode == 0 ? 2 : 4); c++) {
+        long long U = ft.fc[c] + ox * ft.fdx[c] + oy * ft.fdy[c];
+        if (ft.small) queue_positions16(qs[c], U, ft.fdx[c], n);
+        else queue_positions(qs[c], U, ft.fdx[c], n, last[c]);
     }
     Q.n += n;
 }
 
 #if MORPH_AVX2
-/* A triangle's steps along a row for eight lanes: k * step for k = 0..7, split at bit 24 (H the
- * q8 part, L the 24 bits below), so that the q8 position at lane k of a span starting at U
- * (biased by 2^23) is (U >> 24) + H_k + (((U & 0xFFFFFF) + L_k) >> 24): exact in 32-bit lanes
- * when the triangle is small. */
+/* A small triangle's steps along a row for eight lanes: k * step for k = 0..7, in 16.16. */
 struct LaneSteps {
-    __m256i H[4], L[4];
+    __m256i D[4];
 };
 
 MORPH_TARGET_AVX2 inline void lane_steps(const FrameTri &ft, LaneSteps &ls) {
-    const __m256i k = _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7), m24 = _mm256_set1_epi32(0xFFFFFF);
-    for (int c = 0; c < 4; c++) {
-        long long st = ft.fdx[c];
-        __m256i kl = _mm256_mullo_epi32(k, _mm256_set1_epi32((int)(st & 0xFFFFFF)));
-        ls.H[c] = _mm256_add_epi32(_mm256_mullo_epi32(k, _mm256_set1_epi32((int)(st >> 24))), _mm256_srli_epi32(kl, 24));
-        ls.L[c] = _mm256_and_si256(kl, m24);
-    }
+    const __m256i k = _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7);
+    for (int c = 0; c < 4; c++) ls.D[c] = _mm256_mullo_epi32(k, _mm256_set1_epi32((int)ft.fdx[c]));
+}
+
+/* The q8 positions of eight pixels from the 16.16 position U of the first: queue_positions16 */
+MORPH_TARGET_AVX2 inline __m256i q8_of_lanes(int32_t U, __m256i D) {
+    return _mm256_srai_epi32(_mm256_add_epi32(_mm256_add_epi32(_mm256_set1_epi32(U), D), _mm256_set1_epi32(128)), 8);
 }
 
 /* queue_span for a small triangle, eight positions per store (the queue has room past its end) */
-MORPH_TARGET_AVX2 inline void q8_lanes(int32_t *dst, long long U, long long step, __m256i H, __m256i L, int n) {
-    const __m256i m24 = _mm256_set1_epi32(0xFFFFFF);
-    for (int k = 0;;) {
-        __m256i h = _mm256_add_epi32(_mm256_set1_epi32((int)(U >> 24)), H);
-        __m256i l = _mm256_add_epi32(_mm256_and_si256(_mm256_set1_epi32((int)U), m24), L);
-        _mm256_storeu_si256((__m256i *)(void *)(dst + k), _mm256_add_epi32(h, _mm256_srli_epi32(l, 24)));
-        if ((k += 8) >= n) break;
-        U += 8 * step;
-    }
+MORPH_TARGET_AVX2 inline void q8_lanes(int32_t *dst, long long U, long long step, __m256i D, int n) {
+    for (int k = 0; k < n; k += 8, U += 8 * step) _mm256_storeu_si256((__m256i *)(void *)(dst + k), q8_of_lanes((int32_t)U, D));
 }
 
 MORPH_TARGET_AVX2 inline void queue_span_avx2(const QueueArgs &A, PixelQueue &Q, const FrameTri &ft, const LaneSteps &ls, int j,
@@ -7743,15 +7743,9 @@ MORPH_TARGET_AVX2 inline void queue_span_avx2(const QueueArgs &A, PixelQueue &Q,
     const __m256i lane = _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7);
     for (int k = 0; k < n; k += 8)
         _mm256_storeu_si256((__m256i *)(void *)(Q.at.data() + at + k), _mm256_add_epi32(_mm256_set1_epi32(to + k), lane));
-    const long long bias = 1ll << 23;
-    if (A.mode != 1) {
-        q8_lanes(Q.su.data() + at, ft.fc[0] + ox * ft.fdx[0] + oy * ft.fdy[0] + bias, ft.fdx[0], ls.H[0], ls.L[0], n);
-        q8_lanes(Q.sv.data() + at, ft.fc[1] + ox * ft.fdx[1] + oy * ft.fdy[1] + bias, ft.fdx[1], ls.H[1], ls.L[1], n);
-    }
-    if (A.mode != 0) {
-        q8_lanes(Q.du.data() + at, ft.fc[2] + ox * ft.fdx[2] + oy * ft.fdy[2] + bias, ft.fdx[2], ls.H[2], ls.L[2], n);
-        q8_lanes(Q.dv.data() + at, ft.fc[3] + ox * ft.fdx[3] + oy * ft.fdy[3] + bias, ft.fdx[3], ls.H[3], ls.L[3], n);
-    }
+    int32_t *qs[4] = {Q.su.data() + at, Q.sv.data() + at, Q.du.data() + at, Q.dv.data() + at};
+    for (int c = A.mode == 1 ? 2 : 0; c < (A.mode == 0 ? 2 : 4); c++)
+        q8_lanes(qs[c], ft.fc[c] + ox * ft.fdx[c] + oy * ft.fdy[c], ft.fdx[c], ls.D[c], n);
     Q.n += n;
 }
 #endif
@@ -7810,6 +7804,113 @@ __attribute__((target("avx2"))) void shade_triangle_avx2(const FrameTri &ft, con
 }
 #endif
 
+#if MORPH_AVX2
+/* ---- small triangles, queued without the span walker -----------------------------------
+ * A triangle whose box is at most kDirectSide px a side is queued a row of its box at a time,
+ * eight columns per step: the three edge functions are tested in 32-bit lanes (they fit there
+ * at this size), the positions stepped in 16.16 lanes, and the lanes inside packed to the
+ * front (a permutation from a table of the 256 masks) and stored at the queue's end. The
+ * pixels and positions are the span path's, so nothing else changes. A mesh of image size has
+ * triangles of a few dozen pixels: the walker's divisions and per-span set-up cost more than
+ * the lanes this leaves empty. */
+const int kDirectSide = 64;
+
+/* The box of the snapped corners is small enough for the direct path's 32-bit edge functions. */
+inline bool direct_fits(const FrameTri &ft) {
+    int xmin = std::min(ft.X[0], std::min(ft.X[1], ft.X[2])), xmax = std::max(ft.X[0], std::max(ft.X[1], ft.X[2]));
+    int ymin = std::min(ft.Y[0], std::min(ft.Y[1], ft.Y[2])), ymax = std::max(ft.Y[0], std::max(ft.Y[1], ft.Y[2]));
+    return xmax - xmin <= 256 * kDirectSide && ymax - ymin <= 256 * kDirectSide && ft.i1 - ft.i0 < kDirectSide + 1;
+}
+
+/* For each 8-bit lane mask, the indices of its set lanes in order, a byte each (the rest 0):
+ * the permutation that packs a group's inside lanes to the front. */
+struct PackTable {
+    uint64_t idx[256];
+    constexpr PackTable() : idx() {
+        for (int m = 0; m < 256; m++) {
+            uint64_t v = 0;
+            int n = 0;
+            for (int k = 0; k < 8; k++)
+                if (m >> k & 1) v |= (uint64_t)k << (8 * n++);
+            idx[m] = v;
+        }
+    }
+};
+constexpr PackTable kPack{};
+
+/* Queues rows [ja, jb] of a small fixed-point triangle (colours to `col`, rows from r0, W
+ * wide), flushing the queue through `colors` when it is full. */
+template <int MODE>
+__attribute__((target("avx2"))) void queue_direct_avx2(const FrameTri &ft, const QueueArgs &A, QueueFn colors, PixelQueue &Q, int ja, int jb,
+                                                      int r0, int W, uint32_t *col) {
+    const __m256i lane = _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7), half = _mm256_set1_epi32(128);
+    const int c0 = MODE == 1 ? 2 : 0, c1 = MODE == 0 ? 2 : 4;
+    /* E_q = ex (py - Y_q) - ey (px - X_q), less one off the top-left edges, at the box's
+     * first column of row ja; per column -256 ey, per row 256 ex */
+    int e_row[3], e_down[3];
+    __m256i e_lane[3], e_group[3];
+    long long py = ((long long)ja << 8) + 128, px = ((long long)ft.i0 << 8) + 128;
+    for (int q = 0; q < 3; q++) {
+        int n = nx3(q);
+        long long ex = (long long)ft.X[n] - ft.X[q], ey = (long long)ft.Y[n] - ft.Y[q];
+        bool tl = ey > 0 || (ey == 0 && ex < 0);
+        e_row[q] = (int)(ex * (py - ft.Y[q]) - ey * (px - ft.X[q]) - (tl ? 0 : 1));
+        e_down[q] = (int)(256 * ex);
+        e_lane[q] = _mm256_mullo_epi32(lane, _mm256_set1_epi32((int)(-256 * ey)));
+        e_group[q] = _mm256_set1_epi32((int)(-2048 * ey));
+    }
+    /* the positions (16.16): per lane k * fdx, per group 8 fdx, per row fdy */
+    __m256i p_lane[4], p_group[4];
+    int32_t p_row[4], p_down[4];
+    for (int c = c0; c < c1; c++) {
+        p_lane[c] = _mm256_mullo_epi32(lane, _mm256_set1_epi32((int)ft.fdx[c]));
+        p_group[c] = _mm256_set1_epi32((int)(8 * ft.fdx[c]));
+        p_row[c] = (int32_t)(ft.fc[c] + (long long)(ja - ft.j0) * ft.fdy[c]);
+        p_down[c] = (int32_t)ft.fdy[c];
+    }
+    const int groups = (ft.i1 - ft.i0) / 8 + 1;
+    const __m256i last = _mm256_set1_epi32(ft.i1 - ft.i0);
+    int32_t *qs[4] = {Q.su.data(), Q.sv.data(), Q.du.data(), Q.dv.data()};
+    for (int j = ja; j <= jb; j++) {
+        int to = (j - r0) * W + ft.i0;
+        __m256i e0 = _mm256_add_epi32(_mm256_set1_epi32(e_row[0]), e_lane[0]);
+        __m256i e1 = _mm256_add_epi32(_mm256_set1_epi32(e_row[1]), e_lane[1]);
+        __m256i e2 = _mm256_add_epi32(_mm256_set1_epi32(e_row[2]), e_lane[2]);
+        __m256i p[4], x = lane;
+        for (int c = c0; c < c1; c++) p[c] = _mm256_add_epi32(_mm256_add_epi32(_mm256_set1_epi32(p_row[c]), p_lane[c]), half);
+        for (int g = 0; g < groups; g++) {
+            __m256i out = _mm256_or_si256(_mm256_or_si256(e0, e1), _mm256_or_si256(e2, _mm256_cmpgt_epi32(x, last)));
+            int inside = ~_mm256_movemask_ps(_mm256_castsi256_ps(out)) & 0xFF; /* sign clear: inside */
+            if (inside) {
+                if (Q.n > kQueue - 8) flush_queue(A, colors, Q, col);
+                __m256i pack = _mm256_cvtepu8_epi32(_mm_loadl_epi64((const __m128i *)(const void *)&kPack.idx[inside]));
+                int at = Q.n;
+                _mm256_storeu_si256((__m256i *)(void *)(Q.at.data() + at), _mm256_permutevar8x32_epi32(_mm256_add_epi32(_mm256_set1_epi32(to), x), pack));
+                for (int c = c0; c < c1; c++)
+                    _mm256_storeu_si256((__m256i *)(void *)(qs[c] + at), _mm256_permutevar8x32_epi32(_mm256_srai_epi32(p[c], 8), pack));
+                Q.n = at + __builtin_popcount((unsigned)inside);
+            }
+            e0 = _mm256_add_epi32(e0, e_group[0]);
+            e1 = _mm256_add_epi32(e1, e_group[1]);
+            e2 = _mm256_add_epi32(e2, e_group[2]);
+            for (int c = c0; c < c1; c++) p[c] = _mm256_add_epi32(p[c], p_group[c]);
+            x = _mm256_add_epi32(x, _mm256_set1_epi32(8));
+        }
+        for (int q = 0; q < 3; q++) e_row[q] += e_down[q];
+        for (int c = c0; c < c1; c++) p_row[c] += p_down[c];
+    }
+    _mm256_zeroupper(); /* as in queue_colors_avx2 */
+}
+
+using DirectFn = void (*)(const FrameTri &, const QueueArgs &, QueueFn, PixelQueue &, int, int, int, int, uint32_t *);
+
+/* The direct path for the mode; null where the CPU has no AVX2. */
+DirectFn direct_fn(int mode, bool avx2) {
+    if (!avx2) return nullptr;
+    return mode == 0 ? queue_direct_avx2<0> : mode == 1 ? queue_direct_avx2<1> : queue_direct_avx2<2>;
+}
+#endif
+
 /* The outline's pixels in rows [r0, r1) with their exact coverage: the area contributions,
  * sorted by row and column, summed left to right. */
 void outline_pixels(const Frame &F, int r0, int r1, BandScratch &S) {
@@ -7859,6 +7960,9 @@ void render_band(const Frame &F, int r0, int r1, BandScratch &S) {
     A.wq = wq;
     A.mode = wq == 0 ? 0 : (wq == 256 ? 1 : 2);
     QueueFn colors = queue_fn(F.src.ch, F.dst.ch, A.mode, F.avx2);
+#if MORPH_AVX2
+    DirectFn direct = F.overlaps ? nullptr : direct_fn(A.mode, F.avx2);
+#endif
     PixelQueue &Q = S.queue;
     for (mvec<int32_t> *v : {&Q.su, &Q.sv, &Q.du, &Q.dv, &Q.at})
         if (v->size() < (size_t)kQueue + 8) v->resize((size_t)kQueue + 8, 0);
@@ -7885,12 +7989,20 @@ void render_band(const Frame &F, int r0, int r1, BandScratch &S) {
             int ja = std::max(fresh.ft.j0, r0);
             jb = std::min(fresh.ft.j1, r1 - 1);
             if (ja > jb) continue;
-            fresh.w.init(fresh.ft, ja, jb);
+#if MORPH_AVX2
+            if (!(direct && !fresh.ft.slow && fresh.ft.small && direct_fits(fresh.ft))) /* the direct path walks no spans */
+#endif
+                fresh.w.init(fresh.ft, ja, jb);
         }
         const FrameTri &ft = p->ft;
         SpanWalker &w = p->w;
         if (!F.overlaps) {
 #if MORPH_AVX2
+            if (direct && !ft.slow && ft.small && direct_fits(ft)) {
+                direct(ft, A, colors, Q, std::max(ft.j0, r0), jb, r0, W, col);
+                if (ft.j1 >= r1) S.next_carry.push_back(*p);
+                continue;
+            }
             if (F.avx2 && !ft.slow && ft.small) {
                 shade_triangle_avx2(ft, A, colors, Q, w, r0, W, col);
                 if (ft.j1 >= r1) S.next_carry.push_back(*p);
