@@ -6923,13 +6923,16 @@ struct TriMap {
  * output, the same whatever rows are rendered, so every split shades a pixel alike), and its
  * maps' 32.32 fixed point at the box's corner pixel (i0, j0). Where the maps do not fit fixed
  * point, or the high-quality mode supersamples, `slow` is set and `tm` is used. */
-struct FrameTri {
+struct TriFixed {
     int X[3], Y[3];
     int i0, j0, i1, j1;
     int tri;    /* in the mesh */
     bool slow;  /* shaded in floating point with tm */
-    bool small; /* every position in the box lies within 2^22 px: its q8 fits 32 bits unclamped */
+    bool small; /* every position in the box lies within 2^14 px: fc, fdx, fdy are 16.16 */
     long long fc[4], fdx[4], fdy[4];
+};
+
+struct FrameTri : TriFixed {
     TriMap tm;
 };
 
@@ -6981,9 +6984,9 @@ TriMap tri_map(const Frame &F, int t) {
         m.nsub = (int)std::min(8.0, std::ceil(k - 1e-9));
         if (m.nsub < 1) m.nsub = 1;
     }
-    bool finite = true;
-    for (int i = 0; i < 6; i++) finite = finite && std::isfinite(m.s[i]) && std::isfinite(m.d[i]);
-    if (!finite) { std::memset(m.s, 0, sizeof m.s); std::memset(m.d, 0, sizeof m.d); }
+    double zero = 0; /* stays 0 unless a coefficient is not finite */
+    for (int i = 0; i < 6; i++) zero += m.s[i] * 0.0 + m.d[i] * 0.0;
+    if (zero != 0.0) { std::memset(m.s, 0, sizeof m.s); std::memset(m.d, 0, sizeof m.d); }
     return m;
 }
 
@@ -7492,7 +7495,16 @@ void store_row_rgba(unsigned char *p, const uint32_t *c, int n, uint32_t bg) {
     for (; k < n; k++) store_colour_rgba(p + 4 * (size_t)k, c[k], bg);
 }
 
-inline long long round_half_away(double v) { return (long long)(v >= 0 ? v + 0.5 : v - 0.5); }
+/* v + 0.5 (v - 0.5 below zero), truncated; without a branch, since a triangle's twelve signs
+ * are a coin toss each */
+inline long long round_half_away(double v) { return (long long)(v + std::copysign(0.5, v)); }
+
+/* std::llround for |v| < 2^63, inline: the fraction left by truncation is exact */
+inline long long round_nearest_away(double v) {
+    long long r = (long long)v;
+    double f = v - (double)r;
+    return r + (long long)(f >= 0.5) - (long long)(f <= -0.5);
+}
 
 /* Fixed point of the four sample coordinates over a triangle's pixel box [i0, i1] x [j0, j1]:
  * fc the value at pixel centre (i0, j0) less half a pixel, fdx and fdy the steps per pixel.
@@ -7504,15 +7516,16 @@ inline long long round_half_away(double v) { return (long long)(v >= 0 ? v + 0.5
 bool triangle_fixed(const TriMap &tm, int i0, int j0, int i1, int j1, long long fc[4], long long fdx[4], long long fdy[4], bool &small) {
     const double lim = 1 << 28;
     const double *rows[4] = {&tm.s[0], &tm.s[3], &tm.d[0], &tm.d[3]};
-    double w = i1 - i0 + 1.0, h = j1 - j0 + 1.0, a[4], worst = 0;
+    double w = i1 - i0 + 1.0, h = j1 - j0 + 1.0, a[4], worst = 0, steep = 0;
     for (int k = 0; k < 4; k++) {
         const double *m = rows[k];
-        if (!(std::fabs(m[0]) <= 256) || !(std::fabs(m[1]) <= 256)) return false;
         a[k] = m[0] * (i0 + 0.5) + m[1] * (j0 + 0.5) + m[2] - 0.5;
         double reach = std::fabs(a[k]) + std::fabs(m[0]) * w + std::fabs(m[1]) * h; /* bounds every value in the box */
-        if (!(reach < lim)) return false;
         worst = std::max(worst, reach);
+        steep = std::max(steep, std::max(std::fabs(m[0]), std::fabs(m[1])));
+        if (!(reach < lim)) return false; /* NaN included (std::max may drop it) */
     }
+    if (!(steep <= 256)) return false;
     small = worst < 16384.0;
     const double scale = small ? 65536.0 : 4294967296.0;
     for (int k = 0; k < 4; k++) {
@@ -7528,7 +7541,8 @@ bool triangle_fixed(const TriMap &tm, int i0, int j0, int i1, int j1, long long 
 /* A triangle's snapped corners, counter-clockwise, and its box of pixel centres; false when it
  * has no area or holds no pixel centre of the output. */
 bool tri_box(const Frame &F, int t, FrameTri &ft) {
-    const int *v = &F.map->tri[0][3 * (size_t)t];
+    const int *tri = &F.map->tri[0][3 * (size_t)t];
+    const int v[3] = {tri[0], tri[1], tri[2]}; /* read once: the stores below might alias them */
     for (int q = 0; q < 3; q++) { ft.X[q] = (int)F.fx[2 * v[q]]; ft.Y[q] = (int)F.fx[2 * v[q] + 1]; }
     long long area = ((long long)ft.X[1] - ft.X[0]) * ((long long)ft.Y[2] - ft.Y[0]) - ((long long)ft.Y[1] - ft.Y[0]) * ((long long)ft.X[2] - ft.X[0]);
     if (area == 0) return false;
@@ -7677,6 +7691,7 @@ struct BandScratch {
     mvec<int> ids;         /* where triangles overlap: per pixel, the first to hold it, else -1 */
     PixelQueue queue, one; /* the band's pixels to shade; one pixel */
     mvec<SetUpTri> carry, next_carry; /* set-up triangles that reach the next band */
+    mvec<TriFixed> dcarry, next_dcarry; /* the same, of the direct path (no walk, no float maps) */
     int carry_row = -1;                /* the row their walks have reached */
 };
 
@@ -7721,7 +7736,7 @@ struct LaneSteps {
     __m256i D[4];
 };
 
-MORPH_TARGET_AVX2 inline void lane_steps(const FrameTri &ft, LaneSteps &ls) {
+MORPH_TARGET_AVX2 inline void lane_steps(const TriFixed &ft, LaneSteps &ls) {
     const __m256i k = _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7);
     for (int c = 0; c < 4; c++) ls.D[c] = _mm256_mullo_epi32(k, _mm256_set1_epi32((int)ft.fdx[c]));
 }
@@ -7816,7 +7831,7 @@ __attribute__((target("avx2"))) void shade_triangle_avx2(const FrameTri &ft, con
 const int kDirectSide = 64;
 
 /* The box of the snapped corners is small enough for the direct path's 32-bit edge functions. */
-inline bool direct_fits(const FrameTri &ft) {
+inline bool direct_fits(const TriFixed &ft) {
     int xmin = std::min(ft.X[0], std::min(ft.X[1], ft.X[2])), xmax = std::max(ft.X[0], std::max(ft.X[1], ft.X[2]));
     int ymin = std::min(ft.Y[0], std::min(ft.Y[1], ft.Y[2])), ymax = std::max(ft.Y[0], std::max(ft.Y[1], ft.Y[2]));
     return xmax - xmin <= 256 * kDirectSide && ymax - ymin <= 256 * kDirectSide && ft.i1 - ft.i0 < kDirectSide + 1;
@@ -7841,7 +7856,7 @@ constexpr PackTable kPack{};
 /* Queues rows [ja, jb] of a small fixed-point triangle (colours to `col`, rows from r0, W
  * wide), flushing the queue through `colors` when it is full. */
 template <int MODE>
-__attribute__((target("avx2"))) void queue_direct_avx2(const FrameTri &ft, const QueueArgs &A, QueueFn colors, PixelQueue &Q, int ja, int jb,
+__attribute__((target("avx2"))) void queue_direct_avx2(const TriFixed &ft, const QueueArgs &A, QueueFn colors, PixelQueue &Q, int ja, int jb,
                                                       int r0, int W, uint32_t *col) {
     const __m256i lane = _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7), half = _mm256_set1_epi32(128);
     const int c0 = MODE == 1 ? 2 : 0, c1 = MODE == 0 ? 2 : 4;
@@ -7902,7 +7917,7 @@ __attribute__((target("avx2"))) void queue_direct_avx2(const FrameTri &ft, const
     _mm256_zeroupper(); /* as in queue_colors_avx2 */
 }
 
-using DirectFn = void (*)(const FrameTri &, const QueueArgs &, QueueFn, PixelQueue &, int, int, int, int, uint32_t *);
+using DirectFn = void (*)(const TriFixed &, const QueueArgs &, QueueFn, PixelQueue &, int, int, int, int, uint32_t *);
 
 /* The direct path for the mode; null where the CPU has no AVX2. */
 DirectFn direct_fn(int mode, bool avx2) {
@@ -7973,11 +7988,20 @@ void render_band(const Frame &F, int r0, int r1, BandScratch &S) {
     /* the triangles of the band before that reach into this one come first, in the same
      * order: set up there, they are taken over, their walks at this band's first row */
     bool take_over = S.carry_row == r0;
-    size_t ci = 0;
+    size_t ci = 0, di = 0;
     S.next_carry.clear();
+    S.next_dcarry.clear();
+    SetUpTri fresh;
     for (int k = F.band_start[band]; k < F.band_start[band + 1]; k++) {
         int t = F.band_tris[k];
-        SetUpTri fresh;
+#if MORPH_AVX2
+        if (take_over && di < S.dcarry.size() && S.dcarry[di].tri == t) {
+            const TriFixed &ft = S.dcarry[di++];
+            direct(ft, A, colors, Q, r0, std::min(ft.j1, r1 - 1), r0, W, col);
+            if (ft.j1 >= r1) S.next_dcarry.push_back(ft);
+            continue;
+        }
+#endif
         SetUpTri *p = &fresh;
         int jb;
         if (take_over && ci < S.carry.size() && S.carry[ci].ft.tri == t) {
@@ -7990,19 +8014,18 @@ void render_band(const Frame &F, int r0, int r1, BandScratch &S) {
             jb = std::min(fresh.ft.j1, r1 - 1);
             if (ja > jb) continue;
 #if MORPH_AVX2
-            if (!(direct && !fresh.ft.slow && fresh.ft.small && direct_fits(fresh.ft))) /* the direct path walks no spans */
+            if (direct && !fresh.ft.slow && fresh.ft.small && direct_fits(fresh.ft)) { /* no walk, no float maps */
+                direct(fresh.ft, A, colors, Q, ja, jb, r0, W, col);
+                if (fresh.ft.j1 >= r1) S.next_dcarry.push_back(fresh.ft);
+                continue;
+            }
 #endif
-                fresh.w.init(fresh.ft, ja, jb);
+            fresh.w.init(fresh.ft, ja, jb);
         }
         const FrameTri &ft = p->ft;
         SpanWalker &w = p->w;
         if (!F.overlaps) {
 #if MORPH_AVX2
-            if (direct && !ft.slow && ft.small && direct_fits(ft)) {
-                direct(ft, A, colors, Q, std::max(ft.j0, r0), jb, r0, W, col);
-                if (ft.j1 >= r1) S.next_carry.push_back(*p);
-                continue;
-            }
             if (F.avx2 && !ft.slow && ft.small) {
                 shade_triangle_avx2(ft, A, colors, Q, w, r0, W, col);
                 if (ft.j1 >= r1) S.next_carry.push_back(*p);
@@ -8030,6 +8053,7 @@ void render_band(const Frame &F, int r0, int r1, BandScratch &S) {
     }
     flush_queue(A, colors, Q, col);
     S.carry.swap(S.next_carry);
+    S.dcarry.swap(S.next_dcarry);
     S.carry_row = r1;
     /* the outline's pixels, blended over the background by their exact coverage; computed
      * before the rows go out, since the background may be the output as it was */
@@ -8117,8 +8141,8 @@ morph_status frame_setup(Frame &F, int r0 = 0, int r1 = 0, bool shade = false) {
         /* 2^21 px keeps the 1/256-px edge functions' products within 64 bits (and the snapped
          * coordinates within 32) */
         if (!(std::fabs(p.x) < (1 << 21)) || !(std::fabs(p.y) < (1 << 21))) return MORPH_ERR_LIMIT;
-        F.fx[2 * i] = std::llround(p.x * 256.0);
-        F.fx[2 * i + 1] = std::llround(p.y * 256.0);
+        F.fx[2 * i] = round_nearest_away(p.x * 256.0);
+        F.fx[2 * i + 1] = round_nearest_away(p.y * 256.0);
     }
     F.nbands = (F.oh + kBand - 1) / kBand;
     const mvec<int> &tri = M->tri[0];
