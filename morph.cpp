@@ -7542,18 +7542,24 @@ bool triangle_fixed(const TriMap &tm, int i0, int j0, int i1, int j1, long long 
  * has no area or holds no pixel centre of the output. */
 bool tri_box(const Frame &F, int t, FrameTri &ft) {
     const int *tri = &F.map->tri[0][3 * (size_t)t];
-    const int v[3] = {tri[0], tri[1], tri[2]}; /* read once: the stores below might alias them */
-    for (int q = 0; q < 3; q++) { ft.X[q] = (int)F.fx[2 * v[q]]; ft.Y[q] = (int)F.fx[2 * v[q] + 1]; }
-    long long area = ((long long)ft.X[1] - ft.X[0]) * ((long long)ft.Y[2] - ft.Y[0]) - ((long long)ft.Y[1] - ft.Y[0]) * ((long long)ft.X[2] - ft.X[0]);
+    const long long *fx = F.fx.data();
+    /* in locals first: stores to ft might alias the mesh's indices, and the compiler would
+     * load everything again after each */
+    int a = tri[0], b = tri[1], c = tri[2];
+    int x0 = (int)fx[2 * a], y0 = (int)fx[2 * a + 1], x1 = (int)fx[2 * b], y1 = (int)fx[2 * b + 1], x2 = (int)fx[2 * c], y2 = (int)fx[2 * c + 1];
+    long long area = ((long long)x1 - x0) * ((long long)y2 - y0) - ((long long)y1 - y0) * ((long long)x2 - x0);
     if (area == 0) return false;
-    if (area < 0) { std::swap(ft.X[1], ft.X[2]); std::swap(ft.Y[1], ft.Y[2]); }
-    long long ymin = std::min(ft.Y[0], std::min(ft.Y[1], ft.Y[2])), ymax = std::max(ft.Y[0], std::max(ft.Y[1], ft.Y[2]));
-    long long xmin = std::min(ft.X[0], std::min(ft.X[1], ft.X[2])), xmax = std::max(ft.X[0], std::max(ft.X[1], ft.X[2]));
-    /* pixel rows and columns whose centre (j + 0.5) * 256 lies in [ymin, ymax] */
-    ft.j0 = (int)std::max<long long>(0, (ymin - 128 + 255) >> 8);
-    ft.j1 = (int)std::min<long long>(F.oh - 1, (ymax - 128) >> 8);
-    ft.i0 = (int)std::max<long long>(0, (xmin - 128 + 255) >> 8);
-    ft.i1 = (int)std::min<long long>(F.ow - 1, (xmax - 128) >> 8);
+    if (area < 0) { std::swap(x1, x2); std::swap(y1, y2); }
+    ft.X[0] = x0; ft.X[1] = x1; ft.X[2] = x2;
+    ft.Y[0] = y0; ft.Y[1] = y1; ft.Y[2] = y2;
+    int ymin = std::min(y0, std::min(y1, y2)), ymax = std::max(y0, std::max(y1, y2));
+    int xmin = std::min(x0, std::min(x1, x2)), xmax = std::max(x0, std::max(x1, x2));
+    /* pixel rows and columns whose centre (j + 0.5) * 256 lies in [ymin, ymax] (|coordinates|
+     * < 2^29, so none of this overflows) */
+    ft.j0 = std::max(0, (ymin - 128 + 255) >> 8);
+    ft.j1 = std::min(F.oh - 1, (ymax - 128) >> 8);
+    ft.i0 = std::max(0, (xmin - 128 + 255) >> 8);
+    ft.i1 = std::min(F.ow - 1, (xmax - 128) >> 8);
     return ft.j0 <= ft.j1 && ft.i0 <= ft.i1;
 }
 
