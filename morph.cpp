@@ -6178,6 +6178,13 @@ morph_status build_map(const morph_shape *src, const morph_shape *dst, const Bui
     mvec<Vec2> &dxy = M->xy[1], &dmap = M->mapped[1];
     dxy.clear();
     dmap.clear();
+    /* The target mesh grows patch by patch to about the source mesh's size. Room for a quarter
+     * more is reserved up front: grown by doubling instead, a million-vertex map allocated and
+     * copied some 50 MB of arrays it then dropped, and a fresh page costs more than a copy.
+     * Room never written is never touched. */
+    const size_t room_v = (size_t)nv + (size_t)nv / 4 + 64, room_t = (size_t)nt + (size_t)nt / 4 + 64;
+    dxy.reserve(room_v);
+    dmap.reserve(room_v);
     for (int v = 0; v < nv; v++)
         if (seam[v]) {
             tid[v] = (int)dxy.size();
@@ -6187,6 +6194,8 @@ morph_status build_map(const morph_shape *src, const morph_shape *dst, const Bui
     mvec<int> &dtri = M->tri[1], &dpatch = M->patch[1];
     dtri.clear();
     dpatch.clear();
+    dtri.reserve(3 * room_t);
+    dpatch.reserve(room_t);
     bool disk = O.mode == MORPH_MAP_DISK;
     mvec<int> ring, local_of(nv, -1);
     LocalMesh Ls, Lt, Gs, Gt;
