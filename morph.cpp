@@ -3924,7 +3924,9 @@ void grid_build(TriGrid &g, const mvec<Vec2> &p, const mvec<int> &tri) {
     }
     if (nt == 0) { g.nx = g.ny = 0; return; }
     double w = std::max(maxx - minx, 1e-12), h = std::max(maxy - miny, 1e-12);
-    double cells = std::max(1.0, nt / 2.0);
+    /* a cell per four triangles: against a cell per two, a map holds 10 bytes less per dense
+     * vertex (108 against 118) and a point query takes 1.2x as long (measured at 10k) */
+    double cells = std::max(1.0, nt / 4.0);
     double cell = std::sqrt(w * h / cells);
     if (!(cell > 0)) cell = std::max(w, h);
     g.nx = std::max(1, std::min(4096, (int)(w / cell) + 1));
