@@ -1876,6 +1876,7 @@ struct Cdt {
                 size_t nv = P.size() + (size_t)(1.1 * est), ntri = (size_t)(2.2 * est) + T.size();
                 P.reserve(nv); vseg.reserve(nv); vt.reserve(nv); vtri.reserve(nv);
                 T.reserve(ntri); cons.reserve(3 * ntri); inside.reserve(ntri); dead.reserve(ntri);
+                badq.reserve(std::max(badq.size(), (size_t)est)); /* its peak at 1M: 0.5-1 est */
             }
         }
         size_t guard = 0, cap = (size_t)max_steiner * 40 + 100000;
