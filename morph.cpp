@@ -6936,8 +6936,9 @@ struct TriMap {
 /* A triangle of the intermediate mesh, ready to raster and shade: its corners snapped to
  * 1/256 px in counter-clockwise order, the box of pixel centres it can hold (clipped to the
  * output, the same whatever rows are rendered, so every split shades a pixel alike), and its
- * maps' 32.32 fixed point at the box's corner pixel (i0, j0). Where the maps do not fit fixed
- * point, or the high-quality mode supersamples, `slow` is set and `tm` is used. */
+ * maps in fixed point at the box's corner pixel (i0, j0), 16.16 where `small`, else 32.32.
+ * Where the maps do not fit fixed point, or the high-quality mode supersamples, `slow` is set
+ * and `tm` is used. TriFixed is what the fixed-point paths need; FrameTri adds the float maps. */
 struct TriFixed {
     int X[3], Y[3];
     int i0, j0, i1, j1;
