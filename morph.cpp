@@ -6839,6 +6839,12 @@ morph_status build_with_pushed_points(const morph_shape *src, const morph_shape 
 
 namespace {
 
+#if defined(__GNUC__) || defined(__clang__)
+#define MORPH_HOT_INLINE inline __attribute__((always_inline))
+#else
+#define MORPH_HOT_INLINE inline
+#endif
+
 /* rows per band: 32 against 16 made a 1024x1024 frame 6% faster on one thread and 10% on two
  * (fewer triangles cut by a band edge and set up twice); 64 was no faster */
 const int kBand = 32;
@@ -6971,7 +6977,7 @@ struct Frame {
     bool avx2 = false;         /* the CPU has AVX2 (and the build its path) */
 };
 
-TriMap tri_map(const Frame &F, int t) {
+MORPH_HOT_INLINE TriMap tri_map(const Frame &F, int t) {
     const morph_map *M = F.map;
     const int *v = &M->tri[0][3 * t];
     Vec2 p0 = F.pos[v[0]], e1 = F.pos[v[1]] - p0, e2 = F.pos[v[2]] - p0;
@@ -7127,11 +7133,6 @@ void accumulate(double x0, double y0, double x1, double y1, int r0, int r1, int 
  * are premultiplied RGBA8 packed in a uint32 (R in the low byte) and interpolated two channels
  * per multiply. Positions with a zero fraction give the pixel itself, exactly. */
 
-#if defined(__GNUC__) || defined(__clang__)
-#define MORPH_HOT_INLINE inline __attribute__((always_inline))
-#else
-#define MORPH_HOT_INLINE inline
-#endif
 
 MORPH_HOT_INLINE uint32_t premultiply(uint32_t c) {
     uint32_t a = c >> 24;
@@ -7529,7 +7530,7 @@ inline long long round_nearest_away(double v) {
  * within 2^14 px (`small`, nearly every triangle of an image-sized mesh) the point is 16.16,
  * so that a pixel's value and a row of eight fit 32-bit lanes and are stepped there exactly;
  * elsewhere it is 32.32. */
-bool triangle_fixed(const TriMap &tm, int i0, int j0, int i1, int j1, long long fc[4], long long fdx[4], long long fdy[4], bool &small) {
+MORPH_HOT_INLINE bool triangle_fixed(const TriMap &tm, int i0, int j0, int i1, int j1, long long fc[4], long long fdx[4], long long fdy[4], bool &small) {
     const double lim = 1 << 28;
     const double *rows[4] = {&tm.s[0], &tm.s[3], &tm.d[0], &tm.d[3]};
     double w = i1 - i0 + 1.0, h = j1 - j0 + 1.0, a[4], worst = 0, steep = 0;
@@ -7556,7 +7557,7 @@ bool triangle_fixed(const TriMap &tm, int i0, int j0, int i1, int j1, long long 
 
 /* A triangle's snapped corners, counter-clockwise, and its box of pixel centres; false when it
  * has no area or holds no pixel centre of the output. */
-bool tri_box(const Frame &F, int t, FrameTri &ft) {
+MORPH_HOT_INLINE bool tri_box(const Frame &F, int t, FrameTri &ft) {
     const int *tri = &F.map->tri[0][3 * (size_t)t];
     const long long *fx = F.fx.data();
     /* in locals first: stores to ft might alias the mesh's indices, and the compiler would
