@@ -74,28 +74,87 @@ namespace {
 struct HookState {
     morph_allocator hook;
     bool custom;
+    morph_workspace *ws; /* a map build's workspace, else null */
 };
 
 thread_local const HookState *t_alloc = nullptr;
 
-void *hook_alloc(size_t n) {
-    const HookState *h = t_alloc;
-    void *p;
-    if (h && h->custom)
-        p = h->hook.alloc(h->hook.user, n ? n : 1);
-    else
-        p = std::malloc(n ? n : 1);
+void *base_alloc(const HookState *h, size_t n) {
+    void *p = h && h->custom ? h->hook.alloc(h->hook.user, n ? n : 1) : std::malloc(n ? n : 1);
     if (!p) throw std::bad_alloc();
     return p;
 }
 
-void hook_free(void *p) {
+void base_free(const HookState *h, void *p) {
+    if (h && h->custom) h->hook.free(h->hook.user, p);
+    else std::free(p);
+}
+
+} /* namespace */
+
+/* A workspace: blocks of kWorkspaceBlock bytes or more that a build (or a recycled map) freed,
+ * kept for the next build. Fixed slots, so keeping a block allocates nothing. Its blocks come
+ * from, and go back to, the allocator it was created with; a build may only use it with that
+ * allocator, so a block may leave in a map and be freed there. */
+struct morph_workspace {
+    static const int kSlots = 64;
+    struct Block {
+        void *p;
+        size_t bytes;
+    };
+    Block slot[kSlots];
+    int n;
+    HookState base;
+};
+
+namespace {
+
+const size_t kWorkspaceBlock = (size_t)256 << 10; /* smaller blocks glibc reuses by itself */
+
+/* The smallest kept block of n bytes or more, if it is at most twice that: a small array does
+ * not take a block a big one will want. */
+void *workspace_take(morph_workspace *w, size_t n) {
+    int best = -1;
+    for (int i = 0; i < w->n; i++)
+        if (w->slot[i].bytes >= n && w->slot[i].bytes / 2 <= n && (best < 0 || w->slot[i].bytes < w->slot[best].bytes)) best = i;
+    if (best < 0) return nullptr;
+    void *p = w->slot[best].p;
+    w->slot[best] = w->slot[--w->n];
+    return p;
+}
+
+/* Keeps block p of n usable bytes; with every slot taken, the smallest block goes back to the
+ * allocator (p itself, if it is the smallest). */
+void workspace_keep(morph_workspace *w, void *p, size_t n) {
+    if (w->n < morph_workspace::kSlots) {
+        w->slot[w->n++] = {p, n};
+        return;
+    }
+    int small = 0;
+    for (int i = 1; i < w->n; i++)
+        if (w->slot[i].bytes < w->slot[small].bytes) small = i;
+    if (w->slot[small].bytes >= n) {
+        base_free(&w->base, p);
+        return;
+    }
+    base_free(&w->base, w->slot[small].p);
+    w->slot[small] = {p, n};
+}
+
+void *hook_alloc(size_t n) {
+    const HookState *h = t_alloc;
+    if (h && h->ws && n >= kWorkspaceBlock)
+        if (void *p = workspace_take(h->ws, n)) return p;
+    return base_alloc(h, n);
+}
+
+/* Frees p, of n bytes as allocated (a block from a workspace may be larger: the rest is not
+ * used again until the allocator has it back). */
+void hook_free(void *p, size_t n) {
     if (!p) return;
     const HookState *h = t_alloc;
-    if (h && h->custom)
-        h->hook.free(h->hook.user, p);
-    else
-        std::free(p);
+    if (h && h->ws && n >= kWorkspaceBlock) workspace_keep(h->ws, p, n);
+    else base_free(h, p);
 }
 
 HookState make_hook(const morph_allocator *a) {
@@ -106,6 +165,12 @@ HookState make_hook(const morph_allocator *a) {
         s.custom = true;
     }
     return s;
+}
+
+/* The two hooks allocate from the same place (what one allocates, the other may free). */
+bool same_allocator(const HookState &a, const HookState &b) {
+    if (a.custom != b.custom) return false;
+    return !a.custom || (a.hook.alloc == b.hook.alloc && a.hook.free == b.hook.free && a.hook.user == b.hook.user);
 }
 
 struct AllocScope {
@@ -124,7 +189,7 @@ struct HookAllocator {
         if (n > std::numeric_limits<size_t>::max() / sizeof(T)) throw std::bad_alloc();
         return static_cast<T *>(hook_alloc(n * sizeof(T)));
     }
-    void deallocate(T *p, size_t) noexcept { hook_free(p); }
+    void deallocate(T *p, size_t n) noexcept { hook_free(p, n * sizeof(T)); }
     template <class U>
     bool operator==(const HookAllocator<U> &) const noexcept { return true; }
     template <class U>
@@ -140,7 +205,7 @@ T *hook_new(Args &&...args) {
     try {
         return new (p) T(std::forward<Args>(args)...);
     } catch (...) {
-        hook_free(p);
+        hook_free(p, sizeof(T));
         throw;
     }
 }
@@ -149,7 +214,7 @@ template <class T>
 void hook_delete(T *p) {
     if (!p) return;
     p->~T();
-    hook_free(p);
+    hook_free(p, sizeof(T));
 }
 
 /* A C caller may store any int in an enum field; read it as an int before comparing (an out
@@ -9695,7 +9760,15 @@ MORPH_API morph_status morph_map_build(const morph_shape *src, const morph_shape
     B.mean_value = o.weights == MORPH_WEIGHTS_MEAN_VALUE;
     B.max_vertices = o.max_vertices > 0 ? std::min(o.max_vertices, 1 << 26) : 4000000;
     HookState hook = make_hook(o.allocator);
-    AllocScope scope(&hook);
+    if (o.workspace && !same_allocator(o.workspace->base, hook)) {
+        diag_set(diag, MORPH_ERR_INVALID_ARGUMENT, "morph_map_build: the workspace was created with another allocator");
+        return MORPH_ERR_INVALID_ARGUMENT;
+    }
+    /* the build keeps and takes big blocks in the workspace; the map frees its own through the
+     * allocator alone */
+    HookState build_hook = hook;
+    build_hook.ws = o.workspace;
+    AllocScope scope(&build_hook);
     morph_map *m = nullptr;
     morph_status s = guarded(diag, [&]() {
         m = hook_new<morph_map>();
@@ -9740,6 +9813,40 @@ MORPH_API void morph_map_destroy(morph_map *map) {
     HookState h = map->hook;
     AllocScope scope(&h);
     hook_delete(map);
+}
+
+MORPH_API morph_status morph_workspace_create(const morph_allocator *allocator, morph_workspace **out) {
+    if (!out) return MORPH_ERR_INVALID_ARGUMENT;
+    *out = nullptr;
+    HookState base = make_hook(allocator);
+    void *p = base.custom ? base.hook.alloc(base.hook.user, sizeof(morph_workspace)) : std::malloc(sizeof(morph_workspace));
+    if (!p) return MORPH_ERR_OUT_OF_MEMORY;
+    morph_workspace *w = new (p) morph_workspace;
+    w->n = 0;
+    w->base = base;
+    *out = w;
+    return MORPH_OK;
+}
+
+MORPH_API void morph_workspace_destroy(morph_workspace *ws) {
+    if (!ws) return;
+    HookState base = ws->base;
+    for (int i = 0; i < ws->n; i++) base_free(&base, ws->slot[i].p);
+    ws->~morph_workspace();
+    base_free(&base, ws);
+}
+
+MORPH_API morph_status morph_workspace_recycle(morph_workspace *ws, morph_map *map) {
+    if (!map) return MORPH_OK;
+    if (!ws || !same_allocator(ws->base, map->hook)) {
+        morph_map_destroy(map);
+        return MORPH_ERR_INVALID_ARGUMENT;
+    }
+    HookState h = map->hook;
+    h.ws = ws;
+    AllocScope scope(&h);
+    hook_delete(map);
+    return MORPH_OK;
 }
 
 MORPH_API morph_status morph_map_get_info(const morph_map *map, morph_map_info *info) {

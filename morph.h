@@ -307,6 +307,15 @@ typedef enum morph_weights {
     MORPH_WEIGHTS_FORCE_32 = 0x7FFFFFFF
 } morph_weights;
 
+/* A workspace keeps the big blocks of memory (256 KiB and more) that map builds free, and
+ * hands them to the next build that uses it. First-touch page faults are a large part of a big
+ * build's time (on the machine of README.md about 9 us per 4 KiB page, some 400 MB at a million
+ * vertices): a tool that rebuilds a map on every drag of a stroke keeps one workspace, and after
+ * the first build its builds mostly reuse memory they have touched before. A workspace is used
+ * by one call at a time, holds what it keeps until it is destroyed, and serves only builds with
+ * the allocator it was created with. */
+typedef struct morph_workspace morph_workspace;
+
 typedef struct morph_map_options {
     double spacing;        /* sample spacing in pixels along the longer side of each constraint; 0 = 8 */
     double max_area;       /* dense triangle area bound in px^2; 0 = spacing^2 */
@@ -317,6 +326,7 @@ typedef struct morph_map_options {
     int max_vertices;      /* limit on dense vertices per side; 0 = 4,000,000 */
     const morph_allocator *allocator;
     morph_weights weights;
+    morph_workspace *workspace; /* optional: big blocks are taken from it and freed into it (see above) */
 } morph_map_options;
 
 typedef struct morph_map morph_map;
@@ -362,6 +372,18 @@ MORPH_API morph_status morph_map_build(const morph_shape *src, const morph_shape
 
 /* Frees a map; NULL is ignored. */
 MORPH_API void morph_map_destroy(morph_map *map);
+
+/* Creates an empty workspace whose blocks come from `allocator` (NULL: malloc/free). */
+MORPH_API morph_status morph_workspace_create(const morph_allocator *allocator, morph_workspace **out);
+
+/* Frees the workspace and every block it keeps; NULL is ignored. Maps built with it stay valid:
+ * a map owns its memory. */
+MORPH_API void morph_workspace_destroy(morph_workspace *ws);
+
+/* Destroys `map` and keeps its big blocks in `ws` for the next build: the usual end of a map
+ * that an interactive tool replaces. The map is destroyed in every case; MORPH_ERR_INVALID_ARGUMENT
+ * (and nothing kept) when ws is NULL or was created with another allocator than the map's. */
+MORPH_API morph_status morph_workspace_recycle(morph_workspace *ws, morph_map *map);
 
 /* Fills *info. */
 MORPH_API morph_status morph_map_get_info(const morph_map *map, morph_map_info *info);

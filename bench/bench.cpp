@@ -396,11 +396,13 @@ struct Res {
     double spacing, max_area;
 };
 
-morph_map *build_map(const Pair &p, Res r, morph_map_info *info, double *ms, const morph_allocator *a = nullptr) {
+morph_map *build_map(const Pair &p, Res r, morph_map_info *info, double *ms, const morph_allocator *a = nullptr,
+                     morph_workspace *ws = nullptr) {
     morph_map_options o{};
     o.spacing = r.spacing;
     o.max_area = r.max_area;
     o.allocator = a;
+    o.workspace = ws;
     morph_map *m = nullptr;
     morph_diagnostic d{};
     double t0 = now_ms(), c0 = cpu_now_ms();
@@ -528,6 +530,37 @@ void bench_map() {
                    kv("bytes_per_dense_vertex", (double)i.bytes / (double)(i.num_dense_vertices[0] + i.num_dense_vertices[1])),
                    peak_bpv >= 0 ? kv("peak_bytes_per_dense_vertex", peak_bpv) : "", kv("conformal_mean", i.conformal_mean),
                    kv("max_feature_error_px", i.max_feature_error), *goal ? std::string("goal_ms=") + goal : ""}));
+    }
+}
+
+// The same builds with a workspace (glibc's defaults): each map is recycled into it and the next
+// build takes its blocks, as a tool that rebuilds on every drag of a stroke does. One untimed
+// build first warms the workspace.
+void bench_map_workspace() {
+    Pair p(512, 512, 420);
+    const Res r100k = resolution_for(p, 100000);
+    double ms_10k = 0;
+    for (long long target : {500LL, 10000LL, 1000000LL}) {
+        if (g_quick && target > 10000) break;
+        Res r = target == 1000000 ? Res{20, r100k.max_area / 10} : resolution_for(p, target);
+        morph_workspace *ws = nullptr;
+        if (morph_workspace_create(nullptr, &ws) != MORPH_OK) return;
+        morph_workspace_recycle(ws, build_map(p, r, nullptr, nullptr, nullptr, ws));
+        morph_map_info info{};
+        Stats st = measure(
+            [&] {
+                double ms = 0;
+                morph_map *mm = build_map(p, r, &info, &ms, nullptr, ws);
+                if (mm) morph_workspace_recycle(ws, mm);
+                return ms;
+            },
+            [] {}, target >= 1000000 ? 3 : 5);
+        morph_workspace_destroy(ws);
+        if (target == 10000) ms_10k = st.median;
+        const char *goal = target <= 500 ? "1" : target <= 10000 ? "20" : "3000";
+        line("map_build_workspace", target, st, st.median * 1e6 / (double)info.num_dense_vertices[0],
+             join({kvi("dense_vertices_src", info.num_dense_vertices[0]), kv("ms_dense", info.ms_dense), kv("ms_compose", info.ms_compose),
+                   target == 1000000 && ms_10k > 0 ? kv("growth_from_10k", st.median / ms_10k) : "", std::string("goal_ms=") + goal}));
     }
 }
 
@@ -806,6 +839,7 @@ int main() {
     if (wanted("cdt")) bench_triangulation(true);
     if (wanted("refine")) bench_refine();
     if (wanted("map")) bench_map();
+    if (wanted("map")) bench_map_workspace();
     if (wanted("harmonic")) bench_harmonic();
     if (wanted("render")) bench_render();
     if (wanted("deform")) bench_deform();

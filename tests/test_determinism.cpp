@@ -412,6 +412,95 @@ TEST_CASE("determinism: deformations and exports are identical across runs and t
     morph_map_destroy(m);
 }
 
+// An allocator that counts what it hands out and what is still live.
+struct CountingAllocator {
+    size_t allocated = 0, live = 0, big = 0; // big: bytes in blocks of 256 KiB and more
+
+    long foreign = 0;
+    std::vector<std::pair<void *, size_t>> blocks;
+    static void *alloc(void *u, size_t n) {
+        CountingAllocator *c = static_cast<CountingAllocator *>(u);
+        void *p = std::malloc(n);
+        if (!p) return nullptr;
+        c->allocated += n;
+        c->live += n;
+        if (n >= (256u << 10)) c->big += n;
+        c->blocks.push_back({p, n});
+        return p;
+    }
+    static void free(void *u, void *p) {
+        CountingAllocator *c = static_cast<CountingAllocator *>(u);
+        for (size_t i = 0; i < c->blocks.size(); ++i)
+            if (c->blocks[i].first == p) {
+                c->live -= c->blocks[i].second;
+                c->blocks[i] = c->blocks.back();
+                c->blocks.pop_back();
+                std::free(p);
+                return;
+            }
+        c->foreign++;
+    }
+    morph_allocator hook() { return {&alloc, &free, this}; }
+};
+
+TEST_CASE("determinism: a workspace gives the same maps and reuses its blocks") {
+    Shapes s(320, 320, 300); // some 19k dense vertices a side: arrays of several hundred KiB
+    morph_map *plain = build(s, 6);
+    MapDump d0 = dump(plain);
+    morph_map_destroy(plain);
+    REQUIRE(d0.info.num_dense_vertices[0] > 15000);
+
+    CountingAllocator counter;
+    morph_allocator a = counter.hook();
+    morph_workspace *ws = nullptr;
+    REQUIRE(morph_workspace_create(&a, &ws) == MORPH_OK);
+    morph_map_options o{};
+    o.spacing = 6;
+    o.allocator = &a;
+    o.workspace = ws;
+    size_t bytes[3];
+    for (int round = 0; round < 3; ++round) {
+        size_t before = counter.big;
+        morph_map *m = nullptr;
+        morph_diagnostic d{};
+        REQUIRE(morph_map_build(s.src, s.dst, &o, &m, &d) == MORPH_OK);
+        bytes[round] = counter.big - before;
+        MapDump dm = dump(m);
+        INFO("round ", round);
+        check_same_info(d0.info, dm.info);
+        for (int k = 0; k < 2; ++k) {
+            CHECK(d0.xy[k] == dm.xy[k]);
+            CHECK(d0.mapped[k] == dm.mapped[k]);
+            CHECK(d0.tri[k] == dm.tri[k]);
+            CHECK(d0.patch[k] == dm.patch[k]);
+        }
+        CHECK(morph_workspace_recycle(ws, m) == MORPH_OK);
+    }
+    // after the first build, the big blocks come from the workspace
+    REQUIRE(bytes[0] > 0);
+    CHECK(bytes[1] < bytes[0] / 4);
+    CHECK(bytes[2] < bytes[0] / 4);
+
+    // a build or a recycle with another allocator is refused; the recycled map is freed anyway
+    morph_map_options other = o;
+    other.allocator = nullptr;
+    morph_map *m = nullptr;
+    CHECK(morph_map_build(s.src, s.dst, &other, &m, nullptr) == MORPH_ERR_INVALID_ARGUMENT);
+    CHECK(m == nullptr);
+    other.workspace = nullptr;
+    REQUIRE(morph_map_build(s.src, s.dst, &other, &m, nullptr) == MORPH_OK);
+    CHECK(morph_workspace_recycle(ws, m) == MORPH_ERR_INVALID_ARGUMENT);
+    CHECK(morph_workspace_recycle(nullptr, nullptr) == MORPH_OK);
+    CHECK(morph_workspace_create(nullptr, nullptr) == MORPH_ERR_INVALID_ARGUMENT);
+
+    // destroying the workspace gives every kept block back to its allocator
+    CHECK(counter.live > 0);
+    morph_workspace_destroy(ws);
+    CHECK(counter.live == 0);
+    CHECK(counter.foreign == 0);
+    morph_workspace_destroy(nullptr);
+}
+
 TEST_CASE("determinism: reference hash") {
     // Not compared against a stored value (that would only restate the implementation): printed
     // so that tests/compare_compilers.sh can compare builds by two compilers at the same flags,
