@@ -32,6 +32,9 @@ int morph_c_api_smoke(void)
     morph_cdt_info info;
     morph_diagnostic diag;
     morph_shape *shape = NULL;
+    morph_workspace *ws = NULL;
+    morph_map *map = NULL;
+    morph_map_options mopt;
     double *xy = NULL, area = 0.0;
     int *tri = NULL, i, count = -1, idx = -1;
     int result = 0;
@@ -67,7 +70,18 @@ int morph_c_api_smoke(void)
     count = morph_shape_count(shape);
     if (count != 2) { result = 15; goto done; }
 
+    /* two builds through a workspace: the first map recycled into it, the second destroyed */
+    if (morph_workspace_create(NULL, &ws) != MORPH_OK || ws == NULL) { result = 16; goto done; }
+    memset(&mopt, 0, sizeof mopt);
+    mopt.workspace = ws;
+    if (morph_map_build(shape, shape, &mopt, &map, &diag) != MORPH_OK || map == NULL) { result = 17; goto done; }
+    if (morph_workspace_recycle(ws, map) != MORPH_OK) { map = NULL; result = 18; goto done; }
+    map = NULL;
+    if (morph_map_build(shape, shape, &mopt, &map, &diag) != MORPH_OK || map == NULL) { result = 19; goto done; }
+
 done:
+    morph_map_destroy(map);
+    morph_workspace_destroy(ws);
     morph_shape_destroy(shape);
     morph_cdt_destroy(cdt);
     free(xy);
