@@ -6275,6 +6275,13 @@ morph_status build_map(const morph_shape *src, const morph_shape *dst, const Bui
         for (int t = 0; t < (int)C.tri.size() / 3; t++)
             if (C.tri_patch[t] == p) list_triangle(dg, n++, C, S, t);
         dg->inverted_count = n;
+        if (n == 0) return;
+        /* where it is: the target centre of its first triangle, in the message as well */
+        const double *q = dg->inverted[0].xy;
+        dg->x = (q[0] + q[2] + q[4]) / 3;
+        dg->y = (q[1] + q[3] + q[5]) / 3;
+        size_t len = std::strlen(dg->message);
+        std::snprintf(dg->message + len, sizeof dg->message - len, " near (%.6g, %.6g)", dg->x, dg->y);
     };
     Cdt patch_cdt;
     /* source patch meshes replaced by L3: new triangles (global ids) and their patches */
