@@ -4374,9 +4374,8 @@ void make_patches(const Sampled &S, const mvec<int> &tris, const mvec<int> &con_
  * it sum to 2 pi). The region is then mapped as one polygon patch, a bijection by the disk maps.
  * Returns the number of inverted triangles absorbed; region ids in `region_of`. */
 int grow_polygon_patches(const Sampled &S, const mvec<int> &tris, const mvec<int> &con_seg, const mvec<int> &existing_patch,
-                         const mvec<char> &in_polygon, mvec<int> &region_of, int max_region) {
+                         const mvec<CoarsePatch> &patches, const mvec<char> &in_polygon, mvec<int> &region_of, int max_region) {
     int nt = (int)tris.size() / 3;
-    (void)existing_patch;
     region_of.assign(nt, -1);
     mvec<std::pair<uint64_t, int>> ek;
     mvec<int> nb = edge_neighbours(tris, &ek);
@@ -4396,17 +4395,30 @@ int grow_polygon_patches(const Sampled &S, const mvec<int> &tris, const mvec<int
     int absorbed = 0, nreg = 0;
     mvec<mvec<int>> rims; /* each accepted region's rim, counter-clockwise */
     /* The target angles around v outside the triangles marked in `skip`: a triangle of an
-     * accepted region counts as that region's interior angle at v (once), a fine triangle as
+     * accepted region counts as that region's interior angle at v (once), a triangle of a
+     * polygon patch (a loop's inside) as that polygon's angle at v (once), a fine triangle as
      * its own angle; an inverted one in no region yet sets `pending` (a gap some later region
-     * must fill). False when v touches a loop patch, whose angle is not known here. */
-    mvec<int> seen_region;
+     * must fill). False when v is not a corner of the polygon patch it touches. */
+    mvec<int> seen_region, seen_patch;
     auto angles_around = [&](int v, const char *skip, double &sum, bool &pending) -> bool {
         Vec2 o = S.d[v];
         seen_region.clear();
+        seen_patch.clear();
         for (int q = vstart[v]; q < vstart[v + 1]; q++) {
             int t = vlist[q];
             if (skip && skip[t]) continue;
-            if (in_polygon[t]) return false;
+            if (in_polygon[t]) {
+                /* a region that reaches a loop from outside (a long coarse triangle from the
+                 * outline to a loop sample, say) is judged with the loop's target angle there */
+                int pp = existing_patch[t];
+                if (std::find(seen_patch.begin(), seen_patch.end(), pp) != seen_patch.end()) continue;
+                seen_patch.push_back(pp);
+                const mvec<int> &cyc = patches[pp].corners;
+                size_t n = cyc.size(), i = std::find(cyc.begin(), cyc.end(), v) - cyc.begin();
+                if (i == n) return false;
+                sum += angle_at(o, S.d[cyc[(i + 1) % n]], S.d[cyc[(i + n - 1) % n]]);
+                continue;
+            }
             int r = region_of[t];
             if (r >= 0) {
                 if (std::find(seen_region.begin(), seen_region.end(), r) != seen_region.end()) continue;
@@ -6056,7 +6068,7 @@ morph_status build_map(const morph_shape *src, const morph_shape *dst, const Bui
         mvec<char> in_poly(ctris.size() / 3, 0);
         for (size_t t = 0; t < ctris.size() / 3; t++) in_poly[t] = C.patches[C.tri_patch[t]].polygon;
         mvec<int> region_of;
-        int fixed = grow_polygon_patches(S, ctris, ccon, C.tri_patch, in_poly, region_of, 256);
+        int fixed = grow_polygon_patches(S, ctris, ccon, C.tri_patch, C.patches, in_poly, region_of, 256);
         if (fixed > 0) {
             Coarse C4;
             make_patches(S, ctris, ccon, seg_owner, bounding, C4, &region_of);
