@@ -107,7 +107,7 @@ class ConstraintOptions(Structure):
 class MapOptions(Structure):
     _fields_ = [("spacing", c_double), ("max_area", c_double), ("min_angle_deg", c_double), ("mode", c_int),
                 ("tolerance", c_double), ("no_repair", c_int), ("max_vertices", c_int),
-                ("allocator", POINTER(Allocator)), ("weights", c_int)]
+                ("allocator", POINTER(Allocator)), ("weights", c_int), ("workspace", c_void_p)]
 
 
 class MapInfo(Structure):
@@ -168,6 +168,9 @@ _SIGNATURES = {
     "morph_shape_get": (c_int, [_P, c_int, _PI, _PI, _PD, c_int, _PD, POINTER(ConstraintOptions)]),
     "morph_map_build": (c_int, [_P, _P, POINTER(MapOptions), POINTER(_P), POINTER(Diagnostic)]),
     "morph_map_destroy": (None, [_P]),
+    "morph_workspace_create": (c_int, [POINTER(Allocator), POINTER(_P)]),
+    "morph_workspace_destroy": (None, [_P]),
+    "morph_workspace_recycle": (c_int, [_P, _P]),
     "morph_map_get_info": (c_int, [_P, POINTER(MapInfo)]),
     "morph_map_copy_coarse": (c_int, [_P, _PD, _PD, _PI, _PI]),
     "morph_map_copy_dense": (c_int, [_P, c_int, _PD, _PI, _PD, _PI]),
@@ -369,6 +372,37 @@ def parse_file(path, frame_w=0, frame_h=0):
 
 
 # ---- maps --------------------------------------------------------------------------------------
+class Workspace:
+    """Keeps the big blocks of memory that map builds free, for the next build (morph_workspace_create):
+    a tool that rebuilds a map on every drag passes Map(..., workspace=ws) and ends each old map with
+    ws.recycle(old_map)."""
+
+    def __init__(self):
+        h = c_void_p()
+        self._h = None
+        _check(_lib.morph_workspace_create(None, byref(h)), what="morph_workspace_create")
+        self._h = h
+
+    def recycle(self, m):
+        """Closes map m, keeping its big blocks here."""
+        h, m._h = m._h, None
+        if h:
+            _check(_lib.morph_workspace_recycle(self._h, h), what="morph_workspace_recycle")
+
+    def close(self):
+        if getattr(self, "_h", None):
+            _lib.morph_workspace_destroy(self._h)
+            self._h = None
+
+    __del__ = close
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()
+
+
 def _struct_dict(s):
     out = {}
     for name, _ in s._fields_:
@@ -383,9 +417,9 @@ class Map:
     the build returned MORPH_PARTIAL."""
 
     def __init__(self, src, dst, spacing=0.0, max_area=0.0, min_angle_deg=0.0, mode=MAP_DIRECT, tolerance=0.0,
-                 no_repair=False, max_vertices=0, weights=WEIGHTS_AUTO):
+                 no_repair=False, max_vertices=0, weights=WEIGHTS_AUTO, workspace=None):
         opts = MapOptions(spacing, max_area, min_angle_deg, mode, tolerance, 1 if no_repair else 0, max_vertices,
-                          None, weights)
+                          None, weights, workspace._h if workspace is not None else None)
         h = c_void_p()
         self.diagnostic = Diagnostic()
         self._h = None

@@ -88,6 +88,16 @@ class SquareToRotatedSquare(unittest.TestCase):
         c = self.map.coarse()
         self.assertEqual(len(c["src"]), len(c["dst"]))
 
+    def test_workspace_rebuilds_the_same_map(self):
+        with morph.Workspace() as ws:
+            first = square_map(spacing=10, workspace=ws)
+            d0 = first.dense(morph.SRC)
+            ws.recycle(first)
+            self.assertIsNone(first._h)
+            again = square_map(spacing=10, workspace=ws)
+            self.assertEqual(again.dense(morph.SRC), d0)
+            again.close()
+
     def test_outside_point(self):
         with self.assertRaises(morph.MorphError) as cm:
             self.map.map_point(150.0, 50.0)
