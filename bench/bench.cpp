@@ -476,7 +476,7 @@ void bench_map() {
                    kv("ms_mapping", median_of(map)), kv("paper_triangulation_ms", row.tri_ms), kv("paper_mapping_ms", row.map_ms)}));
     }
     const long long targets[] = {500, 10000, 100000, 1000000};
-    double ms_100k = 0;
+    double ms_100k = 0, ms_10k = 0;
     Res r100k{20, 0};
     for (long long target : targets) {
         if (g_quick && target > 10000) break;
@@ -501,6 +501,7 @@ void bench_map() {
             [] {}, target >= 1000000 ? 3 : 5);
         if (infos.empty()) continue;
         if (target == 100000) ms_100k = st.median;
+        if (target == 10000) ms_10k = st.median;
         std::vector<double> samp, coarse, dense, solve, comp;
         for (const morph_map_info &i : infos) {
             samp.push_back(i.ms_sampling);
@@ -529,7 +530,9 @@ void bench_map() {
                    kv("ms_solve", median_of(solve)), kv("ms_compose", median_of(comp)), kvi("cg_iterations", i.cg_iterations),
                    kv("bytes_per_dense_vertex", (double)i.bytes / (double)(i.num_dense_vertices[0] + i.num_dense_vertices[1])),
                    peak_bpv >= 0 ? kv("peak_bytes_per_dense_vertex", peak_bpv) : "", kv("conformal_mean", i.conformal_mean),
-                   kv("max_feature_error_px", i.max_feature_error), *goal ? std::string("goal_ms=") + goal : ""}));
+                   kv("max_feature_error_px", i.max_feature_error),
+                   target == 1000000 && ms_10k > 0 ? kv("growth_from_10k", st.median / ms_10k) : "",
+                   *goal ? std::string("goal_ms=") + goal : ""}));
     }
 }
 
