@@ -285,20 +285,17 @@ def _size(img):
     return img.width, img.height, img.channels
 
 
-# ---- shapes ------------------------------------------------------------------------------------
-class Shape:
-    """One side's constraints, added in order; the k-th of the source pairs with the k-th of the target."""
+# ---- handles -----------------------------------------------------------------------------------
+class _Handle:
+    """Owns one library handle in ._h: close() frees it with the class's morph_*_destroy (so does
+    garbage collection, and the end of a with block)."""
 
-    def __init__(self, _handle=None):
-        if _handle is None:
-            h = c_void_p()
-            _check(_lib.morph_shape_create(None, byref(h)), what="morph_shape_create")
-            _handle = h
-        self._h = _handle
+    _destroy = None
+    _h = None
 
     def close(self):
         if getattr(self, "_h", None):
-            _lib.morph_shape_destroy(self._h)
+            getattr(_lib, self._destroy)(self._h)
             self._h = None
 
     __del__ = close
@@ -308,6 +305,21 @@ class Shape:
 
     def __exit__(self, *exc):
         self.close()
+
+
+# ---- shapes ------------------------------------------------------------------------------------
+class Shape(_Handle):
+    """One side's constraints, added in order; the k-th of the source pairs with the k-th of the target."""
+
+    _destroy = "morph_shape_destroy"
+
+    def __init__(self, _handle=None):
+        if _handle is None:
+            h = c_void_p()
+            _check(_lib.morph_shape_create(None, byref(h)), what="morph_shape_create")
+            _handle = h
+        self._h = _handle
+
 
     @staticmethod
     def _opts(samples, exact, tag):
@@ -372,10 +384,12 @@ def parse_file(path, frame_w=0, frame_h=0):
 
 
 # ---- maps --------------------------------------------------------------------------------------
-class Workspace:
+class Workspace(_Handle):
     """Keeps the big blocks of memory that map builds free, for the next build (morph_workspace_create):
     a tool that rebuilds a map on every drag passes Map(..., workspace=ws) and ends each old map with
     ws.recycle(old_map)."""
+
+    _destroy = "morph_workspace_destroy"
 
     def __init__(self):
         h = c_void_p()
@@ -389,18 +403,6 @@ class Workspace:
         if h:
             _check(_lib.morph_workspace_recycle(self._h, h), what="morph_workspace_recycle")
 
-    def close(self):
-        if getattr(self, "_h", None):
-            _lib.morph_workspace_destroy(self._h)
-            self._h = None
-
-    __del__ = close
-
-    def __enter__(self):
-        return self
-
-    def __exit__(self, *exc):
-        self.close()
 
 
 def _struct_dict(s):
@@ -411,10 +413,12 @@ def _struct_dict(s):
     return out
 
 
-class Map:
+class Map(_Handle):
     """The dense bijective map between two shapes.  Map(src, dst, spacing=8, ...) builds it; a failure
     raises MorphError whose .diagnostic says which constraint, side and segment.  .partial is True when
     the build returned MORPH_PARTIAL."""
+
+    _destroy = "morph_map_destroy"
 
     def __init__(self, src, dst, spacing=0.0, max_area=0.0, min_angle_deg=0.0, mode=MAP_DIRECT, tolerance=0.0,
                  no_repair=False, max_vertices=0, weights=WEIGHTS_AUTO, workspace=None):
@@ -428,18 +432,6 @@ class Map:
         self._h = h
         self.partial = status == PARTIAL
 
-    def close(self):
-        if getattr(self, "_h", None):
-            _lib.morph_map_destroy(self._h)
-            self._h = None
-
-    __del__ = close
-
-    def __enter__(self):
-        return self
-
-    def __exit__(self, *exc):
-        self.close()
 
     @property
     def info(self):
