@@ -7,6 +7,7 @@
 #include "doctest.h"
 
 #include "morph.h"
+#include "test_geometry.h"
 
 #include <atomic>
 #include <cmath>
@@ -105,30 +106,7 @@ void cdt_input(int n, std::vector<double> &pts, std::vector<int> &segs) {
 }
 
 // A blob with two strokes, a point and a loop, deformed on the target side.
-void blob(morph_shape *s, bool target, double cx, double cy, double R) {
-    std::vector<double> b;
-    for (int i = 0; i < 48; ++i) {
-        double a = 2 * M_PI * i / 48;
-        double r = R * (1 + 0.12 * std::sin(3 * a) + (target ? 0.08 * std::cos(5 * a) : 0.05 * std::cos(2 * a)));
-        b.push_back(cx + r * std::cos(a + (target ? 0.1 : 0)));
-        b.push_back(cy + r * std::sin(a + (target ? 0.1 : 0)));
-    }
-    morph_shape_add(s, MORPH_BOUNDARY, b.data(), 48, nullptr, nullptr);
-    double k = R / 100;
-    double st1[] = {cx - 50 * k, cy - 20 * k, cx, cy - (target ? 35 : 30) * k, cx + 50 * k, cy - 20 * k};
-    double st2[] = {cx - 30 * k, cy + 40 * k, cx + (target ? 35 : 30) * k, cy + (target ? 30 : 40) * k};
-    double pt[] = {cx + (target ? 12 : 10) * k, cy + (target ? 8 : 10) * k};
-    std::vector<double> loop;
-    for (int i = 0; i < 6; ++i) {
-        double a = 2 * M_PI * i / 6;
-        loop.push_back(cx - 40 * k + 12 * k * std::cos(a) * (target ? 1.2 : 1));
-        loop.push_back(cy + 8 * k + 12 * k * std::sin(a));
-    }
-    morph_shape_add(s, MORPH_STROKE, st1, 3, nullptr, nullptr);
-    morph_shape_add(s, MORPH_STROKE, st2, 2, nullptr, nullptr);
-    morph_shape_add(s, MORPH_POINT, pt, 1, nullptr, nullptr);
-    morph_shape_add(s, MORPH_LOOP, loop.data(), 6, nullptr, nullptr);
-}
+void blob(morph_shape *s, bool target, double cx, double cy, double R) { test_geometry::add_feature_blob(s, target, cx, cy, R); }
 
 struct Shapes {
     morph_shape *src = nullptr, *dst = nullptr;

@@ -393,36 +393,12 @@ TEST_CASE("repair L2: a region that reaches a loop sample from the outline is ju
     // segment (a flat coarse ear). Its neighbour is a long coarse triangle up to a loop sample,
     // so every region grown from the ear has that sample on its rim; L2 used to refuse any rim
     // vertex that touches a loop patch, and the map failed with a fold-over.
-    auto blob = [](morph_shape *s, bool target, double cx, double cy, double R) {
-        std::vector<double> b;
-        for (int i = 0; i < 48; ++i) {
-            double a = 2 * M_PI * i / 48;
-            double r = R * (1 + 0.12 * std::sin(3 * a) + (target ? 0.08 * std::cos(5 * a) : 0.05 * std::cos(2 * a)));
-            b.push_back(cx + r * std::cos(a + (target ? 0.1 : 0)));
-            b.push_back(cy + r * std::sin(a + (target ? 0.1 : 0)));
-        }
-        REQUIRE(morph_shape_add(s, MORPH_BOUNDARY, b.data(), 48, nullptr, nullptr) == MORPH_OK);
-        double k = R / 100;
-        double st1[] = {cx - 50 * k, cy - 20 * k, cx, cy - (target ? 35 : 30) * k, cx + 50 * k, cy - 20 * k};
-        double st2[] = {cx - 30 * k, cy + 40 * k, cx + (target ? 35 : 30) * k, cy + (target ? 30 : 40) * k};
-        double pt[] = {cx + (target ? 12 : 10) * k, cy + (target ? 8 : 10) * k};
-        std::vector<double> loop;
-        for (int i = 0; i < 6; ++i) {
-            double a = 2 * M_PI * i / 6;
-            loop.push_back(cx - 40 * k + 12 * k * std::cos(a) * (target ? 1.2 : 1));
-            loop.push_back(cy + 8 * k + 12 * k * std::sin(a));
-        }
-        REQUIRE(morph_shape_add(s, MORPH_STROKE, st1, 3, nullptr, nullptr) == MORPH_OK);
-        REQUIRE(morph_shape_add(s, MORPH_STROKE, st2, 2, nullptr, nullptr) == MORPH_OK);
-        REQUIRE(morph_shape_add(s, MORPH_POINT, pt, 1, nullptr, nullptr) == MORPH_OK);
-        REQUIRE(morph_shape_add(s, MORPH_LOOP, loop.data(), 6, nullptr, nullptr) == MORPH_OK);
-    };
     for (double spacing : {2.0, 4.0}) {
         morph_shape *a = nullptr, *b = nullptr;
         REQUIRE(morph_shape_create(nullptr, &a) == MORPH_OK);
         REQUIRE(morph_shape_create(nullptr, &b) == MORPH_OK);
-        blob(a, false, 130, 130, 110);
-        blob(b, true, 130, 130, 110);
+        REQUIRE(add_feature_blob(a, false, 130, 130, 110));
+        REQUIRE(add_feature_blob(b, true, 130, 130, 110));
         morph_map_options o{};
         o.spacing = spacing;
         morph_map *m = nullptr;
