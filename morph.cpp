@@ -7641,7 +7641,7 @@ MORPH_HOT_INLINE bool triangle_fixed(const TriMap &tm, int i0, int j0, int i1, i
 
 /* A triangle's snapped corners, counter-clockwise, and its box of pixel centres; false when it
  * has no area or holds no pixel centre of the output. */
-MORPH_HOT_INLINE bool tri_box(const Frame &F, int t, FrameTri &ft) {
+MORPH_HOT_INLINE bool tri_box(const Frame &F, int t, TriFixed &ft) {
     const int *tri = &F.map->tri[0][3 * (size_t)t];
     const long long *fx = F.fx.data();
     /* in locals first: stores to ft might alias the mesh's indices, and the compiler would
@@ -7944,6 +7944,57 @@ inline bool direct_fits(const TriFixed &ft) {
     return xmax - xmin <= 256 * kDirectSide && ymax - ymin <= 256 * kDirectSide && ft.i1 - ft.i0 < kDirectSide + 1;
 }
 
+/* A corner's source and target positions as lanes (source x, source y, target x, target y). */
+MORPH_TARGET_AVX2 inline __m256d corner_lanes(const Vec2 &s, const Vec2 &d) { return _mm256_set_m128d(_mm_loadu_pd(&d.x), _mm_loadu_pd(&s.x)); }
+
+/* round_half_away(m * 2^16) of four lanes, each within 2^30, stored as four 64-bit integers. */
+MORPH_TARGET_AVX2 inline void fixed16_lanes(__m256d m, long long *to) {
+    __m256d s = _mm256_mul_pd(m, _mm256_set1_pd(65536.0));
+    __m256d r = _mm256_add_pd(s, _mm256_or_pd(_mm256_and_pd(s, _mm256_set1_pd(-0.0)), _mm256_set1_pd(0.5)));
+    _mm256_storeu_si256((__m256i *)(void *)to, _mm256_cvtepi32_epi64(_mm256_cvttpd_epi32(r)));
+}
+
+/* frame_tri for a triangle the direct path takes, its four coordinates' maps computed in the
+ * four lanes of a register: the operations of tri_map and triangle_fixed in the same order (and
+ * no fused multiply-add, which the target does not have), so the same integers. Returns 0 when
+ * the triangle holds no pixel, 1 when it is set up for the direct path, and 2 when the general
+ * set-up must decide (a box too big, maps not finite or not 16.16, the high-quality mode). */
+__attribute__((target("avx2"))) int direct_setup(const Frame &F, int t, TriFixed &ft) {
+    if (!tri_box(F, t, ft)) return 0;
+    if (F.hq || !direct_fits(ft)) return 2;
+    const int *v = &F.map->tri[0][3 * (size_t)t];
+    Vec2 p0 = F.pos[v[0]], e1 = F.pos[v[1]] - p0, e2 = F.pos[v[2]] - p0;
+    double inv = 1.0 / cross(e1, e2);
+    double i00 = e2.y * inv, i01 = -e2.x * inv, i10 = -e1.y * inv, i11 = e1.x * inv;
+    /* lanes: source x, source y, target x, target y */
+    const Vec2 *S = F.map->xy[0].data(), *D = F.map->mapped[0].data();
+    __m256d b0 = corner_lanes(S[v[0]], D[v[0]]);
+    __m256d E1 = _mm256_sub_pd(corner_lanes(S[v[1]], D[v[1]]), b0), E2 = _mm256_sub_pd(corner_lanes(S[v[2]], D[v[2]]), b0);
+    __m256d mx = _mm256_add_pd(_mm256_mul_pd(E1, _mm256_set1_pd(i00)), _mm256_mul_pd(E2, _mm256_set1_pd(i10)));
+    __m256d my = _mm256_add_pd(_mm256_mul_pd(E1, _mm256_set1_pd(i01)), _mm256_mul_pd(E2, _mm256_set1_pd(i11)));
+    __m256d mc = _mm256_sub_pd(b0, _mm256_add_pd(_mm256_mul_pd(mx, _mm256_set1_pd(p0.x)), _mm256_mul_pd(my, _mm256_set1_pd(p0.y))));
+    const __m256d zero = _mm256_setzero_pd();
+    __m256d z = _mm256_add_pd(_mm256_add_pd(_mm256_mul_pd(mx, zero), _mm256_mul_pd(my, zero)), _mm256_mul_pd(mc, zero));
+    if (_mm256_movemask_pd(_mm256_cmp_pd(z, zero, _CMP_EQ_OQ)) != 0xF) return 2; /* not finite */
+    __m256d a = _mm256_sub_pd(_mm256_add_pd(_mm256_add_pd(_mm256_mul_pd(mx, _mm256_set1_pd(ft.i0 + 0.5)), _mm256_mul_pd(my, _mm256_set1_pd(ft.j0 + 0.5))), mc),
+                              _mm256_set1_pd(0.5));
+    const __m256d sign = _mm256_set1_pd(-0.0);
+    __m256d ax = _mm256_andnot_pd(sign, mx), ay = _mm256_andnot_pd(sign, my);
+    __m256d reach = _mm256_add_pd(_mm256_add_pd(_mm256_andnot_pd(sign, a), _mm256_mul_pd(ax, _mm256_set1_pd(ft.i1 - ft.i0 + 1.0))),
+                                  _mm256_mul_pd(ay, _mm256_set1_pd(ft.j1 - ft.j0 + 1.0)));
+    /* every value within 2^14 px (16.16, which also passes the 2^28 limit) and a scale of at most 2^8 */
+    __m256d fits = _mm256_and_pd(_mm256_cmp_pd(reach, _mm256_set1_pd(16384.0), _CMP_LT_OQ),
+                                 _mm256_cmp_pd(_mm256_max_pd(ax, ay), _mm256_set1_pd(256.0), _CMP_LE_OQ));
+    if (_mm256_movemask_pd(fits) != 0xF) return 2;
+    fixed16_lanes(a, ft.fc);
+    fixed16_lanes(mx, ft.fdx);
+    fixed16_lanes(my, ft.fdy);
+    ft.tri = t;
+    ft.slow = false;
+    ft.small = true;
+    return 1;
+}
+
 /* For each 8-bit lane mask, the indices of its set lanes in order, a byte each (the rest 0):
  * the permutation that packs a group's inside lanes to the front. */
 struct PackTable {
@@ -7990,9 +8041,50 @@ __attribute__((target("avx2"))) void queue_direct_avx2(const TriFixed &ft, const
         p_row[c] = (int32_t)(ft.fc[c] + (long long)(ja - ft.j0) * ft.fdy[c]);
         p_down[c] = (int32_t)ft.fdy[c];
     }
-    const int groups = (ft.i1 - ft.i0) / 8 + 1;
+    /* the queue's count and arrays in locals: the stores through them could alias the queue */
+    int32_t *qs[4] = {Q.su.data(), Q.sv.data(), Q.du.data(), Q.dv.data()}, *qat = Q.at.data();
+    int n = Q.n;
     const __m256i last = _mm256_set1_epi32(ft.i1 - ft.i0);
-    int32_t *qs[4] = {Q.su.data(), Q.sv.data(), Q.du.data(), Q.dv.data()};
+    if (ft.i1 - ft.i0 < 8) {
+        /* one group a row (most triangles of an image-sized mesh): everything stepped by rows
+         * in the lanes, nothing set up per row */
+        const __m256i beyond = _mm256_cmpgt_epi32(lane, last);
+        __m256i e0 = _mm256_add_epi32(_mm256_set1_epi32(e_row[0]), e_lane[0]), d0 = _mm256_set1_epi32(e_down[0]);
+        __m256i e1 = _mm256_add_epi32(_mm256_set1_epi32(e_row[1]), e_lane[1]), d1 = _mm256_set1_epi32(e_down[1]);
+        __m256i e2 = _mm256_add_epi32(_mm256_set1_epi32(e_row[2]), e_lane[2]), d2 = _mm256_set1_epi32(e_down[2]);
+        __m256i p[4], pd[4];
+        for (int c = c0; c < c1; c++) {
+            p[c] = _mm256_add_epi32(_mm256_add_epi32(_mm256_set1_epi32(p_row[c]), p_lane[c]), half);
+            pd[c] = _mm256_set1_epi32(p_down[c]);
+        }
+        __m256i to = _mm256_add_epi32(_mm256_set1_epi32((ja - r0) * W + ft.i0), lane);
+        const __m256i to_down = _mm256_set1_epi32(W);
+        for (int j = ja; j <= jb; j++) {
+            __m256i out = _mm256_or_si256(_mm256_or_si256(e0, e1), _mm256_or_si256(e2, beyond));
+            int inside = ~_mm256_movemask_ps(_mm256_castsi256_ps(out)) & 0xFF; /* sign clear: inside */
+            if (inside) {
+                if (n > kQueue - 8) {
+                    Q.n = n;
+                    flush_queue(A, colors, Q, col);
+                    n = 0;
+                }
+                __m256i pack = _mm256_cvtepu8_epi32(_mm_loadl_epi64((const __m128i *)(const void *)&kPack.idx[inside]));
+                _mm256_storeu_si256((__m256i *)(void *)(qat + n), _mm256_permutevar8x32_epi32(to, pack));
+                for (int c = c0; c < c1; c++)
+                    _mm256_storeu_si256((__m256i *)(void *)(qs[c] + n), _mm256_permutevar8x32_epi32(_mm256_srai_epi32(p[c], 8), pack));
+                n += __builtin_popcount((unsigned)inside);
+            }
+            e0 = _mm256_add_epi32(e0, d0);
+            e1 = _mm256_add_epi32(e1, d1);
+            e2 = _mm256_add_epi32(e2, d2);
+            for (int c = c0; c < c1; c++) p[c] = _mm256_add_epi32(p[c], pd[c]);
+            to = _mm256_add_epi32(to, to_down);
+        }
+        Q.n = n;
+        _mm256_zeroupper(); /* as in queue_colors_avx2 */
+        return;
+    }
+    const int groups = (ft.i1 - ft.i0) / 8 + 1;
     for (int j = ja; j <= jb; j++) {
         int to = (j - r0) * W + ft.i0;
         __m256i e0 = _mm256_add_epi32(_mm256_set1_epi32(e_row[0]), e_lane[0]);
@@ -8004,13 +8096,16 @@ __attribute__((target("avx2"))) void queue_direct_avx2(const TriFixed &ft, const
             __m256i out = _mm256_or_si256(_mm256_or_si256(e0, e1), _mm256_or_si256(e2, _mm256_cmpgt_epi32(x, last)));
             int inside = ~_mm256_movemask_ps(_mm256_castsi256_ps(out)) & 0xFF; /* sign clear: inside */
             if (inside) {
-                if (Q.n > kQueue - 8) flush_queue(A, colors, Q, col);
+                if (n > kQueue - 8) {
+                    Q.n = n;
+                    flush_queue(A, colors, Q, col);
+                    n = 0;
+                }
                 __m256i pack = _mm256_cvtepu8_epi32(_mm_loadl_epi64((const __m128i *)(const void *)&kPack.idx[inside]));
-                int at = Q.n;
-                _mm256_storeu_si256((__m256i *)(void *)(Q.at.data() + at), _mm256_permutevar8x32_epi32(_mm256_add_epi32(_mm256_set1_epi32(to), x), pack));
+                _mm256_storeu_si256((__m256i *)(void *)(qat + n), _mm256_permutevar8x32_epi32(_mm256_add_epi32(_mm256_set1_epi32(to), x), pack));
                 for (int c = c0; c < c1; c++)
-                    _mm256_storeu_si256((__m256i *)(void *)(qs[c] + at), _mm256_permutevar8x32_epi32(_mm256_srai_epi32(p[c], 8), pack));
-                Q.n = at + __builtin_popcount((unsigned)inside);
+                    _mm256_storeu_si256((__m256i *)(void *)(qs[c] + n), _mm256_permutevar8x32_epi32(_mm256_srai_epi32(p[c], 8), pack));
+                n += __builtin_popcount((unsigned)inside);
             }
             e0 = _mm256_add_epi32(e0, e_group[0]);
             e1 = _mm256_add_epi32(e1, e_group[1]);
@@ -8021,6 +8116,7 @@ __attribute__((target("avx2"))) void queue_direct_avx2(const TriFixed &ft, const
         for (int q = 0; q < 3; q++) e_row[q] += e_down[q];
         for (int c = c0; c < c1; c++) p_row[c] += p_down[c];
     }
+    Q.n = n;
     _mm256_zeroupper(); /* as in queue_colors_avx2 */
 }
 
@@ -8116,6 +8212,19 @@ void render_band(const Frame &F, int r0, int r1, BandScratch &S) {
             jb = std::min(p->ft.j1, r1 - 1);
             p->w.jb = jb;
         } else {
+#if MORPH_AVX2
+            if (direct) {
+                int how = direct_setup(F, t, fresh.ft);
+                if (how == 0) continue;
+                if (how == 1) {
+                    int ja = std::max(fresh.ft.j0, r0), je = std::min(fresh.ft.j1, r1 - 1);
+                    if (ja > je) continue;
+                    direct(fresh.ft, A, colors, Q, ja, je, r0, W, col);
+                    if (fresh.ft.j1 >= r1) S.next_dcarry.push_back(fresh.ft);
+                    continue;
+                }
+            }
+#endif
             if (!frame_tri(F, t, fresh.ft)) continue;
             int ja = std::max(fresh.ft.j0, r0);
             jb = std::min(fresh.ft.j1, r1 - 1);
