@@ -7412,6 +7412,7 @@ void queue_colors_sse2_one(const QueueArgs &A, const PixelQueue &Q, int a, int b
  * with a neighbourhood outside the image, or a pixel that is not opaque, goes to the scalar
  * path (premultiplying and clamping), which gives the same integers. */
 #define MORPH_TARGET_AVX2 __attribute__((target("avx2"), always_inline))
+#define MORPH_TARGET_AVX2_LAMBDA __attribute__((target("avx2"), always_inline))
 
 MORPH_TARGET_AVX2 inline __m256i lerp8(__m256i a, __m256i b, __m256i f, __m256i g) {
     const __m256i lo = _mm256_set1_epi32(0x00FF00FF), half = _mm256_set1_epi16(128);
@@ -7595,6 +7596,26 @@ void store_row_rgba(unsigned char *p, const uint32_t *c, int n, uint32_t bg) {
 #endif
     for (; k < n; k++) store_colour_rgba(p + 4 * (size_t)k, c[k], bg);
 }
+
+#if MORPH_AVX2
+/* store_row_rgba eight pixels at a time */
+__attribute__((target("avx2"))) void store_row_rgba_avx2(unsigned char *p, const uint32_t *c, int n, uint32_t bg) {
+    int k = 0;
+    const __m256i unpainted = _mm256_set1_epi32((int)kUnpainted), alpha = _mm256_set1_epi32((int)0xFF000000u), bgv = _mm256_set1_epi32((int)bg);
+    for (; k + 8 <= n; k += 8) {
+        __m256i v = _mm256_loadu_si256((const __m256i *)(const void *)(c + k));
+        __m256i un = _mm256_cmpeq_epi32(v, unpainted);
+        __m256i opaque = _mm256_cmpeq_epi32(_mm256_and_si256(v, alpha), alpha);
+        if (_mm256_movemask_epi8(_mm256_or_si256(un, opaque)) != -1) {
+            for (int i = k; i < k + 8; i++) store_colour_rgba(p + 4 * (size_t)i, c[i], bg);
+            continue;
+        }
+        _mm256_storeu_si256((__m256i *)(void *)(p + 4 * (size_t)k), _mm256_blendv_epi8(v, bgv, un));
+    }
+    _mm256_zeroupper();
+    for (; k < n; k++) store_colour_rgba(p + 4 * (size_t)k, c[k], bg);
+}
+#endif
 
 /* v + 0.5 (v - 0.5 below zero), truncated; without a branch, since a triangle's twelve signs
  * are a coin toss each */
@@ -8045,10 +8066,11 @@ __attribute__((target("avx2"))) void queue_direct_avx2(const TriFixed &ft, const
     int32_t *qs[4] = {Q.su.data(), Q.sv.data(), Q.du.data(), Q.dv.data()}, *qat = Q.at.data();
     int n = Q.n;
     const __m256i last = _mm256_set1_epi32(ft.i1 - ft.i0);
-    if (ft.i1 - ft.i0 < 8) {
-        /* one group a row (most triangles of an image-sized mesh): everything stepped by rows
-         * in the lanes, nothing set up per row */
-        const __m256i beyond = _mm256_cmpgt_epi32(lane, last);
+    if (ft.i1 - ft.i0 < 16) {
+        /* one or two groups a row (nearly every triangle of an image-sized mesh): the first
+         * group's values stepped by rows in the lanes, the second's one group step from them */
+        const bool two = ft.i1 - ft.i0 >= 8;
+        const __m256i beyond0 = _mm256_cmpgt_epi32(lane, last), beyond1 = _mm256_cmpgt_epi32(_mm256_add_epi32(lane, _mm256_set1_epi32(8)), last);
         __m256i e0 = _mm256_add_epi32(_mm256_set1_epi32(e_row[0]), e_lane[0]), d0 = _mm256_set1_epi32(e_down[0]);
         __m256i e1 = _mm256_add_epi32(_mm256_set1_epi32(e_row[1]), e_lane[1]), d1 = _mm256_set1_epi32(e_down[1]);
         __m256i e2 = _mm256_add_epi32(_mm256_set1_epi32(e_row[2]), e_lane[2]), d2 = _mm256_set1_epi32(e_down[2]);
@@ -8058,21 +8080,32 @@ __attribute__((target("avx2"))) void queue_direct_avx2(const TriFixed &ft, const
             pd[c] = _mm256_set1_epi32(p_down[c]);
         }
         __m256i to = _mm256_add_epi32(_mm256_set1_epi32((ja - r0) * W + ft.i0), lane);
-        const __m256i to_down = _mm256_set1_epi32(W);
+        const __m256i to_down = _mm256_set1_epi32(W), to_group = _mm256_set1_epi32(8);
+        auto put = [&](int inside, __m256i at, const __m256i *pos) MORPH_TARGET_AVX2_LAMBDA {
+            if (n > kQueue - 8) {
+                Q.n = n;
+                flush_queue(A, colors, Q, col);
+                n = 0;
+            }
+            __m256i pack = _mm256_cvtepu8_epi32(_mm_loadl_epi64((const __m128i *)(const void *)&kPack.idx[inside]));
+            _mm256_storeu_si256((__m256i *)(void *)(qat + n), _mm256_permutevar8x32_epi32(at, pack));
+            for (int c = c0; c < c1; c++)
+                _mm256_storeu_si256((__m256i *)(void *)(qs[c] + n), _mm256_permutevar8x32_epi32(_mm256_srai_epi32(pos[c], 8), pack));
+            n += __builtin_popcount((unsigned)inside);
+        };
         for (int j = ja; j <= jb; j++) {
-            __m256i out = _mm256_or_si256(_mm256_or_si256(e0, e1), _mm256_or_si256(e2, beyond));
+            __m256i out = _mm256_or_si256(_mm256_or_si256(e0, e1), _mm256_or_si256(e2, beyond0));
             int inside = ~_mm256_movemask_ps(_mm256_castsi256_ps(out)) & 0xFF; /* sign clear: inside */
-            if (inside) {
-                if (n > kQueue - 8) {
-                    Q.n = n;
-                    flush_queue(A, colors, Q, col);
-                    n = 0;
+            if (inside) put(inside, to, p);
+            if (two) {
+                __m256i f0 = _mm256_add_epi32(e0, e_group[0]), f1 = _mm256_add_epi32(e1, e_group[1]), f2 = _mm256_add_epi32(e2, e_group[2]);
+                out = _mm256_or_si256(_mm256_or_si256(f0, f1), _mm256_or_si256(f2, beyond1));
+                inside = ~_mm256_movemask_ps(_mm256_castsi256_ps(out)) & 0xFF;
+                if (inside) {
+                    __m256i q[4];
+                    for (int c = c0; c < c1; c++) q[c] = _mm256_add_epi32(p[c], p_group[c]);
+                    put(inside, _mm256_add_epi32(to, to_group), q);
                 }
-                __m256i pack = _mm256_cvtepu8_epi32(_mm_loadl_epi64((const __m128i *)(const void *)&kPack.idx[inside]));
-                _mm256_storeu_si256((__m256i *)(void *)(qat + n), _mm256_permutevar8x32_epi32(to, pack));
-                for (int c = c0; c < c1; c++)
-                    _mm256_storeu_si256((__m256i *)(void *)(qs[c] + n), _mm256_permutevar8x32_epi32(_mm256_srai_epi32(p[c], 8), pack));
-                n += __builtin_popcount((unsigned)inside);
             }
             e0 = _mm256_add_epi32(e0, d0);
             e1 = _mm256_add_epi32(e1, d1);
@@ -8322,6 +8355,12 @@ void render_band(const Frame &F, int r0, int r1, BandScratch &S) {
         if (F.och == 4 && flat_bg) {
             uint32_t bg;
             std::memcpy(&bg, flat, 4);
+#if MORPH_AVX2
+            if (F.avx2) {
+                store_row_rgba_avx2(orow, crow, W, bg);
+                continue;
+            }
+#endif
             store_row_rgba(orow, crow, W, bg);
             continue;
         }
