@@ -8404,49 +8404,52 @@ morph_status frame_setup(Frame &F, int r0 = 0, int r1 = 0, bool shade = false) {
     int nt = (int)tri.size() / 3;
     /* with every snapped triangle positive the mesh is an embedding, so the fill rule alone
      * writes each pixel once and the per-pixel painted test can be skipped */
-    F.overlaps = false;
-    for (int t = 0; t < nt && !F.overlaps; t++) {
-        const int *v = &tri[3 * t];
+    auto inverted = [&](int t) {
+        const int *v = &tri[3 * (size_t)t];
         long long X0 = F.fx[2 * v[0]], Y0 = F.fx[2 * v[0] + 1];
-        long long area = (F.fx[2 * v[1]] - X0) * (F.fx[2 * v[2] + 1] - Y0) - (F.fx[2 * v[1] + 1] - Y0) * (F.fx[2 * v[2]] - X0);
-        if (area < 0) F.overlaps = true;
+        return (F.fx[2 * v[1]] - X0) * (F.fx[2 * v[2] + 1] - Y0) - (F.fx[2 * v[1] + 1] - Y0) * (F.fx[2 * v[2]] - X0) < 0;
+    };
+    F.overlaps = false;
+    if (!shade) {
+        for (int t = 0; t < nt && !F.overlaps; t++) F.overlaps = inverted(t);
+        return MORPH_OK;
     }
-    if (!shade) return MORPH_OK;
 #if MORPH_AVX2
     F.avx2 = cpu_has_avx2();
 #endif
     /* the order of shading: by the band of the first row, then left to right (by the box's
      * first column), so that consecutive triangles read neighbouring texels (the dense mesh's
-     * own order jumps across the image). Only for an embedding: where triangles overlap, the
-     * first one to paint a pixel keeps it, and that order stays the mesh's. Each triangle is
-     * set up for shading where a band takes it (render_band): a table of them for the frame
-     * would take some 170 bytes a triangle. */
+     * own order jumps across the image); one counting sort on band * width + column. Only for
+     * an embedding: where triangles overlap, the first one to paint a pixel keeps it, and that
+     * order stays the mesh's. Each triangle is set up for shading where a band takes it
+     * (render_band): a table of them for the frame would take some 170 bytes a triangle. */
     mvec<int> rows_of(2 * (size_t)nt); /* j0, j1 */
     mvec<int> order;
-    order.reserve((size_t)nt);
     {
-        mvec<int> first((size_t)F.ow + 1, 0), col((size_t)nt, -1); /* col: -1 when no pixel of the rows */
+        const size_t nkeys = (size_t)F.nbands * (size_t)F.ow;
+        mvec<int> first(nkeys + 1, 0), key((size_t)nt); /* key: -1 when no pixel of the rows */
+        int kept = 0;
         for (int t = 0; t < nt; t++) {
-            FrameTri ft;
+            if (inverted(t)) F.overlaps = true;
+            TriFixed ft;
+            key[(size_t)t] = -1;
             if (!tri_box(F, t, ft) || ft.j1 < r0 || ft.j0 >= r1) continue;
             rows_of[2 * (size_t)t] = ft.j0;
             rows_of[2 * (size_t)t + 1] = ft.j1;
-            col[(size_t)t] = ft.i0;
-            first[(size_t)ft.i0 + 1]++;
+            int k = (ft.j0 / kBand) * F.ow + ft.i0;
+            key[(size_t)t] = k;
+            first[(size_t)k + 1]++;
+            kept++;
         }
+        order.resize((size_t)kept);
         if (F.overlaps) {
+            size_t o = 0;
             for (int t = 0; t < nt; t++)
-                if (col[(size_t)t] >= 0) order.push_back(t);
+                if (key[(size_t)t] >= 0) order[o++] = t;
         } else {
-            for (int c = 0; c < F.ow; c++) first[(size_t)c + 1] += first[(size_t)c];
-            mvec<int> by_column((size_t)first[(size_t)F.ow]);
+            for (size_t k = 0; k < nkeys; k++) first[k + 1] += first[k];
             for (int t = 0; t < nt; t++)
-                if (col[(size_t)t] >= 0) by_column[(size_t)first[(size_t)col[(size_t)t]]++] = t;
-            mvec<int> band_first((size_t)F.nbands + 1, 0);
-            for (int t : by_column) band_first[(size_t)(rows_of[2 * (size_t)t] / kBand) + 1]++;
-            for (int b = 0; b < F.nbands; b++) band_first[(size_t)b + 1] += band_first[(size_t)b];
-            order.resize(by_column.size());
-            for (int t : by_column) order[(size_t)band_first[(size_t)(rows_of[2 * (size_t)t] / kBand)]++] = t;
+                if (key[(size_t)t] >= 0) order[(size_t)first[(size_t)key[(size_t)t]]++] = t;
         }
     }
     F.band_start.assign(F.nbands + 1, 0);
