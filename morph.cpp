@@ -75,6 +75,7 @@ struct HookState {
     morph_allocator hook;
     bool custom;
     morph_workspace *ws; /* a map build's workspace, else null */
+    bool recycling;      /* the frees are a map's, recycled into ws between builds */
 };
 
 thread_local const HookState *t_alloc = nullptr;
@@ -101,9 +102,12 @@ struct morph_workspace {
     struct Block {
         void *p;
         size_t bytes;
+        bool ready; /* may be taken: a caller's workspace hands out what a build freed only to the next build */
     };
     Block slot[kSlots];
     int n;
+    bool own; /* a build's own for the call: what it frees serves its later arrays at once, a
+               * block a request of at least four fifths of it (it may stay in the map) */
     HookState base;
 };
 
@@ -111,12 +115,15 @@ namespace {
 
 const size_t kWorkspaceBlock = (size_t)256 << 10; /* smaller blocks glibc reuses by itself */
 
-/* The smallest kept block of n bytes or more, if it is at most twice that: a small array does
- * not take a block a big one will want. */
+/* The smallest kept block of n bytes or more, if it is at most twice that (a fourth more in a
+ * build's own workspace, whose blocks may stay in the map): a small array does not take a block
+ * a big one will want. */
 void *workspace_take(morph_workspace *w, size_t n) {
     int best = -1;
+    size_t most = w->own ? n + n / 4 : 2 * n;
     for (int i = 0; i < w->n; i++)
-        if (w->slot[i].bytes >= n && w->slot[i].bytes / 2 <= n && (best < 0 || w->slot[i].bytes < w->slot[best].bytes)) best = i;
+        if (w->slot[i].ready && w->slot[i].bytes >= n && w->slot[i].bytes <= most && (best < 0 || w->slot[i].bytes < w->slot[best].bytes))
+            best = i;
     if (best < 0) return nullptr;
     void *p = w->slot[best].p;
     w->slot[best] = w->slot[--w->n];
@@ -124,10 +131,12 @@ void *workspace_take(morph_workspace *w, size_t n) {
 }
 
 /* Keeps block p of n usable bytes; with every slot taken, the smallest block goes back to the
- * allocator (p itself, if it is the smallest). */
-void workspace_keep(morph_workspace *w, void *p, size_t n) {
+ * allocator (p itself, if it is the smallest). In a caller's workspace a block a build frees
+ * waits for the next build: a build that reused its own blocks would leave a set the next
+ * one fits less well. */
+void workspace_keep(morph_workspace *w, void *p, size_t n, bool ready) {
     if (w->n < morph_workspace::kSlots) {
-        w->slot[w->n++] = {p, n};
+        w->slot[w->n++] = {p, n, ready};
         return;
     }
     int small = 0;
@@ -138,7 +147,12 @@ void workspace_keep(morph_workspace *w, void *p, size_t n) {
         return;
     }
     base_free(&w->base, w->slot[small].p);
-    w->slot[small] = {p, n};
+    w->slot[small] = {p, n, ready};
+}
+
+/* Between builds: every kept block may be taken. */
+void workspace_ready(morph_workspace *w) {
+    for (int i = 0; i < w->n; i++) w->slot[i].ready = true;
 }
 
 void *hook_alloc(size_t n) {
@@ -153,7 +167,7 @@ void *hook_alloc(size_t n) {
 void hook_free(void *p, size_t n) {
     if (!p) return;
     const HookState *h = t_alloc;
-    if (h && h->ws && n >= kWorkspaceBlock) workspace_keep(h->ws, p, n);
+    if (h && h->ws && n >= kWorkspaceBlock) workspace_keep(h->ws, p, n, h->ws->own || h->recycling);
     else base_free(h, p);
 }
 
@@ -6173,6 +6187,9 @@ morph_status build_map(const morph_shape *src, const morph_shape *dst, const Bui
         dvseg.assign(D.vseg.begin(), D.vseg.end());
         dvt.assign(D.vt.begin(), D.vt.end());
     }
+    /* the triangulation is not needed again: its blocks (some 120 bytes a vertex) go now, where
+     * the arrays that follow can take them back from a workspace */
+    D = Cdt();
     int nt = (int)stri.size() / 3;
     /* parameter of a dense vertex along coarse edge e */
     auto param = [&](int v, int e) -> double {
@@ -9935,9 +9952,23 @@ MORPH_API morph_status morph_map_build(const morph_shape *src, const morph_shape
         return MORPH_ERR_INVALID_ARGUMENT;
     }
     /* the build keeps and takes big blocks in the workspace; the map frees its own through the
-     * allocator alone */
+     * allocator alone. Without one the build has its own for the call: what it frees (the
+     * dense triangulation, above all) is taken back by its later arrays instead of going to
+     * the system and coming back as fresh pages, which cost about 9 us a page on the machine of
+     * README.md. */
+    morph_workspace own;
+    own.n = 0;
+    own.own = true;
+    own.base = hook;
+    struct Release {
+        morph_workspace &own, *caller;
+        ~Release() {
+            for (int i = 0; i < own.n; i++) base_free(&own.base, own.slot[i].p);
+            if (caller) workspace_ready(caller);
+        }
+    } release{own, o.workspace};
     HookState build_hook = hook;
-    build_hook.ws = o.workspace;
+    build_hook.ws = o.workspace ? o.workspace : &own;
     AllocScope scope(&build_hook);
     morph_map *m = nullptr;
     morph_status s = guarded(diag, [&]() {
@@ -9993,6 +10024,7 @@ MORPH_API morph_status morph_workspace_create(const morph_allocator *allocator, 
     if (!p) return MORPH_ERR_OUT_OF_MEMORY;
     morph_workspace *w = new (p) morph_workspace;
     w->n = 0;
+    w->own = false;
     w->base = base;
     *out = w;
     return MORPH_OK;
@@ -10014,6 +10046,7 @@ MORPH_API morph_status morph_workspace_recycle(morph_workspace *ws, morph_map *m
     }
     HookState h = map->hook;
     h.ws = ws;
+    h.recycling = true;
     AllocScope scope(&h);
     hook_delete(map);
     return MORPH_OK;
