@@ -471,6 +471,25 @@ TEST_CASE("determinism: a workspace gives the same maps and reuses its blocks") 
     CHECK(morph_workspace_recycle(nullptr, nullptr) == MORPH_OK);
     CHECK(morph_workspace_create(nullptr, nullptr) == MORPH_ERR_INVALID_ARGUMENT);
 
+    // a build without a workspace reuses its own freed blocks for the call only: destroying
+    // its map leaves nothing with the allocator, and the map is the same
+    {
+        CountingAllocator alone;
+        morph_allocator aa = alone.hook();
+        morph_map_options oa{};
+        oa.spacing = 6;
+        oa.allocator = &aa;
+        morph_map *ma = nullptr;
+        REQUIRE(morph_map_build(s.src, s.dst, &oa, &ma, nullptr) == MORPH_OK);
+        MapDump da = dump(ma);
+        CHECK(d0.xy[0] == da.xy[0]);
+        CHECK(d0.tri[1] == da.tri[1]);
+        CHECK(alone.live > 0);
+        morph_map_destroy(ma);
+        CHECK(alone.live == 0);
+        CHECK(alone.foreign == 0);
+    }
+
     // destroying the workspace gives every kept block back to its allocator
     CHECK(counter.live > 0);
     morph_workspace_destroy(ws);
