@@ -8110,19 +8110,18 @@ __attribute__((target("avx2"))) void queue_direct_avx2(const TriFixed &ft, const
                 _mm256_storeu_si256((__m256i *)(void *)(qs[c] + n), _mm256_permutevar8x32_epi32(_mm256_srai_epi32(pos[c], 8), pack));
             n += __builtin_popcount((unsigned)inside);
         };
+        /* no branch on whether a group holds pixels (a row of the box often holds none, and
+         * which is a coin toss): an empty group's stores land past the queue's end, where the
+         * next group's go */
         for (int j = ja; j <= jb; j++) {
             __m256i out = _mm256_or_si256(_mm256_or_si256(e0, e1), _mm256_or_si256(e2, beyond0));
-            int inside = ~_mm256_movemask_ps(_mm256_castsi256_ps(out)) & 0xFF; /* sign clear: inside */
-            if (inside) put(inside, to, p);
+            put(~_mm256_movemask_ps(_mm256_castsi256_ps(out)) & 0xFF, to, p); /* sign clear: inside */
             if (two) {
                 __m256i f0 = _mm256_add_epi32(e0, e_group[0]), f1 = _mm256_add_epi32(e1, e_group[1]), f2 = _mm256_add_epi32(e2, e_group[2]);
                 out = _mm256_or_si256(_mm256_or_si256(f0, f1), _mm256_or_si256(f2, beyond1));
-                inside = ~_mm256_movemask_ps(_mm256_castsi256_ps(out)) & 0xFF;
-                if (inside) {
-                    __m256i q[4];
-                    for (int c = c0; c < c1; c++) q[c] = _mm256_add_epi32(p[c], p_group[c]);
-                    put(inside, _mm256_add_epi32(to, to_group), q);
-                }
+                __m256i q[4];
+                for (int c = c0; c < c1; c++) q[c] = _mm256_add_epi32(p[c], p_group[c]);
+                put(~_mm256_movemask_ps(_mm256_castsi256_ps(out)) & 0xFF, _mm256_add_epi32(to, to_group), q);
             }
             e0 = _mm256_add_epi32(e0, d0);
             e1 = _mm256_add_epi32(e1, d1);
