@@ -7448,12 +7448,20 @@ MORPH_TARGET_AVX2 inline void weights8(__m256i f, __m256i &fw, __m256i &gw) {
 
 /* The bilinear samples at eight q8 positions; false unless every neighbourhood lies inside
  * the image and is opaque. */
-MORPH_TARGET_AVX2 inline bool bilinear8(const FixedImage &im, __m256i u, __m256i v, __m256i &out) {
+/* An image's constants for bilinear8, set up once per pass. */
+struct Lanes8 {
+    __m256i wl, hl, stride; /* last column and row a neighbourhood may start at; the row pitch */
+};
+
+MORPH_TARGET_AVX2 inline Lanes8 lanes8_of(const FixedImage &im) {
+    return {_mm256_set1_epi32((int)im.w1 - 1), _mm256_set1_epi32((int)im.h1 - 1), _mm256_set1_epi32((int)im.stride)};
+}
+
+MORPH_TARGET_AVX2 inline bool bilinear8(const FixedImage &im, const Lanes8 &k, __m256i u, __m256i v, __m256i &out) {
     __m256i xi = _mm256_srai_epi32(u, 8), yi = _mm256_srai_epi32(v, 8);
-    __m256i wl = _mm256_set1_epi32((int)im.w1 - 1), hl = _mm256_set1_epi32((int)im.h1 - 1);
-    __m256i in = _mm256_and_si256(_mm256_cmpeq_epi32(_mm256_min_epu32(xi, wl), xi), _mm256_cmpeq_epi32(_mm256_min_epu32(yi, hl), yi));
+    __m256i in = _mm256_and_si256(_mm256_cmpeq_epi32(_mm256_min_epu32(xi, k.wl), xi), _mm256_cmpeq_epi32(_mm256_min_epu32(yi, k.hl), yi));
     if (_mm256_movemask_epi8(in) != -1) return false;
-    __m256i off = _mm256_add_epi32(_mm256_mullo_epi32(yi, _mm256_set1_epi32((int)im.stride)), _mm256_slli_epi32(xi, 2));
+    __m256i off = _mm256_add_epi32(_mm256_mullo_epi32(yi, k.stride), _mm256_slli_epi32(xi, 2));
     /* each neighbourhood's two rows are two 8-byte loads (gathers are slow on some CPUs),
      * placed so that the even and odd 32-bit lanes of the pairs split into pixel order */
     alignas(32) int o[8];
@@ -7496,14 +7504,15 @@ __attribute__((target("avx2"))) void queue_colors_avx2(const QueueArgs &A, const
     if ((MODE == 1 || avx2_fits(A.src)) && (MODE == 0 || avx2_fits(A.dst))) {
         __m256i mf, mg;
         weights8(_mm256_set1_epi32((int)A.wq), mf, mg);
+        const Lanes8 ks = lanes8_of(A.src), kd = lanes8_of(A.dst);
         for (; k + 8 <= b; k += 8) {
             __m256i s, d, c;
             bool good = true;
             if (MODE != 1)
-                good = bilinear8(A.src, _mm256_loadu_si256((const __m256i *)(const void *)(Q.su.data() + k)),
+                good = bilinear8(A.src, ks, _mm256_loadu_si256((const __m256i *)(const void *)(Q.su.data() + k)),
                                  _mm256_loadu_si256((const __m256i *)(const void *)(Q.sv.data() + k)), s);
             if (good && MODE != 0)
-                good = bilinear8(A.dst, _mm256_loadu_si256((const __m256i *)(const void *)(Q.du.data() + k)),
+                good = bilinear8(A.dst, kd, _mm256_loadu_si256((const __m256i *)(const void *)(Q.du.data() + k)),
                                  _mm256_loadu_si256((const __m256i *)(const void *)(Q.dv.data() + k)), d);
             if (!good) {
                 _mm256_zeroupper();
