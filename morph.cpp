@@ -7446,8 +7446,6 @@ MORPH_TARGET_AVX2 inline void weights8(__m256i f, __m256i &fw, __m256i &gw) {
     gw = _mm256_sub_epi16(_mm256_set1_epi16(256), fw);
 }
 
-/* The bilinear samples at eight q8 positions; false unless every neighbourhood lies inside
- * the image and is opaque. */
 /* An image's constants for bilinear8, set up once per pass. */
 struct Lanes8 {
     __m256i wl, hl, stride; /* last column and row a neighbourhood may start at; the row pitch */
@@ -7457,6 +7455,8 @@ MORPH_TARGET_AVX2 inline Lanes8 lanes8_of(const FixedImage &im) {
     return {_mm256_set1_epi32((int)im.w1 - 1), _mm256_set1_epi32((int)im.h1 - 1), _mm256_set1_epi32((int)im.stride)};
 }
 
+/* The bilinear samples at eight q8 positions; false unless every neighbourhood lies inside
+ * the image and is opaque. */
 MORPH_TARGET_AVX2 inline bool bilinear8(const FixedImage &im, const Lanes8 &k, __m256i u, __m256i v, __m256i &out) {
     __m256i xi = _mm256_srai_epi32(u, 8), yi = _mm256_srai_epi32(v, 8);
     __m256i in = _mm256_and_si256(_mm256_cmpeq_epi32(_mm256_min_epu32(xi, k.wl), xi), _mm256_cmpeq_epi32(_mm256_min_epu32(yi, k.hl), yi));
