@@ -7075,7 +7075,8 @@ struct Frame {
     mvec<int> band_start, band_tris; /* per band, its triangles in the order of shading */
     int nbands;
     bool overlaps = true;      /* some intermediate triangle is inverted: spans may overlap */
-    bool avx2 = false;         /* the CPU has AVX2 (and the build its path) */
+    bool avx2 = false;         /* the CPU has AVX2 (and the build its path), and the caller allows it */
+    bool sse2 = true;          /* the caller allows SSE2 (where the build has it) */
 };
 
 MORPH_HOT_INLINE TriMap tri_map(const Frame &F, int t) {
@@ -7549,8 +7550,9 @@ QueueFn queue_fn_dst(int cd, int mode) {
 }
 
 /* The fastest colour pass for the images' channels and the mode (avx2: the CPU has it). */
-QueueFn queue_fn(int cs, int cd, int mode, bool avx2) {
+QueueFn queue_fn(int cs, int cd, int mode, bool avx2, bool sse2) {
     (void)avx2;
+    (void)sse2;
 #if MORPH_AVX2
     if (avx2) {
         if (mode == 0 && cs == 4) return queue_colors_avx2<0>;
@@ -7559,9 +7561,9 @@ QueueFn queue_fn(int cs, int cd, int mode, bool avx2) {
     }
 #endif
 #if MORPH_SSE2
-    if (mode == 0 && cs == 4) return queue_colors_sse2_one<false>;
-    if (mode == 1 && cd == 4) return queue_colors_sse2_one<true>;
-    if (mode == 2 && cs == 4 && cd == 4) return queue_colors_sse2_mix;
+    if (sse2 && mode == 0 && cs == 4) return queue_colors_sse2_one<false>;
+    if (sse2 && mode == 1 && cd == 4) return queue_colors_sse2_one<true>;
+    if (sse2 && mode == 2 && cs == 4 && cd == 4) return queue_colors_sse2_mix;
 #endif
     return cs == 4 ? queue_fn_dst<4>(cd, mode) : cs == 3 ? queue_fn_dst<3>(cd, mode) : queue_fn_dst<1>(cd, mode);
 }
@@ -7604,20 +7606,23 @@ inline void store_colour_rgba(unsigned char *p, uint32_t v, uint32_t bg) {
 
 /* A row of the colour buffer to RGBA pixels: unpainted ones take the colour bg, opaque ones
  * are their own pixel, others are divided by their alpha. */
-void store_row_rgba(unsigned char *p, const uint32_t *c, int n, uint32_t bg) {
+void store_row_rgba(unsigned char *p, const uint32_t *c, int n, uint32_t bg, bool sse2) {
     int k = 0;
+    (void)sse2;
 #if MORPH_SSE2
-    const __m128i unpainted = _mm_set1_epi32((int)kUnpainted), alpha = _mm_set1_epi32((int)0xFF000000u), bgv = _mm_set1_epi32((int)bg);
-    for (; k + 4 <= n; k += 4) {
-        __m128i v = _mm_loadu_si128((const __m128i *)(const void *)(c + k));
-        __m128i un = _mm_cmpeq_epi32(v, unpainted);
-        __m128i opaque = _mm_cmpeq_epi32(_mm_and_si128(v, alpha), alpha);
-        if (_mm_movemask_epi8(_mm_or_si128(un, opaque)) != 0xFFFF) {
-            for (int i = k; i < k + 4; i++) store_colour_rgba(p + 4 * (size_t)i, c[i], bg);
-            continue;
+    if (sse2) {
+        const __m128i unpainted = _mm_set1_epi32((int)kUnpainted), alpha = _mm_set1_epi32((int)0xFF000000u), bgv = _mm_set1_epi32((int)bg);
+        for (; k + 4 <= n; k += 4) {
+            __m128i v = _mm_loadu_si128((const __m128i *)(const void *)(c + k));
+            __m128i un = _mm_cmpeq_epi32(v, unpainted);
+            __m128i opaque = _mm_cmpeq_epi32(_mm_and_si128(v, alpha), alpha);
+            if (_mm_movemask_epi8(_mm_or_si128(un, opaque)) != 0xFFFF) {
+                for (int i = k; i < k + 4; i++) store_colour_rgba(p + 4 * (size_t)i, c[i], bg);
+                continue;
+            }
+            v = _mm_or_si128(_mm_and_si128(un, bgv), _mm_andnot_si128(un, v));
+            _mm_storeu_si128((__m128i *)(void *)(p + 4 * (size_t)k), v);
         }
-        v = _mm_or_si128(_mm_and_si128(un, bgv), _mm_andnot_si128(un, v));
-        _mm_storeu_si128((__m128i *)(void *)(p + 4 * (size_t)k), v);
     }
 #endif
     for (; k < n; k++) store_colour_rgba(p + 4 * (size_t)k, c[k], bg);
@@ -8235,7 +8240,7 @@ void render_band(const Frame &F, int r0, int r1, BandScratch &S) {
     A.dst = {F.dst.data, (long long)F.dst.w - 1, (long long)F.dst.h - 1, (size_t)F.dst.stride};
     A.wq = wq;
     A.mode = wq == 0 ? 0 : (wq == 256 ? 1 : 2);
-    QueueFn colors = queue_fn(F.src.ch, F.dst.ch, A.mode, F.avx2);
+    QueueFn colors = queue_fn(F.src.ch, F.dst.ch, A.mode, F.avx2, F.sse2);
 #if MORPH_AVX2
     DirectFn direct = F.overlaps ? nullptr : direct_fn(A.mode, F.avx2);
 #endif
@@ -8386,7 +8391,7 @@ void render_band(const Frame &F, int r0, int r1, BandScratch &S) {
                 continue;
             }
 #endif
-            store_row_rgba(orow, crow, W, bg);
+            store_row_rgba(orow, crow, W, bg, F.sse2);
             continue;
         }
         for (int x = 0; x < W; x++) {
@@ -8440,7 +8445,7 @@ morph_status frame_setup(Frame &F, int r0 = 0, int r1 = 0, bool shade = false) {
         return MORPH_OK;
     }
 #if MORPH_AVX2
-    F.avx2 = cpu_has_avx2();
+    F.avx2 = F.sse2 && cpu_has_avx2();
 #endif
     /* the order of shading: by the band of the first row, then left to right (by the box's
      * first column), so that consecutive triangles read neighbouring texels (the dense mesh's
@@ -10166,6 +10171,7 @@ MORPH_API morph_status morph_render_frame(const morph_map *map, const morph_imag
                    (float)o.color[2] * o.color[3] / 255.f, (float)o.color[3]};
         F.hq = o.quality == MORPH_QUALITY_HIGH;
         F.aa = !o.no_antialias;
+        F.sse2 = !o.portable;
         morph_status s = frame_setup(F, rb, re, true);
         if (s != MORPH_OK) return s;
         return run_rows(F, rb, re, o.threads);
@@ -10216,6 +10222,7 @@ MORPH_API morph_status morph_render_deform(const morph_map *map, const morph_ima
         F.bg = MORPH_BG_TRANSPARENT;
         F.hq = o.quality == MORPH_QUALITY_HIGH;
         F.aa = !o.no_antialias;
+        F.sse2 = !o.portable;
         F.deform = true;
         morph_status s = frame_setup(F, 0, H, true);
         if (s != MORPH_OK) return s;

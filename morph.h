@@ -459,6 +459,8 @@ typedef struct morph_render_options {
     int row_begin, row_end;    /* render only rows [row_begin, row_end); both 0 = all rows */
     int no_antialias;          /* non-zero: hard outline (pixel centres inside) */
     int threads;               /* 0 or 1 = calling thread only; N > 1 = up to N std::threads */
+    int portable;              /* non-zero: the plain C++ path only, no SSE2 or AVX2; the same pixels,
+                                  slower (to check a build or a CPU against it) */
 } morph_render_options;
 
 /* Renders the morph frame at (t, w) into out: each output pixel inside the intermediate shape

@@ -779,6 +779,67 @@ TEST_SUITE("threads") {
     }
 }
 
+// The SIMD paths (SSE2, and AVX2 where the CPU has it: the small-triangle raster, the colour
+// pass, the rows to the output) must give the portable path's integers exactly, for every
+// colour mode, channel count, triangle size, quality and background, folded frames and
+// deformations included. On a CPU without the wide paths both sides are the same code.
+TEST_CASE("render: the SIMD paths give the portable path's pixels") {
+    struct Case {
+        const char *name;
+        Pair p;
+        double spacing;
+    };
+    std::vector<Case> cases;
+    cases.push_back({"blob, small triangles", blob_pair(Sim::make({128, 128}, 25, 1.1, {6, -4})), 0});
+    cases.push_back({"blob, big triangles", blob_pair(Sim::make({128, 128}, -20, 0.9, {-5, 3})), 40});
+    cases.push_back({"folding frame", frame_pair(256, 256, true), 0});
+    int compared = 0;
+    for (Case &c : cases) {
+        CAPTURE(c.name);
+        morph_map_options mo{};
+        mo.spacing = c.spacing;
+        if (c.spacing > 0) mo.max_area = 4 * c.spacing * c.spacing;
+        MapH m;
+        REQUIRE(build(c.p, &mo, m) == MORPH_OK);
+        for (int ch : {4, 3, 1}) {
+            Img A = texture(256, 256, ch, 21), B = texture(256, 256, ch, 22);
+            if (ch == 4) // some translucent texels, which the wide path hands to the premultiplying one
+                for (int y = 40; y < 90; ++y)
+                    for (int x = 60; x < 200; ++x) A.px(x, y)[3] = (unsigned char)(120 + (x * 7 + y * 3) % 130);
+            morph_image a = A.view(), b = B.view();
+            for (double w : {0.0, 0.45, 1.0})
+                for (double t : {0.3, 0.5, 1.0})
+                    for (int q = 0; q < 2; ++q) {
+                        CAPTURE(ch);
+                        CAPTURE(w);
+                        CAPTURE(t);
+                        CAPTURE(q);
+                        morph_render_options ro = ropts(t, w, q ? MORPH_BG_COLOR : MORPH_BG_TRANSPARENT);
+                        ro.quality = (morph_quality)q;
+                        ro.color[0] = 9, ro.color[1] = 80, ro.color[2] = 200, ro.color[3] = 255;
+                        Img fast(256, 256, 4, 4, 7), plain(256, 256, 4, 4, 7);
+                        morph_image f = fast.view(), pl = plain.view();
+                        REQUIRE(morph_render_frame(m.m, &a, &b, &f, &ro) == MORPH_OK);
+                        ro.portable = 1;
+                        REQUIRE(morph_render_frame(m.m, &a, &b, &pl, &ro) == MORPH_OK);
+                        Diff d = compare(fast, plain, 4, [](int, int) { return true; });
+                        CHECK_MESSAGE(d.n == 0, d.n << " pixels differ, " << d.first);
+                        CHECK(fast.guards_ok());
+                        compared++;
+                    }
+            Img e1(256, 256, ch, 0, 0), e2(256, 256, ch, 0, 0);
+            morph_image v1 = e1.view(), v2 = e2.view();
+            morph_render_options ro = ropts(0.8, 0);
+            REQUIRE(morph_render_deform(m.m, &a, &v1, MORPH_FILL_INPAINT, &ro, nullptr) == MORPH_OK);
+            ro.portable = 1;
+            REQUIRE(morph_render_deform(m.m, &a, &v2, MORPH_FILL_INPAINT, &ro, nullptr) == MORPH_OK);
+            Diff d = compare(e1, e2, ch, [](int, int) { return true; });
+            CHECK_MESSAGE(d.n == 0, d.n << " pixels of the deformation differ, " << d.first);
+        }
+    }
+    CHECK(compared == 3 * 3 * 3 * 3 * 2);
+}
+
 TEST_CASE("render: the exported mesh drawn by a reference rasterizer matches the library's frame") {
     Sim s = Sim::make({128, 128}, 40, 1.2, {10, 5});
     Pair p = blob_pair([&](V v) { return V{s(v).x + 4 * std::sin(v.y / 30), s(v).y}; });
