@@ -7430,7 +7430,6 @@ void queue_colors_sse2_one(const QueueArgs &A, const PixelQueue &Q, int a, int b
  * with a neighbourhood outside the image, or a pixel that is not opaque, goes to the scalar
  * path (premultiplying and clamping), which gives the same integers. */
 #define MORPH_TARGET_AVX2 __attribute__((target("avx2"), always_inline))
-#define MORPH_TARGET_AVX2_LAMBDA __attribute__((target("avx2"), always_inline))
 
 MORPH_TARGET_AVX2 inline __m256i lerp8(__m256i a, __m256i b, __m256i f, __m256i g) {
     const __m256i lo = _mm256_set1_epi32(0x00FF00FF), half = _mm256_set1_epi16(128);
@@ -8096,6 +8095,21 @@ __attribute__((target("avx2"))) void queue_direct_avx2(const TriFixed &ft, const
     /* the queue's count and arrays in locals: the stores through them could alias the queue */
     int32_t *qs[4] = {Q.su.data(), Q.sv.data(), Q.du.data(), Q.dv.data()}, *qat = Q.at.data();
     int n = Q.n;
+    /* a group's inside lanes to the queue's end, with no branch on whether it has any (which is
+     * a coin toss for the rows at a box's edges): an empty group's stores land past the end,
+     * where the next group's go */
+    auto put = [&](int inside, __m256i at, const __m256i *pos) MORPH_TARGET_AVX2 {
+        if (n > kQueue - 8) {
+            Q.n = n;
+            flush_queue(A, colors, Q, col);
+            n = 0;
+        }
+        __m256i pack = _mm256_cvtepu8_epi32(_mm_loadl_epi64((const __m128i *)(const void *)&kPack.idx[inside]));
+        _mm256_storeu_si256((__m256i *)(void *)(qat + n), _mm256_permutevar8x32_epi32(at, pack));
+        for (int c = c0; c < c1; c++)
+            _mm256_storeu_si256((__m256i *)(void *)(qs[c] + n), _mm256_permutevar8x32_epi32(_mm256_srai_epi32(pos[c], 8), pack));
+        n += __builtin_popcount((unsigned)inside);
+    };
     const __m256i last = _mm256_set1_epi32(ft.i1 - ft.i0);
     if (ft.i1 - ft.i0 < 16) {
         /* one or two groups a row (nearly every triangle of an image-sized mesh): the first
@@ -8112,21 +8126,6 @@ __attribute__((target("avx2"))) void queue_direct_avx2(const TriFixed &ft, const
         }
         __m256i to = _mm256_add_epi32(_mm256_set1_epi32((ja - r0) * W + ft.i0), lane);
         const __m256i to_down = _mm256_set1_epi32(W), to_group = _mm256_set1_epi32(8);
-        auto put = [&](int inside, __m256i at, const __m256i *pos) MORPH_TARGET_AVX2_LAMBDA {
-            if (n > kQueue - 8) {
-                Q.n = n;
-                flush_queue(A, colors, Q, col);
-                n = 0;
-            }
-            __m256i pack = _mm256_cvtepu8_epi32(_mm_loadl_epi64((const __m128i *)(const void *)&kPack.idx[inside]));
-            _mm256_storeu_si256((__m256i *)(void *)(qat + n), _mm256_permutevar8x32_epi32(at, pack));
-            for (int c = c0; c < c1; c++)
-                _mm256_storeu_si256((__m256i *)(void *)(qs[c] + n), _mm256_permutevar8x32_epi32(_mm256_srai_epi32(pos[c], 8), pack));
-            n += __builtin_popcount((unsigned)inside);
-        };
-        /* no branch on whether a group holds pixels (a row of the box often holds none, and
-         * which is a coin toss): an empty group's stores land past the queue's end, where the
-         * next group's go */
         for (int j = ja; j <= jb; j++) {
             __m256i out = _mm256_or_si256(_mm256_or_si256(e0, e1), _mm256_or_si256(e2, beyond0));
             put(~_mm256_movemask_ps(_mm256_castsi256_ps(out)) & 0xFF, to, p); /* sign clear: inside */
@@ -8158,18 +8157,7 @@ __attribute__((target("avx2"))) void queue_direct_avx2(const TriFixed &ft, const
         for (int g = 0; g < groups; g++) {
             __m256i out = _mm256_or_si256(_mm256_or_si256(e0, e1), _mm256_or_si256(e2, _mm256_cmpgt_epi32(x, last)));
             int inside = ~_mm256_movemask_ps(_mm256_castsi256_ps(out)) & 0xFF; /* sign clear: inside */
-            if (inside) {
-                if (n > kQueue - 8) {
-                    Q.n = n;
-                    flush_queue(A, colors, Q, col);
-                    n = 0;
-                }
-                __m256i pack = _mm256_cvtepu8_epi32(_mm_loadl_epi64((const __m128i *)(const void *)&kPack.idx[inside]));
-                _mm256_storeu_si256((__m256i *)(void *)(qat + n), _mm256_permutevar8x32_epi32(_mm256_add_epi32(_mm256_set1_epi32(to), x), pack));
-                for (int c = c0; c < c1; c++)
-                    _mm256_storeu_si256((__m256i *)(void *)(qs[c] + n), _mm256_permutevar8x32_epi32(_mm256_srai_epi32(p[c], 8), pack));
-                n += __builtin_popcount((unsigned)inside);
-            }
+            if (inside) put(inside, _mm256_add_epi32(_mm256_set1_epi32(to), x), p); /* a big box's groups are mostly empty */
             e0 = _mm256_add_epi32(e0, e_group[0]);
             e1 = _mm256_add_epi32(e1, e_group[1]);
             e2 = _mm256_add_epi32(e2, e_group[2]);
