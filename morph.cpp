@@ -7691,8 +7691,9 @@ MORPH_HOT_INLINE bool triangle_fixed(const TriMap &tm, int i0, int j0, int i1, i
 
 
 /* A triangle's snapped corners, counter-clockwise, and its box of pixel centres; false when it
- * has no area or holds no pixel centre of the output. */
-MORPH_HOT_INLINE bool tri_box(const Frame &F, int t, TriFixed &ft) {
+ * has no area or holds no pixel centre of the output. *inverted (when given) tells whether the
+ * snapped triangle is clockwise. */
+MORPH_HOT_INLINE bool tri_box(const Frame &F, int t, TriFixed &ft, bool *inverted = nullptr) {
     const int *tri = &F.map->tri[0][3 * (size_t)t];
     const long long *fx = F.fx.data();
     /* in locals first: stores to ft might alias the mesh's indices, and the compiler would
@@ -7700,6 +7701,7 @@ MORPH_HOT_INLINE bool tri_box(const Frame &F, int t, TriFixed &ft) {
     int a = tri[0], b = tri[1], c = tri[2];
     int x0 = (int)fx[2 * a], y0 = (int)fx[2 * a + 1], x1 = (int)fx[2 * b], y1 = (int)fx[2 * b + 1], x2 = (int)fx[2 * c], y2 = (int)fx[2 * c + 1];
     long long area = ((long long)x1 - x0) * ((long long)y2 - y0) - ((long long)y1 - y0) * ((long long)x2 - x0);
+    if (inverted) *inverted = area < 0;
     if (area == 0) return false;
     if (area < 0) { std::swap(x1, x2); std::swap(y1, y2); }
     ft.X[0] = x0; ft.X[1] = x1; ft.X[2] = x2;
@@ -8448,10 +8450,12 @@ morph_status frame_setup(Frame &F, int r0 = 0, int r1 = 0, bool shade = false) {
         mvec<int> first(nkeys + 1, 0), key((size_t)nt); /* key: -1 when no pixel of the rows */
         int kept = 0;
         for (int t = 0; t < nt; t++) {
-            if (inverted(t)) F.overlaps = true;
             TriFixed ft;
+            bool flipped;
             key[(size_t)t] = -1;
-            if (!tri_box(F, t, ft) || ft.j1 < r0 || ft.j0 >= r1) continue;
+            bool boxed = tri_box(F, t, ft, &flipped);
+            if (flipped) F.overlaps = true;
+            if (!boxed || ft.j1 < r0 || ft.j0 >= r1) continue;
             rows_of[2 * (size_t)t] = ft.j0;
             rows_of[2 * (size_t)t + 1] = ft.j1;
             int k = (ft.j0 / kBand) * F.ow + ft.i0;

@@ -482,8 +482,13 @@ TEST_CASE("determinism: a workspace gives the same maps and reuses its blocks") 
         morph_map *ma = nullptr;
         REQUIRE(morph_map_build(s.src, s.dst, &oa, &ma, nullptr) == MORPH_OK);
         MapDump da = dump(ma);
-        CHECK(d0.xy[0] == da.xy[0]);
-        CHECK(d0.tri[1] == da.tri[1]);
+        check_same_info(d0.info, da.info);
+        for (int k = 0; k < 2; ++k) {
+            CHECK(d0.xy[k] == da.xy[k]);
+            CHECK(d0.mapped[k] == da.mapped[k]);
+            CHECK(d0.tri[k] == da.tri[k]);
+            CHECK(d0.patch[k] == da.patch[k]);
+        }
         CHECK(alone.live > 0);
         morph_map_destroy(ma);
         CHECK(alone.live == 0);
