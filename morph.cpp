@@ -120,13 +120,20 @@ const size_t kWorkspaceBlock = (size_t)256 << 10; /* smaller blocks glibc reuses
  * a big one will want. */
 void *workspace_take(morph_workspace *w, size_t n) {
     int best = -1;
-    size_t most = w->own ? n + n / 4 : 2 * n;
+    /* a build's own workspace over the C allocator gives a block back to its size (below) */
+    const bool trim = w->own && !w->base.custom;
+    size_t most = trim ? std::numeric_limits<size_t>::max() : w->own ? n + n / 4 : 2 * n;
     for (int i = 0; i < w->n; i++)
         if (w->slot[i].ready && w->slot[i].bytes >= n && w->slot[i].bytes <= most && (best < 0 || w->slot[i].bytes < w->slot[best].bytes))
             best = i;
     if (best < 0) return nullptr;
     void *p = w->slot[best].p;
+    size_t bytes = w->slot[best].bytes;
     w->slot[best] = w->slot[--w->n];
+    if (trim && bytes > n + n / 4) {
+        /* shrinking keeps the block's first pages, already touched, where they are */
+        if (void *q = std::realloc(p, n)) p = q;
+    }
     return p;
 }
 
@@ -212,6 +219,12 @@ struct HookAllocator {
 
 template <class T>
 using mvec = std::vector<T, HookAllocator<T>>;
+
+/* Gives v's block back now, not when v goes. */
+template <class V>
+void release(V &v) {
+    V().swap(v);
+}
 
 template <class T, class... Args>
 T *hook_new(Args &&...args) {
@@ -2063,6 +2076,14 @@ struct Cdt {
     /* ---- output ------------------------------------------------------------------------ */
 
     bool kept(int t) const { return t >= 0 && !dead[t] && inside[t] && !is_ghost(t); }
+
+    /* Once nothing more is inserted: the insertion's and refinement's scratch goes back (at a
+     * million vertices the refinement queue alone is some 24 MB), so that the arrays built from
+     * the triangulation can take its blocks. */
+    void release_scratch() {
+        release(segq); release(badq); release(cavity); release(stack); release(start_of);
+        release(rim); release(rim_seg); release(rim_region); release(mark); release(free_slots); release(vtri);
+    }
 
     /* Rewrites T in place as the kept triangles only, in slot order: vertex v < n becomes
      * perm[v] (when perm is given), a neighbour outside the kept set becomes -1. con gets 1 per
@@ -5160,8 +5181,11 @@ inline uint32_t hilbert_key(Vec2 p, Vec2 lo, double inv) {
  * `first` keep their numbers, the other vertices follow by position and all triangles by
  * centroid (ties by their order in D). Written once, with no copy of the mesh in D's order in
  * between (at a million vertices that copy and its renumbered twin were some 130 MB of fresh
- * pages). Vertex v's position is pts[v] below `first`, D's output position above. */
-void extract_renumbered(const Cdt &D, int first, const mvec<Vec2> &pts, mvec<Vec2> &xy, mvec<int> &vseg,
+ * pages). Vertex v's position is pts[v] below `first`, D's output position above. Each of
+ * D's arrays goes back once it has been read, for the arrays that follow to take; D is left
+ * without a mesh. (Renumbering D's arrays in place instead would touch fewer fresh pages, but
+ * its cycles are chains of dependent cache misses: 250 ms more at a million vertices.) */
+void extract_renumbered(Cdt &D, int first, const mvec<Vec2> &pts, mvec<Vec2> &xy, mvec<int> &vseg,
                         mvec<double> &vt, mvec<int> &tri, mvec<int> &nbr, mvec<int> &con) {
     const int nv = (int)D.P.size();
     auto pos = [&](int v) { return v < first ? pts[v] : D.out_xy(v); };
@@ -5192,6 +5216,8 @@ void extract_renumbered(const Cdt &D, int first, const mvec<Vec2> &pts, mvec<Vec
         vseg[i] = D.vseg[v];
         vt[i] = D.vt[v];
     }
+    release(D.vseg);
+    release(D.vt);
     /* triangles by centroid, ties by slot (the order of their compact numbers) */
     key.clear();
     for (int t = 0; t < (int)D.T.size(); t++) {
@@ -5201,6 +5227,8 @@ void extract_renumbered(const Cdt &D, int first, const mvec<Vec2> &pts, mvec<Vec
         key.push_back((uint64_t)hilbert_key(c, lo, inv) << 32 | (uint32_t)t);
     }
     radix_sort_by_key32(key, tmp);
+    release(tmp);
+    release(D.P);
     mvec<int> new_of_slot(D.T.size(), -1);
     for (int u = 0; u < nt; u++) new_of_slot[(uint32_t)key[u]] = u;
     tri.resize(3 * (size_t)nt);
@@ -5214,6 +5242,8 @@ void extract_renumbered(const Cdt &D, int first, const mvec<Vec2> &pts, mvec<Vec
             con[3 * (size_t)u + k] = D.cons[3 * (size_t)s + k];
         }
     }
+    release(D.T);
+    release(D.cons);
 }
 
 /* Arc-length angles of a closed ring of points, starting at index 0. */
@@ -6166,6 +6196,7 @@ morph_status build_map(const morph_shape *src, const morph_shape *dst, const Bui
                      O.max_vertices);
             return MORPH_ERR_LIMIT;
         }
+        D.release_scratch();
     }
     mvec<int> &stri = M->tri[0];
     mvec<int> scon;
@@ -6233,6 +6264,7 @@ morph_status build_map(const morph_shape *src, const morph_shape *dst, const Bui
         }
         for (int x : comp) spatch[x] = pid;
     }
+    release(scon); /* its block serves the arrays below */
     ctx.t_dense = now_ms() - t2;
     double t3 = now_ms();
     /* seam vertices and their targets */
@@ -6249,10 +6281,11 @@ morph_status build_map(const morph_shape *src, const morph_shape *dst, const Bui
         on_edge[e].push_back({dvt[v], v});
     }
     for (auto &l : on_edge) std::sort(l.begin(), l.end());
+    release(dvt);
     /* what the untangler may not move: the samples and the dense vertices on features */
     mvec<char> locked(nv, 0);
     for (int v = 0; v < nv; v++) locked[v] = v < ns || (dvseg[v] >= 0 && C.edges[dvseg[v]].constrained);
-    mvec<int> vedge(dvseg.begin(), dvseg.end()); /* follows the renumbering below */
+    mvec<int> vedge(std::move(dvseg)); /* follows the renumbering below */
     /* per patch: its dense triangles and interior vertices */
     int np = (int)C.patches.size();
     mvec<int> pstart(np + 1, 0), plist(nt);
