@@ -32,12 +32,15 @@
 #if defined(__GLIBC__)
 #include <malloc.h>
 #endif
+#if defined(__linux__)
+#include <unistd.h>
+#endif
 
 namespace {
 
 bool g_quick = false;
 std::string g_only;
-const char *g_suffix = ""; /* "_warmheap" for the second allocator mode */
+const char *g_suffix = ""; /* "_warmheap" or "_thp" for the other allocator modes */
 
 bool wanted(const char *name) {
     if (g_only.empty()) return true;
@@ -834,6 +837,13 @@ int main() {
     g_quick = q && *q && *q != '0';
     const char *only = std::getenv("MORPH_BENCH_ONLY");
     if (only) g_only = only;
+    // A child run for another allocator mode (below): its lines only, with the mode's suffix.
+    if (const char *mode = std::getenv("MORPH_BENCH_SUFFIX")) {
+        g_suffix = mode;
+        if (wanted("map")) bench_map();
+        if (wanted("harmonic")) bench_harmonic();
+        return 0;
+    }
     std::printf("# morph %d bench%s; peer_* figures from ../shared/peers/RESULTS.md (default allocator, 1 thread)\n",
                 morph_version(), g_quick ? " (quick)" : "");
     std::fflush(stdout);
@@ -858,6 +868,22 @@ int main() {
         g_suffix = "_warmheap";
         if (wanted("harmonic")) bench_harmonic();
         if (wanted("map")) bench_map();
+    }
+#endif
+#if defined(__linux__) && defined(__GLIBC__)
+    // A third mode, in a fresh process since glibc reads it at start-up: glibc's malloc asks
+    // for transparent huge pages (GLIBC_TUNABLES=glibc.malloc.hugetlb=1; a no-op unless
+    // /sys/kernel/mm/transparent_hugepage/enabled allows madvise). A 2 MiB page is one fault
+    // where 4 KiB pages are 512, so fresh memory costs a fraction of the default mode's.
+    if ((wanted("harmonic") || wanted("map")) && !g_quick) {
+        std::fflush(stdout);
+        std::string which = wanted("map") && wanted("harmonic") ? "map,harmonic" : wanted("map") ? "map" : "harmonic";
+        char self[4096];
+        ssize_t n = readlink("/proc/self/exe", self, sizeof self - 1);
+        if (n > 0) self[n] = 0;
+        std::string cmd = "GLIBC_TUNABLES=glibc.malloc.hugetlb=1 MORPH_BENCH_SUFFIX=_thp MORPH_BENCH_ONLY=" + which + " '" + self + "'";
+        if (n <= 0 || std::system(cmd.c_str()) != 0)
+            std::printf("bench name=thp_mode size=0 skipped=1 reason=\"the child run failed\"\n");
     }
 #endif
     std::printf("bench name=total size=0 median_ms=%.0f min_ms=0 reps=1 ns_per_item=0 vm_hwm_mb=%.1f\n", now_ms() - t0,
