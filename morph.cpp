@@ -113,7 +113,10 @@ struct morph_workspace {
 
 namespace {
 
-const size_t kWorkspaceBlock = (size_t)256 << 10; /* smaller blocks glibc reuses by itself */
+/* Blocks from 64 KiB: glibc maps blocks of 128 KiB and up afresh (or trims its heap below them)
+ * until its thresholds adapt, so a build that freed and asked again for such blocks paid for
+ * fresh pages each time (a 500-vertex build in a new process: 1.25 -> 0.8 ms; 10k: 22 -> 17). */
+const size_t kWorkspaceBlock = (size_t)64 << 10;
 
 /* The smallest kept block of n bytes or more, if it is at most twice that (a fourth more in a
  * build's own workspace, whose blocks may stay in the map): a small array does not take a block

@@ -309,15 +309,16 @@ typedef enum morph_weights {
     MORPH_WEIGHTS_FORCE_32 = 0x7FFFFFFF
 } morph_weights;
 
-/* A workspace keeps the big blocks of memory (256 KiB and more) that map builds free, and
+/* A workspace keeps the big blocks of memory (64 KiB and more) that map builds free, and
  * hands them to the next build that uses it. First-touch page faults are a large part of a big
- * build's time (on the machine of README.md about 9 us per 4 KiB page, some 350 MB at a million
+ * build's time (on the machine of README.md 9-14 us per 4 KiB page, some 350 MB at a million
  * vertices): a tool that rebuilds a map on every drag of a stroke keeps one workspace, and after
  * the first build its builds mostly reuse memory they have touched before. A workspace is used
  * by one call at a time, holds what it keeps until it is destroyed, and serves only builds with
  * the allocator it was created with. A build without one reuses the blocks it frees itself
- * (its triangulation's, above all) for its later arrays, within the call only; a block then
- * given to the map is at most a quarter bigger than the array in it. */
+ * (its triangulation's, above all) for its later arrays, within the call only: with the C
+ * allocator a block is given back to the size of the array it then holds (realloc), with a
+ * caller's allocator it is at most a quarter bigger than that array. */
 typedef struct morph_workspace morph_workspace;
 
 typedef struct morph_map_options {

@@ -392,7 +392,7 @@ TEST_CASE("determinism: deformations and exports are identical across runs and t
 
 // An allocator that counts what it hands out and what is still live.
 struct CountingAllocator {
-    size_t allocated = 0, live = 0, big = 0; // big: bytes in blocks of 256 KiB and more
+    size_t allocated = 0, live = 0, big = 0; // big: bytes in blocks of 64 KiB and more (what a workspace keeps)
 
     long foreign = 0;
     std::vector<std::pair<void *, size_t>> blocks;
@@ -402,7 +402,7 @@ struct CountingAllocator {
         if (!p) return nullptr;
         c->allocated += n;
         c->live += n;
-        if (n >= (256u << 10)) c->big += n;
+        if (n >= (64u << 10)) c->big += n;
         c->blocks.push_back({p, n});
         return p;
     }
