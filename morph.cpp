@@ -40,6 +40,7 @@
 #include <cstdlib>
 #include <cstring>
 #include <limits>
+#include <mutex>
 #include <new>
 #include <thread>
 #include <utility>
@@ -109,6 +110,14 @@ struct morph_workspace {
     bool own; /* a build's own for the call: what it frees serves its later arrays at once, a
                * block a request of at least four fifths of it (it may stay in the map) */
     HookState base;
+    std::mutex lock; /* a render call's worker threads share the call's workspace */
+    /* Blocks handed out during the current call that are bigger than their request, with their
+     * size: given back, a block keeps it (else a block would shrink to each request it served
+     * and soon fit none of its old size). Forgotten when a call ends, so an entry never
+     * outlives its block; a block missing here is kept at its request's size, which is safe. */
+    static const int kLent = 128;
+    Block lent[kLent];
+    int nlent;
 };
 
 namespace {
@@ -135,16 +144,26 @@ void *workspace_take(morph_workspace *w, size_t n) {
     w->slot[best] = w->slot[--w->n];
     if (trim && bytes > n + n / 4) {
         /* shrinking keeps the block's first pages, already touched, where they are */
-        if (void *q = std::realloc(p, n)) p = q;
+        if (void *q = std::realloc(p, n)) return q;
     }
+    if (bytes > n && w->nlent < morph_workspace::kLent) w->lent[w->nlent++] = {p, bytes, true};
     return p;
 }
+
+/* The end (or start) of a call that used the workspace. */
+void workspace_forget_lent(morph_workspace *w) { w->nlent = 0; }
 
 /* Keeps block p of n usable bytes; with every slot taken, the smallest block goes back to the
  * allocator (p itself, if it is the smallest). In a caller's workspace a block a build frees
  * waits for the next build: a build that reused its own blocks would leave a set the next
  * one fits less well. */
 void workspace_keep(morph_workspace *w, void *p, size_t n, bool ready) {
+    for (int i = 0; i < w->nlent; i++)
+        if (w->lent[i].p == p) {
+            n = std::max(n, w->lent[i].bytes);
+            w->lent[i] = w->lent[--w->nlent];
+            break;
+        }
     if (w->n < morph_workspace::kSlots) {
         w->slot[w->n++] = {p, n, ready};
         return;
@@ -167,8 +186,10 @@ void workspace_ready(morph_workspace *w) {
 
 void *hook_alloc(size_t n) {
     const HookState *h = t_alloc;
-    if (h && h->ws && n >= kWorkspaceBlock)
+    if (h && h->ws && n >= kWorkspaceBlock) {
+        std::lock_guard<std::mutex> guard(h->ws->lock);
         if (void *p = workspace_take(h->ws, n)) return p;
+    }
     return base_alloc(h, n);
 }
 
@@ -177,8 +198,12 @@ void *hook_alloc(size_t n) {
 void hook_free(void *p, size_t n) {
     if (!p) return;
     const HookState *h = t_alloc;
-    if (h && h->ws && n >= kWorkspaceBlock) workspace_keep(h->ws, p, n, h->ws->own || h->recycling);
-    else base_free(h, p);
+    if (h && h->ws && n >= kWorkspaceBlock) {
+        std::lock_guard<std::mutex> guard(h->ws->lock);
+        workspace_keep(h->ws, p, n, h->ws->own || h->recycling);
+    } else {
+        base_free(h, p);
+    }
 }
 
 HookState make_hook(const morph_allocator *a) {
@@ -8479,7 +8504,7 @@ morph_status frame_setup(Frame &F, int r0 = 0, int r1 = 0, bool shade = false) {
      * an embedding: where triangles overlap, the first one to paint a pixel keeps it, and that
      * order stays the mesh's. Each triangle is set up for shading where a band takes it
      * (render_band): a table of them for the frame would take some 170 bytes a triangle. */
-    mvec<int> rows_of(2 * (size_t)nt); /* j0, j1 */
+    mvec<int> bands_of(2 * (size_t)nt); /* the first and last band a triangle's rows reach */
     mvec<int> order;
     {
         const size_t nkeys = (size_t)F.nbands * (size_t)F.ow;
@@ -8492,8 +8517,8 @@ morph_status frame_setup(Frame &F, int r0 = 0, int r1 = 0, bool shade = false) {
             bool boxed = tri_box(F, t, ft, &flipped);
             if (flipped) F.overlaps = true;
             if (!boxed || ft.j1 < r0 || ft.j0 >= r1) continue;
-            rows_of[2 * (size_t)t] = ft.j0;
-            rows_of[2 * (size_t)t + 1] = ft.j1;
+            bands_of[2 * (size_t)t] = ft.j0 / kBand;
+            bands_of[2 * (size_t)t + 1] = ft.j1 / kBand;
             int k = (ft.j0 / kBand) * F.ow + ft.i0;
             key[(size_t)t] = k;
             first[(size_t)k + 1]++;
@@ -8511,13 +8536,17 @@ morph_status frame_setup(Frame &F, int r0 = 0, int r1 = 0, bool shade = false) {
         }
     }
     F.band_start.assign(F.nbands + 1, 0);
+    /* through plain pointers: a store through a vector's element could be its own bounds */
+    const int *bo = bands_of.data();
+    int *start = F.band_start.data();
     for (int t : order)
-        for (int b = rows_of[2 * (size_t)t] / kBand; b <= rows_of[2 * (size_t)t + 1] / kBand; b++) F.band_start[b + 1]++;
-    for (int b = 0; b < F.nbands; b++) F.band_start[b + 1] += F.band_start[b];
-    F.band_tris.resize((size_t)F.band_start[F.nbands]);
+        for (int b = bo[2 * (size_t)t]; b <= bo[2 * (size_t)t + 1]; b++) start[b + 1]++;
+    for (int b = 0; b < F.nbands; b++) start[b + 1] += start[b];
+    F.band_tris.resize((size_t)start[F.nbands]);
     mvec<int> fill(F.band_start.begin(), F.band_start.end() - 1);
+    int *tris = F.band_tris.data(), *at = fill.data();
     for (int t : order)
-        for (int b = rows_of[2 * (size_t)t] / kBand; b <= rows_of[2 * (size_t)t + 1] / kBand; b++) F.band_tris[(size_t)fill[b]++] = t;
+        for (int b = bo[2 * (size_t)t]; b <= bo[2 * (size_t)t + 1]; b++) tris[at[b]++] = t;
     return MORPH_OK;
 }
 
@@ -8537,7 +8566,7 @@ morph_status run_rows(const Frame &F, int r0, int r1, int threads) {
     auto work = [&]() {
         AllocScope scope(hook);
         try {
-            BandScratch S; /* one per thread: scratch of a band's size is mapped and faulted in afresh if freed */
+            BandScratch S; /* one per thread; its big buffers come from the call's workspace, if any */
             for (;;) {
                 /* a few bands at a time: a band takes over the triangles the one before set up */
                 const int chunk = 4;
@@ -9999,15 +10028,20 @@ MORPH_API morph_status morph_map_build(const morph_shape *src, const morph_shape
      * README.md. */
     morph_workspace own;
     own.n = 0;
+    own.nlent = 0;
     own.own = true;
     own.base = hook;
     struct Release {
         morph_workspace &own, *caller;
         ~Release() {
             for (int i = 0; i < own.n; i++) base_free(&own.base, own.slot[i].p);
-            if (caller) workspace_ready(caller);
+            if (caller) {
+                workspace_ready(caller);
+                workspace_forget_lent(caller);
+            }
         }
     } release{own, o.workspace};
+    if (o.workspace) workspace_forget_lent(o.workspace);
     HookState build_hook = hook;
     build_hook.ws = o.workspace ? o.workspace : &own;
     AllocScope scope(&build_hook);
@@ -10065,6 +10099,7 @@ MORPH_API morph_status morph_workspace_create(const morph_allocator *allocator, 
     if (!p) return MORPH_ERR_OUT_OF_MEMORY;
     morph_workspace *w = new (p) morph_workspace;
     w->n = 0;
+    w->nlent = 0;
     w->own = false;
     w->base = base;
     *out = w;
@@ -10160,6 +10195,27 @@ MORPH_API int morph_map_inverted_at(const morph_map *map, double t) {
 
 extern "C" {
 
+/* A render call's allocation hook: the map's, with the caller's workspace for its scratch
+ * (what the call frees may serve its next request at once); false for a workspace of another
+ * allocator. */
+static bool render_hook(const morph_map *map, const morph_render_options &o, HookState &hook) {
+    hook = map->hook;
+    if (!o.workspace) return true;
+    if (!same_allocator(o.workspace->base, hook)) return false;
+    hook.ws = o.workspace;
+    hook.recycling = true;
+    workspace_forget_lent(o.workspace);
+    return true;
+}
+
+/* Ends a render call's use of its workspace. */
+struct RenderDone {
+    morph_workspace *ws;
+    ~RenderDone() {
+        if (ws) workspace_forget_lent(ws);
+    }
+};
+
 MORPH_API morph_status morph_render_frame(const morph_map *map, const morph_image *src, const morph_image *dst,
                                           morph_image *out, const morph_render_options *options) {
     if (!map) return MORPH_ERR_INVALID_ARGUMENT;
@@ -10179,7 +10235,9 @@ MORPH_API morph_status morph_render_frame(const morph_map *map, const morph_imag
     if (rb == 0 && re == 0) re = out->height;
     if (rb < 0 || re > out->height || rb > re) return MORPH_ERR_INVALID_ARGUMENT;
     if (rb == re) return MORPH_OK;
-    HookState hook = map->hook;
+    HookState hook;
+    if (!render_hook(map, o, hook)) return MORPH_ERR_INVALID_ARGUMENT;
+    RenderDone done{hook.ws};
     AllocScope scope(&hook);
     return guarded(nullptr, [&]() {
         Frame F;
@@ -10228,7 +10286,9 @@ MORPH_API morph_status morph_render_deform(const morph_map *map, const morph_ima
         const unsigned char *b0 = out->data, *b1 = b0 + (size_t)os * (out->height - 1) + (size_t)out->width * out->channels;
         if (a0 < b1 && b0 < a1) return MORPH_ERR_INVALID_ARGUMENT;
     }
-    HookState hook = map->hook;
+    HookState hook;
+    if (!render_hook(map, o, hook)) return MORPH_ERR_INVALID_ARGUMENT;
+    RenderDone done{hook.ws};
     AllocScope scope(&hook);
     return guarded(nullptr, [&]() {
         int W = image->width, H = image->height, ch = image->channels;

@@ -462,7 +462,17 @@ typedef struct morph_render_options {
     int threads;               /* 0 or 1 = calling thread only; N > 1 = up to N std::threads */
     int portable;              /* non-zero: the plain C++ path only, no SSE2 or AVX2; the same pixels,
                                   slower (to check a build or a CPU against it) */
+    morph_workspace *workspace; /* optional: the call's scratch (see below) */
 } morph_render_options;
+
+/* A call renders with scratch of its own: the intermediate mesh, the band buffers, and for a
+ * deformation an image-sized layer and the inpainting's arrays. Its big blocks come from and go
+ * back to options->workspace when one is given (created with the map's allocator, used by one
+ * call at a time; the call's worker threads do not use it), so a caller that renders frame after
+ * frame, or an edit on every drag, touches no fresh memory after the first call; without one
+ * they come from the allocator each call, and how much of that is fresh pages depends on the
+ * allocator's state (with glibc, up to some 90 page faults a 1024x1024 frame over a 10k-vertex
+ * map). The pixels are the same with or without it. */
 
 /* Renders the morph frame at (t, w) into out: each output pixel inside the intermediate shape
  * gets w * target(p_t) + (1 - w) * source(p_s), both sampled bilinearly with clamped edges, with
@@ -487,7 +497,7 @@ typedef enum morph_fill {
  * the source region, outside the target region) filled as fill says. options->t in (0, 1)
  * renders the edit part way, for an animation; 0 (the default) and 1 render the whole edit.
  * options->w, background and row ranges are ignored here. ms_inpaint (may be NULL) receives the
- * time the fill took. Allocates one image-sized scratch buffer per call. */
+ * time the fill took. Its scratch includes an image-sized layer (see options->workspace). */
 MORPH_API morph_status morph_render_deform(const morph_map *map, const morph_image *image, morph_image *out,
                                            morph_fill fill, const morph_render_options *options, double *ms_inpaint);
 

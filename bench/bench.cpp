@@ -22,6 +22,7 @@
 #include <cstdlib>
 #include <cstring>
 #include <ctime>
+#include <sys/resource.h>
 #include <functional>
 #include <random>
 #include <string>
@@ -127,6 +128,12 @@ struct PeakHook {
         calls = 0;
     }
 };
+
+long minor_faults() {
+    rusage u;
+    getrusage(RUSAGE_SELF, &u);
+    return u.ru_minflt;
+}
 
 long vm_hwm_kb() {
     FILE *f = std::fopen("/proc/self/status", "r");
@@ -603,14 +610,19 @@ void bench_render() {
         const char *name;
         int threads;
         morph_quality q;
+        bool workspace;
     };
-    for (Variant v : {Variant{"render", 1, MORPH_QUALITY_FAST}, Variant{"render", 2, MORPH_QUALITY_FAST},
-                      Variant{"render_high", 1, MORPH_QUALITY_HIGH}}) {
+    morph_workspace *ws = nullptr;
+    morph_workspace_create(nullptr, &ws);
+    for (Variant v : {Variant{"render", 1, MORPH_QUALITY_FAST, false}, Variant{"render", 2, MORPH_QUALITY_FAST, false},
+                      Variant{"render_workspace", 1, MORPH_QUALITY_FAST, true}, Variant{"render_high", 1, MORPH_QUALITY_HIGH, false}}) {
         morph_render_options o{};
         o.t = 0.5;
         o.w = 0.5;
         o.threads = v.threads;
         o.quality = v.q;
+        o.workspace = v.workspace ? ws : nullptr;
+        long faults0 = minor_faults(), calls = 0;
         morph_status st = MORPH_OK;
         // The output buffer is allocated and touched once, outside the timing: a fresh 4 MiB
         // buffer per frame costs ~9 ms of page faults on this machine.
@@ -619,9 +631,11 @@ void bench_render() {
                 double t0 = now_ms(), c0 = cpu_now_ms();
                 st = morph_render_frame(m, &ia, &ib, &io, &o);
                 g_last_cpu_ms = cpu_now_ms() - c0;
+                calls++;
                 return now_ms() - t0;
             },
             [] {}, g_quick ? 5 : 20);
+        double faults = calls > 0 ? (double)(minor_faults() - faults0) / (double)calls : 0;
         if (st != MORPH_OK) {
             fail(v.name, st, nullptr);
             break;
@@ -630,8 +644,10 @@ void bench_render() {
         line(v.name, (long long)W * H, r, r.median * 1e6 / ((double)W * H),
              join({kvi("threads", v.threads), kv("mpixel_per_s", mpix / (r.median / 1000)), kvi("map_dense_vertices", info.num_dense_vertices[0]),
                    v.threads == 2 && single > 0 ? kv("speedup", single / r.median) : "", kv("peer_opencv_remap_ms", 3.47),
-                   kv("peer_opencv_warpaffine_morph_ms", 22.2), kv("inverted_at_t", morph_map_inverted_at(m, 0.5))}));
+                   kv("peer_opencv_warpaffine_morph_ms", 22.2), kv("inverted_at_t", morph_map_inverted_at(m, 0.5)),
+                   kv("page_faults_per_frame", faults)}));
     }
+    morph_workspace_destroy(ws);
     morph_map_destroy(m);
 }
 
@@ -669,11 +685,16 @@ void bench_deform() {
     morph_map_get_info(m, &info);
     std::vector<unsigned char> img = photo_like(W, H, 3), out((size_t)W * H * 4, 1);
     morph_image ii{img.data(), W, H, 0, 4}, io{out.data(), W, H, 0, 4};
-    for (int threads : {1, 2}) {
+    morph_workspace *ws = nullptr;
+    morph_workspace_create(nullptr, &ws);
+    for (int variant = 0; variant < 3; variant++) {
+        const int threads = variant == 1 ? 2 : 1;
         morph_render_options o{};
         o.t = 1;
         o.threads = threads;
+        o.workspace = variant == 2 ? ws : nullptr; // the scratch (an image-sized layer among it) kept between calls
         std::vector<double> inpaint;
+        long faults0 = minor_faults(), calls = 0;
         Stats r = measure(
             [&] {
                 double ms_in = 0, t0 = now_ms(), c0 = cpu_now_ms();
@@ -681,6 +702,7 @@ void bench_deform() {
                 double t = now_ms() - t0;
                 g_last_cpu_ms = cpu_now_ms() - c0;
                 inpaint.push_back(ms_in);
+                calls++;
                 return t;
             },
             [] {}, 5);
@@ -688,9 +710,11 @@ void bench_deform() {
             fail("deform", st, nullptr);
             break;
         }
-        line("deform", (long long)W * H, r, r.median * 1e6 / ((double)W * H),
-             join({kvi("threads", threads), kv("ms_inpaint", median_of(inpaint)), kvi("map_dense_vertices", info.num_dense_vertices[0])}));
+        line(variant == 2 ? "deform_workspace" : "deform", (long long)W * H, r, r.median * 1e6 / ((double)W * H),
+             join({kvi("threads", threads), kv("ms_inpaint", median_of(inpaint)), kvi("map_dense_vertices", info.num_dense_vertices[0]),
+                   kv("page_faults_per_call", calls > 0 ? (double)(minor_faults() - faults0) / (double)calls : 0)}));
     }
+    morph_workspace_destroy(ws);
     morph_map_destroy(m);
     morph_shape_destroy(src);
     morph_shape_destroy(dst);

@@ -299,6 +299,16 @@ struct MapDel {
 };
 using ShapePtr = std::unique_ptr<morph_shape, ShapeDel>;
 using MapPtr = std::unique_ptr<morph_map, MapDel>;
+struct WorkspaceDel {
+    void operator()(morph_workspace *w) const { morph_workspace_destroy(w); }
+};
+// A render workspace: frame after frame takes its scratch from it instead of fresh memory.
+using WorkspacePtr = std::unique_ptr<morph_workspace, WorkspaceDel>;
+WorkspacePtr make_workspace() {
+    morph_workspace *w = nullptr;
+    if (morph_workspace_create(nullptr, &w) != MORPH_OK) return nullptr;
+    return WorkspacePtr(w);
+}
 
 struct Image {
     std::vector<unsigned char> px; // RGBA
@@ -615,6 +625,8 @@ int cmd_frames(int argc, char **argv) {
     out.h = H;
     out.px.assign((size_t)W * (size_t)H * 4, 0);
     morph_image sv = src.view(), dv = dst.view(), ov = out.view();
+    WorkspacePtr ws = make_workspace();
+    rs.ro.workspace = ws.get();
 
     auto render = [&](double s, bool eased) {
         rs.at(s, eased);
@@ -732,6 +744,8 @@ int cmd_deform(int argc, char **argv) {
     out.h = img.h;
     out.px.assign(img.px.size(), 0);
     morph_image iv = img.view(), ov = out.view();
+    WorkspacePtr ws = make_workspace();
+    rs.ro.workspace = ws.get();
     auto render = [&](double t) {
         double ms = 0;
         if (t <= 0) { // before the edit; the library reads t = 0 as "the whole edit" (its zero default)
@@ -1279,6 +1293,8 @@ int cmd_bench(int argc, char **argv) {
     morph_image sv = src.view(), dv = dst.view();
     morph_image ov = {out.data(), W, H, W * 4, 4};
     ro.threads = 1;
+    WorkspacePtr ws = make_workspace();
+    ro.workspace = ws.get();
     std::vector<double> render_ms;
     Progress pf(quiet, "frame", frames);
     for (int k = 0; k < frames; ++k) {

@@ -840,6 +840,92 @@ TEST_CASE("render: the SIMD paths give the portable path's pixels") {
     CHECK(compared == 3 * 3 * 3 * 3 * 2);
 }
 
+// Counts the bytes handed out in blocks a workspace keeps (64 KiB and more).
+struct BigCounter {
+    size_t big = 0;
+    long live = 0;
+    static void *alloc(void *u, size_t n) {
+        BigCounter *c = static_cast<BigCounter *>(u);
+        if (n >= (64u << 10)) c->big += n;
+        c->live++;
+        return std::malloc(n);
+    }
+    static void free(void *u, void *p) {
+        static_cast<BigCounter *>(u)->live--;
+        std::free(p);
+    }
+    morph_allocator hook() { return {&alloc, &free, this}; }
+};
+
+TEST_CASE("render: a workspace gives the same pixels and serves the calls after the first") {
+    BigCounter counter;
+    morph_allocator a = counter.hook();
+    morph_map_options mo{};
+    mo.spacing = 6;
+    mo.max_area = 12;
+    mo.allocator = &a;
+    MapH m;
+    REQUIRE(build(frame_pair(512, 512, false), &mo, m) == MORPH_OK);
+    morph_map_info info{};
+    REQUIRE(morph_map_get_info(m.m, &info) == MORPH_OK);
+    REQUIRE(info.num_dense_vertices[0] > 8000); // the intermediate mesh's arrays are big blocks
+    Img A = texture(512, 512, 4, 31), B = texture(512, 512, 4, 32);
+    morph_image va = A.view(), vb = B.view();
+    // the references, without a workspace
+    morph_render_options ro = ropts(0.4, 0.6);
+    Img ref1(512, 512, 4, 4, 7), ref2(512, 512, 4, 4, 7), refd(512, 512, 4, 4, 7);
+    morph_image r1 = ref1.view(), r2 = ref2.view(), rd = refd.view();
+    REQUIRE(morph_render_frame(m.m, &va, &vb, &r1, &ro) == MORPH_OK);
+    ro.threads = 2;
+    REQUIRE(morph_render_frame(m.m, &va, &vb, &r2, &ro) == MORPH_OK);
+    ro.threads = 1;
+    REQUIRE(morph_render_deform(m.m, &va, &rd, MORPH_FILL_INPAINT, &ro, nullptr) == MORPH_OK);
+
+    morph_workspace *ws = nullptr;
+    REQUIRE(morph_workspace_create(&a, &ws) == MORPH_OK);
+    ro.workspace = ws;
+    auto call = [&](int kind, Img &out) {
+        morph_image vo = out.view();
+        size_t before = counter.big;
+        ro.threads = kind == 1 ? 2 : 1;
+        morph_status st = kind == 2 ? morph_render_deform(m.m, &va, &vo, MORPH_FILL_INPAINT, &ro, nullptr)
+                                    : morph_render_frame(m.m, &va, &vb, &vo, &ro);
+        REQUIRE(st == MORPH_OK);
+        CHECK(out.guards_ok());
+        return counter.big - before;
+    };
+    for (int kind = 0; kind < 3; ++kind) {
+        CAPTURE(kind);
+        size_t big[3];
+        for (int round = 0; round < 3; ++round) {
+            CAPTURE(round);
+            Img out(512, 512, 4, 4, 7);
+            big[round] = call(kind, out);
+            Diff d = compare(out, kind == 0 ? ref1 : kind == 1 ? ref2 : refd, 4, [](int, int) { return true; });
+            CHECK_MESSAGE(d.n == 0, d.n << " pixels differ, " << d.first);
+        }
+        // what the first call of a kind left in the workspace serves the next ones
+        if (kind == 0) CHECK(big[0] > 0);
+        CHECK(big[1] == 0);
+        CHECK(big[2] == 0);
+    }
+    // a workspace of another allocator is refused, and nothing is written
+    morph_workspace *other = nullptr;
+    REQUIRE(morph_workspace_create(nullptr, &other) == MORPH_OK);
+    ro.workspace = other;
+    Img out(512, 512, 4, 4, 7);
+    morph_image vo = out.view();
+    CHECK(morph_render_frame(m.m, &va, &vb, &vo, &ro) == MORPH_ERR_INVALID_ARGUMENT);
+    CHECK(morph_render_deform(m.m, &va, &vo, MORPH_FILL_INPAINT, &ro, nullptr) == MORPH_ERR_INVALID_ARGUMENT);
+    Img untouched(512, 512, 4, 4, 7);
+    CHECK(compare(out, untouched, 4, [](int, int) { return true; }).n == 0);
+    morph_workspace_destroy(other);
+    morph_workspace_destroy(ws);
+    morph_map_destroy(m.m);
+    m.m = nullptr;
+    CHECK(counter.live == 0);
+}
+
 TEST_CASE("render: the exported mesh drawn by a reference rasterizer matches the library's frame") {
     Sim s = Sim::make({128, 128}, 40, 1.2, {10, 5});
     Pair p = blob_pair([&](V v) { return V{s(v).x + 4 * std::sin(v.y / 30), s(v).y}; });
