@@ -25,8 +25,9 @@
  * Memory: every allocation of a call goes through the optional morph_allocator it is given
  * (or, for calls on a handle, the one the handle was created with); NULL means malloc/free.
  * An allocation failure is reported as MORPH_ERR_OUT_OF_MEMORY and leaves no handle behind.
- * A tool that rebuilds maps over and over can keep a morph_workspace, which hands the big blocks
- * one build frees to the next (see morph_workspace_create).
+ * A tool that rebuilds maps or renders frames over and over can keep a morph_workspace, which
+ * hands the big blocks one call frees to the next (see morph_workspace_create and
+ * morph_render_options.workspace).
  *
  * Threads: the library has no global mutable state. Distinct handles may be used on distinct
  * threads at once. A built morph_cdt or morph_map is immutable: any number of threads may

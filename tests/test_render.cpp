@@ -6,6 +6,7 @@
 #include "test_geometry.h"
 
 #include <algorithm>
+#include <atomic>
 #include <cmath>
 #include <cstdint>
 #include <cstdio>
@@ -840,10 +841,11 @@ TEST_CASE("render: the SIMD paths give the portable path's pixels") {
     CHECK(compared == 3 * 3 * 3 * 3 * 2);
 }
 
-// Counts the bytes handed out in blocks a workspace keeps (64 KiB and more).
+// Counts the bytes handed out in blocks a workspace keeps (64 KiB and more); called from the
+// render's worker threads too.
 struct BigCounter {
-    size_t big = 0;
-    long live = 0;
+    std::atomic<size_t> big{0};
+    std::atomic<long> live{0};
     static void *alloc(void *u, size_t n) {
         BigCounter *c = static_cast<BigCounter *>(u);
         if (n >= (64u << 10)) c->big += n;
