@@ -928,6 +928,53 @@ TEST_CASE("render: a workspace gives the same pixels and serves the calls after 
     CHECK(counter.live == 0);
 }
 
+TEST_CASE("render: one workspace shared by builds and renders of maps and images of different sizes") {
+    // blocks move between builds, frames and deformations of other sizes; a block must never be
+    // handed out as bigger than it is (AddressSanitizer watches the tests)
+    morph_workspace *ws = nullptr;
+    REQUIRE(morph_workspace_create(nullptr, &ws) == MORPH_OK);
+    struct Job {
+        int size;
+        double spacing;
+    };
+    const Job jobs[] = {{512, 6}, {256, 4}, {384, 9}, {512, 5}};
+    for (int round = 0; round < 2; ++round)
+        for (const Job &j : jobs) {
+            CAPTURE(round);
+            CAPTURE(j.size);
+            morph_map_options mo{};
+            mo.spacing = j.spacing;
+            mo.workspace = ws;
+            MapH m;
+            REQUIRE(build(frame_pair(j.size, j.size, false), &mo, m) == MORPH_OK);
+            Img A = texture(j.size, j.size, 4, 41 + j.size), B = texture(j.size, j.size, 3, 42 + j.size);
+            morph_image va = A.view(), vb = B.view();
+            for (int threads : {1, 3}) {
+                CAPTURE(threads);
+                morph_render_options ro = ropts(0.3 + 0.1 * round, 0.5);
+                ro.threads = threads;
+                Img ref(j.size, j.size, 4, 4, 7), got(j.size, j.size, 4, 4, 7);
+                morph_image r = ref.view(), g = got.view();
+                REQUIRE(morph_render_frame(m.m, &va, &vb, &r, &ro) == MORPH_OK);
+                ro.workspace = ws;
+                REQUIRE(morph_render_frame(m.m, &va, &vb, &g, &ro) == MORPH_OK);
+                CHECK(compare(got, ref, 4, [](int, int) { return true; }).n == 0);
+                CHECK(got.guards_ok());
+                Img dref(j.size, j.size, 4, 4, 7), dgot(j.size, j.size, 4, 4, 7);
+                morph_image dr = dref.view(), dg = dgot.view();
+                ro.workspace = nullptr;
+                REQUIRE(morph_render_deform(m.m, &va, &dr, MORPH_FILL_INPAINT, &ro, nullptr) == MORPH_OK);
+                ro.workspace = ws;
+                REQUIRE(morph_render_deform(m.m, &va, &dg, MORPH_FILL_INPAINT, &ro, nullptr) == MORPH_OK);
+                CHECK(compare(dgot, dref, 4, [](int, int) { return true; }).n == 0);
+                CHECK(dgot.guards_ok());
+            }
+            REQUIRE(morph_workspace_recycle(ws, m.m) == MORPH_OK);
+            m.m = nullptr;
+        }
+    morph_workspace_destroy(ws);
+}
+
 TEST_CASE("render: the exported mesh drawn by a reference rasterizer matches the library's frame") {
     Sim s = Sim::make({128, 128}, 40, 1.2, {10, 5});
     Pair p = blob_pair([&](V v) { return V{s(v).x + 4 * std::sin(v.y / 30), s(v).y}; });
