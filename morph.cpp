@@ -128,8 +128,9 @@ namespace {
 const size_t kWorkspaceBlock = (size_t)64 << 10;
 
 /* The smallest kept block of n bytes or more, if it is at most twice that (a fourth more in a
- * build's own workspace, whose blocks may stay in the map): a small array does not take a block
- * a big one will want. */
+ * build's own workspace over a caller's allocator, whose blocks may stay in the map): a small
+ * array does not take a block a big one will want. A build's own workspace over the C allocator
+ * takes any bigger block and gives the rest back. */
 void *workspace_take(morph_workspace *w, size_t n) {
     int best = -1;
     /* a build's own workspace over the C allocator gives a block back to its size (below) */

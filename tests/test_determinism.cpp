@@ -421,6 +421,17 @@ struct CountingAllocator {
     morph_allocator hook() { return {&alloc, &free, this}; }
 };
 
+// The same figures and the same dense meshes, bit for bit.
+static void check_same_map(const MapDump &a, const MapDump &b) {
+    check_same_info(a.info, b.info);
+    for (int k = 0; k < 2; ++k) {
+        CHECK(a.xy[k] == b.xy[k]);
+        CHECK(a.mapped[k] == b.mapped[k]);
+        CHECK(a.tri[k] == b.tri[k]);
+        CHECK(a.patch[k] == b.patch[k]);
+    }
+}
+
 TEST_CASE("determinism: a workspace gives the same maps and reuses its blocks") {
     Shapes s(320, 320, 300); // some 19k dense vertices a side: arrays of several hundred KiB
     morph_map *plain = build(s, 6);
@@ -445,13 +456,7 @@ TEST_CASE("determinism: a workspace gives the same maps and reuses its blocks") 
         bytes[round] = counter.big - before;
         MapDump dm = dump(m);
         INFO("round ", round);
-        check_same_info(d0.info, dm.info);
-        for (int k = 0; k < 2; ++k) {
-            CHECK(d0.xy[k] == dm.xy[k]);
-            CHECK(d0.mapped[k] == dm.mapped[k]);
-            CHECK(d0.tri[k] == dm.tri[k]);
-            CHECK(d0.patch[k] == dm.patch[k]);
-        }
+        check_same_map(d0, dm);
         CHECK(morph_workspace_recycle(ws, m) == MORPH_OK);
     }
     // after the first build, the big blocks come from the workspace
@@ -482,13 +487,7 @@ TEST_CASE("determinism: a workspace gives the same maps and reuses its blocks") 
         morph_map *ma = nullptr;
         REQUIRE(morph_map_build(s.src, s.dst, &oa, &ma, nullptr) == MORPH_OK);
         MapDump da = dump(ma);
-        check_same_info(d0.info, da.info);
-        for (int k = 0; k < 2; ++k) {
-            CHECK(d0.xy[k] == da.xy[k]);
-            CHECK(d0.mapped[k] == da.mapped[k]);
-            CHECK(d0.tri[k] == da.tri[k]);
-            CHECK(d0.patch[k] == da.patch[k]);
-        }
+        check_same_map(d0, da);
         CHECK(alone.live > 0);
         morph_map_destroy(ma);
         CHECK(alone.live == 0);
