@@ -76,7 +76,8 @@ struct HookState {
     morph_allocator hook;
     bool custom;
     morph_workspace *ws; /* a map build's workspace, else null */
-    bool recycling;      /* the frees are a map's, recycled into ws between builds */
+    bool recycling;      /* what is freed may be taken at once: a map recycled into ws between
+                          * builds, or a render call's scratch */
 };
 
 thread_local const HookState *t_alloc = nullptr;

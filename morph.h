@@ -310,8 +310,8 @@ typedef enum morph_weights {
     MORPH_WEIGHTS_FORCE_32 = 0x7FFFFFFF
 } morph_weights;
 
-/* A workspace keeps the big blocks of memory (64 KiB and more) that map builds free, and
- * hands them to the next build that uses it. First-touch page faults are a large part of a big
+/* A workspace keeps the big blocks of memory (64 KiB and more) that map builds (and render
+ * calls, see morph_render_options) free, and hands them to the next call that uses it. First-touch page faults are a large part of a big
  * build's time (on the machine of README.md 9-14 us per 4 KiB page, some 350 MB at a million
  * vertices): a tool that rebuilds a map on every drag of a stroke keeps one workspace, and after
  * the first build its builds mostly reuse memory they have touched before. A workspace is used
@@ -469,11 +469,11 @@ typedef struct morph_render_options {
 /* A call renders with scratch of its own: the intermediate mesh, the band buffers, and for a
  * deformation an image-sized layer and the inpainting's arrays. Its big blocks come from and go
  * back to options->workspace when one is given (created with the map's allocator, used by one
- * call at a time; the call's worker threads do not use it), so a caller that renders frame after
- * frame, or an edit on every drag, touches no fresh memory after the first call; without one
- * they come from the allocator each call, and how much of that is fresh pages depends on the
- * allocator's state (with glibc, up to some 90 page faults a 1024x1024 frame over a 10k-vertex
- * map). The pixels are the same with or without it. */
+ * call at a time; the call's worker threads share it under a lock), so a caller that renders
+ * frame after frame, or an edit on every drag, touches no fresh memory after the first call;
+ * without one they come from the allocator each call, and how much of that is fresh pages
+ * depends on the allocator's state (with glibc, up to some 110 page faults a 1024x1024 frame
+ * over a 10k-vertex map, 6,900 a deformation). The pixels are the same with or without it. */
 
 /* Renders the morph frame at (t, w) into out: each output pixel inside the intermediate shape
  * gets w * target(p_t) + (1 - w) * source(p_s), both sampled bilinearly with clamped edges, with
