@@ -2957,6 +2957,35 @@ bool sample_shapes(const morph_shape *src, const morph_shape *dst, double spacin
 
 namespace {
 
+/* A vertex's two coordinates, added and multiplied lane by lane: one SSE2 register where the
+ * target has it (a matrix entry is then applied to both right-hand sides by one load and one
+ * multiply), else two scalars. Each lane sees the same IEEE operations in the same order either
+ * way, so both give the same bits. */
+#if MORPH_SSE2
+struct D2 {
+    __m128d v;
+};
+inline D2 d2_load(const double *p) { return {_mm_loadu_pd(p)}; }
+inline void d2_store(double *p, D2 a) { _mm_storeu_pd(p, a.v); }
+inline D2 d2_set(double a) { return {_mm_set1_pd(a)}; }
+inline D2 d2_set2(const double a[2]) { return {_mm_loadu_pd(a)}; }
+inline D2 operator+(D2 a, D2 b) { return {_mm_add_pd(a.v, b.v)}; }
+inline D2 operator-(D2 a, D2 b) { return {_mm_sub_pd(a.v, b.v)}; }
+inline D2 operator*(D2 a, D2 b) { return {_mm_mul_pd(a.v, b.v)}; }
+#else
+struct D2 {
+    double x, y;
+};
+inline D2 d2_load(const double *p) { return {p[0], p[1]}; }
+inline void d2_store(double *p, D2 a) { p[0] = a.x; p[1] = a.y; }
+inline D2 d2_set(double a) { return {a, a}; }
+inline D2 d2_set2(const double a[2]) { return {a[0], a[1]}; }
+inline D2 operator+(D2 a, D2 b) { return {a.x + b.x, a.y + b.y}; }
+inline D2 operator-(D2 a, D2 b) { return {a.x - b.x, a.y - b.y}; }
+inline D2 operator*(D2 a, D2 b) { return {a.x * b.x, a.y * b.y}; }
+#endif
+inline D2 d2_zero() { return d2_set(0.0); }
+
 struct Csr {
     int n = 0;
     mvec<int> row, col;
@@ -3052,18 +3081,18 @@ struct Preconditioner {
 };
 
 /* out = A v for two interleaved columns. */
-void csr_mul2(const Csr &A, const mvec<double> &v, mvec<double> &out) {
+/* out = A v for interleaved pairs; b, where given, makes it the residual b - A v */
+void csr_mul2(const Csr &A, const double *v, double *out, const double *b = nullptr) {
+    const int *row = A.row.data(), *col = A.col.data();
+    const double *val = A.val.data(), *diag = A.diag.data();
     for (int i = 0; i < A.n; i++) {
-        double sx = A.diag[i] * v[2 * i], sy = A.diag[i] * v[2 * i + 1];
-        for (int k = A.row[i]; k < A.row[i + 1]; k++) {
-            int j = A.col[k];
-            sx += A.val[k] * v[2 * j];
-            sy += A.val[k] * v[2 * j + 1];
-        }
-        out[2 * i] = sx;
-        out[2 * i + 1] = sy;
+        D2 s = d2_set(diag[i]) * d2_load(v + 2 * (size_t)i);
+        for (int k = row[i]; k < row[i + 1]; k++) s = s + d2_set(val[k]) * d2_load(v + 2 * (size_t)col[k]);
+        d2_store(out + 2 * (size_t)i, b ? d2_load(b + 2 * (size_t)i) - s : s);
     }
 }
+
+void csr_mul2(const Csr &A, const mvec<double> &v, mvec<double> &out) { csr_mul2(A, v.data(), out.data()); }
 
 bool cg2(const Csr &A, const mvec<double> &B, mvec<double> &X, double tol, int max_it, SolveStats &st,
          const Preconditioner *outside = nullptr) {
@@ -3124,16 +3153,18 @@ bool cg2(const Csr &A, const mvec<double> &B, mvec<double> &X, double tol, int m
         dot2(p, q, pq);
         double alpha[2];
         for (int c = 0; c < 2; c++) alpha[c] = (done[c] || pq[c] == 0) ? 0.0 : rz[c] / pq[c];
-        for (int i = 0; i < 2 * n; i++) {
-            X[i] += alpha[i & 1] * p[i];
-            r[i] -= alpha[i & 1] * q[i];
+        const D2 a2 = d2_set2(alpha);
+        for (size_t i = 0; i < 2 * (size_t)n; i += 2) {
+            d2_store(&X[i], d2_load(&X[i]) + a2 * d2_load(&p[i]));
+            d2_store(&r[i], d2_load(&r[i]) - a2 * d2_load(&q[i]));
         }
         double rz2[2];
         precondition();
         dot2(r, z, rz2);
         double beta[2];
         for (int c = 0; c < 2; c++) beta[c] = rz[c] != 0 ? rz2[c] / rz[c] : 0.0;
-        for (int i = 0; i < 2 * n; i++) p[i] = z[i] + beta[i & 1] * p[i];
+        const D2 b2 = d2_set2(beta);
+        for (size_t i = 0; i < 2 * (size_t)n; i += 2) d2_store(&p[i], d2_load(&z[i]) + b2 * d2_load(&p[i]));
         rz[0] = rz2[0];
         rz[1] = rz2[1];
     }
@@ -3834,26 +3865,20 @@ struct Multigrid : Preconditioner {
         const int n = A.n;
         const int *row = A.row.data(), *col = A.col.data();
         const double *val = A.val.data(), *diag = A.diag.data();
+        const D2 omega = d2_set(kSmootherOmega);
         for (int s = 0; s < n; s++) {
             const int i = forward ? s : n - 1 - s;
             const double inv = 1.0 / diag[i];
-            double x0 = 0, y0 = 0, x1 = 0, y1 = 0;
+            D2 a0 = d2_zero(), a1 = d2_zero(); /* two sums, so the additions do not wait on each other */
             int q = row[i];
             const int e = row[i + 1];
             for (; q + 1 < e; q += 2) {
-                const int j = col[q], k = col[q + 1];
-                x0 += val[q] * x[2 * j];
-                y0 += val[q] * x[2 * j + 1];
-                x1 += val[q + 1] * x[2 * k];
-                y1 += val[q + 1] * x[2 * k + 1];
+                a0 = a0 + d2_set(val[q]) * d2_load(x + 2 * (size_t)col[q]);
+                a1 = a1 + d2_set(val[q + 1]) * d2_load(x + 2 * (size_t)col[q + 1]);
             }
-            if (q < e) {
-                const int j = col[q];
-                x0 += val[q] * x[2 * j];
-                y0 += val[q] * x[2 * j + 1];
-            }
-            x[2 * i] += kSmootherOmega * ((b[2 * i] - (x0 + x1)) * inv - x[2 * i]);
-            x[2 * i + 1] += kSmootherOmega * ((b[2 * i + 1] - (y0 + y1)) * inv - x[2 * i + 1]);
+            if (q < e) a0 = a0 + d2_set(val[q]) * d2_load(x + 2 * (size_t)col[q]);
+            const D2 xi = d2_load(x + 2 * (size_t)i);
+            d2_store(x + 2 * (size_t)i, xi + omega * ((d2_load(b + 2 * (size_t)i) - (a0 + a1)) * d2_set(inv) - xi));
         }
     }
 
@@ -3882,26 +3907,14 @@ struct Multigrid : Preconditioner {
         for (int q = 0; q < kSweeps; q++) gauss_seidel(A, bb, xx, true);
         /* the residual, restricted */
         double *rr = r[l].data(), *bc = b[l + 1].data();
-        for (int i = 0; i < n; i++) {
-            double sx = A.diag[(size_t)i] * xx[2 * i], sy = A.diag[(size_t)i] * xx[2 * i + 1];
-            for (int k = A.row[(size_t)i]; k < A.row[(size_t)i + 1]; k++) {
-                const int j = A.col[(size_t)k];
-                sx += A.val[(size_t)k] * xx[2 * j];
-                sy += A.val[(size_t)k] * xx[2 * j + 1];
-            }
-            rr[2 * i] = bb[2 * i] - sx;
-            rr[2 * i + 1] = bb[2 * i + 1] - sy;
-        }
+        csr_mul2(A, xx, rr, bb);
         const int ncoarse = (int)L.rs.size() - 1;
+        const int *rs = L.rs.data(), *rf = L.rf.data();
+        const double *rw = L.rw.data();
         for (int c = 0; c < ncoarse; c++) {
-            double sx = 0, sy = 0;
-            for (int q = L.rs[(size_t)c]; q < L.rs[(size_t)c + 1]; q++) {
-                const int i = L.rf[(size_t)q];
-                sx += L.rw[(size_t)q] * rr[2 * (size_t)i];
-                sy += L.rw[(size_t)q] * rr[2 * (size_t)i + 1];
-            }
-            bc[2 * (size_t)c] = sx;
-            bc[2 * (size_t)c + 1] = sy;
+            D2 s = d2_zero();
+            for (int q = rs[c]; q < rs[c + 1]; q++) s = s + d2_set(rw[q]) * d2_load(rr + 2 * (size_t)rf[q]);
+            d2_store(bc + 2 * (size_t)c, s);
         }
         const double *xc = x[l + 1].data();
         cycle(l + 1, bc, x[l + 1].data());
@@ -3910,8 +3923,9 @@ struct Multigrid : Preconditioner {
         for (int i = 0; i < n; i++) {
             const int *c = pc + 3 * (size_t)i;
             const double *w = pw + 3 * (size_t)i;
-            xx[2 * i] += w[0] * xc[2 * c[0]] + w[1] * xc[2 * c[1]] + w[2] * xc[2 * c[2]];
-            xx[2 * i + 1] += w[0] * xc[2 * c[0] + 1] + w[1] * xc[2 * c[1] + 1] + w[2] * xc[2 * c[2] + 1];
+            const D2 add = d2_set(w[0]) * d2_load(xc + 2 * (size_t)c[0]) + d2_set(w[1]) * d2_load(xc + 2 * (size_t)c[1]) +
+                           d2_set(w[2]) * d2_load(xc + 2 * (size_t)c[2]);
+            d2_store(xx + 2 * (size_t)i, d2_load(xx + 2 * (size_t)i) + add);
         }
         for (int q = 0; q < kSweeps; q++) gauss_seidel(A, bb, xx, false);
     }
