@@ -533,6 +533,20 @@ inline int orient(Vec2 a, Vec2 b, Vec2 c) {
     return orient_exact(a, b, c);
 }
 
+/* Whether triangle a, b, c has more area than `bound` (> 0): decided by the filtered
+ * floating-point cross product where it is clear of the bound, else exactly (the check after a
+ * refinement runs over every triangle: the exact value alone cost a tenth of a big build). */
+bool area_over(Vec2 a, Vec2 b, Vec2 c, double bound) {
+    double detl = (a.x - c.x) * (b.y - c.y), detr = (a.y - c.y) * (b.x - c.x);
+    double det = std::fabs(detl - detr), sum = std::fabs(detl) + std::fabs(detr), twice = 2 * bound;
+    if (sum >= kTiny && bound < 1e300) {
+        double err = kOrientBound * sum;
+        if (det - err > twice * (1 + 1e-12)) return true;
+        if (det + err < twice * (1 - 1e-12)) return false;
+    }
+    return !(0.5 * std::fabs(orient_value(a, b, c)) <= bound);
+}
+
 int incircle_exact(Vec2 a, Vec2 b, Vec2 c, Vec2 d) {
     double adx[2], ady[2], bdx[2], bdy[2], cdx[2], cdy[2];
     int nadx = diff_exp(a.x, d.x, adx), nady = diff_exp(a.y, d.y, ady);
@@ -2062,8 +2076,7 @@ struct Cdt {
             bool bad = is_bad(t);
             if (!bad && st.max_area > 0) {
                 Vec2 a = out_xy(T[t].v[0]), b = out_xy(T[t].v[1]), c = out_xy(T[t].v[2]);
-                double ar = 0.5 * std::fabs(orient_value(a, b, c));
-                if (!(ar <= st.max_area)) bad = true;
+                if (area_over(a, b, c, st.max_area)) bad = true;
             }
             if (!bad) continue;
             if (skip_reason(t) == 1) unrefined_small++;
@@ -4081,17 +4094,20 @@ void grid_build(TriGrid &g, const mvec<Vec2> &p, const mvec<int> &tri) {
     g.x0 = minx;
     g.y0 = miny;
     mvec<int> cnt((size_t)g.nx * g.ny + 1, 0);
+    /* each vertex's cell once, packed i | j << 16 (both below 4096): a triangle's cells are then
+     * the box of its corners' cells, since the cell of a coordinate is monotone in it */
+    mvec<uint32_t> vcell(p.size());
+    for (size_t v = 0; v < p.size(); v++) {
+        uint32_t i = (uint32_t)std::max(0, std::min(g.nx - 1, (int)((p[v].x - g.x0) * g.inv)));
+        uint32_t j = (uint32_t)std::max(0, std::min(g.ny - 1, (int)((p[v].y - g.y0) * g.inv)));
+        vcell[v] = i | j << 16;
+    }
     auto range = [&](int t, int &i0, int &i1, int &j0, int &j1) {
-        double bx0 = 1e300, by0 = 1e300, bx1 = -1e300, by1 = -1e300;
-        for (int k = 0; k < 3; k++) {
-            Vec2 q = p[tri[3 * t + k]];
-            bx0 = std::min(bx0, q.x); bx1 = std::max(bx1, q.x);
-            by0 = std::min(by0, q.y); by1 = std::max(by1, q.y);
-        }
-        i0 = std::max(0, std::min(g.nx - 1, (int)((bx0 - g.x0) * g.inv)));
-        i1 = std::max(0, std::min(g.nx - 1, (int)((bx1 - g.x0) * g.inv)));
-        j0 = std::max(0, std::min(g.ny - 1, (int)((by0 - g.y0) * g.inv)));
-        j1 = std::max(0, std::min(g.ny - 1, (int)((by1 - g.y0) * g.inv)));
+        uint32_t a = vcell[(size_t)tri[3 * (size_t)t]], b = vcell[(size_t)tri[3 * (size_t)t + 1]], c = vcell[(size_t)tri[3 * (size_t)t + 2]];
+        i0 = (int)std::min(a & 0xFFFFu, std::min(b & 0xFFFFu, c & 0xFFFFu));
+        i1 = (int)std::max(a & 0xFFFFu, std::max(b & 0xFFFFu, c & 0xFFFFu));
+        j0 = (int)std::min(a >> 16, std::min(b >> 16, c >> 16));
+        j1 = (int)std::max(a >> 16, std::max(b >> 16, c >> 16));
     };
     for (int t = 0; t < nt; t++) {
         int i0, i1, j0, j1;
