@@ -4067,7 +4067,10 @@ struct morph_map {
     mvec<int> tri[2], patch[2];
     mvec<int> nbr0;              /* adjacency of the source dense mesh */
     mvec<int> outline;           /* source dense boundary edges: (a, b, triangle) triples, interior on the left */
-    TriGrid grid[2];
+    /* point location per side, built by the first point query of the side (map_grid): a build
+     * does not need it, and it is a fifth of the map's memory */
+    mutable TriGrid grid[2];
+    mutable std::once_flag grid_once[2];
     double spacing;
 };
 
@@ -4146,6 +4149,25 @@ int grid_locate(const TriGrid &g, const mvec<Vec2> &p, const mvec<int> &tri, Vec
         }
     }
     return -1;
+}
+
+/* Side s's point-location grid, built once (whatever the number of threads asking) under the
+ * map's allocator; null when that ran out of memory (a later call tries again). */
+const TriGrid *map_grid(const morph_map *M, int s) {
+    AllocScope scope(&M->hook);
+    try {
+        std::call_once(M->grid_once[s], [M, s] {
+            try {
+                grid_build(M->grid[s], M->xy[s], M->tri[s]);
+            } catch (...) {
+                M->grid[s] = TriGrid(); /* nothing half-built stays; the flag stays unset */
+                throw;
+            }
+        });
+        return &M->grid[s];
+    } catch (const std::bad_alloc &) {
+        return nullptr;
+    }
 }
 
 struct BuildOptions {
@@ -6868,8 +6890,6 @@ morph_status build_map(const morph_shape *src, const morph_shape *dst, const Bui
                 M->outline.push_back(stri[3 * t + nx3(k)]);
                 M->outline.push_back(t);
             }
-    grid_build(M->grid[0], M->xy[0], M->tri[0]);
-    grid_build(M->grid[1], M->xy[1], M->tri[1]);
     /* figures */
     morph_map_info &I = M->info;
     std::memset(&I, 0, sizeof I);
@@ -6920,13 +6940,26 @@ morph_status build_map(const morph_shape *src, const morph_shape *dst, const Bui
     I.conformal_mean = cw > 0 ? cm / cw : 1;
     I.conformal_max = cmax;
     I.area_distortion_max = amax;
-    /* feature error: each sample (pushed points too) through the dense maps, both ways */
+    /* feature error: each sample (pushed points too) through the dense maps, both ways. A sample
+     * that is the dense vertex of its number (every sample but a pushed point) maps to that
+     * vertex's image: what a point query gives there, since its barycentrics in a triangle
+     * of the vertex are exactly 1, 0, 0. Any other sample is located like a query. */
     double fe = 0;
+    mvec<char> in_triangle(M->cs.size(), 0);
+    for (int s = 0; s < 2; s++)
+        for (int v : M->tri[s])
+            if ((size_t)v < in_triangle.size()) in_triangle[(size_t)v] |= (char)(1 << s);
     for (size_t i = 0; i < M->cs.size(); i++) {
         for (int s = 0; s < 2; s++) {
             Vec2 q = s == 0 ? M->cs[i] : M->cd[i], want = s == 0 ? M->cd[i] : M->cs[i];
+            if (i < M->xy[s].size() && M->xy[s][i].x == q.x && M->xy[s][i].y == q.y && (in_triangle[i] >> s & 1)) {
+                fe = std::max(fe, norm(M->mapped[s][i] - want));
+                continue;
+            }
+            const TriGrid *G = map_grid(M, s);
+            if (!G) throw std::bad_alloc();
             double b[3];
-            int t = grid_locate(M->grid[s], M->xy[s], M->tri[s], q, b);
+            int t = grid_locate(*G, M->xy[s], M->tri[s], q, b);
             if (t < 0) { fe = std::max(fe, 1e300); continue; }
             const int *v = &M->tri[s][3 * t];
             Vec2 got = b[0] * M->mapped[s][v[0]] + b[1] * M->mapped[s][v[1]] + b[2] * M->mapped[s][v[2]];
@@ -10196,8 +10229,10 @@ MORPH_API morph_status morph_map_point(const morph_map *map, morph_side from, do
     if (!map || !out_x || !out_y || (enum_int(from) != MORPH_SRC && enum_int(from) != MORPH_DST)) return MORPH_ERR_INVALID_ARGUMENT;
     if (!std::isfinite(x) || !std::isfinite(y)) return MORPH_ERR_NON_FINITE;
     int s = from == MORPH_SRC ? 0 : 1;
+    const TriGrid *G = map_grid(map, s);
+    if (!G) return MORPH_ERR_OUT_OF_MEMORY;
     double b[3];
-    int t = grid_locate(map->grid[s], map->xy[s], map->tri[s], {x, y}, b);
+    int t = grid_locate(*G, map->xy[s], map->tri[s], {x, y}, b);
     if (t < 0) return MORPH_ERR_OUTSIDE_SHAPE;
     const int *v = &map->tri[s][3 * t];
     Vec2 r = b[0] * map->mapped[s][v[0]] + b[1] * map->mapped[s][v[1]] + b[2] * map->mapped[s][v[2]];

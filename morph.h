@@ -360,7 +360,9 @@ typedef struct morph_map_info {
     int cg_iterations;           /* total over all solves */
     double cg_max_residual;      /* largest relative residual reached */
     double ms_sampling, ms_coarse, ms_dense, ms_solve, ms_compose, ms_total;
-    size_t bytes;                /* memory held by the map */
+    size_t bytes;                /* memory held by the map after the build (a side's first
+                                  * morph_map_point adds its point-location grid, about 25
+                                  * bytes per dense vertex of the side) */
 } morph_map_info;
 
 /* Builds the map from a source and a target shape whose constraints match one to one in kind,
@@ -412,7 +414,11 @@ MORPH_API morph_status morph_map_copy_dense(const morph_map *map, morph_side sid
                                             double *mapped, int *patch);
 
 /* Maps a point from one side to the other: from MORPH_SRC gives the target position, from
- * MORPH_DST the source position. MORPH_ERR_OUTSIDE_SHAPE when the point is outside the shape. */
+ * MORPH_DST the source position. MORPH_ERR_OUTSIDE_SHAPE when the point is outside the shape.
+ * The first call for a side builds that side's point-location grid (linear in its dense
+ * triangles; a build does not make it, since rendering and export do not need it), once,
+ * even when many threads make their first calls at once; later calls allocate nothing. When
+ * that allocation fails: MORPH_ERR_OUT_OF_MEMORY, and a later call tries again. */
 MORPH_API morph_status morph_map_point(const morph_map *map, morph_side from, double x, double y, double *out_x,
                                        double *out_y);
 

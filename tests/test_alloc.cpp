@@ -331,6 +331,54 @@ void isolated(const std::string &what, const std::function<std::string()> &body)
 
 }  // namespace alloc_test
 
+// A side's point-location grid is built by its first point query. Each allocation of that
+// failed in turn: MORPH_ERR_OUT_OF_MEMORY, nothing of the half-built grid kept, and the next
+// query builds it and answers as a map that never failed.
+TEST_CASE("alloc: a map's first point query on each side fails cleanly at every allocation") {
+    morph_shape *src = small_shape(nullptr, false), *dst = small_shape(nullptr, true);
+    REQUIRE(src);
+    REQUIRE(dst);
+    Counter c;
+    morph_allocator a = c.hook();
+    morph_map_options o = small_options(&a);
+    const double q[2][2] = {{33.3, 51.2}, {35.1, 49.7}};
+    for (int side = 0; side < 2; ++side) {
+        const morph_side from = side == 0 ? MORPH_SRC : MORPH_DST;
+        morph_map *map = nullptr;
+        c.arm(0);
+        REQUIRE(morph_map_build(src, dst, &o, &map, nullptr) == MORPH_OK);
+        const size_t held = c.live_count();
+        double rx = 0, ry = 0, x = 0, y = 0;
+        c.arm(0);
+        REQUIRE(morph_map_point(map, from, q[side][0], q[side][1], &rx, &ry) == MORPH_OK);
+        const long total = c.calls;
+        CHECK_MESSAGE(total > 0, "the first query of a side builds its grid");
+        c.arm(0);
+        REQUIRE(morph_map_point(map, from, q[side][0] + 1, q[side][1], &x, &y) == MORPH_OK);
+        CHECK_MESSAGE(c.calls == 0, "a later query allocated " << c.calls << " times");
+        morph_map_destroy(map);
+        for (long n = 1; n <= total; ++n) {
+            c.arm(0);
+            REQUIRE(morph_map_build(src, dst, &o, &map, nullptr) == MORPH_OK);
+            c.arm(n);
+            CHECK(morph_map_point(map, from, q[side][0], q[side][1], &x, &y) == MORPH_ERR_OUT_OF_MEMORY);
+            CHECK(c.live_count() == held);
+            c.arm(0);
+            x = y = 0;
+            CHECK(morph_map_point(map, from, q[side][0], q[side][1], &x, &y) == MORPH_OK);
+            CHECK(x == rx);
+            CHECK(y == ry);
+            morph_map_destroy(map);
+        }
+        std::printf("alloc: the first morph_map_point of side %d makes %ld allocations\n", side, total);
+    }
+    c.arm(0);
+    CHECK(c.live_count() == 0);
+    CHECK(c.foreign_frees == 0);
+    morph_shape_destroy(src);
+    morph_shape_destroy(dst);
+}
+
 TEST_CASE("alloc: rendering, deformation, queries and export fail cleanly at every allocation") {
     morph_shape *src = small_shape(nullptr, false), *dst = small_shape(nullptr, true);
     REQUIRE(src);

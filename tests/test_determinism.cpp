@@ -675,6 +675,53 @@ TEST_SUITE("threads") {
         morph_map_destroy(m);
     }
 
+    // A side's point-location grid is built by the first query of that side: threads that all
+    // query a fresh map at once must see one grid, built once, and the answers of a map queried
+    // on one thread (ThreadSanitizer is clean over this).
+    TEST_CASE("threads: 8 threads making the first queries of a fresh map match one thread") {
+        Shapes s(64, 56, 45);
+        morph_map *serial = build(s, 6), *fresh = build(s, 6);
+        std::vector<double> qx, qy, ref;
+        for (int i = 0; i < 96; ++i) {
+            qx.push_back(38 + (i % 12) * 4.3);
+            qy.push_back(32 + (i / 12) * 5.9);
+        }
+        for (size_t i = 0; i < qx.size(); ++i)
+            for (morph_side from : {MORPH_SRC, MORPH_DST}) {
+                double x = NAN, y = NAN;
+                morph_status st = morph_map_point(serial, from, qx[i], qy[i], &x, &y);
+                ref.push_back(st == MORPH_OK ? x : -1e9 - (double)st);
+                ref.push_back(st == MORPH_OK ? y : -1e9 - (double)st);
+            }
+        int inside = 0;
+        for (size_t i = 0; i < ref.size(); i += 2) inside += ref[i] > -1e8;
+        REQUIRE(inside > (int)ref.size() / 4); // most of the points lie in the shape
+        const int kThreads = 8;
+        std::atomic<int> bad(0), ready(0);
+        std::vector<std::thread> pool;
+        for (int k = 0; k < kThreads; ++k) {
+            pool.emplace_back([&, k]() {
+                ++ready;
+                while (ready.load() < kThreads) std::this_thread::yield(); /* all start together */
+                for (size_t n = 0; n < qx.size(); ++n) {
+                    size_t i = (n + 13 * (size_t)k) % qx.size(); /* each thread its own order */
+                    for (int side = 0; side < 2; ++side) {
+                        morph_side from = (side + k) % 2 ? MORPH_DST : MORPH_SRC;
+                        double x = NAN, y = NAN;
+                        morph_status st = morph_map_point(fresh, from, qx[i], qy[i], &x, &y);
+                        double ex = st == MORPH_OK ? x : -1e9 - (double)st, ey = st == MORPH_OK ? y : -1e9 - (double)st;
+                        size_t at = 4 * i + 2 * (from == MORPH_DST ? 1 : 0);
+                        if (std::memcmp(&ex, &ref[at], sizeof ex) || std::memcmp(&ey, &ref[at + 1], sizeof ey)) ++bad;
+                    }
+                }
+            });
+        }
+        for (auto &t : pool) t.join();
+        CHECK_MESSAGE(bad.load() == 0, bad.load() << " answers of the concurrent first queries differ from one thread's");
+        morph_map_destroy(serial);
+        morph_map_destroy(fresh);
+    }
+
     TEST_CASE("threads: maps and triangulations built on 4 threads at once match serial builds") {
         std::vector<double> pts;
         std::vector<int> segs;
