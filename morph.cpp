@@ -4065,7 +4065,6 @@ struct morph_map {
     /* dense, per side: positions, triangles, image on the other side, patch */
     mvec<Vec2> xy[2], mapped[2];
     mvec<int> tri[2], patch[2];
-    mvec<int> nbr0;              /* adjacency of the source dense mesh */
     mvec<int> outline;           /* source dense boundary edges: (a, b, triangle) triples, interior on the left */
     /* point location per side, built by the first point query of the side (map_grid): a build
      * does not need it, and it is a fifth of the map's memory */
@@ -5917,6 +5916,7 @@ morph_status build_map(const morph_shape *src, const morph_shape *dst, const Bui
                        morph_diagnostic *diag, const mvec<PushedPoint> *pushes = nullptr) {
     BuildCtx ctx;
     ctx.opt = &O;
+    mvec<int> nbr0; /* adjacency of the source dense mesh: the build's, not the map's */
     double t0 = now_ms();
     Sampled S;
     BuildError E;
@@ -6292,9 +6292,9 @@ morph_status build_map(const morph_shape *src, const morph_shape *dst, const Bui
      * a Hilbert curve (a third less build time at a million vertices; below the threshold the
      * sort costs more than it saves). The samples keep their indices. */
     if (nv - ns >= 32768) {
-        extract_renumbered(D, ns, S.s, sxy, dvseg, dvt, stri, M->nbr0, scon);
+        extract_renumbered(D, ns, S.s, sxy, dvseg, dvt, stri, nbr0, scon);
     } else {
-        D.extract(stri, &M->nbr0, nullptr, &scon);
+        D.extract(stri, &nbr0, nullptr, &scon);
         sxy.resize(nv);
         for (int v = 0; v < nv; v++) sxy[v] = v < ns ? S.s[v] : D.out_xy(v);
         dvseg.assign(D.vseg.begin(), D.vseg.end());
@@ -6332,7 +6332,7 @@ morph_status build_map(const morph_shape *src, const morph_shape *dst, const Bui
                     }
                     continue;
                 }
-                int u = M->nbr0[3 * x + k];
+                int u = nbr0[3 * x + k];
                 if (u >= 0 && spatch[u] == -1) { spatch[u] = -2; st.push_back(u); }
             }
         }
@@ -6730,7 +6730,7 @@ morph_status build_map(const morph_shape *src, const morph_shape *dst, const Bui
         for (int &v : keep_tri) v = new_id[v];
         stri.swap(keep_tri);
         spatch.swap(keep_patch);
-        M->nbr0 = edge_neighbours(stri);
+        nbr0 = edge_neighbours(stri);
         nt = (int)stri.size() / 3;
         nv = nn;
     }
@@ -6746,7 +6746,7 @@ morph_status build_map(const morph_shape *src, const morph_shape *dst, const Bui
             if (!clean) {
                 int added = split_locked_edges(stri, spatch, sxy, smap, locked, vedge, ns, C, edge_of);
                 if (added > 0) {
-                    M->nbr0 = edge_neighbours(stri);
+                    nbr0 = edge_neighbours(stri);
                     nt = (int)stri.size() / 3;
                     nv = (int)sxy.size();
                 }
@@ -6854,7 +6854,7 @@ morph_status build_map(const morph_shape *src, const morph_shape *dst, const Bui
                      (int)sxy.size(), O.max_vertices);
             return MORPH_ERR_LIMIT;
         }
-        M->nbr0 = edge_neighbours(stri);
+        nbr0 = edge_neighbours(stri);
         nt = (int)stri.size() / 3;
         nv = (int)sxy.size();
         dxy.assign(smap.begin(), smap.end());
@@ -6885,7 +6885,7 @@ morph_status build_map(const morph_shape *src, const morph_shape *dst, const Bui
     M->outline.clear();
     for (int t = 0; t < nt; t++)
         for (int k = 0; k < 3; k++)
-            if (M->nbr0[3 * t + k] < 0) {
+            if (nbr0[3 * t + k] < 0) {
                 M->outline.push_back(stri[3 * t + k]);
                 M->outline.push_back(stri[3 * t + nx3(k)]);
                 M->outline.push_back(t);
@@ -6981,7 +6981,7 @@ morph_status build_map(const morph_shape *src, const morph_shape *dst, const Bui
                  (M->tri[s].capacity() + M->patch[s].capacity() + M->grid[s].start.capacity() + M->grid[s].items.capacity()) *
                      sizeof(int);
     bytes += (M->cs.capacity() + M->cd.capacity()) * sizeof(Vec2) +
-             (M->ctri.capacity() + M->cpatch.capacity() + M->nbr0.capacity() + M->outline.capacity()) * sizeof(int);
+             (M->ctri.capacity() + M->cpatch.capacity() + M->outline.capacity()) * sizeof(int);
     I.bytes = bytes;
     M->spacing = O.spacing;
     if (inv > 0) {
@@ -7200,6 +7200,7 @@ struct Frame {
     mvec<long long> fx;        /* snapped, 2 per vertex */
     mvec<int> band_start, band_tris; /* per band, its triangles in the order of shading */
     int nbands;
+    size_t band_tris_max = 0, band_parts_max = 0; /* bounds over the bands, to size a worker's scratch */
     bool overlaps = true;      /* some intermediate triangle is inverted: spans may overlap */
     bool avx2 = false;         /* the CPU has AVX2 (and the build its path), and the caller allows it */
     bool sse2 = true;          /* the caller allows SSE2 (where the build has it) */
@@ -8612,7 +8613,43 @@ morph_status frame_setup(Frame &F, int r0 = 0, int r1 = 0, bool shade = false) {
     int *tris = F.band_tris.data(), *at = fill.data();
     for (int t : order)
         for (int b = bo[2 * (size_t)t]; b <= bo[2 * (size_t)t + 1]; b++) tris[at[b]++] = t;
+    F.band_tris_max = 0;
+    for (int b = 0; b < F.nbands; b++) F.band_tris_max = std::max(F.band_tris_max, (size_t)(start[b + 1] - start[b]));
+    /* a bound on a band's outline contributions (accumulate): an edge adds at most two per
+     * pixel it crosses, 2 (|dx/dy| h + 2) in a row it spans h of, and 2 (|dx| + 2) if level */
+    mvec<size_t> parts((size_t)F.nbands, 0);
+    const mvec<int> &ol = M->outline;
+    for (size_t i = 0; i + 2 < ol.size(); i += 3) {
+        Vec2 a = F.pos[(size_t)ol[i]], b = F.pos[(size_t)ol[i + 1]];
+        double ylo = std::min(a.y, b.y), yhi = std::max(a.y, b.y), dx = std::fabs(b.x - a.x);
+        if (!(yhi >= -1) || !(ylo <= F.oh + 1)) continue;
+        int rlo = std::max(0, (int)std::floor(ylo) - 1), rhi = std::min(F.oh - 1, (int)std::ceil(yhi));
+        double per_row = yhi > ylo ? dx / (yhi - ylo) : dx;
+        for (int band = rlo / kBand; band <= rhi / kBand; band++) {
+            int rows = std::min(rhi, band * kBand + kBand - 1) - std::max(rlo, band * kBand) + 1;
+            double cols = std::min(dx, per_row * rows);
+            parts[(size_t)band] += 2 * ((size_t)std::ceil(cols) + 2 * (size_t)rows + 4);
+        }
+    }
+    F.band_parts_max = 0;
+    for (size_t n : parts) F.band_parts_max = std::max(F.band_parts_max, n);
     return MORPH_OK;
+}
+
+/* Sizes a worker's scratch for any band of the frame before its first band, alike in every
+ * thread. Grown band by band instead, a thread's blocks would depend on which bands it took,
+ * and the next call's threads could ask a shared workspace for sizes this one never gave back. */
+void reserve_scratch(const Frame &F, BandScratch &S) {
+    const size_t px = (size_t)kBand * (size_t)F.ow;
+    S.col.reserve(px);
+    if (F.overlaps) S.ids.reserve(px);
+    S.parts.reserve(F.band_parts_max);
+    S.edge.reserve(F.band_parts_max);
+    S.fix.reserve(F.band_parts_max);
+    S.carry.reserve(F.band_tris_max);
+    S.next_carry.reserve(F.band_tris_max);
+    S.dcarry.reserve(F.band_tris_max);
+    S.next_dcarry.reserve(F.band_tris_max);
 }
 
 /* Renders rows [r0, r1), on up to `threads` threads. An allocation failure in a worker is
@@ -8620,6 +8657,7 @@ morph_status frame_setup(Frame &F, int r0 = 0, int r1 = 0, bool shade = false) {
 morph_status run_rows(const Frame &F, int r0, int r1, int threads) {
     if (threads <= 1 || r1 - r0 < 2 * kBand) {
         BandScratch S;
+        reserve_scratch(F, S);
         render_rows(F, r0, r1, S);
         return MORPH_OK;
     }
@@ -8632,6 +8670,7 @@ morph_status run_rows(const Frame &F, int r0, int r1, int threads) {
         AllocScope scope(hook);
         try {
             BandScratch S; /* one per thread; its big buffers come from the call's workspace, if any */
+            reserve_scratch(F, S);
             for (;;) {
                 /* a few bands at a time: a band takes over the triangles the one before set up */
                 const int chunk = 4;
