@@ -6313,10 +6313,12 @@ morph_status build_map(const morph_shape *src, const morph_shape *dst, const Bui
     /* patches of dense triangles: flood fill between coarse edges, named by a bounding edge */
     mvec<int> &spatch = M->patch[0];
     spatch.assign(nt, -1);
+    mvec<int> st, comp; /* outside the loop: a small patch's lists would otherwise be allocated anew, and grown, for each */
     for (int t = 0; t < nt; t++) {
         if (spatch[t] >= 0) continue;
         int pid = -1;
-        mvec<int> st, comp;
+        st.clear();
+        comp.clear();
         st.push_back(t);
         spatch[t] = -2;
         while (!st.empty()) {
@@ -6354,15 +6356,24 @@ morph_status build_map(const morph_shape *src, const morph_shape *dst, const Bui
     smap.assign(nv, {0, 0});
     mvec<char> seam(nv, 0);
     for (int v = 0; v < ns; v++) { smap[v] = S.d[v]; seam[v] = 1; }
-    mvec<mvec<std::pair<double, int>>> on_edge(ne);
-    for (int v = ns; v < nv; v++) {
-        int e = dvseg[v];
-        if (e < 0) continue;
-        seam[v] = 1;
-        smap[v] = lerp(S.d[C.edges[e].p], S.d[C.edges[e].q], dvt[v]);
-        on_edge[e].push_back({dvt[v], v});
+    /* each coarse edge's dense vertices by parameter: edge e's are on_edge[edge_start[e] ..
+     * edge_start[e + 1]) (one array for all: an edge holds a few) */
+    mvec<int> edge_start((size_t)ne + 1, 0);
+    for (int v = ns; v < nv; v++)
+        if (dvseg[v] >= 0) edge_start[(size_t)dvseg[v] + 1]++;
+    for (int e = 0; e < ne; e++) edge_start[(size_t)e + 1] += edge_start[(size_t)e];
+    mvec<std::pair<double, int>> on_edge((size_t)edge_start[(size_t)ne]);
+    {
+        mvec<int> at(edge_start.begin(), edge_start.end() - 1);
+        for (int v = ns; v < nv; v++) {
+            int e = dvseg[v];
+            if (e < 0) continue;
+            seam[v] = 1;
+            smap[v] = lerp(S.d[C.edges[e].p], S.d[C.edges[e].q], dvt[v]);
+            on_edge[(size_t)at[(size_t)e]++] = {dvt[v], v};
+        }
     }
-    for (auto &l : on_edge) std::sort(l.begin(), l.end());
+    for (int e = 0; e < ne; e++) std::sort(on_edge.begin() + edge_start[(size_t)e], on_edge.begin() + edge_start[(size_t)e + 1]);
     release(dvt);
     /* what the untangler may not move: the samples and the dense vertices on features */
     mvec<char> locked(nv, 0);
@@ -6431,6 +6442,12 @@ morph_status build_map(const morph_shape *src, const morph_shape *dst, const Bui
     /* source patch meshes replaced by L3: new triangles (global ids) and their patches */
     mvec<int> remesh_tri, remesh_patch, gid_src;
     mvec<char> replaced(np, 0);
+    /* a patch's working arrays, kept from patch to patch (a build has hundreds of small
+     * patches: allocating and growing these for each made thousands of allocations) */
+    mvec<int> sverts, rs, gid;
+    mvec<Vec2> tring, ps, img, tp, tsrc, sdst;
+    mvec<char> fs, fixed_t, fixed_s;
+    mvec<double> ang;
     for (int p = 0; p < np; p++) {
         const CoarsePatch &P = C.patches[p];
         int mean_value_before = ctx.solve.mean_value_solves;
@@ -6442,16 +6459,16 @@ morph_status build_map(const morph_shape *src, const morph_shape *dst, const Bui
             ring.push_back(a);
             int e = edge_of(a, b);
             if (e < 0) continue;
-            auto &l = on_edge[e];
+            const int l0 = edge_start[(size_t)e], l1 = edge_start[(size_t)e + 1];
             if (C.edges[e].p == a)
-                for (auto &x : l) ring.push_back(x.second);
+                for (int k = l0; k < l1; k++) ring.push_back(on_edge[(size_t)k].second);
             else
-                for (size_t k = l.size(); k-- > 0;) ring.push_back(l[k].second);
+                for (int k = l1; k-- > l0;) ring.push_back(on_edge[(size_t)k].second);
         }
         /* source patch mesh in local numbering: ring first, interior after */
         Ls.p.clear();
         Ls.tri.clear();
-        mvec<int> sverts;
+        sverts.clear();
         for (int v : ring) { local_of[v] = (int)sverts.size(); sverts.push_back(v); }
         int nring = (int)ring.size();
         for (int k = pstart[p]; k < pstart[p + 1]; k++) {
@@ -6468,7 +6485,7 @@ morph_status build_map(const morph_shape *src, const morph_shape *dst, const Bui
          * patch's interior points (Delaunay in the target, the same vertex count, and for a
          * similarity the very same mesh, so the disk maps agree exactly); a polygon patch is
          * refined on its own inside its frozen ring. */
-        mvec<Vec2> tring(nring);
+        tring.resize(nring);
         for (int i = 0; i < nring; i++) tring[i] = smap[ring[i]];
         Lt.p.clear();
         Lt.tri.clear();
@@ -6491,10 +6508,10 @@ morph_status build_map(const morph_shape *src, const morph_shape *dst, const Bui
             Lt.tri = Ls.tri;
             direct_ok = true;
         }
-        mvec<Vec2> ps;
+        ps.clear();
         if (P.polygon) {
             double ts = now_ms();
-            mvec<char> fs(sverts.size(), 0);
+            fs.assign(sverts.size(), 0);
             ps.assign(Ls.p.begin(), Ls.p.end());
             for (int i = 0; i < nring; i++) { fs[i] = 1; ps[i] = tring[i]; }
             harmonic(Ls, fs, ps, O.tol, ctx.solve, O.mean_value);
@@ -6510,11 +6527,11 @@ morph_status build_map(const morph_shape *src, const morph_shape *dst, const Bui
          * no second triangulation); its orientation is checked exactly, since the rim takes the
          * shared seam positions, which may round differently from the image of the source rim. */
         if (!P.polygon && !disk && !folded) {
-            mvec<Vec2> img(sverts.size());
+            img.resize(sverts.size());
             for (int i = 0; i < nring; i++) img[i] = tring[i];
             for (size_t i = nring; i < sverts.size(); i++) img[i] = Fwd.apply(Ls.p[i]);
             if (count_folds(Ls.tri, img) == 0) {
-                Lt.p = std::move(img);
+                Lt.p.swap(img);
                 Lt.tri = Ls.tri;
                 direct_ok = true;
             }
@@ -6522,7 +6539,7 @@ morph_status build_map(const morph_shape *src, const morph_shape *dst, const Bui
         if (!direct_ok) {
             Cdt &T = patch_cdt;
             CdtSettings st;
-            mvec<Vec2> tp(tring.begin(), tring.end());
+            tp.assign(tring.begin(), tring.end());
             if (!P.polygon) {
                 for (size_t i = nring; i < sverts.size(); i++) tp.push_back(Fwd.apply(Ls.p[i]));
             } else {
@@ -6532,7 +6549,7 @@ morph_status build_map(const morph_shape *src, const morph_shape *dst, const Bui
                 st.max_area = O.max_area;
                 st.max_steiner = std::max(16, 4 * (int)sverts.size() + 64);
             }
-            mvec<int> rs(2 * (size_t)nring);
+            rs.resize(2 * (size_t)nring);
             for (int i = 0; i < nring; i++) { rs[2 * i] = i; rs[2 * i + 1] = (i + 1) % nring; }
             CdtResult r;
             morph_status s = cdt_run(T, tp.data(), (int)tp.size(), rs.data(), nring, nullptr, nullptr, 0, st, r);
@@ -6565,8 +6582,8 @@ morph_status build_map(const morph_shape *src, const morph_shape *dst, const Bui
             }
         }
         int nlt = (int)Lt.p.size();
-        mvec<Vec2> tsrc(nlt); /* source position of each target-patch vertex */
-        mvec<Vec2> sdst(sverts.size()); /* target position of each source-patch vertex */
+        tsrc.assign(nlt, Vec2{0, 0});           /* source position of each target-patch vertex */
+        sdst.assign(sverts.size(), Vec2{0, 0}); /* target position of each source-patch vertex */
         for (int i = 0; i < nring; i++) { tsrc[i] = sxy[ring[i]]; sdst[i] = smap[ring[i]]; }
         bool done = false;
         if (folded) {
@@ -6594,15 +6611,14 @@ morph_status build_map(const morph_shape *src, const morph_shape *dst, const Bui
         }
         if (!done) {
             /* disk maps: g for the target patch, h o f for the source patch, same rim angles */
-            mvec<double> ang;
             ring_angles(tring, ang);
             double ts = now_ms();
             Gt = Lt;
-            mvec<char> fixed_t(nlt, 0);
+            fixed_t.assign(nlt, 0);
             for (int i = 0; i < nring; i++) { fixed_t[i] = 1; Gt.p[i] = {std::cos(ang[i]), std::sin(ang[i])}; }
             harmonic(Lt, fixed_t, Gt.p, O.tol, ctx.solve, O.mean_value);
             Gs = Ls;
-            mvec<char> fixed_s(sverts.size(), 0);
+            fixed_s.assign(sverts.size(), 0);
             for (int i = 0; i < nring; i++) { fixed_s[i] = 1; Gs.p[i] = Gt.p[i]; }
             harmonic(Ls, fixed_s, Gs.p, O.tol, ctx.solve, O.mean_value);
             ctx.t_solve += now_ms() - ts;
@@ -6683,7 +6699,7 @@ morph_status build_map(const morph_shape *src, const morph_shape *dst, const Bui
         if (!remeshed)
             for (size_t i = nring; i < sverts.size(); i++) smap[sverts[i]] = sdst[i];
         /* append the target patch to the global target mesh */
-        mvec<int> gid(nlt);
+        gid.resize(nlt);
         for (int i = 0; i < nring; i++) gid[i] = tid[ring[i]];
         for (int i = nring; i < nlt; i++) {
             gid[i] = (int)dxy.size();
