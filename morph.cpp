@@ -530,6 +530,8 @@ inline int orient(Vec2 a, Vec2 b, Vec2 c) {
         if (det > bound) return 1;
         if (det < -bound) return -1;
     }
+    /* a repeated corner (a segment's own end, in the crossing tests) needs no exact sum */
+    if ((a.x == c.x && a.y == c.y) || (b.x == c.x && b.y == c.y) || (a.x == b.x && a.y == b.y)) return 0;
     return orient_exact(a, b, c);
 }
 
