@@ -5268,8 +5268,18 @@ inline uint32_t hilbert_key(Vec2 p, Vec2 lo, double inv) {
  * D's arrays goes back once it has been read, for the arrays that follow to take; D is left
  * without a mesh. (Renumbering D's arrays in place instead would touch fewer fresh pages, but
  * its cycles are chains of dependent cache misses: 250 ms more at a million vertices.) */
+/* A dense triangle edge's neighbour with whether the edge is constrained (a coarse edge), in one
+ * int: a constraint array beside the neighbours would be another 12 bytes a triangle, touched
+ * once (28 MB at a million vertices). Unconstrained: the neighbour, or -1 at the border;
+ * constrained: the neighbour | kConstrainedEdge, or -2 at the border. Negative is no
+ * neighbour either way. The coarse edge of a constrained edge follows from its ends
+ * (coarse_edge_of below). */
+const int kConstrainedEdge = 1 << 30;
+inline int pack_link(int nbr, bool constrained) { return !constrained ? nbr : nbr >= 0 ? nbr | kConstrainedEdge : -2; }
+inline bool link_constrained(int l) { return l == -2 || (l >= 0 && (l & kConstrainedEdge)); }
+
 void extract_renumbered(Cdt &D, int first, const mvec<Vec2> &pts, mvec<Vec2> &xy, mvec<int> &vseg,
-                        mvec<double> &vt, mvec<int> &tri, mvec<int> &nbr, mvec<int> &con) {
+                        mvec<double> &vt, mvec<int> &tri, mvec<int> &link) {
     const int nv = (int)D.P.size();
     auto pos = [&](int v) { return v < first ? pts[v] : D.out_xy(v); };
     Vec2 lo = pos(0), hi = lo;
@@ -5315,14 +5325,12 @@ void extract_renumbered(Cdt &D, int first, const mvec<Vec2> &pts, mvec<Vec2> &xy
     mvec<int> new_of_slot(D.T.size(), -1);
     for (int u = 0; u < nt; u++) new_of_slot[(uint32_t)key[u]] = u;
     tri.resize(3 * (size_t)nt);
-    nbr.resize(3 * (size_t)nt);
-    con.resize(3 * (size_t)nt);
+    link.resize(3 * (size_t)nt);
     for (int u = 0; u < nt; u++) {
         const int s = (int)(uint32_t)key[(size_t)u];
         for (int k = 0; k < 3; k++) {
             tri[3 * (size_t)u + k] = nid[D.T[s].v[k]];
-            nbr[3 * (size_t)u + k] = new_of_slot[D.T[s].n[k]];
-            con[3 * (size_t)u + k] = D.cons[3 * (size_t)s + k];
+            link[3 * (size_t)u + k] = pack_link(new_of_slot[D.T[s].n[k]], D.cons[3 * (size_t)s + k] >= 0);
         }
     }
     release(D.T);
@@ -5918,7 +5926,7 @@ morph_status build_map(const morph_shape *src, const morph_shape *dst, const Bui
                        morph_diagnostic *diag, const mvec<PushedPoint> *pushes = nullptr) {
     BuildCtx ctx;
     ctx.opt = &O;
-    mvec<int> nbr0; /* adjacency of the source dense mesh: the build's, not the map's */
+    mvec<int> nbr0; /* adjacency of the source dense mesh, constrained edges marked (pack_link): the build's, not the map's */
     double t0 = now_ms();
     Sampled S;
     BuildError E;
@@ -6283,7 +6291,6 @@ morph_status build_map(const morph_shape *src, const morph_shape *dst, const Bui
         D.release_scratch();
     }
     mvec<int> &stri = M->tri[0];
-    mvec<int> scon;
     mvec<Vec2> &sxy = M->xy[0];
     mvec<int> dvseg;
     mvec<double> dvt;
@@ -6293,10 +6300,16 @@ morph_status build_map(const morph_shape *src, const morph_shape *dst, const Bui
      * so a mesh too big for the caches has its added vertices and all triangles renumbered along
      * a Hilbert curve (a third less build time at a million vertices; below the threshold the
      * sort costs more than it saves). The samples keep their indices. */
+    if ((size_t)D.T.size() >= (size_t)kConstrainedEdge) {
+        diag_set(diag, MORPH_ERR_LIMIT, "the dense mesh needs more than %d triangles", kConstrainedEdge - 1);
+        return MORPH_ERR_LIMIT;
+    }
     if (nv - ns >= 32768) {
-        extract_renumbered(D, ns, S.s, sxy, dvseg, dvt, stri, nbr0, scon);
+        extract_renumbered(D, ns, S.s, sxy, dvseg, dvt, stri, nbr0);
     } else {
+        mvec<int> scon;
         D.extract(stri, &nbr0, nullptr, &scon);
+        for (size_t i = 0; i < nbr0.size(); i++) nbr0[i] = pack_link(nbr0[i], scon[i] >= 0);
         sxy.resize(nv);
         for (int v = 0; v < nv; v++) sxy[v] = v < ns ? S.s[v] : D.out_xy(v);
         dvseg.assign(D.vseg.begin(), D.vseg.end());
@@ -6311,6 +6324,21 @@ morph_status build_map(const morph_shape *src, const morph_shape *dst, const Bui
         if (v == C.edges[e].p) return 0.0;
         if (v == C.edges[e].q) return 1.0;
         return dvseg[v] == e ? dvt[v] : -1.0;
+    };
+    /* coarse edge lookup by corner pair */
+    mvec<std::pair<uint64_t, int>> ekey;
+    for (int e = 0; e < ne; e++) ekey.push_back({ukey(C.edges[e].p, C.edges[e].q), e});
+    std::sort(ekey.begin(), ekey.end());
+    auto edge_of = [&](int a, int b) -> int {
+        auto it = std::lower_bound(ekey.begin(), ekey.end(), std::make_pair(ukey(a, b), -1));
+        return (it != ekey.end() && it->first == ukey(a, b)) ? it->second : -1;
+    };
+    /* the coarse edge a constrained dense edge a-b lies on: the one its added end was put on,
+     * or the coarse edge between its two ends where both are samples */
+    auto coarse_edge_of = [&](int a, int b) -> int {
+        if (a >= ns && dvseg[a] >= 0) return dvseg[a];
+        if (b >= ns && dvseg[b] >= 0) return dvseg[b];
+        return edge_of(a, b);
     };
     /* patches of dense triangles: flood fill between coarse edges, named by a bounding edge */
     mvec<int> &spatch = M->patch[0];
@@ -6328,15 +6356,15 @@ morph_status build_map(const morph_shape *src, const morph_shape *dst, const Bui
             st.pop_back();
             comp.push_back(x);
             for (int k = 0; k < 3; k++) {
-                int e = scon[3 * x + k];
-                if (e >= 0) {
+                const int u = nbr0[3 * x + k];
+                if (link_constrained(u)) {
                     if (pid < 0) {
                         int a = stri[3 * x + k], b = stri[3 * x + nx3(k)];
-                        pid = param(a, e) < param(b, e) ? C.edges[e].left : C.edges[e].right;
+                        int e = coarse_edge_of(a, b);
+                        if (e >= 0) pid = param(a, e) < param(b, e) ? C.edges[e].left : C.edges[e].right;
                     }
                     continue;
                 }
-                int u = nbr0[3 * x + k];
                 if (u >= 0 && spatch[u] == -1) { spatch[u] = -2; st.push_back(u); }
             }
         }
@@ -6350,7 +6378,6 @@ morph_status build_map(const morph_shape *src, const morph_shape *dst, const Bui
         }
         for (int x : comp) spatch[x] = pid;
     }
-    release(scon); /* its block serves the arrays below */
     ctx.t_dense = now_ms() - t2;
     double t3 = now_ms();
     /* seam vertices and their targets */
@@ -6390,14 +6417,6 @@ morph_status build_map(const morph_shape *src, const morph_shape *dst, const Bui
         mvec<int> fill(pstart.begin(), pstart.end() - 1);
         for (int t = 0; t < nt; t++) plist[fill[spatch[t]]++] = t;
     }
-    /* coarse edge lookup by corner pair */
-    mvec<std::pair<uint64_t, int>> ekey;
-    for (int e = 0; e < ne; e++) ekey.push_back({ukey(C.edges[e].p, C.edges[e].q), e});
-    std::sort(ekey.begin(), ekey.end());
-    auto edge_of = [&](int a, int b) -> int {
-        auto it = std::lower_bound(ekey.begin(), ekey.end(), std::make_pair(ukey(a, b), -1));
-        return (it != ekey.end() && it->first == ukey(a, b)) ? it->second : -1;
-    };
     /* target dense mesh: seam vertices first (same order as the source ids that are seams) */
     mvec<int> tid(nv, -1);
     mvec<Vec2> &dxy = M->xy[1], &dmap = M->mapped[1];
