@@ -487,7 +487,10 @@ void bench_map() {
     }
     const long long targets[] = {500, 10000, 100000, 1000000};
     double ms_100k = 0, ms_10k = 0;
-    Res r100k{20, 0};
+    Res r100k{20, 0}, r10k{20, 0};
+    // The growth also from 10k builds made just before each 1M one: the machine's speed drifts
+    // between the minutes of the two lines, and a ratio of the same minutes is steadier.
+    std::vector<double> same_minutes;
     for (long long target : targets) {
         if (g_quick && target > 10000) break;
         if (target == 1000000 && ms_100k * 12 > 10000) {
@@ -496,12 +499,27 @@ void bench_map() {
         }
         Res r = target == 1000000 ? Res{20, r100k.max_area / 10} : resolution_for(p, target);
         if (target == 100000) r100k = r;
+        if (target == 10000) r10k = r;
         std::vector<morph_map_info> infos;
         Stats st = measure(
             [&] {
+                double before = 0;
+                if (target == 1000000 && r10k.max_area > 0) {
+                    std::vector<double> t10;
+                    for (int k = 0; k < 5; ++k) {
+                        double ms10 = 0;
+                        morph_map *m10 = build_map(p, r10k, nullptr, &ms10);
+                        if (m10) {
+                            t10.push_back(ms10);
+                            morph_map_destroy(m10);
+                        }
+                    }
+                    if (!t10.empty()) before = median_of(t10);
+                }
                 morph_map_info i{};
                 double ms = 0;
                 morph_map *mm = build_map(p, r, &i, &ms);
+                if (mm && before > 0) same_minutes.push_back(ms / before);
                 if (mm) {
                     infos.push_back(i);
                     morph_map_destroy(mm);
@@ -542,6 +560,7 @@ void bench_map() {
                    peak_bpv >= 0 ? kv("peak_bytes_per_dense_vertex", peak_bpv) : "", kv("conformal_mean", i.conformal_mean),
                    kv("max_feature_error_px", i.max_feature_error),
                    target == 1000000 && ms_10k > 0 ? kv("growth_from_10k", st.median / ms_10k) : "",
+                   target == 1000000 && !same_minutes.empty() ? kv("growth_same_minutes", median_of(same_minutes)) : "",
                    *goal ? std::string("goal_ms=") + goal : ""}));
     }
 }
