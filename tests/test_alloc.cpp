@@ -142,6 +142,25 @@ morph_map_options small_options(const morph_allocator *a) {
     return o;
 }
 
+// The small source and target shapes (made with the C allocator) and a counting allocator for
+// the maps built from them; the shapes go when it does.
+struct SmallPair {
+    morph_shape *src = small_shape(nullptr, false), *dst = small_shape(nullptr, true);
+    Counter c;
+    morph_allocator a = c.hook();
+    morph_map_options o = small_options(&a);
+    SmallPair() {
+        REQUIRE(src);
+        REQUIRE(dst);
+    }
+    SmallPair(const SmallPair &) = delete;
+    SmallPair &operator=(const SmallPair &) = delete;
+    ~SmallPair() {
+        morph_shape_destroy(src);
+        morph_shape_destroy(dst);
+    }
+};
+
 std::vector<unsigned char> pattern(int w, int h, int c, unsigned seed) {
     std::vector<unsigned char> v((size_t)w * h * c);
     for (size_t i = 0; i < v.size(); ++i) v[i] = (unsigned char)(i * 7 + (i / 97) * seed);
@@ -235,12 +254,10 @@ TEST_CASE("alloc: shapes fail cleanly at every allocation") {
 }
 
 TEST_CASE("alloc: morph_map_build fails cleanly at every allocation") {
-    morph_shape *src = small_shape(nullptr, false), *dst = small_shape(nullptr, true);
-    REQUIRE(src);
-    REQUIRE(dst);
-    Counter c;
-    morph_allocator a = c.hook();
-    morph_map_options o = small_options(&a);
+    SmallPair pair;
+    morph_shape *src = pair.src, *dst = pair.dst;
+    Counter &c = pair.c;
+    morph_map_options o = pair.o;
     morph_map *ref = nullptr;
     morph_diagnostic rd{};
     c.arm(0);
@@ -283,8 +300,6 @@ TEST_CASE("alloc: morph_map_build fails cleanly at every allocation") {
     }
     CHECK(c.foreign_frees == 0);
     std::printf("alloc: failing each map-build allocation: %d out of memory, %d still succeeded\n", oom, ok);
-    morph_shape_destroy(src);
-    morph_shape_destroy(dst);
 }
 
 namespace alloc_test {
@@ -335,12 +350,10 @@ void isolated(const std::string &what, const std::function<std::string()> &body)
 // failed in turn: MORPH_ERR_OUT_OF_MEMORY, nothing of the half-built grid kept, and the next
 // query builds it and answers as a map that never failed.
 TEST_CASE("alloc: a map's first point query on each side fails cleanly at every allocation") {
-    morph_shape *src = small_shape(nullptr, false), *dst = small_shape(nullptr, true);
-    REQUIRE(src);
-    REQUIRE(dst);
-    Counter c;
-    morph_allocator a = c.hook();
-    morph_map_options o = small_options(&a);
+    SmallPair pair;
+    morph_shape *src = pair.src, *dst = pair.dst;
+    Counter &c = pair.c;
+    morph_map_options o = pair.o;
     const double q[2][2] = {{33.3, 51.2}, {35.1, 49.7}};
     for (int side = 0; side < 2; ++side) {
         const morph_side from = side == 0 ? MORPH_SRC : MORPH_DST;
@@ -375,17 +388,13 @@ TEST_CASE("alloc: a map's first point query on each side fails cleanly at every 
     c.arm(0);
     CHECK(c.live_count() == 0);
     CHECK(c.foreign_frees == 0);
-    morph_shape_destroy(src);
-    morph_shape_destroy(dst);
 }
 
 TEST_CASE("alloc: rendering, deformation, queries and export fail cleanly at every allocation") {
-    morph_shape *src = small_shape(nullptr, false), *dst = small_shape(nullptr, true);
-    REQUIRE(src);
-    REQUIRE(dst);
-    Counter c;
-    morph_allocator a = c.hook();
-    morph_map_options o = small_options(&a);
+    SmallPair pair;
+    morph_shape *src = pair.src, *dst = pair.dst;
+    Counter &c = pair.c;
+    morph_map_options o = pair.o;
     morph_map *map = nullptr;
     c.arm(0);
     REQUIRE(morph_map_build(src, dst, &o, &map, nullptr) == MORPH_OK);
@@ -491,8 +500,6 @@ TEST_CASE("alloc: rendering, deformation, queries and export fail cleanly at eve
     morph_map_destroy(map);
     CHECK(c.live_count() == 0);
     CHECK(c.foreign_frees == 0);
-    morph_shape_destroy(src);
-    morph_shape_destroy(dst);
 }
 
 TEST_CASE("alloc: morph_parse and morph_parse_file fail cleanly at every allocation") {
