@@ -2975,7 +2975,8 @@ namespace {
 /* A vertex's two coordinates, added and multiplied lane by lane: one SSE2 register where the
  * target has it (a matrix entry is then applied to both right-hand sides by one load and one
  * multiply), else two scalars. Each lane sees the same IEEE operations in the same order either
- * way, so both give the same bits. */
+ * way, so both give the same bits (where scalar double arithmetic is IEEE double, as on
+ * x86-64, and no multiply-add is fused). */
 #if MORPH_SSE2
 struct D2 {
     __m128d v;
@@ -4071,7 +4072,8 @@ struct morph_map {
     /* point location per side, built by the first point query of the side (map_grid): a build
      * does not need it, and it is a fifth of the map's memory */
     mutable TriGrid grid[2];
-    mutable std::once_flag grid_once[2];
+    mutable std::atomic<bool> grid_built[2] = {{false}, {false}};
+    mutable std::mutex grid_lock; /* one grid built at a time, through the map's allocator */
     double spacing;
 };
 
@@ -4153,22 +4155,23 @@ int grid_locate(const TriGrid &g, const mvec<Vec2> &p, const mvec<int> &tri, Vec
 }
 
 /* Side s's point-location grid, built once (whatever the number of threads asking) under the
- * map's allocator; null when that ran out of memory (a later call tries again). */
+ * map's allocator; null when that ran out of memory (a later call tries again). A lock and a
+ * flag rather than std::call_once: an exception out of call_once hangs or aborts the next
+ * call on some platforms' C++ libraries. */
 const TriGrid *map_grid(const morph_map *M, int s) {
-    AllocScope scope(&M->hook);
-    try {
-        std::call_once(M->grid_once[s], [M, s] {
-            try {
-                grid_build(M->grid[s], M->xy[s], M->tri[s]);
-            } catch (...) {
-                M->grid[s] = TriGrid(); /* nothing half-built stays; the flag stays unset */
-                throw;
-            }
-        });
-        return &M->grid[s];
-    } catch (const std::bad_alloc &) {
-        return nullptr;
+    if (M->grid_built[s].load(std::memory_order_acquire)) return &M->grid[s];
+    std::lock_guard<std::mutex> guard(M->grid_lock);
+    if (!M->grid_built[s].load(std::memory_order_relaxed)) {
+        AllocScope scope(&M->hook);
+        try {
+            grid_build(M->grid[s], M->xy[s], M->tri[s]);
+        } catch (const std::bad_alloc &) {
+            M->grid[s] = TriGrid(); /* nothing half-built stays */
+            return nullptr;
+        }
+        M->grid_built[s].store(true, std::memory_order_release);
     }
+    return &M->grid[s];
 }
 
 struct BuildOptions {

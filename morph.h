@@ -128,8 +128,9 @@ typedef struct morph_diagnostic {
 } morph_diagnostic;
 
 /* An allocator hook. alloc returns NULL on failure; free accepts NULL. Either field NULL means
- * both are malloc/free. user is passed back unchanged. A render with threads > 1 calls the hook
- * from several threads at once, so it must then be thread-safe. */
+ * both are malloc/free. user is passed back unchanged. Calls that run on several threads at
+ * once through the same hook need it thread-safe: a render with threads > 1, and renders or
+ * first point queries (morph_map_point) of maps made with the hook on several threads. */
 typedef struct morph_allocator {
     void *(*alloc)(void *user, size_t size);
     void (*free)(void *user, void *ptr);
@@ -416,9 +417,10 @@ MORPH_API morph_status morph_map_copy_dense(const morph_map *map, morph_side sid
 /* Maps a point from one side to the other: from MORPH_SRC gives the target position, from
  * MORPH_DST the source position. MORPH_ERR_OUTSIDE_SHAPE when the point is outside the shape.
  * The first call for a side builds that side's point-location grid (linear in its dense
- * triangles; a build does not make it, since rendering and export do not need it), once,
- * even when many threads make their first calls at once; later calls allocate nothing. When
- * that allocation fails: MORPH_ERR_OUT_OF_MEMORY, and a later call tries again. */
+ * triangles; a build does not make it, since rendering and export do not need it) through the
+ * map's allocator, once, even when many threads make their first calls at once; later calls
+ * allocate nothing. When that allocation fails: MORPH_ERR_OUT_OF_MEMORY, and a later call
+ * tries again. */
 MORPH_API morph_status morph_map_point(const morph_map *map, morph_side from, double x, double y, double *out_x,
                                        double *out_y);
 
