@@ -4070,7 +4070,7 @@ struct morph_map {
     mvec<int> tri[2], patch[2];
     mvec<int> outline;           /* source dense boundary edges: (a, b, triangle) triples, interior on the left */
     /* point location per side, built by the first point query of the side (map_grid): a build
-     * does not need it, and it is a fifth of the map's memory */
+     * does not need it, and it is a quarter of a queried map's memory */
     mutable TriGrid grid[2];
     mutable std::atomic<bool> grid_built[2] = {{false}, {false}};
     mutable std::mutex grid_lock; /* one grid built at a time, through the map's allocator */
