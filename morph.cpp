@@ -5263,14 +5263,6 @@ inline uint32_t hilbert_key(Vec2 p, Vec2 lo, double inv) {
     return Cdt::hilbert(hx, hy);
 }
 
-/* The kept part of triangulation D as a mesh renumbered along a Hilbert curve: vertices below
- * `first` keep their numbers, the other vertices follow by position and all triangles by
- * centroid (ties by their order in D). Written once, with no copy of the mesh in D's order in
- * between (at a million vertices that copy and its renumbered twin were some 130 MB of fresh
- * pages). Vertex v's position is pts[v] below `first`, D's output position above. Each of
- * D's arrays goes back once it has been read, for the arrays that follow to take; D is left
- * without a mesh. (Renumbering D's arrays in place instead would touch fewer fresh pages, but
- * its cycles are chains of dependent cache misses: 250 ms more at a million vertices.) */
 /* A dense triangle edge's neighbour with whether the edge is constrained (a coarse edge), in one
  * int: a constraint array beside the neighbours would be another 12 bytes a triangle, touched
  * once (28 MB at a million vertices). Unconstrained: the neighbour, or -1 at the border;
@@ -5281,6 +5273,15 @@ const int kConstrainedEdge = 1 << 30;
 inline int pack_link(int nbr, bool constrained) { return !constrained ? nbr : nbr >= 0 ? nbr | kConstrainedEdge : -2; }
 inline bool link_constrained(int l) { return l == -2 || (l >= 0 && (l & kConstrainedEdge)); }
 
+/* The kept part of triangulation D as a mesh renumbered along a Hilbert curve: vertices below
+ * `first` keep their numbers, the other vertices follow by position and all triangles by
+ * centroid (ties by their order in D). Written once, with no copy of the mesh in D's order in
+ * between (at a million vertices that copy and its renumbered twin were some 130 MB of fresh
+ * pages). Vertex v's position is pts[v] below `first`, D's output position above. Each of
+ * D's arrays goes back once it has been read, for the arrays that follow to take; D is left
+ * without a mesh. (Renumbering D's arrays in place instead would touch fewer fresh pages, but
+ * its cycles are chains of dependent cache misses: 250 ms more at a million vertices.) `link`
+ * is the triangles' adjacency with the constrained edges marked (pack_link). */
 void extract_renumbered(Cdt &D, int first, const mvec<Vec2> &pts, mvec<Vec2> &xy, mvec<int> &vseg,
                         mvec<double> &vt, mvec<int> &tri, mvec<int> &link) {
     const int nv = (int)D.P.size();
