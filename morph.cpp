@@ -62,6 +62,13 @@
 #else
 #define MORPH_AVX2 0
 #endif
+/* AVX-512 (F, BW, VL) for the same loops on CPUs that have it, likewise. MORPH_NO_AVX512 turns it
+ * off. */
+#if MORPH_AVX2 && !defined(MORPH_NO_AVX512)
+#define MORPH_AVX512 1
+#else
+#define MORPH_AVX512 0
+#endif
 
 namespace {
 
@@ -7093,10 +7100,12 @@ morph_status build_with_pushed_points(const morph_shape *src, const morph_shape 
  * a shared edge belongs to exactly one triangle). Within a triangle the source and target
  * points are affine in the pixel position, so they are stepped along each span in fixed point
  * (16.16 in 32-bit lanes for nearly every triangle); a small triangle's rows are tested eight
- * pixels at a time against its edge functions instead of walked as spans. The pixels of a band
- * are queued and sampled bilinearly (clamped edges) in premultiplied alpha and mixed at w in
- * one pass, eight at a time where the CPU has AVX2 (the same integers on every path). The outline's exact pixel coverage comes from a signed-area
- * accumulation of the intermediate outline edges, row band by row band; pixels the outline only
+ * pixels at a time (sixteen with AVX-512) against its edge functions instead of walked as
+ * spans. The pixels of a band are queued and sampled bilinearly (clamped edges) in
+ * premultiplied alpha and mixed at w in one pass, eight at a time where the CPU has AVX2 and
+ * sixteen where it has AVX-512 (the same integers on every path). The outline's exact pixel
+ * coverage comes from a signed-area accumulation of the intermediate outline edges, row band
+ * by row band; pixels the outline only
  * grazes take the colour of the outline triangle that touches them, extrapolated. Work is
  * split in bands of kBand rows aligned to the image (a triangle is set up in the first band it
  * reaches and handed on to the next), so any row range or thread split computes every pixel
@@ -7244,6 +7253,8 @@ struct Frame {
     size_t band_tris_max = 0, band_parts_max = 0; /* bounds over the bands, to size a worker's scratch */
     bool overlaps = true;      /* some intermediate triangle is inverted: spans may overlap */
     bool avx2 = false;         /* the CPU has AVX2 (and the build its path), and the caller allows it */
+    bool avx512 = false;       /* likewise AVX-512 (F, BW and VL) */
+    bool allow_avx2 = true, allow_avx512 = true; /* what the caller's limit allows */
     bool sse2 = true;          /* the caller allows SSE2 (where the build has it) */
 };
 
@@ -7462,9 +7473,9 @@ MORPH_HOT_INLINE uint32_t bilinear_q8(const FixedImage &im, int32_t u, int32_t v
  * A dense mesh's triangle covers a few dozen pixels, so its spans are a few pixels long: too
  * short for a wide loop. A band's spans are therefore queued (each pixel's source and target
  * positions in q8, and where its colour goes), the colours of the whole queue are computed in
- * one pass, eight pixels at a time where the CPU has AVX2, into the band's colour buffer. Every
- * path computes the same integers, so the output does not depend on the CPU, the split or the
- * thread count. */
+ * one pass, eight or sixteen pixels at a time where the CPU has AVX2 or AVX-512, into the
+ * band's colour buffer. Every path computes the same integers, so the output does not depend
+ * on the CPU, the split or the thread count. */
 
 const int kQueue = 4096; /* pixels per pass: the queue's arrays stay in the first-level caches */
 
@@ -7475,7 +7486,7 @@ struct QueueArgs {
 };
 
 struct PixelQueue {
-    mvec<int32_t> su, sv, du, dv; /* q8 positions, kQueue + 8 */
+    mvec<int32_t> su, sv, du, dv; /* q8 positions, kQueue + 16 (a group's stores may pass the end) */
     mvec<int32_t> at;             /* where each colour goes in the band's colour buffer */
     int n = 0;
 };
@@ -7706,6 +7717,111 @@ bool cpu_has_avx2() {
 }
 #endif
 
+#if MORPH_AVX512
+/* The colour pass sixteen queued pixels at a time: bilinear8's integers in 512-bit registers. */
+#define MORPH_TARGET_AVX512 __attribute__((target("avx512f,avx512bw,avx512vl,avx2"), always_inline))
+
+/* shifts by an immediate through their masked forms: GCC 12's plain forms read an
+ * "undefined" register that its uninitialized-use warning flags */
+#define srai16(a, n) _mm512_maskz_srai_epi32((__mmask16)0xFFFF, (a), (n))
+#define slli16(a, n) _mm512_maskz_slli_epi32((__mmask16)0xFFFF, (a), (n))
+
+MORPH_TARGET_AVX512 inline __m512i lerp16(__m512i a, __m512i b, __m512i f, __m512i g) {
+    const __m512i lo = _mm512_set1_epi32(0x00FF00FF), half = _mm512_set1_epi16(128);
+    __m512i rb = _mm512_add_epi16(_mm512_mullo_epi16(_mm512_and_si512(a, lo), g), _mm512_mullo_epi16(_mm512_and_si512(b, lo), f));
+    rb = _mm512_srli_epi16(_mm512_add_epi16(rb, half), 8);
+    __m512i ag = _mm512_add_epi16(_mm512_mullo_epi16(_mm512_srli_epi16(a, 8), g), _mm512_mullo_epi16(_mm512_srli_epi16(b, 8), f));
+    ag = _mm512_and_si512(_mm512_set1_epi32((int)0xFF00FF00u), _mm512_add_epi16(ag, half));
+    return _mm512_or_si512(rb, ag);
+}
+
+MORPH_TARGET_AVX512 inline void weights16(__m512i f, __m512i &fw, __m512i &gw) {
+    fw = _mm512_or_si512(f, slli16(f, 16));
+    gw = _mm512_sub_epi16(_mm512_set1_epi16(256), fw);
+}
+
+struct Lanes16 {
+    __m512i wl, hl, stride;
+};
+
+MORPH_TARGET_AVX512 inline Lanes16 lanes16_of(const FixedImage &im) {
+    return {_mm512_set1_epi32((int)im.w1 - 1), _mm512_set1_epi32((int)im.h1 - 1), _mm512_set1_epi32((int)im.stride)};
+}
+
+/* Two neighbouring qwords at p and q as one 128-bit lane. */
+MORPH_TARGET_AVX512 inline __m128i pair_at(const unsigned char *p, const unsigned char *q) {
+    return _mm_castpd_si128(_mm_loadh_pd(_mm_castsi128_pd(_mm_loadl_epi64((const __m128i *)(const void *)p)), (const double *)(const void *)q));
+}
+
+MORPH_TARGET_AVX512 inline __m512i lanes_of(__m128i a, __m128i b, __m128i c, __m128i d) {
+    __m512i v = _mm512_castsi128_si512(a);
+    v = _mm512_inserti32x4(v, b, 1);
+    v = _mm512_inserti32x4(v, c, 2);
+    return _mm512_inserti32x4(v, d, 3);
+}
+
+MORPH_TARGET_AVX512 inline bool bilinear16(const FixedImage &im, const Lanes16 &k, __m512i u, __m512i v, __m512i &out) {
+    __m512i xi = srai16(u, 8), yi = srai16(v, 8);
+    if ((__mmask16)(_mm512_cmple_epu32_mask(xi, k.wl) & _mm512_cmple_epu32_mask(yi, k.hl)) != 0xFFFF) return false;
+    __m512i off = _mm512_add_epi32(_mm512_mullo_epi32(yi, k.stride), slli16(xi, 2));
+    alignas(64) int o[16];
+    _mm512_store_si512((void *)o, off);
+    const unsigned char *d0 = im.data, *d1 = im.data + im.stride;
+    /* a 128-bit lane L holds pixels 4L, 4L + 1 (ta) and 4L + 2, 4L + 3 (tb): the shuffles
+     * below then give the pixels in order */
+    __m512i ta = lanes_of(pair_at(d0 + o[0], d0 + o[1]), pair_at(d0 + o[4], d0 + o[5]), pair_at(d0 + o[8], d0 + o[9]), pair_at(d0 + o[12], d0 + o[13]));
+    __m512i tb = lanes_of(pair_at(d0 + o[2], d0 + o[3]), pair_at(d0 + o[6], d0 + o[7]), pair_at(d0 + o[10], d0 + o[11]), pair_at(d0 + o[14], d0 + o[15]));
+    __m512i ba = lanes_of(pair_at(d1 + o[0], d1 + o[1]), pair_at(d1 + o[4], d1 + o[5]), pair_at(d1 + o[8], d1 + o[9]), pair_at(d1 + o[12], d1 + o[13]));
+    __m512i bb = lanes_of(pair_at(d1 + o[2], d1 + o[3]), pair_at(d1 + o[6], d1 + o[7]), pair_at(d1 + o[10], d1 + o[11]), pair_at(d1 + o[14], d1 + o[15]));
+    __m512i p00 = _mm512_castps_si512(_mm512_shuffle_ps(_mm512_castsi512_ps(ta), _mm512_castsi512_ps(tb), 0x88));
+    __m512i p01 = _mm512_castps_si512(_mm512_shuffle_ps(_mm512_castsi512_ps(ta), _mm512_castsi512_ps(tb), 0xDD));
+    __m512i p10 = _mm512_castps_si512(_mm512_shuffle_ps(_mm512_castsi512_ps(ba), _mm512_castsi512_ps(bb), 0x88));
+    __m512i p11 = _mm512_castps_si512(_mm512_shuffle_ps(_mm512_castsi512_ps(ba), _mm512_castsi512_ps(bb), 0xDD));
+    const __m512i amask = _mm512_set1_epi32((int)0xFF000000u);
+    __m512i a = _mm512_and_si512(_mm512_and_si512(p00, p01), _mm512_and_si512(p10, p11));
+    if (_mm512_cmpeq_epi32_mask(_mm512_and_si512(a, amask), amask) != 0xFFFF) return false;
+    const __m512i m255 = _mm512_set1_epi32(255);
+    __m512i fw, gw, hw, iw;
+    weights16(_mm512_and_si512(u, m255), fw, gw);
+    weights16(_mm512_and_si512(v, m255), hw, iw);
+    out = lerp16(lerp16(p00, p01, fw, gw), lerp16(p10, p11, fw, gw), hw, iw);
+    return true;
+}
+
+template <int MODE>
+__attribute__((target("avx512f,avx512bw,avx512vl,avx2"))) void queue_colors_avx512(const QueueArgs &A, const PixelQueue &Q, int a, int b, uint32_t *out) {
+    int k = a;
+    if ((MODE == 1 || avx2_fits(A.src)) && (MODE == 0 || avx2_fits(A.dst))) {
+        __m512i mf, mg;
+        weights16(_mm512_set1_epi32((int)A.wq), mf, mg);
+        const Lanes16 ks = lanes16_of(A.src), kd = lanes16_of(A.dst);
+        for (; k + 16 <= b; k += 16) {
+            __m512i s, d, c;
+            bool good = true;
+            if (MODE != 1) good = bilinear16(A.src, ks, _mm512_loadu_si512((const void *)(Q.su.data() + k)), _mm512_loadu_si512((const void *)(Q.sv.data() + k)), s);
+            if (good && MODE != 0) good = bilinear16(A.dst, kd, _mm512_loadu_si512((const void *)(Q.du.data() + k)), _mm512_loadu_si512((const void *)(Q.dv.data() + k)), d);
+            if (!good) {
+                _mm256_zeroupper();
+                queue_colors<4, 4, MODE>(A, Q, k, k + 16, out);
+                continue;
+            }
+            c = MODE == 0 ? s : MODE == 1 ? d : lerp16(s, d, mf, mg);
+            alignas(64) uint32_t v[16];
+            _mm512_store_si512((void *)v, c);
+            const int32_t *to = Q.at.data() + k;
+            for (int i = 0; i < 16; i++) out[to[i]] = v[i];
+        }
+    }
+    _mm256_zeroupper();
+    queue_colors_avx2<MODE>(A, Q, k, b, out);
+}
+
+bool cpu_has_avx512() {
+    __builtin_cpu_init();
+    return __builtin_cpu_supports("avx512f") && __builtin_cpu_supports("avx512bw") && __builtin_cpu_supports("avx512vl");
+}
+#endif
+
 template <int CS, int CD>
 QueueFn queue_fn_mode(int mode) {
     return mode == 0 ? queue_colors<CS, CD, 0> : mode == 1 ? queue_colors<CS, CD, 1> : queue_colors<CS, CD, 2>;
@@ -7716,10 +7832,18 @@ QueueFn queue_fn_dst(int cd, int mode) {
     return cd == 4 ? queue_fn_mode<CS, 4>(mode) : cd == 3 ? queue_fn_mode<CS, 3>(mode) : queue_fn_mode<CS, 1>(mode);
 }
 
-/* The fastest colour pass for the images' channels and the mode (avx2: the CPU has it). */
-QueueFn queue_fn(int cs, int cd, int mode, bool avx2, bool sse2) {
+/* The fastest colour pass for the images' channels and the mode (avx512, avx2: the CPU has it). */
+QueueFn queue_fn(int cs, int cd, int mode, bool avx512, bool avx2, bool sse2) {
+    (void)avx512;
     (void)avx2;
     (void)sse2;
+#if MORPH_AVX512
+    if (avx512) {
+        if (mode == 0 && cs == 4) return queue_colors_avx512<0>;
+        if (mode == 1 && cd == 4) return queue_colors_avx512<1>;
+        if (mode == 2 && cs == 4 && cd == 4) return queue_colors_avx512<2>;
+    }
+#endif
 #if MORPH_AVX2
     if (avx2) {
         if (mode == 0 && cs == 4) return queue_colors_avx2<0>;
@@ -8341,11 +8465,68 @@ __attribute__((target("avx2"))) void queue_direct_avx2(const TriFixed &ft, const
     _mm256_zeroupper(); /* as in queue_colors_avx2 */
 }
 
+#if MORPH_AVX512
+/* queue_direct_avx2 for a box at most sixteen columns wide, a row in one sixteen-lane group,
+ * the inside lanes packed by the compress instruction */
+template <int MODE>
+__attribute__((target("avx512f,avx512bw,avx512vl,avx2"))) void queue_direct_avx512(const TriFixed &ft, const QueueArgs &A, QueueFn colors, PixelQueue &Q, int ja, int jb,
+                                                      int r0, int W, uint32_t *col) {
+    if (ft.i1 - ft.i0 >= 16) {
+        queue_direct_avx2<MODE>(ft, A, colors, Q, ja, jb, r0, W, col);
+        return;
+    }
+    const __m512i lane = _mm512_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15), half = _mm512_set1_epi32(128);
+    const int c0 = MODE == 1 ? 2 : 0, c1 = MODE == 0 ? 2 : 4;
+    __m512i e[3], ed[3];
+    long long py = ((long long)ja << 8) + 128, px = ((long long)ft.i0 << 8) + 128;
+    for (int q = 0; q < 3; q++) {
+        int n = nx3(q);
+        long long ex = (long long)ft.X[n] - ft.X[q], ey = (long long)ft.Y[n] - ft.Y[q];
+        bool tl = ey > 0 || (ey == 0 && ex < 0);
+        int row = (int)(ex * (py - ft.Y[q]) - ey * (px - ft.X[q]) - (tl ? 0 : 1));
+        e[q] = _mm512_add_epi32(_mm512_set1_epi32(row), _mm512_mullo_epi32(lane, _mm512_set1_epi32((int)(-256 * ey))));
+        ed[q] = _mm512_set1_epi32((int)(256 * ex));
+    }
+    __m512i p[4], pd[4];
+    for (int c = c0; c < c1; c++) {
+        int32_t row = (int32_t)(ft.fc[c] + (long long)(ja - ft.j0) * ft.fdy[c]);
+        p[c] = _mm512_add_epi32(_mm512_add_epi32(_mm512_set1_epi32(row), _mm512_mullo_epi32(lane, _mm512_set1_epi32((int)ft.fdx[c]))), half);
+        pd[c] = _mm512_set1_epi32((int32_t)ft.fdy[c]);
+    }
+    const __mmask16 box = (__mmask16)((1u << (ft.i1 - ft.i0 + 1)) - 1);
+    const __m512i sign = _mm512_set1_epi32((int)0x80000000u);
+    int32_t *qs[4] = {Q.su.data(), Q.sv.data(), Q.du.data(), Q.dv.data()}, *qat = Q.at.data();
+    int n = Q.n;
+    __m512i to = _mm512_add_epi32(_mm512_set1_epi32((ja - r0) * W + ft.i0), lane);
+    const __m512i to_down = _mm512_set1_epi32(W);
+    for (int j = ja; j <= jb; j++) {
+        __mmask16 inside = _mm512_mask_testn_epi32_mask(box, _mm512_or_si512(_mm512_or_si512(e[0], e[1]), e[2]), sign);
+        if (n > kQueue - 16) {
+            Q.n = n;
+            flush_queue(A, colors, Q, col);
+            n = 0;
+        }
+        _mm512_storeu_si512((void *)(qat + n), _mm512_maskz_compress_epi32(inside, to));
+        for (int c = c0; c < c1; c++) _mm512_storeu_si512((void *)(qs[c] + n), _mm512_maskz_compress_epi32(inside, srai16(p[c], 8)));
+        n += __builtin_popcount((unsigned)inside);
+        for (int q = 0; q < 3; q++) e[q] = _mm512_add_epi32(e[q], ed[q]);
+        for (int c = c0; c < c1; c++) p[c] = _mm512_add_epi32(p[c], pd[c]);
+        to = _mm512_add_epi32(to, to_down);
+    }
+    Q.n = n;
+    _mm256_zeroupper();
+}
+#endif
+
 using DirectFn = void (*)(const TriFixed &, const QueueArgs &, QueueFn, PixelQueue &, int, int, int, int, uint32_t *);
 
 /* The direct path for the mode; null where the CPU has no AVX2. */
-DirectFn direct_fn(int mode, bool avx2) {
+DirectFn direct_fn(int mode, bool avx512, bool avx2) {
+    (void)avx512;
     if (!avx2) return nullptr;
+#if MORPH_AVX512
+    if (avx512) return mode == 0 ? queue_direct_avx512<0> : mode == 1 ? queue_direct_avx512<1> : queue_direct_avx512<2>;
+#endif
     return mode == 0 ? queue_direct_avx2<0> : mode == 1 ? queue_direct_avx2<1> : queue_direct_avx2<2>;
 }
 #endif
@@ -8398,13 +8579,13 @@ void render_band(const Frame &F, int r0, int r1, BandScratch &S) {
     A.dst = {F.dst.data, (long long)F.dst.w - 1, (long long)F.dst.h - 1, (size_t)F.dst.stride};
     A.wq = wq;
     A.mode = wq == 0 ? 0 : (wq == 256 ? 1 : 2);
-    QueueFn colors = queue_fn(F.src.ch, F.dst.ch, A.mode, F.avx2, F.sse2);
+    QueueFn colors = queue_fn(F.src.ch, F.dst.ch, A.mode, F.avx512, F.avx2, F.sse2);
 #if MORPH_AVX2
-    DirectFn direct = F.overlaps ? nullptr : direct_fn(A.mode, F.avx2);
+    DirectFn direct = F.overlaps ? nullptr : direct_fn(A.mode, F.avx512, F.avx2);
 #endif
     PixelQueue &Q = S.queue;
     for (mvec<int32_t> *v : {&Q.su, &Q.sv, &Q.du, &Q.dv, &Q.at})
-        if (v->size() < (size_t)kQueue + 8) v->resize((size_t)kQueue + 8, 0);
+        if (v->size() < (size_t)kQueue + 16) v->resize((size_t)kQueue + 16, 0);
     for (mvec<int32_t> *v : {&S.one.su, &S.one.sv, &S.one.du, &S.one.dv, &S.one.at})
         if (v->size() < 8) v->resize(8, 0);
     Q.n = 0;
@@ -8416,7 +8597,8 @@ void render_band(const Frame &F, int r0, int r1, BandScratch &S) {
     S.next_carry.clear();
     S.next_dcarry.clear();
     SetUpTri fresh;
-    for (int k = F.band_start[band]; k < F.band_start[band + 1]; k++) {
+    const int kend = F.band_start[band + 1];
+    for (int k = F.band_start[band]; k < kend; k++) {
         int t = F.band_tris[k];
 #if MORPH_AVX2
         if (take_over && di < S.dcarry.size() && S.dcarry[di].tri == t) {
@@ -8603,7 +8785,10 @@ morph_status frame_setup(Frame &F, int r0 = 0, int r1 = 0, bool shade = false) {
         return MORPH_OK;
     }
 #if MORPH_AVX2
-    F.avx2 = F.sse2 && cpu_has_avx2();
+    F.avx2 = F.sse2 && F.allow_avx2 && cpu_has_avx2();
+#endif
+#if MORPH_AVX512
+    F.avx512 = F.avx2 && F.allow_avx512 && cpu_has_avx512();
 #endif
     /* the order of shading: by the band of the first row, then left to right (by the box's
      * first column), so that consecutive triangles read neighbouring texels (the dense mesh's
@@ -10363,6 +10548,20 @@ struct RenderDone {
     }
 };
 
+/* The caller's options that are out of range. */
+static bool render_options_bad(const morph_render_options &o) {
+    return enum_int(o.background) < MORPH_BG_TRANSPARENT || enum_int(o.background) > MORPH_BG_KEEP ||
+           enum_int(o.quality) < MORPH_QUALITY_FAST || enum_int(o.quality) > MORPH_QUALITY_HIGH || o.threads < 0 ||
+           enum_int(o.simd) < MORPH_SIMD_BEST || enum_int(o.simd) > MORPH_SIMD_AVX2;
+}
+
+/* The caller's limit on the instruction sets (checked by render_options_bad). */
+static void simd_limits(Frame &F, morph_simd limit) {
+    F.sse2 = limit == MORPH_SIMD_BEST || limit >= MORPH_SIMD_SSE2;
+    F.allow_avx2 = limit == MORPH_SIMD_BEST || limit >= MORPH_SIMD_AVX2;
+    F.allow_avx512 = limit == MORPH_SIMD_BEST;
+}
+
 MORPH_API morph_status morph_render_frame(const morph_map *map, const morph_image *src, const morph_image *dst,
                                           morph_image *out, const morph_render_options *options) {
     if (!map) return MORPH_ERR_INVALID_ARGUMENT;
@@ -10371,9 +10570,7 @@ MORPH_API morph_status morph_render_frame(const morph_map *map, const morph_imag
     morph_render_options o;
     std::memset(&o, 0, sizeof o);
     if (options) o = *options;
-    if (enum_int(o.background) < MORPH_BG_TRANSPARENT || enum_int(o.background) > MORPH_BG_KEEP ||
-        enum_int(o.quality) < MORPH_QUALITY_FAST || enum_int(o.quality) > MORPH_QUALITY_HIGH || o.threads < 0)
-        return MORPH_ERR_INVALID_ARGUMENT;
+    if (render_options_bad(o)) return MORPH_ERR_INVALID_ARGUMENT;
     if (o.background == MORPH_BG_IMAGE) {
         if (!image_ok(o.background_image, false, &bs)) return MORPH_ERR_IMAGE;
         if (o.background_image->width != out->width || o.background_image->height != out->height) return MORPH_ERR_IMAGE;
@@ -10404,7 +10601,7 @@ MORPH_API morph_status morph_render_frame(const morph_map *map, const morph_imag
                    (float)o.color[2] * o.color[3] / 255.f, (float)o.color[3]};
         F.hq = o.quality == MORPH_QUALITY_HIGH;
         F.aa = !o.no_antialias;
-        F.sse2 = !o.portable;
+        simd_limits(F, o.simd);
         morph_status s = frame_setup(F, rb, re, true);
         if (s != MORPH_OK) return s;
         return run_rows(F, rb, re, o.threads);
@@ -10423,6 +10620,7 @@ MORPH_API morph_status morph_render_deform(const morph_map *map, const morph_ima
     morph_render_options o;
     std::memset(&o, 0, sizeof o);
     if (options) o = *options;
+    if (render_options_bad(o)) return MORPH_ERR_INVALID_ARGUMENT;
     if (fill == MORPH_FILL_BACKGROUND) {
         if (!image_ok(o.background_image, false, &bs)) return MORPH_ERR_IMAGE;
         if (o.background_image->width != out->width || o.background_image->height != out->height) return MORPH_ERR_IMAGE;
@@ -10457,7 +10655,7 @@ MORPH_API morph_status morph_render_deform(const morph_map *map, const morph_ima
         F.bg = MORPH_BG_TRANSPARENT;
         F.hq = o.quality == MORPH_QUALITY_HIGH;
         F.aa = !o.no_antialias;
-        F.sse2 = !o.portable;
+        simd_limits(F, o.simd);
         F.deform = true;
         morph_status s = frame_setup(F, 0, H, true);
         if (s != MORPH_OK) return s;

@@ -457,6 +457,16 @@ typedef enum morph_quality {
     MORPH_QUALITY_FORCE_32 = 0x7FFFFFFF
 } morph_quality;
 
+/* The widest instruction set a render call may use. Every path gives the same pixels, bit for
+ * bit: a limit is there to check a build or a CPU against the plain path, or to compare paths. */
+typedef enum morph_simd {
+    MORPH_SIMD_BEST = 0,       /* the widest the build and the CPU have (AVX-512, AVX2 or SSE2 on x86-64) */
+    MORPH_SIMD_NONE = 1,       /* the plain C++ path only */
+    MORPH_SIMD_SSE2 = 2,       /* at most SSE2 */
+    MORPH_SIMD_AVX2 = 3,       /* at most AVX2 */
+    MORPH_SIMD_FORCE_32 = 0x7FFFFFFF
+} morph_simd;
+
 /* Options of the render calls; all zero means: t = w = 0, transparent background, fast, all rows,
  * anti-aliased outline, calling thread only. */
 typedef struct morph_render_options {
@@ -469,8 +479,7 @@ typedef struct morph_render_options {
     int row_begin, row_end;    /* render only rows [row_begin, row_end); both 0 = all rows */
     int no_antialias;          /* non-zero: hard outline (pixel centres inside) */
     int threads;               /* 0 or 1 = calling thread only; N > 1 = up to N std::threads */
-    int portable;              /* non-zero: the plain C++ path only, no SSE2 or AVX2; the same pixels,
-                                  slower (to check a build or a CPU against it) */
+    morph_simd simd;           /* the widest instruction set to use (0 = the best there is) */
     morph_workspace *workspace; /* optional: the call's scratch (see below) */
 } morph_render_options;
 

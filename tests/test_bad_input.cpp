@@ -1704,6 +1704,8 @@ void add_render_rows() {
     { RenderSpec r = base; r.opt.background = (morph_background)5; render_row("background 5", {INVALID}, r); }
     { RenderSpec r = base; r.opt.background = (morph_background)0x7FFFFFFE; render_row("background 0x7FFFFFFE", {INVALID}, r); }
     { RenderSpec r = base; r.opt.quality = (morph_quality)2; render_row("quality 2", {INVALID}, r); }
+    { RenderSpec r = base; r.opt.simd = (morph_simd)4; render_row("simd 4", {INVALID}, r); }
+    { RenderSpec r = base; r.opt.simd = (morph_simd)-1; render_row("simd -1", {INVALID}, r); }
     { RenderSpec r = base; r.opt.background = MORPH_BG_IMAGE; render_row("BG_IMAGE without an image", {INVALID, IMAGE}, r); }
     {
         RenderSpec r = base;

@@ -780,11 +780,12 @@ TEST_SUITE("threads") {
     }
 }
 
-// The SIMD paths (SSE2, and AVX2 where the CPU has it: the small-triangle raster, the colour
-// pass, the rows to the output) must give the portable path's integers exactly, for every
-// colour mode, channel count, triangle size, quality and background, folded frames and
-// deformations included. On a CPU without the wide paths both sides are the same code.
-TEST_CASE("render: the SIMD paths give the portable path's pixels") {
+// The SIMD paths (SSE2, and AVX2 and AVX-512 where the CPU has them: the small-triangle raster,
+// the colour pass, the rows to the output), each level in turn, must give the plain path's
+// integers exactly, for every colour mode, channel count, triangle size, quality and background,
+// folded frames and deformations included. On a CPU without a wide path its level is the next
+// narrower one.
+TEST_CASE("render: every SIMD level gives the plain path's pixels") {
     struct Case {
         const char *name;
         Pair p;
@@ -818,27 +819,39 @@ TEST_CASE("render: the SIMD paths give the portable path's pixels") {
                         morph_render_options ro = ropts(t, w, q ? MORPH_BG_COLOR : MORPH_BG_TRANSPARENT);
                         ro.quality = (morph_quality)q;
                         ro.color[0] = 9, ro.color[1] = 80, ro.color[2] = 200, ro.color[3] = 255;
-                        Img fast(256, 256, 4, 4, 7), plain(256, 256, 4, 4, 7);
-                        morph_image f = fast.view(), pl = plain.view();
-                        REQUIRE(morph_render_frame(m.m, &a, &b, &f, &ro) == MORPH_OK);
-                        ro.portable = 1;
+                        Img plain(256, 256, 4, 4, 7);
+                        morph_image pl = plain.view();
+                        ro.simd = MORPH_SIMD_NONE;
                         REQUIRE(morph_render_frame(m.m, &a, &b, &pl, &ro) == MORPH_OK);
-                        Diff d = compare(fast, plain, 4, [](int, int) { return true; });
-                        CHECK_MESSAGE(d.n == 0, d.n << " pixels differ, " << d.first);
-                        CHECK(fast.guards_ok());
-                        compared++;
+                        for (morph_simd level : {MORPH_SIMD_BEST, MORPH_SIMD_AVX2, MORPH_SIMD_SSE2}) {
+                            CAPTURE(level);
+                            Img fast(256, 256, 4, 4, 7);
+                            morph_image f = fast.view();
+                            ro.simd = level;
+                            REQUIRE(morph_render_frame(m.m, &a, &b, &f, &ro) == MORPH_OK);
+                            Diff d = compare(fast, plain, 4, [](int, int) { return true; });
+                            CHECK_MESSAGE(d.n == 0, d.n << " pixels differ, " << d.first);
+                            CHECK(fast.guards_ok());
+                            compared++;
+                        }
                     }
-            Img e1(256, 256, ch, 0, 0), e2(256, 256, ch, 0, 0);
-            morph_image v1 = e1.view(), v2 = e2.view();
+            Img e2(256, 256, ch, 0, 0);
+            morph_image v2 = e2.view();
             morph_render_options ro = ropts(0.8, 0);
-            REQUIRE(morph_render_deform(m.m, &a, &v1, MORPH_FILL_INPAINT, &ro, nullptr) == MORPH_OK);
-            ro.portable = 1;
+            ro.simd = MORPH_SIMD_NONE;
             REQUIRE(morph_render_deform(m.m, &a, &v2, MORPH_FILL_INPAINT, &ro, nullptr) == MORPH_OK);
-            Diff d = compare(e1, e2, ch, [](int, int) { return true; });
-            CHECK_MESSAGE(d.n == 0, d.n << " pixels of the deformation differ, " << d.first);
+            for (morph_simd level : {MORPH_SIMD_BEST, MORPH_SIMD_AVX2, MORPH_SIMD_SSE2}) {
+                CAPTURE(level);
+                Img e1(256, 256, ch, 0, 0);
+                morph_image v1 = e1.view();
+                ro.simd = level;
+                REQUIRE(morph_render_deform(m.m, &a, &v1, MORPH_FILL_INPAINT, &ro, nullptr) == MORPH_OK);
+                Diff d = compare(e1, e2, ch, [](int, int) { return true; });
+                CHECK_MESSAGE(d.n == 0, d.n << " pixels of the deformation differ, " << d.first);
+            }
         }
     }
-    CHECK(compared == 3 * 3 * 3 * 3 * 2);
+    CHECK(compared == 3 * 3 * 3 * 3 * 2 * 3);
 }
 
 // Counts the bytes handed out in blocks a workspace keeps (64 KiB and more); called from the
@@ -1361,6 +1374,7 @@ TEST_CASE("render: unusable images and arguments get their status and write noth
         {"5 channels out", [](morph_image &, morph_image &, morph_image &o, morph_render_options &) { o.channels = 5; }, {IMG}},
         {"bad background", [](morph_image &, morph_image &, morph_image &, morph_render_options &r) { r.background = (morph_background)99; }, {ARG}},
         {"bad quality", [](morph_image &, morph_image &, morph_image &, morph_render_options &r) { r.quality = (morph_quality)7; }, {ARG}},
+        {"bad simd level", [](morph_image &, morph_image &, morph_image &, morph_render_options &r) { r.simd = (morph_simd)9; }, {ARG}},
         {"image background missing", [](morph_image &, morph_image &, morph_image &, morph_render_options &r) { r.background = MORPH_BG_IMAGE; }, {ARG, IMG}},
         {"rows reversed", [](morph_image &, morph_image &, morph_image &, morph_render_options &r) { r.row_begin = 100, r.row_end = 50; }, {ARG, MORPH_OK}},
         {"rows negative", [](morph_image &, morph_image &, morph_image &, morph_render_options &r) { r.row_begin = -5, r.row_end = 50; }, {ARG}},

@@ -129,7 +129,7 @@ class ImageView(Structure):
 class RenderOptions(Structure):
     _fields_ = [("t", c_double), ("w", c_double), ("background", c_int), ("color", c_ubyte * 4),
                 ("background_image", POINTER(ImageView)), ("quality", c_int), ("row_begin", c_int),
-                ("row_end", c_int), ("no_antialias", c_int), ("threads", c_int), ("portable", c_int),
+                ("row_end", c_int), ("no_antialias", c_int), ("threads", c_int), ("simd", c_int),
                 ("workspace", c_void_p)]
 
 
