@@ -3019,6 +3019,7 @@ struct SolveStats {
     int iterations = 0;
     double residual = 0;
     int mean_value_solves = 0;
+    double ms_assembly = 0; /* building the systems: edge weights, matrices, right-hand sides */
 };
 
 /* Incomplete Cholesky factor IC(0): L on the pattern of A's strict lower part, A ~ L L^T. */
@@ -3121,7 +3122,10 @@ bool cg2(const Csr &A, const mvec<double> &B, mvec<double> &X, double tol, int m
          const Preconditioner *outside = nullptr) {
     int n = A.n;
     if (n == 0) return true;
-    mvec<double> r(2 * n), z(2 * n), p(2 * n), q(2 * n);
+    /* A p (q) is dead once r is updated, and M r (z) once p is: one array holds both (a fresh
+     * process pays for every page of these) */
+    mvec<double> r(2 * n), z(2 * n), p(2 * n);
+    mvec<double> &q = z;
     auto spmv = [&](const mvec<double> &v, mvec<double> &out) { csr_mul2(A, v, out); };
     spmv(X, q);
     double bn[2] = {0, 0}, rz[2] = {0, 0};
@@ -3419,6 +3423,7 @@ bool bicgstab2(const Csr &A, const mvec<double> &B, mvec<double> &X, double tol,
 bool harmonic_mean_value(const LocalMesh &m, const mvec<int> &idx, int n, mvec<Vec2> &pos, double tol, SolveStats &st) {
     int nt = (int)m.tri.size() / 3;
     st.mean_value_solves++;
+    const double t_assembly = now_ms();
     mvec<std::pair<uint64_t, double>> w; /* (row vertex, column vertex) -> weight */
     w.reserve(6 * (size_t)nt);
     for (int t = 0; t < nt; t++)
@@ -3442,6 +3447,7 @@ bool harmonic_mean_value(const LocalMesh &m, const mvec<int> &idx, int n, mvec<V
         if (!we.empty() && we.back().first == e.first) we.back().second += e.second;
         else we.push_back(e);
     }
+    release(w);
     Csr A;
     A.n = n;
     A.row.assign(n + 1, 0);
@@ -3469,6 +3475,9 @@ bool harmonic_mean_value(const LocalMesh &m, const mvec<int> &idx, int n, mvec<V
     }
     for (int i = 0; i < n; i++)
         if (!(A.diag[i] > 0)) A.diag[i] = 1.0; /* an isolated unknown (no triangle): keep it where it is */
+    release(we);
+    release(fill);
+    st.ms_assembly += now_ms() - t_assembly;
     Vec2 avg = {0, 0};
     int nb = 0;
     for (size_t v = 0; v < m.p.size(); v++)
@@ -3558,16 +3567,16 @@ bool coarsen(const LocalMesh &m, const mvec<int> &border, const mvec<char> &fixe
     return true;
 }
 
-/* For each free vertex of m (idx >= 0), the triangle of C containing it and its barycentric
- * weights there (tri_of -1 when it is in none). The walk goes from the last triangle found,
+/* For each free vertex of m (unknown idx[v] >= 0 of n), the triangle of C containing it and
+ * its barycentric weights there, by unknown (tri_of -1 when it is in none). The walk goes from the last triangle found,
  * across the edge facing the most negative weight, and stops where no weight is below -1e-12:
  * floating point is enough for an interpolation (a vertex on an edge may take either side,
  * with the same weights), and a walk that meets the rim or runs long is done again with the
  * exact orientation test. */
-void locate_in(const LocalMesh &m, const mvec<int> &idx, const LocalMesh &C, mvec<int> &tri_of, mvec<double> &bary) {
+void locate_in(const LocalMesh &m, const mvec<int> &idx, int n, const LocalMesh &C, mvec<int> &tri_of, mvec<double> &bary) {
     int nv = (int)m.p.size(), ct = (int)C.tri.size() / 3, t = 0;
-    tri_of.assign(nv, -1);
-    bary.assign(3 * (size_t)nv, 0.0);
+    tri_of.assign((size_t)n, -1);
+    bary.assign(3 * (size_t)n, 0.0);
     if (ct == 0) return;
     /* The vertices are visited cell by cell of a grid about as fine as C's triangles, along
      * rows that turn at each end, so that each walk starts a triangle or two away (a patch's
@@ -3590,7 +3599,7 @@ void locate_in(const LocalMesh &m, const mvec<int> &idx, const LocalMesh &C, mve
         if (idx[v] >= 0) order[(size_t)first[(size_t)cell_of(m.p[v])]++] = v;
     for (int v : order) {
         Vec2 z = m.p[v];
-        double *b = &bary[3 * (size_t)v];
+        double *b = &bary[3 * (size_t)idx[v]];
         bool found = false, exact = false;
         for (int step = 0; step < 64 && !found; step++) {
             C.barycentric(t, z, b);
@@ -3613,7 +3622,7 @@ void locate_in(const LocalMesh &m, const mvec<int> &idx, const LocalMesh &C, mve
             b[0] = b[1] = b[2] = 0;
             continue;
         }
-        tri_of[v] = t;
+        tri_of[(size_t)idx[v]] = t;
         if (exact) C.barycentric(t, z, b); /* the fast walk has them already */
     }
 }
@@ -3683,18 +3692,18 @@ void cot_system(const mvec<std::pair<uint64_t, double>> &we, double floor_w, con
     }
 }
 
-/* X at the free vertices of a patch (idx >= 0): a coarser mesh's vertex positions cpos,
- * interpolated linearly in the coarse triangles tri_of / bary that locate_in found (a vertex it
- * found in none keeps its X). */
-void interpolate_coarse(const mvec<int> &idx, const mvec<int> &ctri, const mvec<Vec2> &cpos, const mvec<int> &tri_of,
-                        const mvec<double> &bary, mvec<double> &X) {
-    for (size_t v = 0; v < idx.size() && v < tri_of.size(); v++) {
-        if (idx[v] < 0 || tri_of[v] < 0) continue;
-        const int *c = &ctri[3 * (size_t)tri_of[v]];
-        const double *b = &bary[3 * v];
+/* X at the unknowns of a patch: a coarser mesh's vertex positions cpos, interpolated linearly in
+ * the coarse triangles tri_of / bary that locate_in found (an unknown it found in none keeps
+ * its X). */
+void interpolate_coarse(const mvec<int> &ctri, const mvec<Vec2> &cpos, const mvec<int> &tri_of, const mvec<double> &bary,
+                        mvec<double> &X) {
+    for (size_t i = 0; i < tri_of.size(); i++) {
+        if (tri_of[i] < 0) continue;
+        const int *c = &ctri[3 * (size_t)tri_of[i]];
+        const double *b = &bary[3 * i];
         Vec2 q = b[0] * cpos[(size_t)c[0]] + b[1] * cpos[(size_t)c[1]] + b[2] * cpos[(size_t)c[2]];
-        X[2 * (size_t)idx[v]] = q.x;
-        X[2 * (size_t)idx[v] + 1] = q.y;
+        X[2 * i] = q.x;
+        X[2 * i + 1] = q.y;
     }
 }
 
@@ -3720,8 +3729,8 @@ void coarse_start(const LocalMesh &m, const mvec<char> &fixed, const mvec<Vec2> 
     st.iterations += cst.iterations;
     mvec<int> tri_of;
     mvec<double> bary;
-    locate_in(m, idx, C, tri_of, bary);
-    interpolate_coarse(idx, C.tri, cpos, tri_of, bary, X);
+    locate_in(m, idx, n, C, tri_of, bary);
+    interpolate_coarse(C.tri, cpos, tri_of, bary, X);
 }
 
 /* A geometric multigrid V-cycle as CG's preconditioner for a big patch: levels made by coarsen
@@ -3734,23 +3743,23 @@ struct Multigrid : Preconditioner {
     struct Level {
         Csr own;
         const Csr *A = nullptr; /* the patch's own matrix at level 0, `own` below */
-        mvec<int> pc;     /* 3 per unknown: unknowns of the next level */
-        mvec<double> pw;  /* their interpolation weights (0 where a corner is fixed) */
-        /* the transpose, by unknown of the next level: rs[c] .. rs[c + 1] index rf (unknowns of
-         * this level, ascending) and rw (weights), so restriction is a gather */
-        mvec<int> rs, rf;
-        mvec<double> rw;
+        /* Interpolation from the next level: unknown i lies in triangle at[i] of the next
+         * level's mesh (ctri; -1: in none, no correction) at barycentric weights w[3 i ..];
+         * a corner's unknown there is cidx of it (-1 where fixed: its correction is zero).
+         * Restriction is the transpose, a scatter. Nothing else is stored per unknown: at a
+         * fresh process's pages, every byte here costs more than the cycle's indirection. */
+        mvec<int> at;
+        mvec<double> w;
+        mvec<int> ctri, cidx;
     };
     mvec<Level> lv;
     mvec<double> chol; /* coarsest: dense lower factor, row-major */
     int nc = 0;
     mutable mvec<mvec<double>> b, x, r;
     /* the start: the first coarse mesh's own right-hand side (its fixed vertices at their
-     * places, start_fixed), and where each vertex of the patch lies in that mesh */
+     * places, start_fixed); where each unknown of the patch lies in that mesh is level 0's */
     mvec<double> start_b;
-    mvec<int> start_tri, start_idx, start_at;
     mvec<Vec2> start_fixed;
-    mvec<double> start_bary;
 
     bool build(const LocalMesh &m0, const mvec<int> &border0, const mvec<char> &fixed0, const mvec<int> &idx0, int n0,
                const Csr &A0, const mvec<Vec2> &pos0) {
@@ -3777,39 +3786,11 @@ struct Multigrid : Preconditioner {
             for (size_t i = 0; i < C.p.size(); i++)
                 if (!f2[i]) idx2[i] = n2++;
             if (n2 == 0 || n2 > n / 2) return false;
-            mvec<int> tri_of;
-            mvec<double> bary;
-            locate_in(*cur, *cidx, C, tri_of, bary);
-            Level &L = lv.back();
-            L.pc.assign(3 * (size_t)n, 0);
-            L.pw.assign(3 * (size_t)n, 0.0);
-            for (size_t v = 0; v < cur->p.size(); v++) {
-                int i = (*cidx)[v];
-                if (i < 0 || tri_of[v] < 0) continue;
-                for (int k = 0; k < 3; k++) {
-                    int cvtx = C.tri[3 * tri_of[v] + k];
-                    if (idx2[cvtx] < 0) continue; /* fixed: the correction there is zero */
-                    L.pc[3 * (size_t)i + k] = idx2[cvtx];
-                    L.pw[3 * (size_t)i + k] = bary[3 * v + k];
-                }
-            }
-            L.rs.assign((size_t)n2 + 1, 0);
-            for (int i = 0; i < n; i++)
-                for (int k = 0; k < 3; k++)
-                    if (L.pw[3 * (size_t)i + k] != 0) L.rs[(size_t)L.pc[3 * (size_t)i + k] + 1]++;
-            for (int c = 0; c < n2; c++) L.rs[(size_t)c + 1] += L.rs[(size_t)c];
-            L.rf.resize((size_t)L.rs[(size_t)n2]);
-            L.rw.resize((size_t)L.rs[(size_t)n2]);
             {
-                mvec<int> at(L.rs.begin(), L.rs.end() - 1);
-                for (int i = 0; i < n; i++)
-                    for (int k = 0; k < 3; k++) {
-                        double w = L.pw[3 * (size_t)i + k];
-                        if (w == 0) continue;
-                        int c = L.pc[3 * (size_t)i + k], q = at[(size_t)c]++;
-                        L.rf[(size_t)q] = i;
-                        L.rw[(size_t)q] = w;
-                    }
+                Level &L = lv.back();
+                locate_in(*cur, *cidx, n, C, L.at, L.w);
+                L.ctri = C.tri;
+                L.cidx = idx2;
             }
             lv.push_back(Level());
             mvec<std::pair<uint64_t, double>> we;
@@ -3820,10 +3801,6 @@ struct Multigrid : Preconditioner {
                 for (size_t i = 0; i < C.p.size(); i++)
                     if (f2[i]) start_fixed[i] = pos0[cv[i]];
                 cot_system(we, 1e-8 * mean_abs, idx2, n2, lv.back().own, &start_b, &start_fixed);
-                start_tri = C.tri;
-                start_idx = idx2;
-                start_at = std::move(tri_of);
-                start_bary = std::move(bary);
             } else {
                 cot_system(we, 1e-8 * mean_abs, idx2, n2, lv.back().own, nullptr, nullptr);
             }
@@ -3931,23 +3908,28 @@ struct Multigrid : Preconditioner {
         /* the residual, restricted */
         double *rr = r[l].data(), *bc = b[l + 1].data();
         csr_mul2(A, xx, rr, bb);
-        const int ncoarse = (int)L.rs.size() - 1;
-        const int *rs = L.rs.data(), *rf = L.rf.data();
-        const double *rw = L.rw.data();
-        for (int c = 0; c < ncoarse; c++) {
-            D2 s = d2_zero();
-            for (int q = rs[c]; q < rs[c + 1]; q++) s = s + d2_set(rw[q]) * d2_load(rr + 2 * (size_t)rf[q]);
-            d2_store(bc + 2 * (size_t)c, s);
+        const int *at = L.at.data(), *ctri = L.ctri.data(), *cidx = L.cidx.data();
+        const double *w = L.w.data();
+        std::fill(bc, bc + 2 * (size_t)lv[l + 1].A->n, 0.0);
+        for (int i = 0; i < n; i++) {
+            if (at[i] < 0) continue;
+            const int *c = ctri + 3 * (size_t)at[i];
+            const D2 ri = d2_load(rr + 2 * (size_t)i);
+            for (int k = 0; k < 3; k++) {
+                const int u = cidx[c[k]];
+                if (u >= 0) d2_store(bc + 2 * (size_t)u, d2_load(bc + 2 * (size_t)u) + d2_set(w[3 * (size_t)i + k]) * ri);
+            }
         }
         const double *xc = x[l + 1].data();
         cycle(l + 1, bc, x[l + 1].data());
-        const int *pc = L.pc.data();
-        const double *pw = L.pw.data();
         for (int i = 0; i < n; i++) {
-            const int *c = pc + 3 * (size_t)i;
-            const double *w = pw + 3 * (size_t)i;
-            const D2 add = d2_set(w[0]) * d2_load(xc + 2 * (size_t)c[0]) + d2_set(w[1]) * d2_load(xc + 2 * (size_t)c[1]) +
-                           d2_set(w[2]) * d2_load(xc + 2 * (size_t)c[2]);
+            if (at[i] < 0) continue;
+            const int *c = ctri + 3 * (size_t)at[i];
+            D2 add = d2_zero();
+            for (int k = 0; k < 3; k++) {
+                const int u = cidx[c[k]];
+                if (u >= 0) add = add + d2_set(w[3 * (size_t)i + k]) * d2_load(xc + 2 * (size_t)u);
+            }
             d2_store(xx + 2 * (size_t)i, d2_load(xx + 2 * (size_t)i) + add);
         }
         for (int q = 0; q < kSweeps; q++) gauss_seidel(A, bb, xx, false);
@@ -3958,12 +3940,12 @@ struct Multigrid : Preconditioner {
         cycle(0, rin.data(), zout.data());
     }
 
-    /* CG's start for the patch (idx: its unknowns): the map solved on the first coarse mesh,
-     * by eight cycles from there, and interpolated linearly (a vertex outside that mesh keeps
+    /* CG's start for the patch's unknowns: the map solved on the first coarse mesh,
+     * by eight cycles from there, and interpolated linearly (an unknown outside that mesh keeps
      * X). It takes the smooth part of the error away before the first iteration: with two
      * sweeps a side, 12 -> 9 iterations on the bench's 10k loop interior and 12 -> 8 at 100k
      * (two cycles here: 11 and 10; sixteen: no faster). */
-    void start(const mvec<int> &idx, mvec<double> &X) {
+    void start(mvec<double> &X) {
         if (lv.size() < 2 || start_b.empty()) return;
         const Csr &A1 = *lv[1].A;
         size_t n1 = 2 * (size_t)A1.n;
@@ -3976,12 +3958,10 @@ struct Multigrid : Preconditioner {
             for (size_t i = 0; i < n1; i++) x1[i] += z[i];
         }
         mvec<Vec2> cpos(start_fixed);
+        const Level &L0 = lv[0];
         for (size_t c = 0; c < cpos.size(); c++)
-            if (start_idx[c] >= 0) cpos[c] = {x1[2 * (size_t)start_idx[c]], x1[2 * (size_t)start_idx[c] + 1]};
-        interpolate_coarse(idx, start_tri, cpos, start_at, start_bary, X);
-        /* needed once: freed before CG allocates its vectors */
-        mvec<double>().swap(start_bary);
-        mvec<int>().swap(start_at);
+            if (L0.cidx[c] >= 0) cpos[c] = {x1[2 * (size_t)L0.cidx[c]], x1[2 * (size_t)L0.cidx[c] + 1]};
+        interpolate_coarse(L0.ctri, cpos, L0.at, L0.w, X);
     }
 };
 
@@ -3993,6 +3973,7 @@ bool harmonic(const LocalMesh &m, const mvec<char> &fixed, mvec<Vec2> &pos, doub
     for (int v = 0; v < nv; v++)
         if (!fixed[v]) idx[v] = n++;
     if (n == 0) return true;
+    const double t_assembly = now_ms();
     mvec<std::pair<uint64_t, double>> we;
     double scale;
     mvec<int> border;
@@ -4004,10 +3985,16 @@ bool harmonic(const LocalMesh &m, const mvec<char> &fixed, mvec<Vec2> &pos, doub
         int a = (int)(e.first >> 32), b = (int)(e.first & 0xffffffffu);
         if (e.second < -1e-9 * scale && (idx[a] >= 0 || idx[b] >= 0)) mean_value = true;
     }
-    if (mean_value) return harmonic_mean_value(m, idx, n, pos, tol, st);
+    if (mean_value) {
+        st.ms_assembly += now_ms() - t_assembly;
+        return harmonic_mean_value(m, idx, n, pos, tol, st);
+    }
     Csr A;
-    mvec<double> B, X(2 * (size_t)n, 0.0);
+    mvec<double> B;
     cot_system(we, 1e-8 * scale, idx, n, A, &B, &pos);
+    release(we); /* its pages serve the solve's arrays (fresh pages are most of a fresh process's solve) */
+    mvec<double> X(2 * (size_t)n, 0.0);
+    st.ms_assembly += now_ms() - t_assembly;
     /* start from the boundary average: cheap and inside the convex target */
     Vec2 avg = {0, 0};
     int nb = 0;
@@ -4025,7 +4012,7 @@ bool harmonic(const LocalMesh &m, const mvec<char> &fixed, mvec<Vec2> &pos, doub
     if (n >= kBigPatchUnknowns) {
         Multigrid mg;
         if (mg.build(m, border, fixed, idx, n, A, pos)) {
-            mg.start(idx, X);
+            mg.start(X);
             SolveStats ms;
             ok = cg2(A, B, X, tol, 200, ms, &mg);
             st.iterations += ms.iterations;
@@ -7017,6 +7004,7 @@ morph_status build_map(const morph_shape *src, const morph_shape *dst, const Bui
     I.max_feature_error = fe;
     I.cg_iterations = ctx.solve.iterations;
     I.cg_max_residual = ctx.solve.residual;
+    I.ms_assembly = ctx.solve.ms_assembly;
     I.ms_sampling = ctx.t_sampling;
     I.ms_coarse = ctx.t_coarse;
     I.ms_dense = ctx.t_dense;

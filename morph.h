@@ -364,6 +364,8 @@ typedef struct morph_map_info {
     size_t bytes;                /* memory held by the map after the build (a side's first
                                   * morph_map_point adds its point-location grid, about 25
                                   * bytes per dense vertex of the side) */
+    double ms_assembly;          /* the part of ms_solve spent building the linear systems (edge
+                                  * weights, matrices, right-hand sides); the rest solves them */
 } morph_map_info;
 
 /* Builds the map from a source and a target shape whose constraints match one to one in kind,

@@ -848,7 +848,7 @@ void bench_harmonic() {
         o.spacing = 8;
         o.max_area = max_area;
         morph_map_info info{};
-        std::vector<double> solve;
+        std::vector<double> solve, assembly; // the systems' solves alone, and their assembly
         Stats s = measure(
             [&] {
                 morph_map *m = nullptr;
@@ -860,7 +860,8 @@ void bench_harmonic() {
                 }
                 morph_map_get_info(m, &info);
                 morph_map_destroy(m);
-                solve.push_back(info.ms_solve);
+                solve.push_back(info.ms_solve - info.ms_assembly);
+                assembly.push_back(info.ms_assembly);
                 return info.ms_solve;
             },
             [] {}, 5);
@@ -869,6 +870,7 @@ void bench_harmonic() {
         line("harmonic_solve", nv, s, s.median * 1e6 / (double)nv,
              join({kvi("dense_vertices", nv), kvi("patches", info.num_patches), kvi("polygon_patches", info.num_polygon_patches),
                    kvi("cg_iterations", info.cg_iterations), kv("cg_max_residual", info.cg_max_residual),
+                   kv("assembly_ms", median_of(assembly)), kv("solve_only_ms", median_of(solve)),
                    kv("peer_eigen_ldlt_ms", peer_ldlt[k]), kv("peer_eigen_whole_ms", peer_whole[k])}));
     }
     morph_shape_destroy(src);

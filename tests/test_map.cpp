@@ -716,6 +716,8 @@ void check_info(const morph_map_info &I, const Pair &p, const Dense D[2]) {
         CHECK(t >= 0);
         CHECK(t <= I.ms_total + 1e-9);
     }
+    CHECK(I.ms_assembly >= 0);
+    CHECK(I.ms_assembly <= I.ms_solve + 1e-9); /* a part of the solve stage */
     CHECK(I.bytes > 0);
 }
 
