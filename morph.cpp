@@ -28,6 +28,16 @@
  */
 #include "morph.h"
 
+/* No floating-point contraction (a * b + c into one fused multiply-add), whatever the flags:
+ * with -march=native or -mfma a compiler may fuse where it likes, and then the same formula
+ * rounds differently in two places that must agree (a query's location walk and the mesh it
+ * walks, a SIMD path and the plain one). The predicates' exact parts use std::fma by name. */
+#if defined(__clang__)
+#pragma clang fp contract(off)
+#elif defined(__GNUC__)
+#pragma GCC optimize("fp-contract=off")
+#endif
+
 #include <algorithm>
 #include <array>
 #include <atomic>

@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # Builds the library and tests/test_determinism.cpp several ways at the same flags (g++, clang++,
-# and g++ without its AVX-512 path, without AVX2 and without any SIMD), runs the "reference hash" test case of
-# each, and compares the hashes they print: the same source and input must give bit-identical
+# both with -march=native, which lets a compiler fuse multiply-adds unless the source stops it,
+# and g++ without its AVX-512 path, without AVX2 and without any SIMD), runs the "reference hash"
+# test case of each, and compares the hashes they print: the same source and input must give bit-identical
 # triangulations, maps, frames and deformations whichever compiler built them and whichever
 # colour path the CPU takes. Exit status 0 when they agree, 1 when they differ, 2 when a build
 # fails or no build could be made. A missing compiler is skipped with a note.
@@ -13,7 +14,7 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 
 flags=${FLAGS:--std=c++17 -O2}
-variants=${VARIANTS:-g++ clang++ g++:-DMORPH_NO_AVX512 g++:-DMORPH_NO_AVX2 g++:-DMORPH_NO_SIMD}
+variants=${VARIANTS:-g++ clang++ g++:-march=native clang++:-march=native g++:-DMORPH_NO_AVX512 g++:-DMORPH_NO_AVX2 g++:-DMORPH_NO_SIMD}
 out=${BUILD:-build}/compare
 mkdir -p "$out"
 printf '#define DOCTEST_CONFIG_IMPLEMENT_WITH_MAIN\n#include "doctest.h"\n' > "$out/main.cpp"
