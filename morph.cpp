@@ -8338,6 +8338,132 @@ __attribute__((target("avx2"))) int direct_setup(const Frame &F, int t, TriFixed
     return 1;
 }
 
+#if MORPH_AVX512
+/* direct_setup for up to eight triangles at once, one a lane: the integers of tri_box and
+ * direct_fits and the floating-point operations of direct_setup in the same order (contraction
+ * is off in this file), so the same TriFixed and the same answer in how[k]. The corners' data
+ * are copied into lanes first (gathers are slower here than loads). */
+/* bitwise operations on doubles through the integer forms (the double forms are AVX-512 DQ);
+ * below, the masked forms of some operations stand for the plain ones, which in GCC 12's
+ * headers read an "undefined" register that its uninitialized-use warning flags */
+#define bits_or(a, b) _mm512_castsi512_pd(_mm512_or_si512(_mm512_castpd_si512(a), _mm512_castpd_si512(b)))
+#define bits_and(a, b) _mm512_castsi512_pd(_mm512_and_si512(_mm512_castpd_si512(a), _mm512_castpd_si512(b)))
+#define bits_xor(a, b) _mm512_castsi512_pd(_mm512_xor_si512(_mm512_castpd_si512(a), _mm512_castpd_si512(b)))
+
+__attribute__((target("avx512f,avx512bw,avx512vl,avx2"))) void direct_setup8(const Frame &F, const int *ts, int cnt, TriFixed *out, int *how) {
+    alignas(64) long long fxv[6][8];   /* x0 y0 x1 y1 x2 y2, snapped */
+    alignas(64) double fv[5][6][8];    /* pos, source x y, target x y of corners 0..2: [channel][corner coordinate][lane] */
+    const long long *fx = F.fx.data();
+    const int *mtri = F.map->tri[0].data();
+    const Vec2 *P = F.pos.data(), *S = F.map->xy[0].data(), *D = F.map->mapped[0].data();
+    for (int k = 0; k < 8; k++) {
+        const int t = ts[k < cnt ? k : 0];
+        const int *v = mtri + 3 * (size_t)t;
+        for (int q = 0; q < 3; q++) {
+            const int c = v[q];
+            fxv[2 * q][k] = fx[2 * (size_t)c];
+            fxv[2 * q + 1][k] = fx[2 * (size_t)c + 1];
+            fv[0][2 * q][k] = P[c].x;
+            fv[0][2 * q + 1][k] = P[c].y;
+            fv[1][2 * q][k] = S[c].x;
+            fv[1][2 * q + 1][k] = S[c].y;
+            fv[2][2 * q][k] = D[c].x;
+            fv[2][2 * q + 1][k] = D[c].y;
+        }
+    }
+    /* tri_box: the snapped corners (int, as there), the area's sign in 64 bits */
+    __m256i X0 = _mm512_maskz_cvtepi64_epi32((__mmask8)0xFF, _mm512_load_si512((const void *)fxv[0])), Y0 = _mm512_maskz_cvtepi64_epi32((__mmask8)0xFF, _mm512_load_si512((const void *)fxv[1]));
+    __m256i X1 = _mm512_maskz_cvtepi64_epi32((__mmask8)0xFF, _mm512_load_si512((const void *)fxv[2])), Y1 = _mm512_maskz_cvtepi64_epi32((__mmask8)0xFF, _mm512_load_si512((const void *)fxv[3]));
+    __m256i X2 = _mm512_maskz_cvtepi64_epi32((__mmask8)0xFF, _mm512_load_si512((const void *)fxv[4])), Y2 = _mm512_maskz_cvtepi64_epi32((__mmask8)0xFF, _mm512_load_si512((const void *)fxv[5]));
+    __m512i dx1 = _mm512_maskz_cvtepi32_epi64((__mmask8)0xFF, _mm256_sub_epi32(X1, X0)), dy1 = _mm512_maskz_cvtepi32_epi64((__mmask8)0xFF, _mm256_sub_epi32(Y1, Y0));
+    __m512i dx2 = _mm512_maskz_cvtepi32_epi64((__mmask8)0xFF, _mm256_sub_epi32(X2, X0)), dy2 = _mm512_maskz_cvtepi32_epi64((__mmask8)0xFF, _mm256_sub_epi32(Y2, Y0));
+    __m512i area = _mm512_sub_epi64(_mm512_maskz_mul_epi32((__mmask8)0xFF, dx1, dy2), _mm512_maskz_mul_epi32((__mmask8)0xFF, dy1, dx2));
+    const __mmask8 flat = _mm512_cmpeq_epi64_mask(area, _mm512_setzero_si512()), cw = _mm512_cmplt_epi64_mask(area, _mm512_setzero_si512());
+    __m256i sx1 = _mm256_mask_blend_epi32(cw, X1, X2), sy1 = _mm256_mask_blend_epi32(cw, Y1, Y2);
+    __m256i sx2 = _mm256_mask_blend_epi32(cw, X2, X1), sy2 = _mm256_mask_blend_epi32(cw, Y2, Y1);
+    __m256i ymin = _mm256_min_epi32(Y0, _mm256_min_epi32(Y1, Y2)), ymax = _mm256_max_epi32(Y0, _mm256_max_epi32(Y1, Y2));
+    __m256i xmin = _mm256_min_epi32(X0, _mm256_min_epi32(X1, X2)), xmax = _mm256_max_epi32(X0, _mm256_max_epi32(X1, X2));
+    const __m256i c127 = _mm256_set1_epi32(127), c128 = _mm256_set1_epi32(128), zero8 = _mm256_setzero_si256();
+    __m256i j0 = _mm256_max_epi32(zero8, _mm256_srai_epi32(_mm256_add_epi32(ymin, c127), 8));
+    __m256i j1 = _mm256_min_epi32(_mm256_set1_epi32(F.oh - 1), _mm256_srai_epi32(_mm256_sub_epi32(ymax, c128), 8));
+    __m256i i0 = _mm256_max_epi32(zero8, _mm256_srai_epi32(_mm256_add_epi32(xmin, c127), 8));
+    __m256i i1 = _mm256_min_epi32(_mm256_set1_epi32(F.ow - 1), _mm256_srai_epi32(_mm256_sub_epi32(xmax, c128), 8));
+    const __mmask8 boxed = (__mmask8)(_mm256_cmple_epi32_mask(j0, j1) & _mm256_cmple_epi32_mask(i0, i1) & ~flat);
+    /* direct_fits */
+    const __m256i side = _mm256_set1_epi32(256 * kDirectSide);
+    const __mmask8 fits_box = (__mmask8)(_mm256_cmple_epi32_mask(_mm256_sub_epi32(xmax, xmin), side) &
+                                         _mm256_cmple_epi32_mask(_mm256_sub_epi32(ymax, ymin), side) &
+                                         _mm256_cmplt_epi32_mask(_mm256_sub_epi32(i1, i0), _mm256_set1_epi32(kDirectSide + 1)));
+    /* the maps: the inverse of the pixel-space triangle, then each coordinate's rows */
+    const __m512d p0x = _mm512_load_pd(fv[0][0]), p0y = _mm512_load_pd(fv[0][1]);
+    const __m512d e1x = _mm512_sub_pd(_mm512_load_pd(fv[0][2]), p0x), e1y = _mm512_sub_pd(_mm512_load_pd(fv[0][3]), p0y);
+    const __m512d e2x = _mm512_sub_pd(_mm512_load_pd(fv[0][4]), p0x), e2y = _mm512_sub_pd(_mm512_load_pd(fv[0][5]), p0y);
+    const __m512d inv = _mm512_div_pd(_mm512_set1_pd(1.0), _mm512_sub_pd(_mm512_mul_pd(e1x, e2y), _mm512_mul_pd(e1y, e2x)));
+    const __m512d sign = _mm512_set1_pd(-0.0), magnitude = _mm512_castsi512_pd(_mm512_set1_epi64(0x7FFFFFFFFFFFFFFFll));
+    const __m512d i00 = _mm512_mul_pd(e2y, inv), i01 = _mm512_mul_pd(bits_xor(e2x, sign), inv);
+    const __m512d i10 = _mm512_mul_pd(bits_xor(e1y, sign), inv), i11 = _mm512_mul_pd(e1x, inv);
+    const __m512d ci0 = _mm512_add_pd(_mm512_maskz_cvtepi32_pd((__mmask8)0xFF, i0), _mm512_set1_pd(0.5)), cj0 = _mm512_add_pd(_mm512_maskz_cvtepi32_pd((__mmask8)0xFF, j0), _mm512_set1_pd(0.5));
+    const __m512d wbox = _mm512_add_pd(_mm512_maskz_cvtepi32_pd((__mmask8)0xFF, _mm256_sub_epi32(i1, i0)), _mm512_set1_pd(1.0));
+    const __m512d hbox = _mm512_add_pd(_mm512_maskz_cvtepi32_pd((__mmask8)0xFF, _mm256_sub_epi32(j1, j0)), _mm512_set1_pd(1.0));
+    const __m512d zero = _mm512_setzero_pd();
+    __mmask8 good = 0xFF;
+    alignas(64) int32_t fixed[3][4][8]; /* fc, fdx, fdy by coordinate */
+    auto fixed16 = [&](__m512d m, int32_t *to) MORPH_TARGET_AVX512 {
+        __m512d sc = _mm512_mul_pd(m, _mm512_set1_pd(65536.0));
+        __m512d r = _mm512_add_pd(sc, bits_or(bits_and(sc, sign), _mm512_set1_pd(0.5)));
+        _mm256_store_si256((__m256i *)(void *)to, _mm512_maskz_cvttpd_epi32((__mmask8)0xFF, r));
+    };
+    for (int c = 0; c < 4; c++) {
+        const double(*ch)[8] = fv[1 + c / 2];
+        const int o = c % 2; /* x or y */
+        const __m512d b0 = _mm512_load_pd(ch[o]);
+        const __m512d E1 = _mm512_sub_pd(_mm512_load_pd(ch[2 + o]), b0), E2 = _mm512_sub_pd(_mm512_load_pd(ch[4 + o]), b0);
+        const __m512d mx = _mm512_add_pd(_mm512_mul_pd(E1, i00), _mm512_mul_pd(E2, i10));
+        const __m512d my = _mm512_add_pd(_mm512_mul_pd(E1, i01), _mm512_mul_pd(E2, i11));
+        const __m512d mc = _mm512_sub_pd(b0, _mm512_add_pd(_mm512_mul_pd(mx, p0x), _mm512_mul_pd(my, p0y)));
+        const __m512d z = _mm512_add_pd(_mm512_add_pd(_mm512_mul_pd(mx, zero), _mm512_mul_pd(my, zero)), _mm512_mul_pd(mc, zero));
+        good &= _mm512_cmp_pd_mask(z, zero, _CMP_EQ_OQ);
+        const __m512d a = _mm512_sub_pd(_mm512_add_pd(_mm512_add_pd(_mm512_mul_pd(mx, ci0), _mm512_mul_pd(my, cj0)), mc), _mm512_set1_pd(0.5));
+        const __m512d ax = bits_and(magnitude, mx), ay = bits_and(magnitude, my);
+        const __m512d reach = _mm512_add_pd(_mm512_add_pd(bits_and(magnitude, a), _mm512_mul_pd(ax, wbox)), _mm512_mul_pd(ay, hbox));
+        good &= _mm512_cmp_pd_mask(reach, _mm512_set1_pd(16384.0), _CMP_LT_OQ) & _mm512_cmp_pd_mask(_mm512_maskz_max_pd((__mmask8)0xFF, ax, ay), _mm512_set1_pd(256.0), _CMP_LE_OQ);
+        /* a lane that fails is never read; its conversions may be anything */
+        fixed16(a, fixed[0][c]);
+        fixed16(mx, fixed[1][c]);
+        fixed16(my, fixed[2][c]);
+    }
+    alignas(32) int32_t lx0[8], ly0[8], lx1[8], ly1[8], lx2[8], ly2[8], li0[8], lj0[8], li1[8], lj1[8];
+    _mm256_store_si256((__m256i *)(void *)lx0, X0);
+    _mm256_store_si256((__m256i *)(void *)ly0, Y0);
+    _mm256_store_si256((__m256i *)(void *)lx1, sx1);
+    _mm256_store_si256((__m256i *)(void *)ly1, sy1);
+    _mm256_store_si256((__m256i *)(void *)lx2, sx2);
+    _mm256_store_si256((__m256i *)(void *)ly2, sy2);
+    _mm256_store_si256((__m256i *)(void *)li0, i0);
+    _mm256_store_si256((__m256i *)(void *)lj0, j0);
+    _mm256_store_si256((__m256i *)(void *)li1, i1);
+    _mm256_store_si256((__m256i *)(void *)lj1, j1);
+    _mm256_zeroupper();
+    for (int k = 0; k < cnt; k++) {
+        TriFixed &ft = out[k];
+        ft.X[0] = lx0[k]; ft.X[1] = lx1[k]; ft.X[2] = lx2[k];
+        ft.Y[0] = ly0[k]; ft.Y[1] = ly1[k]; ft.Y[2] = ly2[k];
+        ft.i0 = li0[k]; ft.j0 = lj0[k]; ft.i1 = li1[k]; ft.j1 = lj1[k];
+        if (!(boxed >> k & 1)) { how[k] = 0; continue; }
+        if (!(fits_box >> k & 1) || !(good >> k & 1)) { how[k] = 2; continue; }
+        for (int c = 0; c < 4; c++) {
+            ft.fc[c] = fixed[0][c][k];
+            ft.fdx[c] = fixed[1][c][k];
+            ft.fdy[c] = fixed[2][c][k];
+        }
+        ft.tri = ts[k];
+        ft.slow = false;
+        ft.small = true;
+        how[k] = 1;
+    }
+}
+#endif
+
 /* For each 8-bit lane mask, the indices of its set lanes in order, a byte each (the rest 0):
  * the permutation that packs a group's inside lanes to the front. */
 struct PackTable {
@@ -8596,8 +8722,34 @@ void render_band(const Frame &F, int r0, int r1, BandScratch &S) {
     S.next_dcarry.clear();
     SetUpTri fresh;
     const int kend = F.band_start[band + 1];
+#if MORPH_AVX512
+    /* with AVX-512 the triangles a band sets up are set up eight at a time, a chunk ahead */
+    const bool batch = direct && F.avx512 && !F.hq;
+    const int kChunk = 32;
+    TriFixed pre[kChunk];
+    int pre_how[kChunk], slot_of[kChunk], ids[kChunk];
+    int chunk_at = 0, chunk_end = F.band_start[band];
+#endif
     for (int k = F.band_start[band]; k < kend; k++) {
         int t = F.band_tris[k];
+#if MORPH_AVX512
+        if (batch && k >= chunk_end) {
+            /* the chunk's triangles not taken over from the band before, in order */
+            chunk_at = k;
+            chunk_end = std::min(kend, k + kChunk);
+            size_t dq = di, cq = ci;
+            int nfresh = 0;
+            for (int q = k; q < chunk_end; q++) {
+                const int tq = F.band_tris[q];
+                slot_of[q - k] = -1;
+                if (take_over && dq < S.dcarry.size() && S.dcarry[dq].tri == tq) { dq++; continue; }
+                if (take_over && cq < S.carry.size() && S.carry[cq].ft.tri == tq) { cq++; continue; }
+                slot_of[q - k] = nfresh;
+                ids[nfresh++] = tq;
+            }
+            for (int b = 0; b < nfresh; b += 8) direct_setup8(F, ids + b, std::min(8, nfresh - b), pre + b, pre_how + b);
+        }
+#endif
 #if MORPH_AVX2
         if (take_over && di < S.dcarry.size() && S.dcarry[di].tri == t) {
             const TriFixed &ft = S.dcarry[di++];
@@ -8615,13 +8767,22 @@ void render_band(const Frame &F, int r0, int r1, BandScratch &S) {
         } else {
 #if MORPH_AVX2
             if (direct) {
-                int how = direct_setup(F, t, fresh.ft);
+                const TriFixed *set = &fresh.ft;
+                int how;
+#if MORPH_AVX512
+                if (batch) {
+                    const int slot = slot_of[k - chunk_at];
+                    set = &pre[slot];
+                    how = pre_how[slot];
+                } else
+#endif
+                    how = direct_setup(F, t, fresh.ft);
                 if (how == 0) continue;
                 if (how == 1) {
-                    int ja = std::max(fresh.ft.j0, r0), je = std::min(fresh.ft.j1, r1 - 1);
+                    int ja = std::max(set->j0, r0), je = std::min(set->j1, r1 - 1);
                     if (ja > je) continue;
-                    direct(fresh.ft, A, colors, Q, ja, je, r0, W, col);
-                    if (fresh.ft.j1 >= r1) S.next_dcarry.push_back(fresh.ft);
+                    direct(*set, A, colors, Q, ja, je, r0, W, col);
+                    if (set->j1 >= r1) S.next_dcarry.push_back(*set);
                     continue;
                 }
             }
