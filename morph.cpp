@@ -292,9 +292,10 @@ void hook_delete(T *p) {
 }
 
 /* A C caller may store any int in an enum field; read it as an int before comparing (an out
- * of range value in a C++ enum is undefined behaviour). */
+ * of range value in a C++ enum is undefined behaviour, and so is loading one: hence the field
+ * by reference, its bytes copied). */
 template <class E>
-int enum_int(E e) {
+int enum_int(const E &e) {
     static_assert(sizeof(E) == sizeof(int), "enums are int-sized");
     int v;
     std::memcpy(&v, &e, sizeof v);
