@@ -905,6 +905,7 @@ int cmd_inspect(int argc, char **argv) {
         o += "\"build_ms\": " + json_num(b.ms) + ", ";
         o += "\"ms\": {\"sampling\": " + json_num(mi.ms_sampling) + ", \"coarse\": " + json_num(mi.ms_coarse) +
              ", \"dense\": " + json_num(mi.ms_dense) + ", \"solve\": " + json_num(mi.ms_solve) +
+             ", \"solve_assembly\": " + json_num(mi.ms_assembly) +
              ", \"compose\": " + json_num(mi.ms_compose) + ", \"total\": " + json_num(mi.ms_total) + "}, ";
         o += format("\"bytes\": %zu", mi.bytes);
         std::printf("%s}\n", o.c_str());
