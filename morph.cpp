@@ -3579,11 +3579,11 @@ bool coarsen(const LocalMesh &m, const mvec<int> &border, const mvec<char> &fixe
 }
 
 /* For each free vertex of m (unknown idx[v] >= 0 of n), the triangle of C containing it and
- * its barycentric weights there, by unknown (tri_of -1 when it is in none). The walk goes from the last triangle found,
- * across the edge facing the most negative weight, and stops where no weight is below -1e-12:
- * floating point is enough for an interpolation (a vertex on an edge may take either side,
- * with the same weights), and a walk that meets the rim or runs long is done again with the
- * exact orientation test. */
+ * its barycentric weights there, by unknown (tri_of -1 when it is in none). The walk goes from
+ * the last triangle found, across the edge facing the most negative weight, and stops where no
+ * weight is below -1e-12: floating point is enough for an interpolation (a vertex on an edge
+ * may take either side, with the same weights), and a walk that meets the rim or runs long is
+ * done again with the exact orientation test. */
 void locate_in(const LocalMesh &m, const mvec<int> &idx, int n, const LocalMesh &C, mvec<int> &tri_of, mvec<double> &bary) {
     int nv = (int)m.p.size(), ct = (int)C.tri.size() / 3, t = 0;
     tri_of.assign((size_t)n, -1);
@@ -7104,11 +7104,10 @@ morph_status build_with_pushed_points(const morph_shape *src, const morph_shape 
  * premultiplied alpha and mixed at w in one pass, eight at a time where the CPU has AVX2 and
  * sixteen where it has AVX-512 (the same integers on every path). The outline's exact pixel
  * coverage comes from a signed-area accumulation of the intermediate outline edges, row band
- * by row band; pixels the outline only
- * grazes take the colour of the outline triangle that touches them, extrapolated. Work is
- * split in bands of kBand rows aligned to the image (a triangle is set up in the first band it
- * reaches and handed on to the next), so any row range or thread split computes every pixel
- * the same way (bit-identical output).
+ * by row band; pixels the outline only grazes take the colour of the outline triangle that
+ * touches them, extrapolated. Work is split in bands of kBand rows aligned to the image (a
+ * triangle is set up in the first band it reaches and handed on to the next), so any row range
+ * or thread split computes every pixel the same way (bit-identical output).
  * Invariants: nothing outside [row_begin, row_end) x [0, width) of the output is written; no
  * buffer is read outside its view.
  * ========================================================================================== */
@@ -8340,20 +8339,20 @@ __attribute__((target("avx2"))) int direct_setup(const Frame &F, int t, TriFixed
 }
 
 #if MORPH_AVX512
-/* direct_setup for up to eight triangles at once, one a lane: the integers of tri_box and
- * direct_fits and the floating-point operations of direct_setup in the same order (contraction
- * is off in this file), so the same TriFixed and the same answer in how[k]. The corners' data
- * are copied into lanes first (gathers are slower here than loads). */
-/* bitwise operations on doubles through the integer forms (the double forms are AVX-512 DQ);
- * below, the masked forms of some operations stand for the plain ones, which in GCC 12's
- * headers read an "undefined" register that its uninitialized-use warning flags */
+/* bitwise operations on doubles through the integer forms (the double forms are AVX-512 DQ) */
 #define bits_or(a, b) _mm512_castsi512_pd(_mm512_or_si512(_mm512_castpd_si512(a), _mm512_castpd_si512(b)))
 #define bits_and(a, b) _mm512_castsi512_pd(_mm512_and_si512(_mm512_castpd_si512(a), _mm512_castpd_si512(b)))
 #define bits_xor(a, b) _mm512_castsi512_pd(_mm512_xor_si512(_mm512_castpd_si512(a), _mm512_castpd_si512(b)))
 
+/* direct_setup for up to eight triangles at once, one a lane: the integers of tri_box and
+ * direct_fits and the floating-point operations of direct_setup in the same order (contraction
+ * is off in this file), so the same TriFixed and the same answer in how[k]. The corners' data
+ * are copied into lanes first (gathers are slower here than loads). Masked forms (all lanes)
+ * stand for some plain operations, which in GCC 12's headers read an "undefined" register that
+ * its uninitialized-use warning flags. */
 __attribute__((target("avx512f,avx512bw,avx512vl,avx2"))) void direct_setup8(const Frame &F, const int *ts, int cnt, TriFixed *out, int *how) {
     alignas(64) long long fxv[6][8];   /* x0 y0 x1 y1 x2 y2, snapped */
-    alignas(64) double fv[5][6][8];    /* pos, source x y, target x y of corners 0..2: [channel][corner coordinate][lane] */
+    alignas(64) double fv[3][6][8];    /* [intermediate, source, target][x0 y0 x1 y1 x2 y2][lane] */
     const long long *fx = F.fx.data();
     const int *mtri = F.map->tri[0].data();
     const Vec2 *P = F.pos.data(), *S = F.map->xy[0].data(), *D = F.map->mapped[0].data();
