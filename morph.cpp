@@ -1493,7 +1493,6 @@ struct Cdt {
                     return MORPH_ERR_INTERSECTING_CONSTRAINTS;
                 }
                 int v = add_vertex(X, other, param_on(other, X));
-                if ((int)start_of.size() < (int)P.size() + 1) start_of.resize(P.size() + 1, -1);
                 if (!insert_vertex(v, t, t, kk)) {
                     pop_vertex();
                     res.bad_a = other;
@@ -1786,10 +1785,6 @@ struct Cdt {
      * nothing is added on a segment.
      * ========================================================================================== */
 
-    struct BadTri {
-        int t, a, b, c;
-    };
-
     double min_len = 1e-9;
     double bad_ratio2 = 0; /* (circumradius / shortest edge)^2 above which a triangle is bad */
     double area_bound = 0;  /* normalised, 0 = none */
@@ -1903,6 +1898,20 @@ struct Cdt {
     }
 
     mvec<std::pair<int, int>> segq; /* subsegments as vertex pairs */
+    /* A queued bad triangle: its slot and a 32-bit hash of its corners, enough to tell (up to
+     * a 1 in 2^32 chance, which at worst lets another triangle that is bad be refined first)
+     * whether the slot still holds it; half the size of the corners themselves, for a queue
+     * whose peak is about a million entries at a million vertices. */
+    struct BadTri {
+        int t;
+        uint32_t tag;
+    };
+    static uint32_t corner_tag(const Tri &tr) {
+        uint64_t h = (uint64_t)(uint32_t)tr.v[0] * 0x9E3779B97F4A7C15ull;
+        h = (h ^ (uint32_t)tr.v[1]) * 0xBF58476D1CE4E5B9ull;
+        h = (h ^ (uint32_t)tr.v[2]) * 0x94D049BB133111EBull;
+        return (uint32_t)(h >> 32);
+    }
     mvec<BadTri> badq;
 
     void push_tris_of(int v) {
@@ -1911,7 +1920,7 @@ struct Cdt {
         if (t0 < 0) return;
         size_t guard = 0;
         do {
-            if (!is_ghost(t) && inside[t] && is_bad(t)) badq.push_back({t, T[t].v[0], T[t].v[1], T[t].v[2]});
+            if (!is_ghost(t) && inside[t] && is_bad(t)) badq.push_back({t, corner_tag(T[t])});
             for (int k = 0; k < 3; k++)
                 if (cons[3 * t + k] >= 0) segq.push_back({T[t].v[k], T[t].v[nx3(k)]});
             t = next_around(t, v);
@@ -1945,7 +1954,6 @@ struct Cdt {
             if (same(X, P[a]) || same(X, P[b])) return false;
             int v = add_vertex(X, s, 0.0);
             vt[v] = param_on(s, P[v]);
-            if ((int)start_of.size() < (int)P.size() + 1) start_of.resize(P.size() + 1, -1);
             if (insert_vertex(v, t, t, k)) {
                 num_steiner++;
                 push_tris_of(v);
@@ -1975,7 +1983,6 @@ struct Cdt {
         if (!strictly_in(X)) return false;
         int v = add_vertex(X, s, 0.0);
         vt[v] = param_on(s, P[v]);
-        if ((int)start_of.size() < (int)P.size() + 1) start_of.resize(P.size() + 1, -1);
         if (!insert_vertex(v, t)) {
             pop_vertex();
             return false;
@@ -2016,7 +2023,7 @@ struct Cdt {
             if (dead[t] || !inside[t] || is_ghost(t)) continue;
             for (int k = 0; k < 3; k++)
                 if (cons[3 * t + k] >= 0) segq.push_back({T[t].v[k], T[t].v[nx3(k)]});
-            if (is_bad(t)) badq.push_back({t, T[t].v[0], T[t].v[1], T[t].v[2]});
+            if (is_bad(t)) badq.push_back({t, corner_tag(T[t])});
         }
         /* A large refinement grows its arrays by doubling, copying and touching each size on
          * the way; from the area bound the final size is known within a small factor, so a
@@ -2031,7 +2038,7 @@ struct Cdt {
             if (est > 250000 && est < 1e8) {
                 size_t nv = P.size() + (size_t)(1.1 * est), ntri = (size_t)(2.2 * est) + T.size();
                 P.reserve(nv); vseg.reserve(nv); vt.reserve(nv); vtri.reserve(nv);
-                T.reserve(ntri); cons.reserve(3 * ntri); inside.reserve(ntri); dead.reserve(ntri);
+                T.reserve(ntri); cons.reserve(3 * ntri); inside.reserve(ntri); dead.reserve(ntri); mark.reserve(ntri);
                 badq.reserve(std::max(badq.size(), (size_t)est)); /* its peak at 1M: 0.5-1 est */
             }
         }
@@ -2052,10 +2059,10 @@ struct Cdt {
              * waves */
             if (badq.empty()) break;
             if (num_steiner >= max_steiner) break;
-            BadTri bt = badq.back();
+            const BadTri bt = badq.back();
             badq.pop_back();
-            int t = bt.t;
-            if (t >= (int)T.size() || dead[t] || T[t].v[0] != bt.a || T[t].v[1] != bt.b || T[t].v[2] != bt.c) continue;
+            const int t = bt.t;
+            if (t >= (int)T.size() || dead[t] || corner_tag(T[t]) != bt.tag) continue;
             if (!inside[t] || !is_bad(t) || skip_reason(t)) continue;
             const Tri &tr = T[t];
             Vec2 c = circumcenter(P[tr.v[0]], P[tr.v[1]], P[tr.v[2]]);
@@ -2074,7 +2081,6 @@ struct Cdt {
             if (dup) continue;
             /* would c encroach a subsegment of its cavity? then split those instead */
             int v = add_vertex(c, -1, 0.0);
-            if ((int)start_of.size() < (int)P.size() + 1) start_of.resize(P.size() + 1, -1);
             int enc_t = -1, enc_k = -1;
             if (!cavity_encroaches(v, tc, &enc_t, &enc_k)) {
                 if (insert_vertex(v, tc)) {
@@ -5278,18 +5284,22 @@ const int kConstrainedEdge = 1 << 30;
 inline int pack_link(int nbr, bool constrained) { return !constrained ? nbr : nbr >= 0 ? nbr | kConstrainedEdge : -2; }
 inline bool link_constrained(int l) { return l == -2 || (l >= 0 && (l & kConstrainedEdge)); }
 
-/* The kept part of triangulation D as a mesh renumbered along a Hilbert curve: vertices below
- * `first` keep their numbers, the other vertices follow by position and all triangles by
- * centroid (ties by their order in D). Written once, with no copy of the mesh in D's order in
- * between (at a million vertices that copy and its renumbered twin were some 130 MB of fresh
- * pages). Vertex v's position is pts[v] below `first`, D's output position above. Each of
- * D's arrays goes back once it has been read, for the arrays that follow to take; D is left
- * without a mesh. (Renumbering D's arrays in place instead would touch fewer fresh pages, but
- * its cycles are chains of dependent cache misses: 250 ms more at a million vertices.) `link`
- * is the triangles' adjacency with the constrained edges marked (pack_link). */
+/* The kept part of triangulation D as a mesh renumbered for locality: vertices below `first`
+ * keep their numbers, the other vertices follow a Hilbert curve through their positions, and
+ * the triangles follow their lowest-numbered corner (ties by their order in D), so both walk
+ * the region the same way. Vertex v's position is pts[v] below `first`, D's output position
+ * above. Written with no copy of the mesh in D's order in between, and with as few fresh pages
+ * as the gathers allow: each of D's arrays goes back once it has been read, for the arrays
+ * that follow to take, and the triangles' corners are written into the block of D's per-edge
+ * constraint table (read first, into the neighbours' marks), the one of D's arrays that is
+ * exactly their size and type. D is left without a mesh. (Permuting D's vertex arrays in place
+ * as well would touch fewer pages still, but its cycles are chains of dependent cache misses:
+ * 250 ms more at a million vertices; a gather's misses overlap.) `link` is the triangles'
+ * adjacency with the constrained edges marked (pack_link). */
 void extract_renumbered(Cdt &D, int first, const mvec<Vec2> &pts, mvec<Vec2> &xy, mvec<int> &vseg,
                         mvec<double> &vt, mvec<int> &tri, mvec<int> &link) {
     const int nv = (int)D.P.size();
+    const size_t nslots = D.T.size();
     auto pos = [&](int v) { return v < first ? pts[v] : D.out_xy(v); };
     Vec2 lo = pos(0), hi = lo;
     for (int v = 0; v < nv; v++) {
@@ -5299,51 +5309,59 @@ void extract_renumbered(Cdt &D, int first, const mvec<Vec2> &pts, mvec<Vec2> &xy
     }
     double ext = std::max(hi.x - lo.x, hi.y - lo.y);
     double inv = ext > 0 && std::isfinite(ext) ? 65535.0 / ext : 0.0;
-    /* the kept triangles, counted first so that the keys' arrays are sized once for both sorts */
-    int nt = 0;
-    for (int t = 0; t < (int)D.T.size(); t++) nt += D.kept(t);
-    mvec<uint64_t> key, tmp; /* key << 32 | old index, sorted */
-    key.reserve((size_t)std::max(std::max(0, nv - first), nt));
-    tmp.reserve(key.capacity());
-    for (int v = first; v < nv; v++) key.push_back((uint64_t)hilbert_key(pos(v), lo, inv) << 32 | (uint32_t)v);
-    if (!key.empty()) radix_sort_by_key32(key, tmp);
+    /* vertices */
     mvec<int> nid(nv);
-    xy.resize(nv);
-    vseg.resize(nv);
-    vt.resize(nv);
-    for (int i = 0; i < nv; i++) {
-        int v = i < first ? i : (int)(uint32_t)key[(size_t)(i - first)];
-        nid[v] = i;
-        xy[i] = pos(v);
-        vseg[i] = D.vseg[v];
-        vt[i] = D.vt[v];
+    {
+        mvec<uint64_t> key, tmp; /* key << 32 | old index, sorted */
+        key.reserve((size_t)std::max(0, nv - first));
+        for (int v = first; v < nv; v++) key.push_back((uint64_t)hilbert_key(pos(v), lo, inv) << 32 | (uint32_t)v);
+        if (!key.empty()) radix_sort_by_key32(key, tmp);
+        release(tmp);
+        xy.resize(nv);
+        vseg.resize(nv);
+        vt.resize(nv);
+        for (int i = 0; i < nv; i++) {
+            int v = i < first ? i : (int)(uint32_t)key[(size_t)(i - first)];
+            nid[v] = i;
+            xy[i] = pos(v);
+            vseg[i] = D.vseg[v];
+            vt[i] = D.vt[v];
+        }
     }
     release(D.vseg);
     release(D.vt);
-    /* triangles by centroid, ties by slot (the order of their compact numbers) */
-    key.clear();
-    for (int t = 0; t < (int)D.T.size(); t++) {
-        if (!D.kept(t)) continue;
-        const Tri &T = D.T[t];
-        Vec2 c = (1.0 / 3.0) * (pos(T.v[0]) + pos(T.v[1]) + pos(T.v[2]));
-        key.push_back((uint64_t)hilbert_key(c, lo, inv) << 32 | (uint32_t)t);
-    }
-    radix_sort_by_key32(key, tmp);
-    release(tmp);
     release(D.P);
-    mvec<int> new_of_slot(D.T.size(), -1);
-    for (int u = 0; u < nt; u++) new_of_slot[(uint32_t)key[u]] = u;
-    tri.resize(3 * (size_t)nt);
-    link.resize(3 * (size_t)nt);
-    for (int u = 0; u < nt; u++) {
-        const int s = (int)(uint32_t)key[(size_t)u];
-        for (int k = 0; k < 3; k++) {
-            tri[3 * (size_t)u + k] = nid[D.T[s].v[k]];
-            link[3 * (size_t)u + k] = pack_link(new_of_slot[D.T[s].n[k]], D.cons[3 * (size_t)s + k] >= 0);
+    /* triangles: a counting sort by lowest corner, which keeps slot order within a corner */
+    mvec<int> slot_of; /* new number -> slot */
+    {
+        mvec<int> start((size_t)nv + 1, 0);
+        auto lowest = [&](size_t t) { return std::min(nid[D.T[t].v[0]], std::min(nid[D.T[t].v[1]], nid[D.T[t].v[2]])); };
+        for (size_t t = 0; t < nslots; t++)
+            if (D.kept((int)t)) start[(size_t)lowest(t) + 1]++;
+        for (int v = 0; v < nv; v++) start[(size_t)v + 1] += start[(size_t)v];
+        slot_of.resize((size_t)start[(size_t)nv]);
+        for (size_t t = 0; t < nslots; t++)
+            if (D.kept((int)t)) slot_of[(size_t)start[(size_t)lowest(t)]++] = (int)t;
+    }
+    const size_t nt = slot_of.size();
+    {
+        mvec<int> new_of_slot(nslots, -1);
+        for (size_t u = 0; u < nt; u++) new_of_slot[(size_t)slot_of[u]] = (int)u;
+        link.resize(3 * nt);
+        for (size_t u = 0; u < nt; u++) {
+            const size_t s = (size_t)slot_of[u];
+            for (int k = 0; k < 3; k++)
+                link[3 * u + k] = pack_link(new_of_slot[(size_t)D.T[s].n[k]], D.cons[3 * s + k] >= 0);
         }
     }
+    /* the constraint table has been read: its block becomes the corners */
+    tri.swap(D.cons);
+    tri.resize(3 * nt);
+    for (size_t u = 0; u < nt; u++) {
+        const Tri &T = D.T[(size_t)slot_of[u]];
+        for (int k = 0; k < 3; k++) tri[3 * u + k] = nid[T.v[k]];
+    }
     release(D.T);
-    release(D.cons);
 }
 
 /* Arc-length angles of a closed ring of points, starting at index 0. */
