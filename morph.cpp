@@ -6407,6 +6407,22 @@ morph_status build_map(const morph_shape *src, const morph_shape *dst, const Bui
     }
     ctx.t_dense = now_ms() - t2;
     double t3 = now_ms();
+    /* The target mesh grows patch by patch to about the source mesh's size. Room for a quarter
+     * more is reserved up front: grown by doubling instead, a million-vertex map allocated and
+     * copied some 50 MB of arrays it then dropped, and a fresh page costs more than a copy.
+     * Room never written is never touched. Reserved first, biggest first: the blocks the
+     * triangulation gave back then go to the arrays they fit best. */
+    mvec<Vec2> &dxy = M->xy[1], &dmap = M->mapped[1];
+    mvec<int> &dtri = M->tri[1], &dpatch = M->patch[1];
+    const size_t room_v = (size_t)nv + (size_t)nv / 4 + 64, room_t = (size_t)nt + (size_t)nt / 4 + 64;
+    dtri.clear();
+    dtri.reserve(3 * room_t);
+    dxy.clear();
+    dxy.reserve(room_v);
+    dmap.clear();
+    dmap.reserve(room_v);
+    dpatch.clear();
+    dpatch.reserve(room_t);
     /* seam vertices and their targets */
     mvec<Vec2> &smap = M->mapped[0];
     smap.assign(nv, {0, 0});
@@ -6446,27 +6462,12 @@ morph_status build_map(const morph_shape *src, const morph_shape *dst, const Bui
     }
     /* target dense mesh: seam vertices first (same order as the source ids that are seams) */
     mvec<int> tid(nv, -1);
-    mvec<Vec2> &dxy = M->xy[1], &dmap = M->mapped[1];
-    dxy.clear();
-    dmap.clear();
-    /* The target mesh grows patch by patch to about the source mesh's size. Room for a quarter
-     * more is reserved up front: grown by doubling instead, a million-vertex map allocated and
-     * copied some 50 MB of arrays it then dropped, and a fresh page costs more than a copy.
-     * Room never written is never touched. */
-    const size_t room_v = (size_t)nv + (size_t)nv / 4 + 64, room_t = (size_t)nt + (size_t)nt / 4 + 64;
-    dxy.reserve(room_v);
-    dmap.reserve(room_v);
     for (int v = 0; v < nv; v++)
         if (seam[v]) {
             tid[v] = (int)dxy.size();
             dxy.push_back(smap[v]);
             dmap.push_back(sxy[v]);
         }
-    mvec<int> &dtri = M->tri[1], &dpatch = M->patch[1];
-    dtri.clear();
-    dpatch.clear();
-    dtri.reserve(3 * room_t);
-    dpatch.reserve(room_t);
     bool disk = O.mode == MORPH_MAP_DISK;
     mvec<int> ring, local_of(nv, -1);
     LocalMesh Ls, Lt, Gs, Gt;
