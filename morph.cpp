@@ -6405,6 +6405,22 @@ morph_status build_map(const morph_shape *src, const morph_shape *dst, const Bui
         }
         for (int x : comp) spatch[x] = pid;
     }
+    /* outline of the source dense mesh, for coverage; the adjacency is not needed after it (at
+     * a million vertices it is 23 MB the compose stage can take back), and is rebuilt for a new
+     * outline where a repair changes the source mesh */
+    auto make_outline = [&] {
+        M->outline.clear();
+        for (int t = 0; t < nt; t++)
+            for (int k = 0; k < 3; k++)
+                if (nbr0[3 * t + k] < 0) {
+                    M->outline.push_back(stri[3 * t + k]);
+                    M->outline.push_back(stri[3 * t + nx3(k)]);
+                    M->outline.push_back(t);
+                }
+        release(nbr0);
+    };
+    make_outline();
+    bool outline_stale = false;
     ctx.t_dense = now_ms() - t2;
     double t3 = now_ms();
     /* The target mesh grows patch by patch to about the source mesh's size. Room for a quarter
@@ -6795,7 +6811,7 @@ morph_status build_map(const morph_shape *src, const morph_shape *dst, const Bui
         for (int &v : keep_tri) v = new_id[v];
         stri.swap(keep_tri);
         spatch.swap(keep_patch);
-        nbr0 = edge_neighbours(stri);
+        outline_stale = true;
         nt = (int)stri.size() / 3;
         nv = nn;
     }
@@ -6811,7 +6827,7 @@ morph_status build_map(const morph_shape *src, const morph_shape *dst, const Bui
             if (!clean) {
                 int added = split_locked_edges(stri, spatch, sxy, smap, locked, vedge, ns, C, edge_of);
                 if (added > 0) {
-                    nbr0 = edge_neighbours(stri);
+                    outline_stale = true;
                     nt = (int)stri.size() / 3;
                     nv = (int)sxy.size();
                 }
@@ -6919,7 +6935,7 @@ morph_status build_map(const morph_shape *src, const morph_shape *dst, const Bui
                      (int)sxy.size(), O.max_vertices);
             return MORPH_ERR_LIMIT;
         }
-        nbr0 = edge_neighbours(stri);
+        outline_stale = true;
         nt = (int)stri.size() / 3;
         nv = (int)sxy.size();
         dxy.assign(smap.begin(), smap.end());
@@ -6946,15 +6962,10 @@ morph_status build_map(const morph_shape *src, const morph_shape *dst, const Bui
         for (const PushedPoint &pp : *pushes) M->cs[pp.sample] = pp.s, M->cd[pp.sample] = pp.d;
         for (int &v : M->ctri) v = renum[v];
     }
-    /* outline of the source dense mesh, for coverage */
-    M->outline.clear();
-    for (int t = 0; t < nt; t++)
-        for (int k = 0; k < 3; k++)
-            if (nbr0[3 * t + k] < 0) {
-                M->outline.push_back(stri[3 * t + k]);
-                M->outline.push_back(stri[3 * t + nx3(k)]);
-                M->outline.push_back(t);
-            }
+    if (outline_stale) {
+        nbr0 = edge_neighbours(stri);
+        make_outline();
+    }
     /* figures */
     morph_map_info &I = M->info;
     std::memset(&I, 0, sizeof I);
