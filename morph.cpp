@@ -4076,9 +4076,18 @@ struct morph_map {
     /* coarse */
     mvec<Vec2> cs, cd;
     mvec<int> ctri, cpatch;
-    /* dense, per side: positions, triangles, image on the other side, patch */
+    /* dense, per side: positions, triangles, image on the other side, patch. When the target
+     * mesh is the source mesh carried by the map, vertex for vertex and triangle for triangle
+     * (every patch mapped straight onto its target, the usual case in the direct mode), the
+     * target side's arrays stay empty and the side_* accessors give the source's instead:
+     * its positions are the source's images and its images the source positions. */
     mvec<Vec2> xy[2], mapped[2];
     mvec<int> tri[2], patch[2];
+    bool target_is_image = false;
+    const mvec<Vec2> &side_xy(int s) const { return s == 1 && target_is_image ? mapped[0] : xy[s]; }
+    const mvec<Vec2> &side_mapped(int s) const { return s == 1 && target_is_image ? xy[0] : mapped[s]; }
+    const mvec<int> &side_tri(int s) const { return s == 1 && target_is_image ? tri[0] : tri[s]; }
+    const mvec<int> &side_patch(int s) const { return s == 1 && target_is_image ? patch[0] : patch[s]; }
     mvec<int> outline;           /* source dense boundary edges: (a, b, triangle) triples, interior on the left */
     /* point location per side, built by the first point query of the side (map_grid): a build
      * does not need it, and it is a quarter of a queried map's memory */
@@ -4175,7 +4184,7 @@ const TriGrid *map_grid(const morph_map *M, int s) {
     if (!M->grid_built[s].load(std::memory_order_relaxed)) {
         AllocScope scope(&M->hook);
         try {
-            grid_build(M->grid[s], M->xy[s], M->tri[s]);
+            grid_build(M->grid[s], M->side_xy(s), M->side_tri(s));
         } catch (const std::bad_alloc &) {
             M->grid[s] = TriGrid(); /* nothing half-built stays */
             return nullptr;
@@ -6431,14 +6440,23 @@ morph_status build_map(const morph_shape *src, const morph_shape *dst, const Bui
     mvec<Vec2> &dxy = M->xy[1], &dmap = M->mapped[1];
     mvec<int> &dtri = M->tri[1], &dpatch = M->patch[1];
     const size_t room_v = (size_t)nv + (size_t)nv / 4 + 64, room_t = (size_t)nt + (size_t)nt / 4 + 64;
-    dtri.clear();
-    dtri.reserve(3 * room_t);
-    dxy.clear();
-    dxy.reserve(room_v);
-    dmap.clear();
-    dmap.reserve(room_v);
-    dpatch.clear();
-    dpatch.reserve(room_t);
+    auto reserve_target = [&] {
+        dtri.clear();
+        dtri.reserve(3 * room_t);
+        dxy.clear();
+        dxy.reserve(room_v);
+        dmap.clear();
+        dmap.reserve(room_v);
+        dpatch.clear();
+        dpatch.reserve(room_t);
+    };
+    /* In the direct mode every patch is usually mapped straight onto its target, and the target
+     * mesh is then the source mesh carried by the map: while that holds nothing of it is stored
+     * (a million-vertex map is half the memory and its build some 60 MB of fresh pages less);
+     * the first patch that is meshed on its own writes out the target mesh so far, which is
+     * what the patches before it would have written. */
+    bool image = O.mode != MORPH_MAP_DISK;
+    if (!image) reserve_target();
     /* seam vertices and their targets */
     mvec<Vec2> &smap = M->mapped[0];
     smap.assign(nv, {0, 0});
@@ -6478,12 +6496,35 @@ morph_status build_map(const morph_shape *src, const morph_shape *dst, const Bui
     }
     /* target dense mesh: seam vertices first (same order as the source ids that are seams) */
     mvec<int> tid(nv, -1);
-    for (int v = 0; v < nv; v++)
-        if (seam[v]) {
-            tid[v] = (int)dxy.size();
-            dxy.push_back(smap[v]);
-            dmap.push_back(sxy[v]);
-        }
+    auto push_seams = [&] {
+        for (int v = 0; v < nv; v++)
+            if (seam[v]) {
+                tid[v] = (int)dxy.size();
+                dxy.push_back(smap[v]);
+                dmap.push_back(sxy[v]);
+            }
+    };
+    if (!image) push_seams();
+    /* the target mesh of patches 0 .. upto-1, each the image of its source patch mesh, as
+     * the loop below appends a patch: interior vertices in the order of first use */
+    auto write_out_target = [&](int upto) {
+        reserve_target();
+        push_seams();
+        for (int q = 0; q < upto; q++)
+            for (int k = pstart[q]; k < pstart[q + 1]; k++) {
+                const int t = plist[k];
+                for (int j = 0; j < 3; j++) {
+                    const int v = stri[3 * t + j];
+                    if (tid[v] < 0) {
+                        tid[v] = (int)dxy.size();
+                        dxy.push_back(smap[v]);
+                        dmap.push_back(sxy[v]);
+                    }
+                    dtri.push_back(tid[v]);
+                }
+                dpatch.push_back(q);
+            }
+    };
     bool disk = O.mode == MORPH_MAP_DISK;
     mvec<int> ring, local_of(nv, -1);
     LocalMesh Ls, Lt, Gs, Gt;
@@ -6763,6 +6804,19 @@ morph_status build_map(const morph_shape *src, const morph_shape *dst, const Bui
         }
         if (!remeshed)
             for (size_t i = nring; i < sverts.size(); i++) smap[sverts[i]] = sdst[i];
+        if (image) {
+            /* still the image of the source patch mesh, position for position? */
+            bool same = !remeshed && nlt == (int)sverts.size() && Lt.tri == Ls.tri;
+            for (int i = 0; same && i < nlt; i++)
+                same = Lt.p[i].x == smap[sverts[i]].x && Lt.p[i].y == smap[sverts[i]].y && tsrc[i].x == sxy[sverts[i]].x &&
+                       tsrc[i].y == sxy[sverts[i]].y;
+            if (same) {
+                for (int v : sverts) local_of[v] = -1;
+                continue;
+            }
+            image = false;
+            write_out_target(p);
+        }
         /* append the target patch to the global target mesh */
         gid.resize(nlt);
         for (int i = 0; i < nring; i++) gid[i] = tid[ring[i]];
@@ -6820,7 +6874,7 @@ morph_status build_map(const morph_shape *src, const morph_shape *dst, const Bui
      * the target mesh is then the image of the source mesh, the same map both ways. */
     if (!O.no_repair) {
         int folds_src = count_folds(stri, smap);
-        int folds_dst = count_folds(dtri, dmap);
+        int folds_dst = image ? count_folds(stri, sxy) : count_folds(dtri, dmap);
         if (folds_src + folds_dst > 0) {
             double tu = now_ms();
             bool clean = folds_src == 0;
@@ -6864,10 +6918,7 @@ morph_status build_map(const morph_shape *src, const morph_shape *dst, const Bui
             if (clean) {
                 ctx.l3_unfolded += coarse_left + folds_src + folds_dst;
                 coarse_left = 0;
-                dxy.assign(smap.begin(), smap.end());
-                dmap.assign(sxy.begin(), sxy.end());
-                dtri.assign(stri.begin(), stri.end());
-                dpatch.assign(spatch.begin(), spatch.end());
+                image = true;
             }
         }
     }
@@ -6938,12 +6989,16 @@ morph_status build_map(const morph_shape *src, const morph_shape *dst, const Bui
         outline_stale = true;
         nt = (int)stri.size() / 3;
         nv = (int)sxy.size();
-        dxy.assign(smap.begin(), smap.end());
-        dmap.assign(sxy.begin(), sxy.end());
-        dtri.assign(stri.begin(), stri.end());
-        dpatch.assign(spatch.begin(), spatch.end());
+        image = true;
     }
     ctx.t_compose = now_ms() - t3 - ctx.t_solve;
+    M->target_is_image = image;
+    if (image) {
+        release(dxy);
+        release(dmap);
+        release(dtri);
+        release(dpatch);
+    }
     /* coarse mesh for the API; a pushed point is a sample but no coarse triangle's corner */
     M->cs = S.s;
     M->cd = S.d;
@@ -6979,18 +7034,18 @@ morph_status build_map(const morph_shape *src, const morph_shape *dst, const Bui
     for (int l = 0; l < 5; l++) I.repaired_by_layer[l] = C.fixed_by[l];
     I.repaired_by_layer[3] += ctx.l3_unfolded;
     for (int s = 0; s < 2; s++) {
-        I.num_dense_vertices[s] = (int)M->xy[s].size();
-        I.num_dense_triangles[s] = (int)M->tri[s].size() / 3;
+        I.num_dense_vertices[s] = (int)M->side_xy(s).size();
+        I.num_dense_triangles[s] = (int)M->side_tri(s).size() / 3;
     }
     int inv = 0;
     double area_s = 0, area_t = 0;
     mvec<char> bad_patch(np, 0);
     for (int s = 0; s < 2; s++)
-        for (size_t t = 0; t < M->tri[s].size() / 3; t++) {
-            const int *v = &M->tri[s][3 * t];
-            if (orient(M->mapped[s][v[0]], M->mapped[s][v[1]], M->mapped[s][v[2]]) <= 0) {
+        for (size_t t = 0; t < M->side_tri(s).size() / 3; t++) {
+            const int *v = &M->side_tri(s)[3 * t];
+            if (orient(M->side_mapped(s)[v[0]], M->side_mapped(s)[v[1]], M->side_mapped(s)[v[2]]) <= 0) {
                 inv++;
-                bad_patch[M->patch[s][t]] = 1;
+                bad_patch[M->side_patch(s)[t]] = 1;
             }
             if (s == 0) {
                 area_s += 0.5 * cross(M->xy[0][v[1]] - M->xy[0][v[0]], M->xy[0][v[2]] - M->xy[0][v[0]]);
@@ -7023,22 +7078,22 @@ morph_status build_map(const morph_shape *src, const morph_shape *dst, const Bui
     double fe = 0;
     mvec<char> in_triangle(M->cs.size(), 0);
     for (int s = 0; s < 2; s++)
-        for (int v : M->tri[s])
+        for (int v : M->side_tri(s))
             if ((size_t)v < in_triangle.size()) in_triangle[(size_t)v] |= (char)(1 << s);
     for (size_t i = 0; i < M->cs.size(); i++) {
         for (int s = 0; s < 2; s++) {
             Vec2 q = s == 0 ? M->cs[i] : M->cd[i], want = s == 0 ? M->cd[i] : M->cs[i];
-            if (i < M->xy[s].size() && M->xy[s][i].x == q.x && M->xy[s][i].y == q.y && (in_triangle[i] >> s & 1)) {
-                fe = std::max(fe, norm(M->mapped[s][i] - want));
+            if (i < M->side_xy(s).size() && M->side_xy(s)[i].x == q.x && M->side_xy(s)[i].y == q.y && (in_triangle[i] >> s & 1)) {
+                fe = std::max(fe, norm(M->side_mapped(s)[i] - want));
                 continue;
             }
             const TriGrid *G = map_grid(M, s);
             if (!G) throw std::bad_alloc();
             double b[3];
-            int t = grid_locate(*G, M->xy[s], M->tri[s], q, b);
+            int t = grid_locate(*G, M->side_xy(s), M->side_tri(s), q, b);
             if (t < 0) { fe = std::max(fe, 1e300); continue; }
-            const int *v = &M->tri[s][3 * t];
-            Vec2 got = b[0] * M->mapped[s][v[0]] + b[1] * M->mapped[s][v[1]] + b[2] * M->mapped[s][v[2]];
+            const int *v = &M->side_tri(s)[3 * t];
+            Vec2 got = b[0] * M->side_mapped(s)[v[0]] + b[1] * M->side_mapped(s)[v[1]] + b[2] * M->side_mapped(s)[v[2]];
             fe = std::max(fe, norm(got - want));
         }
     }
@@ -10669,12 +10724,13 @@ MORPH_API morph_status morph_map_copy_dense(const morph_map *map, morph_side sid
                                             double *mapped, int *patch) {
     if (!map || (enum_int(side) != MORPH_SRC && enum_int(side) != MORPH_DST)) return MORPH_ERR_INVALID_ARGUMENT;
     int s = side == MORPH_SRC ? 0 : 1;
-    for (size_t i = 0; i < map->xy[s].size(); i++) {
-        if (xy) { xy[2 * i] = map->xy[s][i].x; xy[2 * i + 1] = map->xy[s][i].y; }
-        if (mapped) { mapped[2 * i] = map->mapped[s][i].x; mapped[2 * i + 1] = map->mapped[s][i].y; }
+    const mvec<Vec2> &sxy = map->side_xy(s), &smapped = map->side_mapped(s);
+    for (size_t i = 0; i < sxy.size(); i++) {
+        if (xy) { xy[2 * i] = sxy[i].x; xy[2 * i + 1] = sxy[i].y; }
+        if (mapped) { mapped[2 * i] = smapped[i].x; mapped[2 * i + 1] = smapped[i].y; }
     }
-    if (triangles) std::memcpy(triangles, map->tri[s].data(), map->tri[s].size() * sizeof(int));
-    if (patch) std::memcpy(patch, map->patch[s].data(), map->patch[s].size() * sizeof(int));
+    if (triangles) std::memcpy(triangles, map->side_tri(s).data(), map->side_tri(s).size() * sizeof(int));
+    if (patch) std::memcpy(patch, map->side_patch(s).data(), map->side_patch(s).size() * sizeof(int));
     return MORPH_OK;
 }
 
@@ -10686,10 +10742,11 @@ MORPH_API morph_status morph_map_point(const morph_map *map, morph_side from, do
     const TriGrid *G = map_grid(map, s);
     if (!G) return MORPH_ERR_OUT_OF_MEMORY;
     double b[3];
-    int t = grid_locate(*G, map->xy[s], map->tri[s], {x, y}, b);
+    int t = grid_locate(*G, map->side_xy(s), map->side_tri(s), {x, y}, b);
     if (t < 0) return MORPH_ERR_OUTSIDE_SHAPE;
-    const int *v = &map->tri[s][3 * t];
-    Vec2 r = b[0] * map->mapped[s][v[0]] + b[1] * map->mapped[s][v[1]] + b[2] * map->mapped[s][v[2]];
+    const int *v = &map->side_tri(s)[3 * t];
+    const mvec<Vec2> &img = map->side_mapped(s);
+    Vec2 r = b[0] * img[v[0]] + b[1] * img[v[1]] + b[2] * img[v[2]];
     *out_x = r.x;
     *out_y = r.y;
     return MORPH_OK;
