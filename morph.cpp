@@ -5300,13 +5300,15 @@ inline bool link_constrained(int l) { return l == -2 || (l >= 0 && (l & kConstra
  * above. Written with no copy of the mesh in D's order in between, and with as few fresh pages
  * as the gathers allow: each of D's arrays goes back once it has been read, for the arrays
  * that follow to take, and the triangles' corners are written into the block of D's per-edge
- * constraint table (read first, into the neighbours' marks), the one of D's arrays that is
+ * constraint table (read first, by visit below), the one of D's arrays that is
  * exactly their size and type. D is left without a mesh. (Permuting D's vertex arrays in place
  * as well would touch fewer pages still, but its cycles are chains of dependent cache misses:
- * 250 ms more at a million vertices; a gather's misses overlap.) `link` is the triangles'
- * adjacency with the constrained edges marked (pack_link). */
+ * 250 ms more at a million vertices; a gather's misses overlap.) The renumbered mesh's
+ * adjacency is never stored: visit(nt, nbr, corner) gets it as nbr(t, k), a pack_link of
+ * triangle t's neighbour across edge k, and corner(t, k), while D still has it. */
+template <class Visit>
 void extract_renumbered(Cdt &D, int first, const mvec<Vec2> &pts, mvec<Vec2> &xy, mvec<int> &vseg,
-                        mvec<double> &vt, mvec<int> &tri, mvec<int> &link) {
+                        mvec<double> &vt, mvec<int> &tri, Visit visit) {
     const int nv = (int)D.P.size();
     const size_t nslots = D.T.size();
     auto pos = [&](int v) { return v < first ? pts[v] : D.out_xy(v); };
@@ -5356,12 +5358,13 @@ void extract_renumbered(Cdt &D, int first, const mvec<Vec2> &pts, mvec<Vec2> &xy
     {
         mvec<int> new_of_slot(nslots, -1);
         for (size_t u = 0; u < nt; u++) new_of_slot[(size_t)slot_of[u]] = (int)u;
-        link.resize(3 * nt);
-        for (size_t u = 0; u < nt; u++) {
-            const size_t s = (size_t)slot_of[u];
-            for (int k = 0; k < 3; k++)
-                link[3 * u + k] = pack_link(new_of_slot[(size_t)D.T[s].n[k]], D.cons[3 * s + k] >= 0);
-        }
+        visit(
+            (int)nt,
+            [&](int u, int k) {
+                const size_t s = (size_t)slot_of[(size_t)u];
+                return pack_link(new_of_slot[(size_t)D.T[s].n[k]], D.cons[3 * s + k] >= 0);
+            },
+            [&](int u, int k) { return nid[D.T[(size_t)slot_of[(size_t)u]].v[k]]; });
     }
     /* the constraint table has been read: its block becomes the corners */
     tri.swap(D.cons);
@@ -6331,30 +6334,6 @@ morph_status build_map(const morph_shape *src, const morph_shape *dst, const Bui
     mvec<int> dvseg;
     mvec<double> dvt;
     int nv = (int)D.P.size();
-    /* Refinement numbers its vertices in the order it inserts them, scattered over the region;
-     * every later stage (patches, maps, statistics, point location, rendering) walks the mesh,
-     * so a mesh too big for the caches has its added vertices and all triangles renumbered along
-     * a Hilbert curve (a third less build time at a million vertices; below the threshold the
-     * sort costs more than it saves). The samples keep their indices. */
-    if ((size_t)D.T.size() >= (size_t)kConstrainedEdge) {
-        diag_set(diag, MORPH_ERR_LIMIT, "the dense mesh needs more than %d triangles", kConstrainedEdge - 1);
-        return MORPH_ERR_LIMIT;
-    }
-    if (nv - ns >= 32768) {
-        extract_renumbered(D, ns, S.s, sxy, dvseg, dvt, stri, nbr0);
-    } else {
-        mvec<int> scon;
-        D.extract(stri, &nbr0, nullptr, &scon);
-        for (size_t i = 0; i < nbr0.size(); i++) nbr0[i] = pack_link(nbr0[i], scon[i] >= 0);
-        sxy.resize(nv);
-        for (int v = 0; v < nv; v++) sxy[v] = v < ns ? S.s[v] : D.out_xy(v);
-        dvseg.assign(D.vseg.begin(), D.vseg.end());
-        dvt.assign(D.vt.begin(), D.vt.end());
-    }
-    /* the triangulation is not needed again: its blocks (some 120 bytes a vertex) go now, where
-     * the arrays that follow can take them back from a workspace */
-    D = Cdt();
-    int nt = (int)stri.size() / 3;
     /* parameter of a dense vertex along coarse edge e */
     auto param = [&](int v, int e) -> double {
         if (v == C.edges[e].p) return 0.0;
@@ -6376,59 +6355,91 @@ morph_status build_map(const morph_shape *src, const morph_shape *dst, const Bui
         if (b >= ns && dvseg[b] >= 0) return dvseg[b];
         return edge_of(a, b);
     };
-    /* patches of dense triangles: flood fill between coarse edges, named by a bounding edge */
-    mvec<int> &spatch = M->patch[0];
-    spatch.assign(nt, -1);
-    mvec<int> st, comp; /* outside the loop: a small patch's lists would otherwise be allocated anew, and grown, for each */
-    for (int t = 0; t < nt; t++) {
-        if (spatch[t] >= 0) continue;
-        int pid = -1;
-        st.clear();
-        comp.clear();
-        st.push_back(t);
-        spatch[t] = -2;
-        while (!st.empty()) {
-            int x = st.back();
-            st.pop_back();
-            comp.push_back(x);
-            for (int k = 0; k < 3; k++) {
-                const int u = nbr0[3 * x + k];
-                if (link_constrained(u)) {
-                    if (pid < 0) {
-                        int a = stri[3 * x + k], b = stri[3 * x + nx3(k)];
-                        int e = coarse_edge_of(a, b);
-                        if (e >= 0) pid = param(a, e) < param(b, e) ? C.edges[e].left : C.edges[e].right;
-                    }
-                    continue;
-                }
-                if (u >= 0 && spatch[u] == -1) { spatch[u] = -2; st.push_back(u); }
-            }
-        }
-        if (pid < 0) {
-            /* a region that no coarse edge names a patch for: only inputs at the edge of what
-             * floating point resolves get here (points 1e-139 apart on a 100-pixel shape) */
-            const Vec2 &q = sxy[stri[3 * t]];
-            diag_set(diag, MORPH_ERR_DEGENERATE_INPUT, "the dense mesh has a region in no patch near (%g, %g): the input is too degenerate",
-                     q.x, q.y);
-            return MORPH_ERR_DEGENERATE_INPUT;
-        }
-        for (int x : comp) spatch[x] = pid;
-    }
-    /* outline of the source dense mesh, for coverage; the adjacency is not needed after it (at
-     * a million vertices it is 23 MB the compose stage can take back), and is rebuilt for a new
-     * outline where a repair changes the source mesh */
-    auto make_outline = [&] {
+    /* The outline of the source dense mesh, for coverage: its border edges (nbr(t, k) < 0).
+     * The mesh comes through nbr(t, k), a pack_link, and corner(t, k), so that the extraction
+     * of a big mesh can run this and the flood fill below before the mesh's adjacency exists:
+     * it never does (at a million vertices, 23 MB of fresh pages fewer). */
+    auto make_outline = [&](int nt, auto nbr, auto corner) {
         M->outline.clear();
         for (int t = 0; t < nt; t++)
             for (int k = 0; k < 3; k++)
-                if (nbr0[3 * t + k] < 0) {
-                    M->outline.push_back(stri[3 * t + k]);
-                    M->outline.push_back(stri[3 * t + nx3(k)]);
+                if (nbr(t, k) < 0) {
+                    M->outline.push_back(corner(t, k));
+                    M->outline.push_back(corner(t, nx3(k)));
                     M->outline.push_back(t);
                 }
-        release(nbr0);
     };
-    make_outline();
+    /* patches of dense triangles: flood fill between coarse edges, named by a bounding edge */
+    mvec<int> &spatch = M->patch[0];
+    morph_status fill_status = MORPH_OK;
+    auto patches_and_outline = [&](int nt, auto nbr, auto corner) {
+        spatch.assign(nt, -1);
+        mvec<int> st, comp; /* outside the loop: a small patch's lists would otherwise be allocated anew, and grown, for each */
+        for (int t = 0; t < nt; t++) {
+            if (spatch[t] >= 0) continue;
+            int pid = -1;
+            st.clear();
+            comp.clear();
+            st.push_back(t);
+            spatch[t] = -2;
+            while (!st.empty()) {
+                int x = st.back();
+                st.pop_back();
+                comp.push_back(x);
+                for (int k = 0; k < 3; k++) {
+                    const int u = nbr(x, k);
+                    if (link_constrained(u)) {
+                        if (pid < 0) {
+                            int a = corner(x, k), b = corner(x, nx3(k));
+                            int e = coarse_edge_of(a, b);
+                            if (e >= 0) pid = param(a, e) < param(b, e) ? C.edges[e].left : C.edges[e].right;
+                        }
+                        continue;
+                    }
+                    if (u >= 0 && spatch[u] == -1) { spatch[u] = -2; st.push_back(u); }
+                }
+            }
+            if (pid < 0) {
+                /* a region that no coarse edge names a patch for: only inputs at the edge of what
+                 * floating point resolves get here (points 1e-139 apart on a 100-pixel shape) */
+                const Vec2 &q = sxy[corner(t, 0)];
+                diag_set(diag, MORPH_ERR_DEGENERATE_INPUT,
+                         "the dense mesh has a region in no patch near (%g, %g): the input is too degenerate", q.x, q.y);
+                fill_status = MORPH_ERR_DEGENERATE_INPUT;
+                return;
+            }
+            for (int x : comp) spatch[x] = pid;
+        }
+        make_outline(nt, nbr, corner);
+    };
+    /* Refinement numbers its vertices in the order it inserts them, scattered over the region;
+     * every later stage (patches, maps, statistics, point location, rendering) walks the mesh,
+     * so a mesh too big for the caches has its added vertices and all triangles renumbered along
+     * a Hilbert curve (a third less build time at a million vertices; below the threshold the
+     * sort costs more than it saves). The samples keep their indices. */
+    if ((size_t)D.T.size() >= (size_t)kConstrainedEdge) {
+        diag_set(diag, MORPH_ERR_LIMIT, "the dense mesh needs more than %d triangles", kConstrainedEdge - 1);
+        return MORPH_ERR_LIMIT;
+    }
+    if (nv - ns >= 32768) {
+        extract_renumbered(D, ns, S.s, sxy, dvseg, dvt, stri, patches_and_outline);
+    } else {
+        mvec<int> scon;
+        D.extract(stri, &nbr0, nullptr, &scon);
+        for (size_t i = 0; i < nbr0.size(); i++) nbr0[i] = pack_link(nbr0[i], scon[i] >= 0);
+        sxy.resize(nv);
+        for (int v = 0; v < nv; v++) sxy[v] = v < ns ? S.s[v] : D.out_xy(v);
+        dvseg.assign(D.vseg.begin(), D.vseg.end());
+        dvt.assign(D.vt.begin(), D.vt.end());
+        patches_and_outline((int)stri.size() / 3, [&](int t, int k) { return nbr0[3 * (size_t)t + k]; },
+                            [&](int t, int k) { return stri[3 * (size_t)t + k]; });
+        release(nbr0);
+    }
+    if (fill_status != MORPH_OK) return fill_status;
+    /* the triangulation is not needed again: its blocks (some 120 bytes a vertex) go now, where
+     * the arrays that follow can take them back from a workspace */
+    D = Cdt();
+    int nt = (int)stri.size() / 3;
     bool outline_stale = false;
     ctx.t_dense = now_ms() - t2;
     double t3 = now_ms();
@@ -7019,7 +7030,8 @@ morph_status build_map(const morph_shape *src, const morph_shape *dst, const Bui
     }
     if (outline_stale) {
         nbr0 = edge_neighbours(stri);
-        make_outline();
+        make_outline(nt, [&](int t, int k) { return nbr0[3 * (size_t)t + k]; }, [&](int t, int k) { return stri[3 * (size_t)t + k]; });
+        release(nbr0);
     }
     /* figures */
     morph_map_info &I = M->info;
