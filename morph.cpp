@@ -5374,6 +5374,13 @@ void extract_renumbered(Cdt &D, int first, const mvec<Vec2> &pts, mvec<Vec2> &xy
         for (int k = 0; k < 3; k++) tri[3 * u + k] = nid[T.v[k]];
     }
     release(D.T);
+    /* the constraint table was sized for the triangles D might have made (by doubling, or by
+     * the refinement's estimate): the map keeps the corners in a block of their own size, which
+     * the triangles' block, given back just now, can serve without fresh pages */
+    if (tri.capacity() > tri.size() + tri.size() / 8) {
+        mvec<int> exact(tri.begin(), tri.end());
+        tri.swap(exact);
+    }
 }
 
 /* Arc-length angles of a closed ring of points, starting at index 0. */
