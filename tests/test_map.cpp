@@ -1217,6 +1217,48 @@ TEST_CASE("direct mode reproduces an affine target") {
     CHECK(mx <= 0.01);
 }
 
+// When every patch maps straight onto its target (an affine target has no other kind), the target
+// mesh is the source mesh carried by the map: the same triangles, each vertex at its source
+// vertex's image, and the map stores it once (against the disk mode, which meshes both sides).
+TEST_CASE("direct mode: a target mesh that is the source mesh carried by the map is stored once") {
+    Pair p;
+    Con &b = p.add(MORPH_BOUNDARY, blob({200, 200}, 130, 48));
+    b.opt.exact = 1;
+    Con &h = p.add(MORPH_HOLE, circle_poly({230, 200}, 30, 12));
+    h.opt.exact = 1;
+    p.add(MORPH_POINT, {{150, 220}});
+    p = apply(p, [](V q) { return V{1.1 * q.x + 0.3 * q.y - 30, -0.2 * q.x + 0.9 * q.y + 35}; });
+    size_t bytes[2] = {0, 0};
+    for (int mode = 0; mode < 2; ++mode) {
+        CAPTURE(mode);
+        morph_map_options o{};
+        o.mode = mode == 0 ? MORPH_MAP_DIRECT : MORPH_MAP_DISK;
+        o.max_area = 20;
+        MapH m;
+        morph_diagnostic d;
+        REQUIRE_MESSAGE(build(p, &o, m, &d) == MORPH_OK, d.message);
+        morph_map_info info;
+        REQUIRE(morph_map_get_info(m.m, &info) == MORPH_OK);
+        bytes[mode] = info.bytes;
+        if (mode == 1) continue; /* the disk mode's map is here for its size only */
+        Checked k;
+        check_all(m.m, p, &k);
+        const Dense &S = k.D[0], &T = k.D[1];
+        REQUIRE(T.nv == S.nv);
+        REQUIRE(T.nt == S.nt);
+        CHECK(T.tri == S.tri);
+        CHECK(T.patch == S.patch);
+        int off = 0;
+        for (int v = 0; v < S.nv; ++v)
+            if (!(T.xy[v].x == S.mapped[v].x && T.xy[v].y == S.mapped[v].y && T.mapped[v].x == S.xy[v].x &&
+                  T.mapped[v].y == S.xy[v].y))
+                ++off;
+        CHECK_MESSAGE(off == 0, off << " target vertices are not their source vertex's image");
+    }
+    MESSAGE("map bytes, direct " << bytes[0] << ", disk " << bytes[1]);
+    CHECK(bytes[0] * 10 < bytes[1] * 6);
+}
+
 TEST_CASE("sample counts follow exact and samples=N") {
     Pair p = apply(shape_attributes(), Sim::make({200, 200}, -20, 0.9, {3, 4}));
     MapH m;
