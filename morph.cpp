@@ -746,7 +746,14 @@ struct Cdt {
     int num_input = 0;
     mvec<int> vertex_of_point;
     mvec<int> vseg;       /* segment an added vertex lies on, or -1 */
-    mvec<double> vt;      /* its parameter along that segment */
+    /* (vertex, parameter along its segment) for the added vertices that lie on a segment, in
+     * vertex order: a few percent of a refined mesh's vertices, so no array per vertex (at a
+     * million vertices that was 8 MB of fresh pages); dense_vt gives one */
+    mvec<std::pair<int, double>> seg_param;
+    void dense_vt(mvec<double> &out) const {
+        out.assign(P.size(), 0.0);
+        for (const auto &e : seg_param) out[(size_t)e.first] = e.second;
+    }
     /* topology */
     mvec<Tri> T;
     mvec<int> cons;       /* 3 per triangle */
@@ -1277,7 +1284,7 @@ struct Cdt {
                 if (c != 0 && !(std::fabs(c) >= 0x1p-200)) trusted_cavities = false;
         vertex_of_point.assign(n, -1);
         vseg.assign(n, -1);
-        vt.assign(n, 0.0);
+        seg_param.clear();
         vtri.assign(n, -1);
         T.clear(); cons.clear(); inside.clear(); dead.clear(); free_slots.clear(); mark.clear();
         /* about 2n triangles with their ghosts; reserving them all avoids the copies and the
@@ -1375,12 +1382,13 @@ struct Cdt {
         int v = (int)P.size();
         P.push_back(p);
         vseg.push_back(s);
-        vt.push_back(t);
+        if (s >= 0) seg_param.push_back({v, t});
         vtri.push_back(-1);
         return v;
     }
     void pop_vertex() {
-        P.pop_back(); vseg.pop_back(); vt.pop_back(); vtri.pop_back();
+        if (!seg_param.empty() && seg_param.back().first == (int)P.size() - 1) seg_param.pop_back();
+        P.pop_back(); vseg.pop_back(); vtri.pop_back();
     }
 
     /* Parameter of vertex v along input segment s. */
@@ -1953,7 +1961,7 @@ struct Cdt {
             Vec2 X = lerp(P[a], P[b], f);
             if (same(X, P[a]) || same(X, P[b])) return false;
             int v = add_vertex(X, s, 0.0);
-            vt[v] = param_on(s, P[v]);
+            seg_param.back().second = param_on(s, P[v]);
             if (insert_vertex(v, t, t, k)) {
                 num_steiner++;
                 push_tris_of(v);
@@ -1982,7 +1990,7 @@ struct Cdt {
         }
         if (!strictly_in(X)) return false;
         int v = add_vertex(X, s, 0.0);
-        vt[v] = param_on(s, P[v]);
+        seg_param.back().second = param_on(s, P[v]);
         if (!insert_vertex(v, t)) {
             pop_vertex();
             return false;
@@ -2037,7 +2045,7 @@ struct Cdt {
             double est = std::min(area / area_bound, (double)max_steiner);
             if (est > 250000 && est < 1e8) {
                 size_t nv = P.size() + (size_t)(1.1 * est), ntri = (size_t)(2.2 * est) + T.size();
-                P.reserve(nv); vseg.reserve(nv); vt.reserve(nv); vtri.reserve(nv);
+                P.reserve(nv); vseg.reserve(nv); vtri.reserve(nv);
                 T.reserve(ntri); cons.reserve(3 * ntri); inside.reserve(ntri); dead.reserve(ntri); mark.reserve(ntri);
                 badq.reserve(std::max(badq.size(), (size_t)est)); /* its peak at 1M: 0.5-1 est */
             }
@@ -5330,17 +5338,17 @@ void extract_renumbered(Cdt &D, int first, const mvec<Vec2> &pts, mvec<Vec2> &xy
         release(tmp);
         xy.resize(nv);
         vseg.resize(nv);
-        vt.resize(nv);
         for (int i = 0; i < nv; i++) {
             int v = i < first ? i : (int)(uint32_t)key[(size_t)(i - first)];
             nid[v] = i;
             xy[i] = pos(v);
             vseg[i] = D.vseg[v];
-            vt[i] = D.vt[v];
         }
     }
     release(D.vseg);
-    release(D.vt);
+    vt.assign(nv, 0.0);
+    for (const auto &e : D.seg_param) vt[(size_t)nid[e.first]] = e.second;
+    release(D.seg_param);
     release(D.P);
     /* triangles: a counting sort by lowest corner, which keeps slot order within a corner */
     mvec<int> slot_of; /* new number -> slot */
@@ -6437,7 +6445,7 @@ morph_status build_map(const morph_shape *src, const morph_shape *dst, const Bui
         sxy.resize(nv);
         for (int v = 0; v < nv; v++) sxy[v] = v < ns ? S.s[v] : D.out_xy(v);
         dvseg.assign(D.vseg.begin(), D.vseg.end());
-        dvt.assign(D.vt.begin(), D.vt.end());
+        D.dense_vt(dvt);
         patches_and_outline((int)stri.size() / 3, [&](int t, int k) { return nbr0[3 * (size_t)t + k]; },
                             [&](int t, int k) { return stri[3 * (size_t)t + k]; });
         release(nbr0);
@@ -10377,9 +10385,9 @@ MORPH_API morph_status morph_triangulate(const morph_cdt_input *in, const morph_
         for (int v = n; v < nv; v++) cdt.P[v] = cdt.out_xy(v);
         for (int w = 0; w < n; w++) cdt.P[w] = input_xy(w); /* input points exactly as given */
         /* input points lie on no segment (-1, parameter 0): numbering does not change them */
+        cdt.dense_vt(res->vt); /* sized by the positions, so before they move */
         res->xy.swap(cdt.P);
         res->vseg.swap(cdt.vseg);
-        res->vt.swap(cdt.vt);
         res->tri.swap(cdt.T);
         if (perm.empty() || cdt.num_duplicates == 0) {
             res->vop.swap(cdt.vertex_of_point);
