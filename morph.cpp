@@ -5301,6 +5301,28 @@ const int kConstrainedEdge = 1 << 30;
 inline int pack_link(int nbr, bool constrained) { return !constrained ? nbr : nbr >= 0 ? nbr | kConstrainedEdge : -2; }
 inline bool link_constrained(int l) { return l == -2 || (l >= 0 && (l & kConstrainedEdge)); }
 
+/* The kept triangles of a triangulation being extracted, by slot, while D still has its
+ * adjacency: kept(s), nbr(s, k) (the neighbour's slot as a pack_link; -1 or -2 where it is not
+ * kept), corner(s, k) (a renumbered vertex), slot(u) of renumbered triangle u, and border(u, k)
+ * for its edge k on the border of the mesh. */
+struct SlotView {
+    const Cdt &D;
+    const mvec<int> &nid, &slot_of;
+    int nslots() const { return (int)D.T.size(); }
+    int nt() const { return (int)slot_of.size(); }
+    bool kept(int s) const { return s >= 0 && !D.dead[(size_t)s]; } /* dead is !kept by now */
+    int nbr(int s, int k) const {
+        const int n = D.T[(size_t)s].n[k];
+        return pack_link(kept(n) ? n : -1, D.cons[3 * (size_t)s + k] >= 0);
+    }
+    int corner(int s, int k) const { return nid[D.T[(size_t)s].v[k]]; }
+    int slot(int u) const { return slot_of[(size_t)u]; }
+    bool border(int u, int k) const {
+        const size_t s = (size_t)slot_of[(size_t)u];
+        return (D.inside[s] & 2) && !kept(D.T[s].n[k]); /* bit 1 of inside: a border edge somewhere */
+    }
+};
+
 /* The kept part of triangulation D as a mesh renumbered for locality: vertices below `first`
  * keep their numbers, the other vertices follow a Hilbert curve through their positions, and
  * the triangles follow their lowest-numbered corner (ties by their order in D), so both walk
@@ -5312,8 +5334,7 @@ inline bool link_constrained(int l) { return l == -2 || (l >= 0 && (l & kConstra
  * exactly their size and type. D is left without a mesh. (Permuting D's vertex arrays in place
  * as well would touch fewer pages still, but its cycles are chains of dependent cache misses:
  * 250 ms more at a million vertices; a gather's misses overlap.) The renumbered mesh's
- * adjacency is never stored: visit(nt, nbr, corner) gets it as nbr(t, k), a pack_link of
- * triangle t's neighbour across edge k, and corner(t, k), while D still has it. */
+ * adjacency is never stored: visit(view) gets D's, by slot, while D still has it. */
 template <class Visit>
 void extract_renumbered(Cdt &D, int first, const mvec<Vec2> &pts, mvec<Vec2> &xy, mvec<int> &vseg,
                         mvec<double> &vt, mvec<int> &tri, Visit visit) {
@@ -5350,6 +5371,13 @@ void extract_renumbered(Cdt &D, int first, const mvec<Vec2> &pts, mvec<Vec2> &xy
     for (const auto &e : D.seg_param) vt[(size_t)nid[e.first]] = e.second;
     release(D.seg_param);
     release(D.P);
+    /* one flag a slot for what is kept (the visit tests it for every neighbour: three flags in
+     * three arrays were three cache misses), and one for a kept triangle with a border edge */
+    for (size_t t = 0; t < nslots; t++) D.dead[t] = !D.kept((int)t);
+    for (size_t t = 0; t < nslots; t++)
+        if (!D.dead[t])
+            for (int k = 0; k < 3; k++)
+                if (D.dead[(size_t)D.T[t].n[k]]) D.inside[t] |= 2; /* still nonzero: kept() holds */
     /* triangles: a counting sort by lowest corner, which keeps slot order within a corner */
     mvec<int> slot_of; /* new number -> slot */
     {
@@ -5363,17 +5391,7 @@ void extract_renumbered(Cdt &D, int first, const mvec<Vec2> &pts, mvec<Vec2> &xy
             if (D.kept((int)t)) slot_of[(size_t)start[(size_t)lowest(t)]++] = (int)t;
     }
     const size_t nt = slot_of.size();
-    {
-        mvec<int> new_of_slot(nslots, -1);
-        for (size_t u = 0; u < nt; u++) new_of_slot[(size_t)slot_of[u]] = (int)u;
-        visit(
-            (int)nt,
-            [&](int u, int k) {
-                const size_t s = (size_t)slot_of[(size_t)u];
-                return pack_link(new_of_slot[(size_t)D.T[s].n[k]], D.cons[3 * s + k] >= 0);
-            },
-            [&](int u, int k) { return nid[D.T[(size_t)slot_of[(size_t)u]].v[k]]; });
-    }
+    visit(SlotView{D, nid, slot_of});
     /* the constraint table has been read: its block becomes the corners */
     tri.swap(D.cons);
     tri.resize(3 * nt);
@@ -6370,62 +6388,94 @@ morph_status build_map(const morph_shape *src, const morph_shape *dst, const Bui
         if (b >= ns && dvseg[b] >= 0) return dvseg[b];
         return edge_of(a, b);
     };
-    /* The outline of the source dense mesh, for coverage: its border edges (nbr(t, k) < 0).
-     * The mesh comes through nbr(t, k), a pack_link, and corner(t, k), so that the extraction
-     * of a big mesh can run this and the flood fill below before the mesh's adjacency exists:
-     * it never does (at a million vertices, 23 MB of fresh pages fewer). */
-    auto make_outline = [&](int nt, auto nbr, auto corner) {
+    /* The outline of the source dense mesh, for coverage: its border edges, (a, b, triangle). */
+    auto make_outline = [&](int nt, auto border, auto corner) {
         M->outline.clear();
         for (int t = 0; t < nt; t++)
             for (int k = 0; k < 3; k++)
-                if (nbr(t, k) < 0) {
+                if (border(t, k)) {
                     M->outline.push_back(corner(t, k));
                     M->outline.push_back(corner(t, nx3(k)));
                     M->outline.push_back(t);
                 }
     };
-    /* patches of dense triangles: flood fill between coarse edges, named by a bounding edge */
-    mvec<int> &spatch = M->patch[0];
+    /* Patches of dense triangles: the regions between coarse edges, each named by a bounding
+     * edge. The mesh comes through kept(t), nbr(t, k) (a pack_link) and corner(t, k) for n ids,
+     * so the extraction of a big mesh can run this on the triangulation's own adjacency (the
+     * renumbered adjacency is never stored: at a million vertices, 23 MB of fresh pages fewer).
+     * The regions are joined by union-find in one pass over the ids rather than walked: a walk
+     * of a million-triangle mesh by slot was a cache miss a step. out[t] is t's patch, -1 where
+     * t is not kept; out is the union-find forest until then, and a root holds -2 - patch once
+     * its region is named. */
     morph_status fill_status = MORPH_OK;
-    auto patches_and_outline = [&](int nt, auto nbr, auto corner) {
-        spatch.assign(nt, -1);
-        mvec<int> st, comp; /* outside the loop: a small patch's lists would otherwise be allocated anew, and grown, for each */
-        for (int t = 0; t < nt; t++) {
-            if (spatch[t] >= 0) continue;
-            int pid = -1;
-            st.clear();
-            comp.clear();
-            st.push_back(t);
-            spatch[t] = -2;
-            while (!st.empty()) {
-                int x = st.back();
-                st.pop_back();
-                comp.push_back(x);
-                for (int k = 0; k < 3; k++) {
-                    const int u = nbr(x, k);
-                    if (link_constrained(u)) {
-                        if (pid < 0) {
-                            int a = corner(x, k), b = corner(x, nx3(k));
-                            int e = coarse_edge_of(a, b);
-                            if (e >= 0) pid = param(a, e) < param(b, e) ? C.edges[e].left : C.edges[e].right;
-                        }
-                        continue;
-                    }
-                    if (u >= 0 && spatch[u] == -1) { spatch[u] = -2; st.push_back(u); }
-                }
+    auto flood_patches = [&](int n, auto kept, auto nbr, auto corner, mvec<int> &out) {
+        out.resize((size_t)n);
+        for (int t = 0; t < n; t++) out[(size_t)t] = kept(t) ? t : -1;
+        auto find = [&](int x) {
+            while (out[(size_t)x] != x) {
+                out[(size_t)x] = out[(size_t)out[(size_t)x]]; /* path halving */
+                x = out[(size_t)x];
             }
-            if (pid < 0) {
-                /* a region that no coarse edge names a patch for: only inputs at the edge of what
-                 * floating point resolves get here (points 1e-139 apart on a 100-pixel shape) */
-                const Vec2 &q = sxy[corner(t, 0)];
-                diag_set(diag, MORPH_ERR_DEGENERATE_INPUT,
-                         "the dense mesh has a region in no patch near (%g, %g): the input is too degenerate", q.x, q.y);
-                fill_status = MORPH_ERR_DEGENERATE_INPUT;
-                return;
+            return x;
+        };
+        for (int t = 0; t < n; t++) {
+            if (out[(size_t)t] < 0) continue;
+            for (int k = 0; k < 3; k++) {
+                const int u = nbr(t, k);
+                if (u < 0 || link_constrained(u)) continue;
+                int a = find(t), b = find(u);
+                if (a != b) out[(size_t)std::max(a, b)] = std::min(a, b);
             }
-            for (int x : comp) spatch[x] = pid;
         }
-        make_outline(nt, nbr, corner);
+        for (int t = 0; t < n; t++)
+            if (out[(size_t)t] >= 0) out[(size_t)t] = find(t);
+        /* name each region by the first of its bounding edges */
+        for (int t = 0; t < n; t++) {
+            if (out[(size_t)t] < 0) continue;
+            const int r = out[(size_t)t] <= -2 ? t : out[(size_t)t];
+            if (out[(size_t)r] <= -2) continue;
+            for (int k = 0; k < 3; k++) {
+                if (!link_constrained(nbr(t, k))) continue;
+                int a = corner(t, k), b = corner(t, nx3(k));
+                int e = coarse_edge_of(a, b);
+                if (e < 0) continue;
+                const int pid = param(a, e) < param(b, e) ? C.edges[e].left : C.edges[e].right;
+                if (pid < 0) continue; /* no patch on that side: look further */
+                out[(size_t)r] = -2 - pid;
+                break;
+            }
+        }
+        for (int t = 0; t < n; t++) {
+            const int r = out[(size_t)t];
+            if (r < 0 || r == t) {
+                if (r == t) {
+                    /* a region that no coarse edge names a patch for: only inputs at the edge of
+                     * what floating point resolves get here (points 1e-139 apart on a 100-pixel
+                     * shape) */
+                    const Vec2 &q = sxy[corner(t, 0)];
+                    diag_set(diag, MORPH_ERR_DEGENERATE_INPUT,
+                             "the dense mesh has a region in no patch near (%g, %g): the input is too degenerate", q.x, q.y);
+                    fill_status = MORPH_ERR_DEGENERATE_INPUT;
+                    return;
+                }
+                continue;
+            }
+            out[(size_t)t] = -2 - out[(size_t)r]; /* r still holds -2 - patch: roots come last */
+        }
+        for (int t = 0; t < n; t++)
+            if (out[(size_t)t] <= -2) out[(size_t)t] = -2 - out[(size_t)t];
+    };
+    mvec<int> &spatch = M->patch[0];
+    /* the big mesh: patches by slot, then in the renumbered order */
+    auto patches_and_outline = [&](const SlotView &V) {
+        mvec<int> by_slot;
+        flood_patches(V.nslots(), [&](int s) { return V.kept(s); }, [&](int s, int k) { return V.nbr(s, k); },
+                      [&](int s, int k) { return V.corner(s, k); }, by_slot);
+        if (fill_status != MORPH_OK) return;
+        spatch.resize((size_t)V.nt());
+        for (int u = 0; u < V.nt(); u++) spatch[(size_t)u] = by_slot[(size_t)V.slot(u)];
+        release(by_slot);
+        make_outline(V.nt(), [&](int u, int k) { return V.border(u, k); }, [&](int u, int k) { return V.corner(V.slot(u), k); });
     };
     /* Refinement numbers its vertices in the order it inserts them, scattered over the region;
      * every later stage (patches, maps, statistics, point location, rendering) walks the mesh,
@@ -6446,8 +6496,10 @@ morph_status build_map(const morph_shape *src, const morph_shape *dst, const Bui
         for (int v = 0; v < nv; v++) sxy[v] = v < ns ? S.s[v] : D.out_xy(v);
         dvseg.assign(D.vseg.begin(), D.vseg.end());
         D.dense_vt(dvt);
-        patches_and_outline((int)stri.size() / 3, [&](int t, int k) { return nbr0[3 * (size_t)t + k]; },
-                            [&](int t, int k) { return stri[3 * (size_t)t + k]; });
+        const int n = (int)stri.size() / 3;
+        auto corner = [&](int t, int k) { return stri[3 * (size_t)t + k]; };
+        flood_patches(n, [](int) { return true; }, [&](int t, int k) { return nbr0[3 * (size_t)t + k]; }, corner, spatch);
+        make_outline(n, [&](int t, int k) { return nbr0[3 * (size_t)t + k] < 0; }, corner);
         release(nbr0);
     }
     if (fill_status != MORPH_OK) return fill_status;
@@ -7045,7 +7097,7 @@ morph_status build_map(const morph_shape *src, const morph_shape *dst, const Bui
     }
     if (outline_stale) {
         nbr0 = edge_neighbours(stri);
-        make_outline(nt, [&](int t, int k) { return nbr0[3 * (size_t)t + k]; }, [&](int t, int k) { return stri[3 * (size_t)t + k]; });
+        make_outline(nt, [&](int t, int k) { return nbr0[3 * (size_t)t + k] < 0; }, [&](int t, int k) { return stri[3 * (size_t)t + k]; });
         release(nbr0);
     }
     /* figures */
