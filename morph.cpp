@@ -6445,6 +6445,8 @@ morph_status build_map(const morph_shape *src, const morph_shape *dst, const Bui
                 break;
             }
         }
+        /* a region's root is its smallest id (unions keep the smaller root), so an unnamed
+         * region is found at its root, before any of its other ids */
         for (int t = 0; t < n; t++) {
             const int r = out[(size_t)t];
             if (r < 0 || r == t) {
@@ -6460,7 +6462,7 @@ morph_status build_map(const morph_shape *src, const morph_shape *dst, const Bui
                 }
                 continue;
             }
-            out[(size_t)t] = -2 - out[(size_t)r]; /* r still holds -2 - patch: roots come last */
+            out[(size_t)t] = -2 - out[(size_t)r]; /* r still holds -2 - patch (roots are rewritten below) */
         }
         for (int t = 0; t < n; t++)
             if (out[(size_t)t] <= -2) out[(size_t)t] = -2 - out[(size_t)t];
@@ -6479,9 +6481,9 @@ morph_status build_map(const morph_shape *src, const morph_shape *dst, const Bui
     };
     /* Refinement numbers its vertices in the order it inserts them, scattered over the region;
      * every later stage (patches, maps, statistics, point location, rendering) walks the mesh,
-     * so a mesh too big for the caches has its added vertices and all triangles renumbered along
-     * a Hilbert curve (a third less build time at a million vertices; below the threshold the
-     * sort costs more than it saves). The samples keep their indices. */
+     * so a mesh too big for the caches has its added vertices renumbered along a Hilbert curve
+     * and its triangles by their lowest corner (a third less build time at a million vertices;
+     * below the threshold the sorts cost more than they save). The samples keep their indices. */
     if ((size_t)D.T.size() >= (size_t)kConstrainedEdge) {
         diag_set(diag, MORPH_ERR_LIMIT, "the dense mesh needs more than %d triangles", kConstrainedEdge - 1);
         return MORPH_ERR_LIMIT;
@@ -6513,8 +6515,9 @@ morph_status build_map(const morph_shape *src, const morph_shape *dst, const Bui
     /* The target mesh grows patch by patch to about the source mesh's size. Room for a quarter
      * more is reserved up front: grown by doubling instead, a million-vertex map allocated and
      * copied some 50 MB of arrays it then dropped, and a fresh page costs more than a copy.
-     * Room never written is never touched. Reserved first, biggest first: the blocks the
-     * triangulation gave back then go to the arrays they fit best. */
+     * Room never written is never touched. Reserved before the stage's other arrays (when the
+     * target mesh is stored, below), biggest first: the blocks the triangulation gave back then
+     * go to the arrays they fit best. */
     mvec<Vec2> &dxy = M->xy[1], &dmap = M->mapped[1];
     mvec<int> &dtri = M->tri[1], &dpatch = M->patch[1];
     const size_t room_v = (size_t)nv + (size_t)nv / 4 + 64, room_t = (size_t)nt + (size_t)nt / 4 + 64;
@@ -6533,7 +6536,8 @@ morph_status build_map(const morph_shape *src, const morph_shape *dst, const Bui
      * (a million-vertex map is half the memory and its build some 60 MB of fresh pages less);
      * the first patch that is meshed on its own writes out the target mesh so far, which is
      * what the patches before it would have written. */
-    bool image = O.mode != MORPH_MAP_DISK;
+    const bool disk = O.mode == MORPH_MAP_DISK;
+    bool image = !disk;
     if (!image) reserve_target();
     /* seam vertices and their targets */
     mvec<Vec2> &smap = M->mapped[0];
@@ -6603,7 +6607,6 @@ morph_status build_map(const morph_shape *src, const morph_shape *dst, const Bui
                 dpatch.push_back(q);
             }
     };
-    bool disk = O.mode == MORPH_MAP_DISK;
     mvec<int> ring, local_of(nv, -1);
     LocalMesh Ls, Lt, Gs, Gt;
     /* a patch that cannot be meshed in the target is reported like a fold: its triangles */
