@@ -7925,6 +7925,8 @@ MORPH_TARGET_AVX512 inline __m512i lanes_of(__m128i a, __m128i b, __m128i c, __m
     return _mm512_inserti32x4(v, d, 3);
 }
 
+/* The sixteen neighbourhoods' rows as pairs of 8-byte loads (four 512-bit gathers of the pairs
+ * were 2% of a frame slower on Zen 4). */
 MORPH_TARGET_AVX512 inline bool bilinear16(const FixedImage &im, const Lanes16 &k, __m512i u, __m512i v, __m512i &out) {
     __m512i xi = srai16(u, 8), yi = srai16(v, 8);
     if ((__mmask16)(_mm512_cmple_epu32_mask(xi, k.wl) & _mm512_cmple_epu32_mask(yi, k.hl)) != 0xFFFF) return false;
@@ -8797,8 +8799,11 @@ __attribute__((target("avx512f,avx512bw,avx512vl,avx2"))) void queue_direct_avx5
             flush_queue(A, colors, Q, col);
             n = 0;
         }
-        _mm512_storeu_si512((void *)(qat + n), _mm512_maskz_compress_epi32(inside, to));
-        for (int c = c0; c < c1; c++) _mm512_storeu_si512((void *)(qs[c] + n), _mm512_maskz_compress_epi32(inside, srai16(p[c], 8)));
+        /* one compress for the lanes' order, then permutes: five compresses a row were 1-2%
+         * of a frame slower on Zen 4 */
+        const __m512i pack = _mm512_maskz_compress_epi32(inside, lane);
+        _mm512_storeu_si512((void *)(qat + n), _mm512_maskz_permutexvar_epi32((__mmask16)0xFFFF, pack, to));
+        for (int c = c0; c < c1; c++) _mm512_storeu_si512((void *)(qs[c] + n), _mm512_maskz_permutexvar_epi32((__mmask16)0xFFFF, pack, srai16(p[c], 8)));
         n += __builtin_popcount((unsigned)inside);
         for (int q = 0; q < 3; q++) e[q] = _mm512_add_epi32(e[q], ed[q]);
         for (int c = c0; c < c1; c++) p[c] = _mm512_add_epi32(p[c], pd[c]);
@@ -9122,8 +9127,9 @@ morph_status frame_setup(Frame &F, int r0 = 0, int r1 = 0, bool shade = false) {
      * an embedding: where triangles overlap, the first one to paint a pixel keeps it, and that
      * order stays the mesh's. Each triangle is set up for shading where a band takes it
      * (render_band): a table of them for the frame would take some 170 bytes a triangle. */
-    mvec<int> bands_of(2 * (size_t)nt); /* the first and last band a triangle's rows reach */
-    mvec<int> order;
+    mvec<int> first_band((size_t)nt), last_band((size_t)nt); /* the bands a triangle's rows reach */
+    mvec<int> order, order_last, fresh_start((size_t)F.nbands + 1, 0);
+    size_t entries = 0; /* band list entries: a triangle once in each band it reaches */
     {
         const size_t nkeys = (size_t)F.nbands * (size_t)F.ow;
         mvec<int> first(nkeys + 1, 0), key((size_t)nt); /* key: -1 when no pixel of the rows */
@@ -9135,36 +9141,62 @@ morph_status frame_setup(Frame &F, int r0 = 0, int r1 = 0, bool shade = false) {
             bool boxed = tri_box(F, t, ft, &flipped);
             if (flipped) F.overlaps = true;
             if (!boxed || ft.j1 < r0 || ft.j0 >= r1) continue;
-            bands_of[2 * (size_t)t] = ft.j0 / kBand;
-            bands_of[2 * (size_t)t + 1] = ft.j1 / kBand;
+            first_band[(size_t)t] = ft.j0 / kBand;
+            last_band[(size_t)t] = ft.j1 / kBand;
             int k = (ft.j0 / kBand) * F.ow + ft.i0;
             key[(size_t)t] = k;
             first[(size_t)k + 1]++;
+            entries += (size_t)(ft.j1 / kBand - ft.j0 / kBand + 1);
             kept++;
         }
         order.resize((size_t)kept);
+        order_last.resize((size_t)kept);
+        int *ord = order.data(), *ordl = order_last.data();
         if (F.overlaps) {
             size_t o = 0;
             for (int t = 0; t < nt; t++)
-                if (key[(size_t)t] >= 0) order[o++] = t;
+                if (key[(size_t)t] >= 0) ord[o++] = t;
         } else {
             for (size_t k = 0; k < nkeys; k++) first[k + 1] += first[k];
+            for (int b = 0; b <= F.nbands; b++) fresh_start[(size_t)b] = first[(size_t)b * (size_t)F.ow];
             for (int t = 0; t < nt; t++)
-                if (key[(size_t)t] >= 0) order[(size_t)first[(size_t)key[(size_t)t]]++] = t;
+                if (key[(size_t)t] >= 0) {
+                    int at = first[(size_t)key[(size_t)t]]++;
+                    ord[at] = t;
+                    ordl[at] = last_band[(size_t)t];
+                }
         }
     }
     F.band_start.assign(F.nbands + 1, 0);
+    F.band_tris.resize(entries);
     /* through plain pointers: a store through a vector's element could be its own bounds */
-    const int *bo = bands_of.data();
-    int *start = F.band_start.data();
-    for (int t : order)
-        for (int b = bo[2 * (size_t)t]; b <= bo[2 * (size_t)t + 1]; b++) start[b + 1]++;
-    for (int b = 0; b < F.nbands; b++) start[b + 1] += start[b];
-    F.band_tris.resize((size_t)start[F.nbands]);
-    mvec<int> fill(F.band_start.begin(), F.band_start.end() - 1);
-    int *tris = F.band_tris.data(), *at = fill.data();
-    for (int t : order)
-        for (int b = bo[2 * (size_t)t]; b <= bo[2 * (size_t)t + 1]; b++) tris[at[b]++] = t;
+    int *start = F.band_start.data(), *tris = F.band_tris.data();
+    if (!F.overlaps) {
+        /* a band's list: the triangles of the band before that reach into it, in their order
+         * there (render_band takes them over), then those whose first band it is, by column */
+        mvec<int> entry_last(entries);
+        int *el = entry_last.data();
+        const int *ord = order.data(), *ordl = order_last.data();
+        size_t n = 0;
+        for (int b = 0; b < F.nbands; b++) {
+            size_t prev = b > 0 ? (size_t)start[b - 1] : 0, prev_end = n;
+            start[b] = (int)n;
+            for (size_t e = prev; e < prev_end; e++)
+                if (el[e] >= b) { tris[n] = tris[e]; el[n++] = el[e]; }
+            for (int i = fresh_start[(size_t)b]; i < fresh_start[(size_t)b + 1]; i++) { tris[n] = ord[i]; el[n++] = ordl[i]; }
+        }
+        start[F.nbands] = (int)n;
+    } else {
+        /* each band's triangles in the mesh's order: where triangles overlap, the first one to
+         * paint a pixel keeps it */
+        for (int t : order)
+            for (int b = first_band[(size_t)t]; b <= last_band[(size_t)t]; b++) start[b + 1]++;
+        for (int b = 0; b < F.nbands; b++) start[b + 1] += start[b];
+        mvec<int> fill(F.band_start.begin(), F.band_start.end() - 1);
+        int *at = fill.data();
+        for (int t : order)
+            for (int b = first_band[(size_t)t]; b <= last_band[(size_t)t]; b++) tris[at[b]++] = t;
+    }
     F.band_tris_max = 0;
     for (int b = 0; b < F.nbands; b++) F.band_tris_max = std::max(F.band_tris_max, (size_t)(start[b + 1] - start[b]));
     /* a bound on a band's outline contributions (accumulate): an edge adds at most two per
