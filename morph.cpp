@@ -6531,14 +6531,14 @@ morph_status build_map(const morph_shape *src, const morph_shape *dst, const Bui
         dpatch.clear();
         dpatch.reserve(room_t);
     };
-    /* In the direct mode every patch is usually mapped straight onto its target, and the target
-     * mesh is then the source mesh carried by the map: while that holds nothing of it is stored
-     * (a million-vertex map is half the memory and its build some 60 MB of fresh pages less);
-     * the first patch that is meshed on its own writes out the target mesh so far, which is
-     * what the patches before it would have written. */
+    /* Usually every patch's target mesh is its source mesh carried by the map (the direct
+     * mode's affine image, or the disk composite's image where that is a valid mesh, below):
+     * while that holds nothing of the target mesh is stored (a million-vertex map is half the
+     * memory and its build some 60 MB of fresh pages less); the first patch whose target mesh
+     * is its own writes out the target mesh so far, which is what the patches before it would
+     * have written. */
     const bool disk = O.mode == MORPH_MAP_DISK;
-    bool image = !disk;
-    if (!image) reserve_target();
+    bool image = true;
     /* seam vertices and their targets */
     mvec<Vec2> &smap = M->mapped[0];
     smap.assign(nv, {0, 0});
@@ -6586,7 +6586,6 @@ morph_status build_map(const morph_shape *src, const morph_shape *dst, const Bui
                 dmap.push_back(sxy[v]);
             }
     };
-    if (!image) push_seams();
     /* the target mesh of patches 0 .. upto-1, each the image of its source patch mesh, as
      * the loop below appends a patch: interior vertices in the order of first use */
     auto write_out_target = [&](int upto) {
@@ -6832,9 +6831,18 @@ morph_status build_map(const morph_shape *src, const morph_shape *dst, const Bui
          * and a move is kept only when it lowers the number of folded triangles around. */
         if (ctx.solve.mean_value_solves > mean_value_before) ctx.mean_value_patches++;
         if (P.polygon) untangle(Ls, nring, sdst);
-        /* A polygon patch's target mesh becomes the image of its source mesh when that image
-         * is a valid triangulation (checked exactly): both directions are then the same
-         * piecewise-linear map, inverse to each other vertex for vertex. */
+        /* A patch's target mesh becomes the image of its source mesh when that image is a valid
+         * triangulation (checked exactly): both directions are then the same piecewise-linear
+         * map, inverse to each other vertex for vertex. The target patch's own mesh was needed
+         * for its disk map; kept as the target side, the two directions would be two
+         * different piecewise-linear maps, whose round trip strays by up to a pixel where a
+         * target shears the shape (the disk maps bend sharply at patch corners). */
+        if (!P.polygon && disk && !folded && count_folds(Ls.tri, sdst) == 0) {
+            Lt.p.assign(sdst.begin(), sdst.end());
+            Lt.tri = Ls.tri;
+            nlt = (int)Lt.p.size();
+            tsrc.assign(Ls.p.begin(), Ls.p.end());
+        }
         bool remeshed = false;
         if (P.polygon) {
             int folds = count_folds(Ls.tri, sdst);

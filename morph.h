@@ -297,7 +297,9 @@ typedef enum morph_map_mode {
                               (affine on triangular patches: exact for any affine target); polygon patches
                               (loop interiors, repaired regions) through the disk */
     MORPH_MAP_DISK = 1,    /* the paper's composite: source and target patch each mapped to the unit disk,
-                              corners matched by a disk-to-disk map, composed */
+                              corners matched by a disk-to-disk map, composed; where the composite carries
+                              the source patch mesh to a valid mesh (usually everywhere), that image is the
+                              target mesh, so both directions are one piecewise-linear map */
     MORPH_MAP_MODE_FORCE_32 = 0x7FFFFFFF
 } morph_map_mode;
 

@@ -1219,8 +1219,13 @@ TEST_CASE("direct mode reproduces an affine target") {
 
 // When every patch maps straight onto its target (an affine target has no other kind), the target
 // mesh is the source mesh carried by the map: the same triangles, each vertex at its source
-// vertex's image, and the map stores it once (against the disk mode, which meshes both sides).
-TEST_CASE("direct mode: a target mesh that is the source mesh carried by the map is stored once") {
+// vertex's image, and the map stores it once. The disk mode meshes each target patch on its own
+// for its disk map, but where the composite carries the source patch mesh to a valid mesh (here
+// everywhere) that image is the target side too: both directions are then one piecewise-linear
+// map, and a round trip returns every vertex where it started. With the target patches' own
+// meshes kept, this sheared target's round trips strayed by 0.79-0.90 px (issue #3's bound:
+// 0.5 px), and the disk mode's map took 1.67 times the direct mode's bytes.
+TEST_CASE("direct and disk mode: a target mesh that is the source mesh carried by the map is stored once") {
     Pair p;
     Con &b = p.add(MORPH_BOUNDARY, blob({200, 200}, 130, 48));
     b.opt.exact = 1;
@@ -1240,7 +1245,6 @@ TEST_CASE("direct mode: a target mesh that is the source mesh carried by the map
         morph_map_info info;
         REQUIRE(morph_map_get_info(m.m, &info) == MORPH_OK);
         bytes[mode] = info.bytes;
-        if (mode == 1) continue; /* the disk mode's map is here for its size only */
         Checked k;
         check_all(m.m, p, &k);
         const Dense &S = k.D[0], &T = k.D[1];
@@ -1254,9 +1258,21 @@ TEST_CASE("direct mode: a target mesh that is the source mesh carried by the map
                   T.mapped[v].y == S.xy[v].y))
                 ++off;
         CHECK_MESSAGE(off == 0, off << " target vertices are not their source vertex's image");
+        for (int side = 0; side < 2; ++side) {
+            double worst = 0;
+            for (int v = 0; v < k.D[side].nv; ++v) {
+                V q = k.D[side].xy[v];
+                double x, y, bx, by;
+                REQUIRE(morph_map_point(m.m, (morph_side)side, q.x, q.y, &x, &y) == MORPH_OK);
+                REQUIRE(morph_map_point(m.m, (morph_side)(1 - side), x, y, &bx, &by) == MORPH_OK);
+                worst = std::max(worst, dist({bx, by}, q));
+            }
+            CAPTURE(side);
+            CHECK(worst < 1e-9);
+        }
     }
     MESSAGE("map bytes, direct " << bytes[0] << ", disk " << bytes[1]);
-    CHECK(bytes[0] * 10 < bytes[1] * 6);
+    CHECK(bytes[1] * 10 < bytes[0] * 11);
 }
 
 TEST_CASE("sample counts follow exact and samples=N") {
