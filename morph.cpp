@@ -4236,11 +4236,17 @@ struct Coarse {
 
 /* A coarse target triangle the dense meshes can use: positive, and not so flat that the
  * rounding of its seam points could fold it (area above 1e-9 of its longest edge squared). */
-bool target_fine(const Sampled &S, const mvec<int> &tris, int t) {
-    Vec2 a = S.d[tris[3 * t]], b = S.d[tris[3 * t + 1]], c = S.d[tris[3 * t + 2]];
+/* Positive (exactly) and not a sliver: its area over its longest edge squared above 1e-9. Three
+ * samples of a straight feature are collinear but for rounding, and a triangle of them has an
+ * area of 1e-14: mapped onto a real target triangle, its whole area would come from a line. */
+bool sound_triangle(Vec2 a, Vec2 b, Vec2 c) {
     if (orient(a, b, c) <= 0) return false;
     double l = std::max(dot(b - a, b - a), std::max(dot(c - b, c - b), dot(a - c, a - c)));
     return 0.5 * cross(b - a, c - a) > 1e-9 * l;
+}
+
+bool target_fine(const Sampled &S, const mvec<int> &tris, int t) {
+    return sound_triangle(S.d[tris[3 * t]], S.d[tris[3 * t + 1]], S.d[tris[3 * t + 2]]);
 }
 
 /* Inverted or degenerate coarse target triangles (outside polygon patches). */
@@ -4724,8 +4730,8 @@ int greedy_flips(const Sampled &S, mvec<int> &tris, mvec<int> &con_seg) {
             int a = tris[3 * t + k], b = tris[3 * t + nx3(k)], c = tris[3 * t + pv3(k)];
             if (tris[3 * u + j] != b || tris[3 * u + nx3(j)] != a) continue;
             int d = tris[3 * u + pv3(j)];
-            /* new triangles (c, a, d), (d, b, c) valid in the source? */
-            if (orient(S.s[c], S.s[a], S.s[d]) <= 0 || orient(S.s[d], S.s[b], S.s[c]) <= 0) continue;
+            /* new triangles (c, a, d), (d, b, c) valid in the source (and no slivers)? */
+            if (!sound_triangle(S.s[c], S.s[a], S.s[d]) || !sound_triangle(S.s[d], S.s[b], S.s[c])) continue;
             double before = bad_area(t) + bad_area(u);
             int ot[3] = {tris[3 * t], tris[3 * t + 1], tris[3 * t + 2]}, ou[3] = {tris[3 * u], tris[3 * u + 1], tris[3 * u + 2]};
             tris[3 * t] = c; tris[3 * t + 1] = a; tris[3 * t + 2] = d;
@@ -6230,7 +6236,7 @@ morph_status build_map(const morph_shape *src, const morph_shape *dst, const Bui
                 cdt.extract(tt, nullptr, nullptr, nullptr);
                 bool valid = true;
                 for (size_t t = 0; t < tt.size() / 3 && valid; t++)
-                    if (orient(S.s[tt[3 * t]], S.s[tt[3 * t + 1]], S.s[tt[3 * t + 2]]) <= 0) valid = false;
+                    if (!sound_triangle(S.s[tt[3 * t]], S.s[tt[3 * t + 1]], S.s[tt[3 * t + 2]])) valid = false;
                 /* positive triangles can still overlap around a branch point: angles must close to 2 pi */
                 if (valid) {
                     mvec<double> sum(S.s.size(), 0.0);

@@ -833,7 +833,10 @@ struct Checked {
 };
 
 // Every guarantee of issue 3 on one built map.
-void check_all(const morph_map *m, const Pair &p, Checked *keep = nullptr, double spacing = 8, int stride = 1) {
+// `coarse_kept`: the dense meshes follow the coarse one (seams on its edges, patches inside its
+// triangles); false for a map that L3 untangled, whose coarse mesh is only where it started.
+void check_all(const morph_map *m, const Pair &p, Checked *keep = nullptr, double spacing = 8, int stride = 1,
+               bool coarse_kept = true) {
     Coarse C = get_coarse(m);
     Dense D[2] = {get_dense(m, MORPH_SRC), get_dense(m, MORPH_DST)};
     check_info(C.info, p, D);
@@ -846,8 +849,10 @@ void check_all(const morph_map *m, const Pair &p, Checked *keep = nullptr, doubl
     check_conformity(D[1], C, true, "target dense mesh");
     check_area(D[0], C, false, "source dense mesh");
     check_area(D[1], C, true, "target dense mesh");
-    check_seams(C, D);
-    check_patches(C, D);
+    if (coarse_kept) {
+        check_seams(C, D);
+        check_patches(C, D);
+    }
     check_roundtrip(m, D, stride);
     if (keep) {
         keep->C = C;
@@ -1017,6 +1022,33 @@ TEST_CASE("map guarantees on the test shapes, gentle target, both modes") {
             INFO("diag: " << d.message);
             REQUIRE(st == MORPH_OK);
             check_all(m.m, p);
+        }
+    }
+}
+
+// A strong shear changes every angle: the disk maps bend sharply at the patch corners, and with
+// each side's own patch meshes kept the two directions' piecewise-linear maps disagreed there
+// by up to a pixel (round trips of 1.05 px on a blob with a hole and a point). Arc-length
+// sampling moves the target samples off the affine images, so some coarse triangles fold and
+// are repaired; a flip to a sliver of three samples of a straight stroke (area 4e-14 in the
+// source, 11 px^2 in the target) once passed as valid in the source.
+TEST_CASE("map guarantees on the test shapes, sheared target, both modes") {
+    for (const NamedShape &ns : kShapes) {
+        for (int mode = 0; mode < 2; ++mode) {
+            std::string shape_name = ns.name;
+            CAPTURE(shape_name);
+            CAPTURE(mode);
+            Pair p = apply(ns.make(), [](V q) { return V{q.x + 0.5 * q.y - 60, 0.95 * q.y + 0.1 * q.x}; });
+            morph_map_options o{};
+            o.mode = (morph_map_mode)mode;
+            MapH m;
+            morph_diagnostic d;
+            morph_status st = build(p, &o, m, &d);
+            INFO("diag: " << d.message);
+            REQUIRE(st == MORPH_OK);
+            morph_map_info info;
+            REQUIRE(morph_map_get_info(m.m, &info) == MORPH_OK);
+            check_all(m.m, p, nullptr, 8, 1, info.repaired_by_layer[3] == 0);
         }
     }
 }
