@@ -4245,6 +4245,13 @@ bool sound_triangle(Vec2 a, Vec2 b, Vec2 c) {
     return 0.5 * cross(b - a, c - a) > 1e-9 * l;
 }
 
+/* Triangles of a mesh at positions pos that are folded, flat or slivers (not sound_triangle). */
+int count_unsound(const mvec<int> &tri, const mvec<Vec2> &pos) {
+    int n = 0;
+    for (size_t k = 0; k + 2 < tri.size(); k += 3) n += !sound_triangle(pos[tri[k]], pos[tri[k + 1]], pos[tri[k + 2]]);
+    return n;
+}
+
 bool target_fine(const Sampled &S, const mvec<int> &tris, int t) {
     return sound_triangle(S.d[tris[3 * t]], S.d[tris[3 * t + 1]], S.d[tris[3 * t + 2]]);
 }
@@ -5432,6 +5439,7 @@ struct BuildCtx {
     const BuildOptions *opt;
     SolveStats solve;
     int mean_value_patches = 0;
+    int affine_patches = 0; /* the disk mode's patches that took the affine map (their composite folded) */
     int l3_unfolded = 0; /* folded triangles removed by L3 (re-meshed polygon patches, the untangler) */
     double t_untangle = 0;
     double t_sampling = 0, t_coarse = 0, t_dense = 0, t_solve = 0, t_compose = 0;
@@ -6708,7 +6716,7 @@ morph_status build_map(const morph_shape *src, const morph_shape *dst, const Bui
             for (int i = 0; i < nring; i++) { fs[i] = 1; ps[i] = tring[i]; }
             harmonic(Ls, fs, ps, O.tol, ctx.solve, O.mean_value);
             ctx.t_solve += now_ms() - ts;
-            direct_ok = count_folds(Ls.tri, ps) == 0;
+            direct_ok = count_unsound(Ls.tri, ps) == 0;
             if (direct_ok) {
                 Lt.p = ps;
                 Lt.tri = Ls.tri;
@@ -6843,34 +6851,60 @@ morph_status build_map(const morph_shape *src, const morph_shape *dst, const Bui
          * for its disk map; kept as the target side, the two directions would be two
          * different piecewise-linear maps, whose round trip strays by up to a pixel where a
          * target shears the shape (the disk maps bend sharply at patch corners). */
-        if (!P.polygon && disk && !folded && count_folds(Ls.tri, sdst) == 0) {
-            Lt.p.assign(sdst.begin(), sdst.end());
-            Lt.tri = Ls.tri;
-            nlt = (int)Lt.p.size();
-            tsrc.assign(Ls.p.begin(), Ls.p.end());
-        }
-        bool remeshed = false;
-        if (P.polygon) {
-            int folds = count_folds(Ls.tri, sdst);
-            if (folds == 0) {
+        if (!P.polygon && disk && !folded) {
+            bool carried = count_unsound(Ls.tri, sdst) == 0;
+            if (!carried) {
+                /* The composite folds the source patch mesh (it bends sharply at the corners
+                 * of a thin or strongly sheared target triangle), and carried back the target
+                 * patch mesh may fold too, which only the untangler could then mend, or not
+                 * (a valid pair the direct mode maps failed here): the patch takes the direct
+                 * mode's affine map, valid wherever the target triangle is. */
+                img.resize(sverts.size());
+                for (int i = 0; i < nring; i++) img[i] = sdst[i];
+                for (size_t i = nring; i < sverts.size(); i++) img[i] = Fwd.apply(Ls.p[i]);
+                if (count_unsound(Ls.tri, img) == 0) {
+                    sdst.swap(img);
+                    carried = true;
+                    ctx.affine_patches++;
+                }
+            }
+            /* slivers but no fold, and no better map: carried as before */
+            if (!carried && count_folds(Ls.tri, sdst) == 0) carried = true;
+            if (carried) {
                 Lt.p.assign(sdst.begin(), sdst.end());
                 Lt.tri = Ls.tri;
                 nlt = (int)Lt.p.size();
                 tsrc.assign(Ls.p.begin(), Ls.p.end());
+            }
+        }
+        bool remeshed = false;
+        if (P.polygon) {
+            /* a sliver is as bad as a fold here: a source triangle with three rim vertices
+             * that the target has on a straight line maps onto a line (32 px^2 of source onto
+             * 5e-15 in a test) */
+            const int folds = count_folds(Ls.tri, sdst), unsound = folds > 0 ? folds : count_unsound(Ls.tri, sdst);
+            auto carry_source_mesh = [&] {
+                Lt.p.assign(sdst.begin(), sdst.end());
+                Lt.tri = Ls.tri;
+                nlt = (int)Lt.p.size();
+                tsrc.assign(Ls.p.begin(), Ls.p.end());
+            };
+            if (unsound == 0) {
+                carry_source_mesh();
             } else {
                 /* L3: no placement of the source mesh's free vertices may exist (a triangle
                  * with three rim vertices across a reflex target corner, say). The target
                  * patch mesh carried back is then tried as the source patch mesh: it was
                  * built inside the target polygon, so it has no such triangle there. */
                 untangle(Lt, nring, tsrc);
-                if (count_folds(Lt.tri, tsrc) > 0) {
+                if (count_unsound(Lt.tri, tsrc) > 0 || count_unsound(Lt.tri, Lt.p) > 0) {
                     /* neither mesh can carry the map: their overlay in the disk can */
                     LocalMesh Ov;
                     mvec<Vec2> osrc;
                     if (disk_overlay(Ls, Gs, Lt, Gt, nring, patch_cdt, Ov, osrc)) {
                         untangle(Ov, nring, osrc);
                         untangle(Ov, nring, Ov.p);
-                        if (count_folds(Ov.tri, osrc) == 0 && count_folds(Ov.tri, Ov.p) == 0) {
+                        if (count_unsound(Ov.tri, osrc) == 0 && count_unsound(Ov.tri, Ov.p) == 0) {
                             Lt.p.swap(Ov.p);
                             Lt.tri.swap(Ov.tri);
                             tsrc.swap(osrc);
@@ -6878,7 +6912,7 @@ morph_status build_map(const morph_shape *src, const morph_shape *dst, const Bui
                         }
                     }
                 }
-                if (count_folds(Lt.tri, tsrc) == 0) {
+                if (count_unsound(Lt.tri, tsrc) == 0 && count_unsound(Lt.tri, Lt.p) == 0) {
                     remeshed = true;
                     ctx.l3_unfolded += folds;
                     for (int i = 0; i < nlt; i++) {
@@ -6894,6 +6928,8 @@ morph_status build_map(const morph_shape *src, const morph_shape *dst, const Bui
                     for (int k : Lt.tri) remesh_tri.push_back(gid_src[gid_src.size() - nlt + k]);
                     for (size_t k = 0; k < Lt.tri.size() / 3; k++) remesh_patch.push_back(p);
                     replaced[p] = 1;
+                } else if (folds == 0) {
+                    carry_source_mesh(); /* slivers only, and nothing better: as it was */
                 }
             }
         }
@@ -7126,6 +7162,7 @@ morph_status build_map(const morph_shape *src, const morph_shape *dst, const Bui
     I.num_patches = np;
     for (auto &P : C.patches) I.num_polygon_patches += P.polygon;
     I.num_mean_value_patches = ctx.mean_value_patches;
+    I.num_affine_patches = ctx.affine_patches;
     I.inverted_coarse = C.inverted_before;
     for (int l = 0; l < 5; l++) I.repaired_by_layer[l] = C.fixed_by[l];
     I.repaired_by_layer[3] += ctx.l3_unfolded;

@@ -368,6 +368,8 @@ typedef struct morph_map_info {
                                   * bytes per dense vertex of the side) */
     double ms_assembly;          /* the part of ms_solve spent building the linear systems (edge
                                   * weights, matrices, right-hand sides); the rest solves them */
+    int num_affine_patches;      /* MORPH_MAP_DISK: triangular patches whose disk composite folded their
+                                    mesh, mapped by the affine map instead (the direct mode's) */
 } morph_map_info;
 
 /* Builds the map from a source and a target shape whose constraints match one to one in kind,

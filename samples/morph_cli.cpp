@@ -885,8 +885,8 @@ int cmd_inspect(int argc, char **argv) {
         o += format("\"status\": \"ok\", \"partial\": %s, ", b.status == MORPH_PARTIAL ? "true" : "false");
         o += format("\"constraints\": %d, \"coarse_vertices\": %d, \"coarse_triangles\": %d, ", mi.num_constraints,
                     mi.num_samples, mi.num_coarse_triangles);
-        o += format("\"patches\": %d, \"polygon_patches\": %d, \"mean_value_patches\": %d, ", mi.num_patches,
-                    mi.num_polygon_patches, mi.num_mean_value_patches);
+        o += format("\"patches\": %d, \"polygon_patches\": %d, \"mean_value_patches\": %d, \"affine_patches\": %d, ",
+                    mi.num_patches, mi.num_polygon_patches, mi.num_mean_value_patches, mi.num_affine_patches);
         o += format("\"inverted_coarse\": %d, \"repair\": {\"L0\": %d, \"L1\": %d, \"L2\": %d, \"L3\": %d, \"L4\": %d}, ",
                     mi.inverted_coarse, mi.repaired_by_layer[0], mi.repaired_by_layer[1], mi.repaired_by_layer[2],
                     mi.repaired_by_layer[3], mi.repaired_by_layer[4]);
@@ -913,8 +913,10 @@ int cmd_inspect(int argc, char **argv) {
     }
     std::printf("%s: ok%s\n", mp.c_str(), b.status == MORPH_PARTIAL ? " (refinement stopped at a budget)" : "");
     std::printf("  constraints            %d%s\n", mi.num_constraints, info.frame ? " (with the frame)" : "");
-    std::printf("  coarse mesh            %d vertices, %d triangles, %d patches (%d polygon)\n", mi.num_samples,
+    std::printf("  coarse mesh            %d vertices, %d triangles, %d patches (%d polygon", mi.num_samples,
                 mi.num_coarse_triangles, mi.num_patches, mi.num_polygon_patches);
+    if (mi.num_affine_patches) std::printf(", %d affine where the disk composite folded", mi.num_affine_patches);
+    std::printf(")\n");
     std::printf("  inverted before repair %d", mi.inverted_coarse);
     if (mi.inverted_coarse)
         std::printf("  (repaired by layer L0..L4: %d %d %d %d %d)", mi.repaired_by_layer[0], mi.repaired_by_layer[1],

@@ -13,6 +13,7 @@
 #include <cstring>
 #include <functional>
 #include <limits>
+#include <random>
 #include <string>
 #include <thread>
 #include <unordered_map>
@@ -60,6 +61,7 @@ Poly bunny(V c, double r) {
     ear(250, 265);
     for (double d = 268; d <= 272; d += 4) p.push_back(at(d));
     ear(275, 290);
+    p.pop_back(); /* at(290) is at(-70), the first point, but for rounding: a 1e-14 px closing segment */
     return p;
 }
 
@@ -1051,6 +1053,48 @@ TEST_CASE("map guarantees on the test shapes, sheared target, both modes") {
             check_all(m.m, p, nullptr, 8, 1, info.repaired_by_layer[3] == 0);
         }
     }
+}
+
+// Random affine targets (determinant 0.2 and up, shears to 0.8). Arc-length sampling moves the
+// target samples along the outline away from the affine images, so points near the outline end
+// up across coarse edges (up to 40 folded coarse triangles here) and every repair layer works.
+// Found here: a polygon patch whose source triangle has three rim vertices that the target has
+// on one straight line was mapped onto that line (32 px^2 of source onto 5e-15 px^2: positive,
+// so it passed the exact orientation test); and disk-mode builds of valid pairs failed with
+// folded dense triangles where a patch's composite folded its mesh (the affine map now takes
+// over there). A circle's target is a circle through the image of its first point, not an
+// affine image, so it may cross the outline: that is refused, and allowed here.
+TEST_CASE("map guarantees on the test shapes under random affine targets, both modes") {
+    std::mt19937 g(42);
+    std::uniform_real_distribution<double> U(-1, 1);
+    int built = 0;
+    for (int rep = 0; rep < 5; ++rep)
+        for (const NamedShape &ns : kShapes) {
+            double a = 1 + 0.6 * U(g), b = 0.8 * U(g), c = 0.8 * U(g), dd = 1 + 0.6 * U(g);
+            if (a * dd - b * c < 0.2) continue;
+            for (int mode = 0; mode < 2; ++mode) {
+                std::string shape_name = ns.name;
+                CAPTURE(shape_name);
+                CAPTURE(mode);
+                CAPTURE(rep);
+                Pair p = apply(ns.make(), [=](V q) { return V{a * q.x + b * q.y, c * q.x + dd * q.y}; });
+                bool circles = false;
+                for (const Con &k : p.c) circles = circles || k.kind == MORPH_CIRCLE;
+                morph_map_options o{};
+                o.mode = (morph_map_mode)mode;
+                MapH m;
+                morph_diagnostic d;
+                morph_status st = build(p, &o, m, &d);
+                INFO("diag: " << d.message);
+                if (circles && st == MORPH_ERR_INTERSECTING_CONSTRAINTS) continue;
+                REQUIRE(st == MORPH_OK);
+                built++;
+                morph_map_info info;
+                REQUIRE(morph_map_get_info(m.m, &info) == MORPH_OK);
+                check_all(m.m, p, nullptr, 8, 1, info.repaired_by_layer[3] == 0);
+            }
+        }
+    CHECK(built >= 80);
 }
 
 TEST_CASE("map guarantees at a fine spacing and a coarse one") {
