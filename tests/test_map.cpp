@@ -313,8 +313,9 @@ std::vector<std::pair<V, V>> coarse_outline(const Coarse &C, bool dst) {
 // The checks
 
 // Coarse mesh: indices valid, counter-clockwise (y up) in the source, samples distinct,
-// single-triangle patches not inverted in the target.
-void check_coarse(const Coarse &C) {
+// single-triangle patches not inverted in the target (unless `untangled`: L3 mended the dense
+// mesh, and the coarse one is where it started).
+void check_coarse(const Coarse &C, bool untangled = false) {
     int bad_index = 0, not_ccw = 0, dup = 0, tri_patch_inverted = 0;
     for (int t = 0; t < C.nt; ++t) {
         int a = C.tri[3 * t], b = C.tri[3 * t + 1], c = C.tri[3 * t + 2];
@@ -345,8 +346,9 @@ void check_coarse(const Coarse &C) {
         int a = C.tri[3 * t], b = C.tri[3 * t + 1], c = C.tri[3 * t + 2];
         if (orient(C.d[a], C.d[b], C.d[c]) <= 0) ++tri_patch_inverted;
     }
-    CHECK_MESSAGE(tri_patch_inverted == 0,
-                  "triangular patches inverted or degenerate in the target after repair: " << tri_patch_inverted);
+    if (!untangled)
+        CHECK_MESSAGE(tri_patch_inverted == 0,
+                      "triangular patches inverted or degenerate in the target after repair: " << tri_patch_inverted);
     for (int side = 0; side < 2; ++side) {
         const std::vector<V> &P = side ? C.d : C.s;
         Grid g = point_grid(P, 4);
@@ -842,7 +844,7 @@ void check_all(const morph_map *m, const Pair &p, Checked *keep = nullptr, doubl
     Coarse C = get_coarse(m);
     Dense D[2] = {get_dense(m, MORPH_SRC), get_dense(m, MORPH_DST)};
     check_info(C.info, p, D);
-    check_coarse(C);
+    check_coarse(C, !coarse_kept);
     check_samples(C, p, spacing);
     check_features(m, C, D);
     check_orientation(D[0], "source mesh carried to the target");
@@ -1095,6 +1097,43 @@ TEST_CASE("map guarantees on the test shapes under random affine targets, both m
             }
         }
     CHECK(built >= 80);
+}
+
+// Random smooth warps (sine displacements up to 20 px, a rotation up to 29 degrees, a scale of
+// 0.7-1.3): every pair that validates must build with every guarantee, in both modes.
+TEST_CASE("map guarantees on the test shapes under random smooth warps, both modes") {
+    std::mt19937 g(7);
+    std::uniform_real_distribution<double> U(-1, 1);
+    int built = 0;
+    for (int rep = 0; rep < 8; ++rep)
+        for (const NamedShape &ns : kShapes) {
+            double k1 = 20 * U(g), k2 = 20 * U(g), w1 = 30 + 20 * U(g), w2 = 30 + 20 * U(g), rot = 0.5 * U(g), sc = 1 + 0.3 * U(g);
+            for (int mode = 0; mode < 2; ++mode) {
+                std::string shape_name = ns.name;
+                CAPTURE(shape_name);
+                CAPTURE(mode);
+                CAPTURE(rep);
+                Pair p = apply(ns.make(), [=](V q) {
+                    double x = q.x + k1 * std::sin(q.y / w1), y = q.y + k2 * std::cos(q.x / w2);
+                    return V{200 + sc * (std::cos(rot) * (x - 200) - std::sin(rot) * (y - 200)),
+                             200 + sc * (std::sin(rot) * (x - 200) + std::cos(rot) * (y - 200))};
+                });
+                morph_map_options o{};
+                o.mode = (morph_map_mode)mode;
+                MapH m;
+                morph_diagnostic d;
+                morph_status st = build(p, &o, m, &d);
+                INFO("diag: " << d.message);
+                /* the warp may make features cross or leave their region: refused, as it must be */
+                if (st == MORPH_ERR_INTERSECTING_CONSTRAINTS || st == MORPH_ERR_SELF_INTERSECTION || st == MORPH_ERR_TOPOLOGY) continue;
+                REQUIRE(st == MORPH_OK);
+                built++;
+                morph_map_info info;
+                REQUIRE(morph_map_get_info(m.m, &info) == MORPH_OK);
+                check_all(m.m, p, nullptr, 8, 1, info.repaired_by_layer[3] == 0);
+            }
+        }
+    CHECK(built >= 150);
 }
 
 TEST_CASE("map guarantees at a fine spacing and a coarse one") {
