@@ -7339,7 +7339,9 @@ namespace {
 #endif
 
 /* rows per band: 32 against 16 made a 1024x1024 frame 6% faster on one thread and 10% on two
- * (fewer triangles cut by a band edge and set up twice); 64 was no faster */
+ * (fewer triangles cut by a band edge and set up twice); 64 is another 3-4% on one thread since
+ * the set-up is batched, but its scratch sizes defeat a workspace's reuse in the two-thread
+ * test (a second call allocates one block afresh) */
 const int kBand = 32;
 const int kMaxImageSide = 1 << 15;
 
@@ -9298,14 +9300,19 @@ morph_status run_rows(const Frame &F, int r0, int r1, int threads) {
     }
     int nb = (r1 - r0 + kBand - 1) / kBand;
     threads = std::min(threads, std::min(nb, 64));
+    /* every worker's scratch, reserved here in order: reserved by the workers themselves, a
+     * shared workspace would serve their requests in whatever order the threads came, and a
+     * block one took (up to twice its request) could be the one another's request needs in
+     * the next call, which then allocates afresh */
+    mvec<BandScratch> scratch((size_t)threads);
+    for (BandScratch &S : scratch) reserve_scratch(F, S);
     std::atomic<int> next(0);
     std::atomic<bool> failed(false);
     const HookState *hook = t_alloc;
-    auto work = [&]() {
+    auto work = [&](int worker) {
         AllocScope scope(hook);
         try {
-            BandScratch S; /* one per thread; its big buffers come from the call's workspace, if any */
-            reserve_scratch(F, S);
+            BandScratch &S = scratch[(size_t)worker];
             for (;;) {
                 /* a few bands at a time: a band takes over the triangles the one before set up */
                 const int chunk = 4;
@@ -9322,11 +9329,11 @@ morph_status run_rows(const Frame &F, int r0, int r1, int threads) {
     std::vector<std::thread> pool;
     try {
         pool.reserve(threads);
-        for (int i = 1; i < threads; i++) pool.emplace_back(work);
+        for (int i = 1; i < threads; i++) pool.emplace_back(work, i);
     } catch (...) {
         /* fewer threads than asked: the calling thread does the rest */
     }
-    work();
+    work(0);
     for (auto &th : pool) th.join();
     return failed.load() ? MORPH_ERR_OUT_OF_MEMORY : MORPH_OK;
 }
