@@ -1030,6 +1030,40 @@ TEST_CASE("map guarantees on the test shapes, gentle target, both modes") {
     }
 }
 
+// Builds each test shape against its target f(shape, rep) in both modes and checks every
+// guarantee (where L3 untangled, the coarse mesh is only where it started). A status that
+// `refusable` accepts for the shape (the target made the pair invalid) skips the pair; any other
+// failure fails. Returns the number of maps built.
+using Refusable = std::function<bool(const Pair &, morph_status)>;
+int check_shapes_under(int reps, const std::function<Xf(const NamedShape &, int)> &target, const Refusable &refusable = nullptr) {
+    int built = 0;
+    for (int rep = 0; rep < reps; ++rep)
+        for (const NamedShape &ns : kShapes) {
+            const Xf f = target(ns, rep);
+            if (!f) continue;
+            for (int mode = 0; mode < 2; ++mode) {
+                std::string shape_name = ns.name;
+                CAPTURE(shape_name);
+                CAPTURE(mode);
+                CAPTURE(rep);
+                Pair p = apply(ns.make(), f);
+                morph_map_options o{};
+                o.mode = (morph_map_mode)mode;
+                MapH m;
+                morph_diagnostic d;
+                morph_status st = build(p, &o, m, &d);
+                INFO("diag: " << d.message);
+                if (refusable && refusable(p, st)) continue;
+                REQUIRE(st == MORPH_OK);
+                built++;
+                morph_map_info info;
+                REQUIRE(morph_map_get_info(m.m, &info) == MORPH_OK);
+                check_all(m.m, p, nullptr, 8, 1, info.repaired_by_layer[3] == 0);
+            }
+        }
+    return built;
+}
+
 // A strong shear changes every angle: the disk maps bend sharply at the patch corners, and with
 // each side's own patch meshes kept the two directions' piecewise-linear maps disagreed there
 // by up to a pixel (round trips of 1.05 px on a blob with a hole and a point). Arc-length
@@ -1037,24 +1071,10 @@ TEST_CASE("map guarantees on the test shapes, gentle target, both modes") {
 // are repaired; a flip to a sliver of three samples of a straight stroke (area 4e-14 in the
 // source, 11 px^2 in the target) once passed as valid in the source.
 TEST_CASE("map guarantees on the test shapes, sheared target, both modes") {
-    for (const NamedShape &ns : kShapes) {
-        for (int mode = 0; mode < 2; ++mode) {
-            std::string shape_name = ns.name;
-            CAPTURE(shape_name);
-            CAPTURE(mode);
-            Pair p = apply(ns.make(), [](V q) { return V{q.x + 0.5 * q.y - 60, 0.95 * q.y + 0.1 * q.x}; });
-            morph_map_options o{};
-            o.mode = (morph_map_mode)mode;
-            MapH m;
-            morph_diagnostic d;
-            morph_status st = build(p, &o, m, &d);
-            INFO("diag: " << d.message);
-            REQUIRE(st == MORPH_OK);
-            morph_map_info info;
-            REQUIRE(morph_map_get_info(m.m, &info) == MORPH_OK);
-            check_all(m.m, p, nullptr, 8, 1, info.repaired_by_layer[3] == 0);
-        }
-    }
+    int built = check_shapes_under(1, [](const NamedShape &, int) -> Xf {
+        return [](V q) { return V{q.x + 0.5 * q.y - 60, 0.95 * q.y + 0.1 * q.x}; };
+    });
+    CHECK(built == 2 * (int)(sizeof kShapes / sizeof kShapes[0]));
 }
 
 // Random affine targets (determinant 0.2 and up, shears to 0.8). Arc-length sampling moves the
@@ -1069,70 +1089,40 @@ TEST_CASE("map guarantees on the test shapes, sheared target, both modes") {
 TEST_CASE("map guarantees on the test shapes under random affine targets, both modes") {
     std::mt19937 g(42);
     std::uniform_real_distribution<double> U(-1, 1);
-    int built = 0;
-    for (int rep = 0; rep < 5; ++rep)
-        for (const NamedShape &ns : kShapes) {
-            double a = 1 + 0.6 * U(g), b = 0.8 * U(g), c = 0.8 * U(g), dd = 1 + 0.6 * U(g);
-            if (a * dd - b * c < 0.2) continue;
-            for (int mode = 0; mode < 2; ++mode) {
-                std::string shape_name = ns.name;
-                CAPTURE(shape_name);
-                CAPTURE(mode);
-                CAPTURE(rep);
-                Pair p = apply(ns.make(), [=](V q) { return V{a * q.x + b * q.y, c * q.x + dd * q.y}; });
-                bool circles = false;
-                for (const Con &k : p.c) circles = circles || k.kind == MORPH_CIRCLE;
-                morph_map_options o{};
-                o.mode = (morph_map_mode)mode;
-                MapH m;
-                morph_diagnostic d;
-                morph_status st = build(p, &o, m, &d);
-                INFO("diag: " << d.message);
-                if (circles && st == MORPH_ERR_INTERSECTING_CONSTRAINTS) continue;
-                REQUIRE(st == MORPH_OK);
-                built++;
-                morph_map_info info;
-                REQUIRE(morph_map_get_info(m.m, &info) == MORPH_OK);
-                check_all(m.m, p, nullptr, 8, 1, info.repaired_by_layer[3] == 0);
-            }
-        }
+    int built = check_shapes_under(
+        5,
+        [&](const NamedShape &, int) -> Xf {
+            double a = 1 + 0.6 * U(g), b = 0.8 * U(g), c = 0.8 * U(g), d = 1 + 0.6 * U(g);
+            if (a * d - b * c < 0.2) return nullptr;
+            return [=](V q) { return V{a * q.x + b * q.y, c * q.x + d * q.y}; };
+        },
+        [](const Pair &p, morph_status st) {
+            bool circles = false;
+            for (const Con &k : p.c) circles = circles || k.kind == MORPH_CIRCLE;
+            return circles && st == MORPH_ERR_INTERSECTING_CONSTRAINTS;
+        });
     CHECK(built >= 80);
 }
 
 // Random smooth warps (sine displacements up to 20 px, a rotation up to 29 degrees, a scale of
-// 0.7-1.3): every pair that validates must build with every guarantee, in both modes.
+// 0.7-1.3): every pair that validates must build with every guarantee, in both modes (the warp
+// may make features cross or leave their region: refused, as it must be).
 TEST_CASE("map guarantees on the test shapes under random smooth warps, both modes") {
     std::mt19937 g(7);
     std::uniform_real_distribution<double> U(-1, 1);
-    int built = 0;
-    for (int rep = 0; rep < 8; ++rep)
-        for (const NamedShape &ns : kShapes) {
+    int built = check_shapes_under(
+        8,
+        [&](const NamedShape &, int) -> Xf {
             double k1 = 20 * U(g), k2 = 20 * U(g), w1 = 30 + 20 * U(g), w2 = 30 + 20 * U(g), rot = 0.5 * U(g), sc = 1 + 0.3 * U(g);
-            for (int mode = 0; mode < 2; ++mode) {
-                std::string shape_name = ns.name;
-                CAPTURE(shape_name);
-                CAPTURE(mode);
-                CAPTURE(rep);
-                Pair p = apply(ns.make(), [=](V q) {
-                    double x = q.x + k1 * std::sin(q.y / w1), y = q.y + k2 * std::cos(q.x / w2);
-                    return V{200 + sc * (std::cos(rot) * (x - 200) - std::sin(rot) * (y - 200)),
-                             200 + sc * (std::sin(rot) * (x - 200) + std::cos(rot) * (y - 200))};
-                });
-                morph_map_options o{};
-                o.mode = (morph_map_mode)mode;
-                MapH m;
-                morph_diagnostic d;
-                morph_status st = build(p, &o, m, &d);
-                INFO("diag: " << d.message);
-                /* the warp may make features cross or leave their region: refused, as it must be */
-                if (st == MORPH_ERR_INTERSECTING_CONSTRAINTS || st == MORPH_ERR_SELF_INTERSECTION || st == MORPH_ERR_TOPOLOGY) continue;
-                REQUIRE(st == MORPH_OK);
-                built++;
-                morph_map_info info;
-                REQUIRE(morph_map_get_info(m.m, &info) == MORPH_OK);
-                check_all(m.m, p, nullptr, 8, 1, info.repaired_by_layer[3] == 0);
-            }
-        }
+            return [=](V q) {
+                double x = q.x + k1 * std::sin(q.y / w1), y = q.y + k2 * std::cos(q.x / w2);
+                return V{200 + sc * (std::cos(rot) * (x - 200) - std::sin(rot) * (y - 200)),
+                         200 + sc * (std::sin(rot) * (x - 200) + std::cos(rot) * (y - 200))};
+            };
+        },
+        [](const Pair &, morph_status st) {
+            return st == MORPH_ERR_INTERSECTING_CONSTRAINTS || st == MORPH_ERR_SELF_INTERSECTION || st == MORPH_ERR_TOPOLOGY;
+        });
     CHECK(built >= 150);
 }
 
