@@ -1033,9 +1033,11 @@ TEST_CASE("map guarantees on the test shapes, gentle target, both modes") {
 // Builds each test shape against its target f(shape, rep) in both modes and checks every
 // guarantee (where L3 untangled, the coarse mesh is only where it started). A status that
 // `refusable` accepts for the shape (the target made the pair invalid) skips the pair; any other
-// failure fails. Returns the number of maps built.
+// failure fails. Returns the number of maps built; `affine` (if given) counts the patches that
+// took the affine map, per mode.
 using Refusable = std::function<bool(const Pair &, morph_status)>;
-int check_shapes_under(int reps, const std::function<Xf(const NamedShape &, int)> &target, const Refusable &refusable = nullptr) {
+int check_shapes_under(int reps, const std::function<Xf(const NamedShape &, int)> &target, const Refusable &refusable = nullptr,
+                       int affine[2] = nullptr) {
     int built = 0;
     for (int rep = 0; rep < reps; ++rep)
         for (const NamedShape &ns : kShapes) {
@@ -1058,6 +1060,7 @@ int check_shapes_under(int reps, const std::function<Xf(const NamedShape &, int)
                 built++;
                 morph_map_info info;
                 REQUIRE(morph_map_get_info(m.m, &info) == MORPH_OK);
+                if (affine) affine[mode] += info.num_affine_patches;
                 check_all(m.m, p, nullptr, 8, 1, info.repaired_by_layer[3] == 0);
             }
         }
@@ -1089,6 +1092,7 @@ TEST_CASE("map guarantees on the test shapes, sheared target, both modes") {
 TEST_CASE("map guarantees on the test shapes under random affine targets, both modes") {
     std::mt19937 g(42);
     std::uniform_real_distribution<double> U(-1, 1);
+    int affine[2] = {0, 0};
     int built = check_shapes_under(
         5,
         [&](const NamedShape &, int) -> Xf {
@@ -1100,8 +1104,12 @@ TEST_CASE("map guarantees on the test shapes under random affine targets, both m
             bool circles = false;
             for (const Con &k : p.c) circles = circles || k.kind == MORPH_CIRCLE;
             return circles && st == MORPH_ERR_INTERSECTING_CONSTRAINTS;
-        });
+        },
+        affine);
     CHECK(built >= 80);
+    MESSAGE("patches that took the affine map: direct " << affine[0] << ", disk " << affine[1]);
+    CHECK(affine[0] == 0); /* the direct mode's triangular patches are affine anyway: not counted */
+    CHECK(affine[1] > 0);  /* the fallback was needed here */
 }
 
 // Random smooth warps (sine displacements up to 20 px, a rotation up to 29 degrees, a scale of
