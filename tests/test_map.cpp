@@ -1011,33 +1011,14 @@ const NamedShape kShapes[] = {
 
 // ==========================================================================================
 
-TEST_CASE("map guarantees on the test shapes, gentle target, both modes") {
-    for (const NamedShape &ns : kShapes) {
-        for (int mode = 0; mode < 2; ++mode) {
-            std::string shape_name = ns.name;
-            CAPTURE(shape_name);
-            CAPTURE(mode);
-            Pair p = apply(ns.make(), gentle);
-            morph_map_options o{};
-            o.mode = (morph_map_mode)mode;
-            MapH m;
-            morph_diagnostic d;
-            morph_status st = build(p, &o, m, &d);
-            INFO("diag: " << d.message);
-            REQUIRE(st == MORPH_OK);
-            check_all(m.m, p);
-        }
-    }
-}
-
 // Builds each test shape against its target f(shape, rep) in both modes and checks every
 // guarantee (where L3 untangled, the coarse mesh is only where it started). A status that
 // `refusable` accepts for the shape (the target made the pair invalid) skips the pair; any other
 // failure fails. Returns the number of maps built; `affine` (if given) counts the patches that
-// took the affine map, per mode.
+// took the affine map, per mode, and `untangled` (if given) the maps L3 untangled.
 using Refusable = std::function<bool(const Pair &, morph_status)>;
 int check_shapes_under(int reps, const std::function<Xf(const NamedShape &, int)> &target, const Refusable &refusable = nullptr,
-                       int affine[2] = nullptr) {
+                       int affine[2] = nullptr, int *untangled = nullptr) {
     int built = 0;
     for (int rep = 0; rep < reps; ++rep)
         for (const NamedShape &ns : kShapes) {
@@ -1061,10 +1042,18 @@ int check_shapes_under(int reps, const std::function<Xf(const NamedShape &, int)
                 morph_map_info info;
                 REQUIRE(morph_map_get_info(m.m, &info) == MORPH_OK);
                 if (affine) affine[mode] += info.num_affine_patches;
+                if (untangled) *untangled += info.repaired_by_layer[3] > 0;
                 check_all(m.m, p, nullptr, 8, 1, info.repaired_by_layer[3] == 0);
             }
         }
     return built;
+}
+
+TEST_CASE("map guarantees on the test shapes, gentle target, both modes") {
+    int untangled = 0;
+    int built = check_shapes_under(1, [](const NamedShape &, int) -> Xf { return gentle; }, nullptr, nullptr, &untangled);
+    CHECK(built == 2 * (int)(sizeof kShapes / sizeof kShapes[0]));
+    CHECK(untangled == 0); /* so every check of check_all ran, the coarse mesh's included */
 }
 
 // A strong shear changes every angle: the disk maps bend sharply at the patch corners, and with
