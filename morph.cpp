@@ -80,6 +80,16 @@
 #define MORPH_AVX512 0
 #endif
 
+/* The SIMD loops over a row's three edges and four coordinates keep their vectors in registers
+ * only when unrolled, which -O2 does not do by itself (it was 40% of a frame). */
+#if defined(__clang__)
+#define MORPH_UNROLL _Pragma("unroll")
+#elif defined(__GNUC__)
+#define MORPH_UNROLL _Pragma("GCC unroll 16")
+#else
+#define MORPH_UNROLL
+#endif
+
 namespace {
 
 /* ============================================================================================
@@ -7920,7 +7930,7 @@ __attribute__((target("avx2"))) void queue_colors_avx2(const QueueArgs &A, const
             alignas(32) uint32_t v[8];
             _mm256_store_si256((__m256i *)(void *)v, c);
             const int32_t *to = Q.at.data() + k;
-            for (int i = 0; i < 8; i++) out[to[i]] = v[i];
+            MORPH_UNROLL for (int i = 0; i < 8; i++) out[to[i]] = v[i];
         }
     }
     /* the upper halves of the wide registers are left clear: code built without AVX (the rest
@@ -8029,7 +8039,7 @@ __attribute__((target("avx512f,avx512bw,avx512vl,avx2"))) void queue_colors_avx5
             alignas(64) uint32_t v[16];
             _mm512_store_si512((void *)v, c);
             const int32_t *to = Q.at.data() + k;
-            for (int i = 0; i < 16; i++) out[to[i]] = v[i];
+            MORPH_UNROLL for (int i = 0; i < 16; i++) out[to[i]] = v[i];
         }
     }
     _mm256_zeroupper();
@@ -8313,7 +8323,7 @@ struct SpanWalker {
         i1 = ft.i1;
         skip_row = -1;
         long long py = ((long long)ja << 8) + 128;
-        for (int q = 0; q < 3; q++) {
+        MORPH_UNROLL for (int q = 0; q < 3; q++) {
             int n = nx3(q);
             long long ex = (long long)ft.X[n] - ft.X[q], ey = (long long)ft.Y[n] - ft.Y[q];
             bool tl = ey > 0 || (ey == 0 && ex < 0);
@@ -8581,7 +8591,7 @@ __attribute__((target("avx512f,avx512bw,avx512vl,avx2"))) void direct_setup8(con
     for (int k = 0; k < 8; k++) {
         const int t = ts[k < cnt ? k : 0];
         const int *v = mtri + 3 * (size_t)t;
-        for (int q = 0; q < 3; q++) {
+        MORPH_UNROLL for (int q = 0; q < 3; q++) {
             const int c = v[q];
             fxv[2 * q][k] = fx[2 * (size_t)c];
             fxv[2 * q + 1][k] = fx[2 * (size_t)c + 1];
@@ -8714,7 +8724,7 @@ __attribute__((target("avx2"))) void queue_direct_avx2(const TriFixed &ft, const
     int e_row[3], e_down[3];
     __m256i e_lane[3], e_group[3];
     long long py = ((long long)ja << 8) + 128, px = ((long long)ft.i0 << 8) + 128;
-    for (int q = 0; q < 3; q++) {
+    MORPH_UNROLL for (int q = 0; q < 3; q++) {
         int n = nx3(q);
         long long ex = (long long)ft.X[n] - ft.X[q], ey = (long long)ft.Y[n] - ft.Y[q];
         bool tl = ey > 0 || (ey == 0 && ex < 0);
@@ -8726,7 +8736,7 @@ __attribute__((target("avx2"))) void queue_direct_avx2(const TriFixed &ft, const
     /* the positions (16.16): per lane k * fdx, per group 8 fdx, per row fdy */
     __m256i p_lane[4], p_group[4];
     int32_t p_row[4], p_down[4];
-    for (int c = c0; c < c1; c++) {
+    MORPH_UNROLL for (int c = c0; c < c1; c++) {
         p_lane[c] = _mm256_mullo_epi32(lane, _mm256_set1_epi32((int)ft.fdx[c]));
         p_group[c] = _mm256_set1_epi32((int)(8 * ft.fdx[c]));
         p_row[c] = (int32_t)(ft.fc[c] + (long long)(ja - ft.j0) * ft.fdy[c]);
@@ -8746,7 +8756,7 @@ __attribute__((target("avx2"))) void queue_direct_avx2(const TriFixed &ft, const
         }
         __m256i pack = _mm256_cvtepu8_epi32(_mm_loadl_epi64((const __m128i *)(const void *)&kPack.idx[inside]));
         _mm256_storeu_si256((__m256i *)(void *)(qat + n), _mm256_permutevar8x32_epi32(at, pack));
-        for (int c = c0; c < c1; c++)
+        MORPH_UNROLL for (int c = c0; c < c1; c++)
             _mm256_storeu_si256((__m256i *)(void *)(qs[c] + n), _mm256_permutevar8x32_epi32(_mm256_srai_epi32(pos[c], 8), pack));
         n += __builtin_popcount((unsigned)inside);
     };
@@ -8760,7 +8770,7 @@ __attribute__((target("avx2"))) void queue_direct_avx2(const TriFixed &ft, const
         __m256i e1 = _mm256_add_epi32(_mm256_set1_epi32(e_row[1]), e_lane[1]), d1 = _mm256_set1_epi32(e_down[1]);
         __m256i e2 = _mm256_add_epi32(_mm256_set1_epi32(e_row[2]), e_lane[2]), d2 = _mm256_set1_epi32(e_down[2]);
         __m256i p[4], pd[4];
-        for (int c = c0; c < c1; c++) {
+        MORPH_UNROLL for (int c = c0; c < c1; c++) {
             p[c] = _mm256_add_epi32(_mm256_add_epi32(_mm256_set1_epi32(p_row[c]), p_lane[c]), half);
             pd[c] = _mm256_set1_epi32(p_down[c]);
         }
@@ -8773,13 +8783,13 @@ __attribute__((target("avx2"))) void queue_direct_avx2(const TriFixed &ft, const
                 __m256i f0 = _mm256_add_epi32(e0, e_group[0]), f1 = _mm256_add_epi32(e1, e_group[1]), f2 = _mm256_add_epi32(e2, e_group[2]);
                 out = _mm256_or_si256(_mm256_or_si256(f0, f1), _mm256_or_si256(f2, beyond1));
                 __m256i q[4];
-                for (int c = c0; c < c1; c++) q[c] = _mm256_add_epi32(p[c], p_group[c]);
+                MORPH_UNROLL for (int c = c0; c < c1; c++) q[c] = _mm256_add_epi32(p[c], p_group[c]);
                 put(~_mm256_movemask_ps(_mm256_castsi256_ps(out)) & 0xFF, _mm256_add_epi32(to, to_group), q);
             }
             e0 = _mm256_add_epi32(e0, d0);
             e1 = _mm256_add_epi32(e1, d1);
             e2 = _mm256_add_epi32(e2, d2);
-            for (int c = c0; c < c1; c++) p[c] = _mm256_add_epi32(p[c], pd[c]);
+            MORPH_UNROLL for (int c = c0; c < c1; c++) p[c] = _mm256_add_epi32(p[c], pd[c]);
             to = _mm256_add_epi32(to, to_down);
         }
         Q.n = n;
@@ -8793,7 +8803,7 @@ __attribute__((target("avx2"))) void queue_direct_avx2(const TriFixed &ft, const
         __m256i e1 = _mm256_add_epi32(_mm256_set1_epi32(e_row[1]), e_lane[1]);
         __m256i e2 = _mm256_add_epi32(_mm256_set1_epi32(e_row[2]), e_lane[2]);
         __m256i p[4], x = lane;
-        for (int c = c0; c < c1; c++) p[c] = _mm256_add_epi32(_mm256_add_epi32(_mm256_set1_epi32(p_row[c]), p_lane[c]), half);
+        MORPH_UNROLL for (int c = c0; c < c1; c++) p[c] = _mm256_add_epi32(_mm256_add_epi32(_mm256_set1_epi32(p_row[c]), p_lane[c]), half);
         for (int g = 0; g < groups; g++) {
             __m256i out = _mm256_or_si256(_mm256_or_si256(e0, e1), _mm256_or_si256(e2, _mm256_cmpgt_epi32(x, last)));
             int inside = ~_mm256_movemask_ps(_mm256_castsi256_ps(out)) & 0xFF; /* sign clear: inside */
@@ -8801,11 +8811,11 @@ __attribute__((target("avx2"))) void queue_direct_avx2(const TriFixed &ft, const
             e0 = _mm256_add_epi32(e0, e_group[0]);
             e1 = _mm256_add_epi32(e1, e_group[1]);
             e2 = _mm256_add_epi32(e2, e_group[2]);
-            for (int c = c0; c < c1; c++) p[c] = _mm256_add_epi32(p[c], p_group[c]);
+            MORPH_UNROLL for (int c = c0; c < c1; c++) p[c] = _mm256_add_epi32(p[c], p_group[c]);
             x = _mm256_add_epi32(x, _mm256_set1_epi32(8));
         }
-        for (int q = 0; q < 3; q++) e_row[q] += e_down[q];
-        for (int c = c0; c < c1; c++) p_row[c] += p_down[c];
+        MORPH_UNROLL for (int q = 0; q < 3; q++) e_row[q] += e_down[q];
+        MORPH_UNROLL for (int c = c0; c < c1; c++) p_row[c] += p_down[c];
     }
     Q.n = n;
     _mm256_zeroupper(); /* as in queue_colors_avx2 */
@@ -8825,7 +8835,7 @@ __attribute__((target("avx512f,avx512bw,avx512vl,avx2"))) void queue_direct_avx5
     const int c0 = MODE == 1 ? 2 : 0, c1 = MODE == 0 ? 2 : 4;
     __m512i e[3], ed[3];
     long long py = ((long long)ja << 8) + 128, px = ((long long)ft.i0 << 8) + 128;
-    for (int q = 0; q < 3; q++) {
+    MORPH_UNROLL for (int q = 0; q < 3; q++) {
         int n = nx3(q);
         long long ex = (long long)ft.X[n] - ft.X[q], ey = (long long)ft.Y[n] - ft.Y[q];
         bool tl = ey > 0 || (ey == 0 && ex < 0);
@@ -8834,7 +8844,7 @@ __attribute__((target("avx512f,avx512bw,avx512vl,avx2"))) void queue_direct_avx5
         ed[q] = _mm512_set1_epi32((int)(256 * ex));
     }
     __m512i p[4], pd[4];
-    for (int c = c0; c < c1; c++) {
+    MORPH_UNROLL for (int c = c0; c < c1; c++) {
         int32_t row = (int32_t)(ft.fc[c] + (long long)(ja - ft.j0) * ft.fdy[c]);
         p[c] = _mm512_add_epi32(_mm512_add_epi32(_mm512_set1_epi32(row), _mm512_mullo_epi32(lane, _mm512_set1_epi32((int)ft.fdx[c]))), half);
         pd[c] = _mm512_set1_epi32((int32_t)ft.fdy[c]);
@@ -8856,10 +8866,10 @@ __attribute__((target("avx512f,avx512bw,avx512vl,avx2"))) void queue_direct_avx5
          * of a frame slower on Zen 4 */
         const __m512i pack = _mm512_maskz_compress_epi32(inside, lane);
         _mm512_storeu_si512((void *)(qat + n), _mm512_maskz_permutexvar_epi32((__mmask16)0xFFFF, pack, to));
-        for (int c = c0; c < c1; c++) _mm512_storeu_si512((void *)(qs[c] + n), _mm512_maskz_permutexvar_epi32((__mmask16)0xFFFF, pack, srai16(p[c], 8)));
+        MORPH_UNROLL for (int c = c0; c < c1; c++) _mm512_storeu_si512((void *)(qs[c] + n), _mm512_maskz_permutexvar_epi32((__mmask16)0xFFFF, pack, srai16(p[c], 8)));
         n += __builtin_popcount((unsigned)inside);
-        for (int q = 0; q < 3; q++) e[q] = _mm512_add_epi32(e[q], ed[q]);
-        for (int c = c0; c < c1; c++) p[c] = _mm512_add_epi32(p[c], pd[c]);
+        MORPH_UNROLL for (int q = 0; q < 3; q++) e[q] = _mm512_add_epi32(e[q], ed[q]);
+        MORPH_UNROLL for (int c = c0; c < c1; c++) p[c] = _mm512_add_epi32(p[c], pd[c]);
         to = _mm512_add_epi32(to, to_down);
     }
     Q.n = n;
