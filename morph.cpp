@@ -8119,6 +8119,19 @@ inline void store_packed(unsigned char *p, int ch, uint32_t c) {
  * above its alpha. */
 const uint32_t kUnpainted = 0x00FFFFFFu;
 
+/* A colour buffer of n pixels, every one unpainted. The plain fill loop is not vectorised at
+ * -O2 (GCC), and a band's buffer is filled once a band: it was 5% of a frame. */
+void fill_unpainted(mvec<uint32_t> &col, size_t n) {
+    col.resize(n);
+    uint32_t *c = col.data();
+    size_t k = 0;
+#if MORPH_SSE2
+    const __m128i v = _mm_set1_epi32((int)kUnpainted);
+    for (; k + 4 <= n; k += 4) _mm_storeu_si128((__m128i *)(void *)(c + k), v);
+#endif
+    for (; k < n; k++) c[k] = kUnpainted;
+}
+
 inline void store_colour_rgba(unsigned char *p, uint32_t v, uint32_t bg) {
     if (v == kUnpainted) v = bg;
     else if ((v >> 24) != 255) { store_packed(p, 4, v); return; }
@@ -8929,7 +8942,7 @@ void outline_pixels(const Frame &F, int r0, int r1, BandScratch &S) {
  * then each row goes to the output, the background where no triangle holds the pixel. */
 void render_band(const Frame &F, int r0, int r1, BandScratch &S) {
     const int W = F.ow, rows = r1 - r0;
-    S.col.assign((size_t)rows * W, kUnpainted);
+    fill_unpainted(S.col, (size_t)rows * W);
     if (F.overlaps) S.ids.assign((size_t)rows * W, -1);
     uint32_t *col = S.col.data();
     uint32_t wq = (uint32_t)std::max(0.0, std::min(256.0, std::round(F.w * 256.0)));
