@@ -390,6 +390,9 @@ inline double norm(Vec2 a) { return std::sqrt(a.x * a.x + a.y * a.y); }
 inline Vec2 lerp(Vec2 a, Vec2 b, double t) { return {a.x + (b.x - a.x) * t, a.y + (b.y - a.y) * t}; }
 inline bool same(Vec2 a, Vec2 b) { return a.x == b.x && a.y == b.y; }
 
+/* px: how far a feature sample may map from its counterpart, either way, in a built map */
+const double kFeatureTolerance = 1e-4;
+
 /* ============================================================================================
  * [SECTION] PREDICATES
  * Job: the sign of orient2d and incircle, exactly, for all finite doubles.
@@ -2534,9 +2537,18 @@ bool sample_shapes(const morph_shape *src, const morph_shape *dst, double spacin
     mvec<Poly> poly[2];
     for (int side = 0; side < 2; side++) {
         poly[side].resize(nc);
+        /* the smallest feature a map resolves: samples and dense vertices are constructed in
+         * doubles, rounded to about 1e-16 of the coordinates' magnitude, so two points much
+         * closer than that magnitude (or a closed outline much thinner) stop being what the
+         * input says once sampled */
+        double magnitude = 0;
+        for (int i = 0; i < nc; i++) {
+            constraint_poly(sh[side]->items[i], poly[side][i]);
+            for (Vec2 q : poly[side][i].p) magnitude = std::max(magnitude, std::max(std::fabs(q.x), std::fabs(q.y)));
+        }
+        const double resolution = 1e-10 * magnitude;
         for (int i = 0; i < nc; i++) {
             const ShapeConstraint &c = sh[side]->items[i];
-            constraint_poly(c, poly[side][i]);
             Poly &p = poly[side][i];
             if (c.kind == MORPH_POINT) continue;
             if (c.kind == MORPH_CIRCLE) {
@@ -2546,22 +2558,39 @@ bool sample_shapes(const morph_shape *src, const morph_shape *dst, double spacin
                 }
                 continue;
             }
+            double perimeter = 0;
             for (size_t k = 0; k + 1 < p.p.size() + (p.closed ? 1 : 0); k++) {
-                if (same(p.p[k], p.p[(k + 1) % p.p.size()])) {
+                const Vec2 a = p.p[k], b = p.p[(k + 1) % p.p.size()];
+                const double len = norm(b - a);
+                perimeter += len;
+                if (same(a, b)) {
                     fail(E, MORPH_ERR_DEGENERATE_INPUT, i, side, "%s %d (%s): points %d and %d coincide (zero-length segment)",
                          kind_name(c.kind), i, side_name(side), (int)k, (int)((k + 1) % p.p.size()));
                     E.seg1 = (int)k;
-                    E.where = p.p[k];
+                    E.where = a;
+                    return false;
+                }
+                if (len <= resolution) {
+                    fail(E, MORPH_ERR_DEGENERATE_INPUT, i, side,
+                         "%s %d (%s): points %d and %d are %g px apart, closer than the %g px a map resolves at these coordinates",
+                         kind_name(c.kind), i, side_name(side), (int)k, (int)((k + 1) % p.p.size()), len, resolution);
+                    E.seg1 = (int)k;
+                    E.where = a;
                     return false;
                 }
             }
-            if (p.closed && signed_area(p.p) == 0) {
-                bool all_collinear = true;
-                for (size_t k = 2; k < p.p.size(); k++)
+            if (p.closed) {
+                bool all_collinear = signed_area(p.p) == 0;
+                for (size_t k = 2; k < p.p.size() && all_collinear; k++)
                     if (orient(p.p[0], p.p[1], p.p[k]) != 0) all_collinear = false;
-                if (all_collinear) {
-                    fail(E, MORPH_ERR_DEGENERATE_INPUT, i, side, "%s %d (%s) encloses no area", kind_name(c.kind), i,
-                         side_name(side));
+                /* thinner than the resolution everywhere: the fan's triangles, taken unsigned
+                 * (an outline that crosses itself is not thin, and is reported below) */
+                double fan = 0;
+                for (size_t k = 1; k + 1 < p.p.size(); k++) fan += std::fabs(cross(p.p[k] - p.p[0], p.p[k + 1] - p.p[0]));
+                const bool thin = std::isfinite(fan) && std::isfinite(perimeter) && 0.5 * fan <= resolution * perimeter;
+                if (all_collinear || thin) {
+                    fail(E, MORPH_ERR_DEGENERATE_INPUT, i, side, "%s %d (%s) encloses no area%s", kind_name(c.kind), i,
+                         side_name(side), all_collinear ? "" : " (it is thinner than the resolution a map has at these coordinates)");
                     return false;
                 }
             }
@@ -7270,6 +7299,12 @@ morph_status build_map(const morph_shape *src, const morph_shape *dst, const Bui
         }
         return MORPH_ERR_FOLDOVER;
     }
+    /* the promise of morph.h, checked on every build: a map that misses a feature is no map */
+    if (!(I.max_feature_error <= kFeatureTolerance)) {
+        diag_set(diag, MORPH_ERR_INTERNAL, "a feature sample maps %g px from its counterpart (the guarantee is %g px); please report the input",
+                 I.max_feature_error, kFeatureTolerance);
+        return MORPH_ERR_INTERNAL;
+    }
     return MORPH_OK;
 }
 
@@ -9395,10 +9430,51 @@ morph_status coverage_map(const morph_map *map, double t, int W, int H, mvec<flo
 
 /* ---- inpainting -------------------------------------------------------------------------- */
 
-/* Harmonic fill of the unknown pixels (mask 1) of a k-channel float image, by conjugate
+/* Four floats (a pixel's channels) and per-lane double dot products: SSE2 where there is
+ * SSE2, else plain arrays; the same IEEE operations lane by lane either way. */
+#if MORPH_SSE2
+struct F4 {
+    __m128 v;
+};
+inline F4 load4(const float *p) { return {_mm_loadu_ps(p)}; }
+inline void store4(float *p, F4 a) { _mm_storeu_ps(p, a.v); }
+inline F4 splat4(float a) { return {_mm_set1_ps(a)}; }
+inline F4 add4(F4 a, F4 b) { return {_mm_add_ps(a.v, b.v)}; }
+inline F4 sub4(F4 a, F4 b) { return {_mm_sub_ps(a.v, b.v)}; }
+inline F4 mul4(F4 a, F4 b) { return {_mm_mul_ps(a.v, b.v)}; }
+struct Dot4 { /* lanes 0-1 and 2-3 */
+    __m128d lo = _mm_setzero_pd(), hi = _mm_setzero_pd();
+    void add(F4 a, F4 b) {
+        lo = _mm_add_pd(lo, _mm_mul_pd(_mm_cvtps_pd(a.v), _mm_cvtps_pd(b.v)));
+        hi = _mm_add_pd(hi, _mm_mul_pd(_mm_cvtps_pd(_mm_movehl_ps(a.v, a.v)), _mm_cvtps_pd(_mm_movehl_ps(b.v, b.v))));
+    }
+    void get(double *out) const {
+        _mm_storeu_pd(out, lo);
+        _mm_storeu_pd(out + 2, hi);
+    }
+};
+#else
+struct F4 {
+    float v[4];
+};
+inline F4 load4(const float *p) { return {{p[0], p[1], p[2], p[3]}}; }
+inline void store4(float *p, F4 a) { for (int c = 0; c < 4; c++) p[c] = a.v[c]; }
+inline F4 splat4(float a) { return {{a, a, a, a}}; }
+inline F4 add4(F4 a, F4 b) { return {{a.v[0] + b.v[0], a.v[1] + b.v[1], a.v[2] + b.v[2], a.v[3] + b.v[3]}}; }
+inline F4 sub4(F4 a, F4 b) { return {{a.v[0] - b.v[0], a.v[1] - b.v[1], a.v[2] - b.v[2], a.v[3] - b.v[3]}}; }
+inline F4 mul4(F4 a, F4 b) { return {{a.v[0] * b.v[0], a.v[1] * b.v[1], a.v[2] * b.v[2], a.v[3] * b.v[3]}}; }
+struct Dot4 {
+    double s[4] = {0, 0, 0, 0};
+    void add(F4 a, F4 b) { for (int c = 0; c < 4; c++) s[c] += (double)a.v[c] * (double)b.v[c]; }
+    void get(double *out) const { for (int c = 0; c < 4; c++) out[c] = s[c]; }
+};
+#endif
+
+/* Harmonic fill of the unknown pixels (mask 1) of a four-channel float image, by conjugate
  * gradients on the 5-point Laplacian, started from the solution of the same problem at half
  * resolution (cascadic), so the iteration count stays near constant in the hole size. */
-void inpaint(int W, int H, int k, const mvec<unsigned char> &mask, mvec<float> &val, int depth = 0) {
+void inpaint(int W, int H, const mvec<unsigned char> &mask, mvec<float> &val, int depth = 0) {
+    constexpr int k = 4; /* channels */
     /* mask: 0 known (a boundary value), 1 unknown, 2 outside the problem (no flux across) */
     size_t N = 0;
     for (unsigned char m : mask) N += m == 1;
@@ -9430,7 +9506,7 @@ void inpaint(int W, int H, int k, const mvec<unsigned char> &mask, mvec<float> &
                     m2[j] = 1;
                 }
             }
-        inpaint(W2, H2, k, m2, v2, depth + 1);
+        inpaint(W2, H2, m2, v2, depth + 1);
         for (int y = 0; y < H; y++)
             for (int x = 0; x < W; x++) {
                 size_t i = (size_t)y * W + x;
@@ -9455,52 +9531,69 @@ void inpaint(int W, int H, int k, const mvec<unsigned char> &mask, mvec<float> &
         while (ptr < (size_t)n && px[ptr] < j) ptr++;
         return ptr < (size_t)n && px[ptr] == j ? (int)ptr : -1;
     };
+    /* a neighbour that is no unknown points at index n, whose values stay zero: subtracting
+     * +0 changes no sum, so the products need no branch and are what the plain loop gave */
+    const size_t padded = ((size_t)n + 1) * k;
     mvec<int> nb(4 * (size_t)n);
-    mvec<float> diag(n), b((size_t)n * k, 0.f), x((size_t)n * k), r((size_t)n * k), z((size_t)n * k), p((size_t)n * k),
-        q((size_t)n * k);
+    mvec<float> diag(n), b(padded, 0.f), x(padded, 0.f), r(padded, 0.f), z(padded, 0.f), p(padded, 0.f), q(padded, 0.f);
     for (int u = 0; u < n; u++) {
         int i = px[u], X = i % W, Y = i / W;
         int cand[4] = {X > 0 ? i - 1 : -1, X < W - 1 ? i + 1 : -1, Y > 0 ? i - W : -1, Y < H - 1 ? i + W : -1};
         int d = 0;
         for (int e = 0; e < 4; e++) {
-            nb[4 * u + e] = -1;
+            nb[4 * u + e] = n;
             if (cand[e] < 0 || mask[cand[e]] == 2) continue;
             d++;
-            if (mask[cand[e]] == 1) nb[4 * u + e] = id(u, cand[e]);
-            else
+            if (mask[cand[e]] == 1) {
+                int j = id(u, cand[e]);
+                nb[4 * u + e] = j >= 0 ? j : n;
+            } else {
                 for (int c = 0; c < k; c++) b[(size_t)u * k + c] += val[(size_t)cand[e] * k + c];
+            }
         }
         diag[u] = (float)std::max(d, 1);
         for (int c = 0; c < k; c++) x[(size_t)u * k + c] = val[(size_t)i * k + c];
     }
-    /* one pass per product: the matrix times p with p.q, then x, r, z and both dot products
-     * together; channels side by side (k <= 4, accumulated per channel in double) */
     mvec<float> inv_diag(n);
     for (int u = 0; u < n; u++) inv_diag[u] = 1.f / diag[u];
-    auto apply = [&](const mvec<float> &v, mvec<float> &out, double *dotv) {
+    /* the four channels of a pixel side by side: each operation is the plain loop's, per
+     * channel, in the same order (dot products in double, accumulated pixel after pixel) */
+    float *const X_ = x.data(), *const R = r.data(), *const Z = z.data(), *const P = p.data(), *const Q = q.data();
+    const float *const B = b.data();
+    const int *const NB = nb.data();
+    /* out = A v (v's padding zero), with v.out per channel when dotv is given */
+    auto apply = [&](const float *v, float *out, double *dotv) {
+        Dot4 dot;
         for (int u = 0; u < n; u++) {
-            const int *e = &nb[4 * (size_t)u];
-            for (int c = 0; c < k; c++) {
-                float sum = diag[u] * v[(size_t)u * k + c];
-                for (int d = 0; d < 4; d++)
-                    if (e[d] >= 0) sum -= v[(size_t)e[d] * k + c];
-                out[(size_t)u * k + c] = sum;
-                if (dotv) dotv[c] += (double)v[(size_t)u * k + c] * sum;
-            }
+            const int *e = NB + 4 * (size_t)u;
+            F4 sum = mul4(splat4(diag[u]), load4(v + 4 * (size_t)u));
+            sum = sub4(sum, load4(v + 4 * (size_t)e[0]));
+            sum = sub4(sum, load4(v + 4 * (size_t)e[1]));
+            sum = sub4(sum, load4(v + 4 * (size_t)e[2]));
+            sum = sub4(sum, load4(v + 4 * (size_t)e[3]));
+            store4(out + 4 * (size_t)u, sum);
+            if (dotv) dot.add(load4(v + 4 * (size_t)u), sum);
         }
+        if (dotv) dot.get(dotv);
     };
-    apply(x, q, nullptr);
+    apply(X_, Q, nullptr);
     double rz[4] = {0, 0, 0, 0}, bn[4] = {0, 0, 0, 0}, rr[4] = {0, 0, 0, 0};
-    for (int u = 0; u < n; u++)
-        for (int c = 0; c < k; c++) {
-            size_t i = (size_t)u * k + c;
-            r[i] = b[i] - q[i];
-            z[i] = r[i] * inv_diag[u];
-            p[i] = z[i];
-            rz[c] += (double)r[i] * z[i];
-            rr[c] += (double)r[i] * r[i];
-            bn[c] += (double)b[i] * b[i];
+    {
+        Dot4 drz, drr, dbn;
+        for (int u = 0; u < n; u++) {
+            const size_t i = 4 * (size_t)u;
+            F4 rv = sub4(load4(B + i), load4(Q + i)), zv = mul4(rv, splat4(inv_diag[u]));
+            store4(R + i, rv);
+            store4(Z + i, zv);
+            store4(P + i, zv);
+            drz.add(rv, zv);
+            drr.add(rv, rv);
+            dbn.add(load4(B + i), load4(B + i));
         }
+        drz.get(rz);
+        drr.get(rr);
+        dbn.get(bn);
+    }
     int max_it = depth == 0 ? 400 : 200;
     for (int it = 0; it < max_it; it++) {
         bool done = true;
@@ -9508,27 +9601,33 @@ void inpaint(int W, int H, int k, const mvec<unsigned char> &mask, mvec<float> &
             if (rr[c] > 1e-8 * std::max(bn[c], 1.0)) done = false;
         if (done) break;
         double pq[4] = {0, 0, 0, 0};
-        apply(p, q, pq);
+        apply(P, Q, pq);
         float al[4];
         for (int c = 0; c < k; c++) al[c] = (float)(pq[c] != 0 ? rz[c] / pq[c] : 0);
         double rz2[4] = {0, 0, 0, 0};
-        for (int c = 0; c < 4; c++) rr[c] = 0;
-        for (int u = 0; u < n; u++)
-            for (int c = 0; c < k; c++) {
-                size_t i = (size_t)u * k + c;
-                x[i] += al[c] * p[i];
-                r[i] -= al[c] * q[i];
-                z[i] = r[i] * inv_diag[u];
-                rz2[c] += (double)r[i] * z[i];
-                rr[c] += (double)r[i] * r[i];
+        {
+            const F4 alv = load4(al);
+            Dot4 drz, drr;
+            for (int u = 0; u < n; u++) {
+                const size_t i = 4 * (size_t)u;
+                store4(X_ + i, add4(load4(X_ + i), mul4(alv, load4(P + i))));
+                F4 rv = sub4(load4(R + i), mul4(alv, load4(Q + i)));
+                F4 zv = mul4(rv, splat4(inv_diag[u]));
+                store4(R + i, rv);
+                store4(Z + i, zv);
+                drz.add(rv, zv);
+                drr.add(rv, rv);
             }
+            drz.get(rz2);
+            drr.get(rr);
+        }
         float be[4];
         for (int c = 0; c < k; c++) be[c] = (float)(rz[c] != 0 ? rz2[c] / rz[c] : 0);
-        for (int u = 0; u < n; u++)
-            for (int c = 0; c < k; c++) {
-                size_t i = (size_t)u * k + c;
-                p[i] = z[i] + be[c] * p[i];
-            }
+        const F4 bev = load4(be);
+        for (int u = 0; u < n; u++) {
+            const size_t i = 4 * (size_t)u;
+            store4(P + i, add4(load4(Z + i), mul4(bev, load4(P + i))));
+        }
         for (int c = 0; c < k; c++) rz[c] = rz2[c];
     }
     for (int u = 0; u < n; u++)
@@ -11151,7 +11250,7 @@ MORPH_API morph_status morph_render_deform(const morph_map *map, const morph_ima
                     (float)o.color[2] * o.color[3] / 255.f, (float)o.color[3]};
         View bgv = fill == MORPH_FILL_BACKGROUND ? view_of(o.background_image, bs) : img;
         if (fill == MORPH_FILL_INPAINT) {
-            if (vacated) inpaint(bw, bh, 4, bstate, base);
+            if (vacated) inpaint(bw, bh, bstate, base);
         } else {
             for (size_t j = 0; j < bstate.size(); j++) {
                 if (bstate[j] != 1) continue;

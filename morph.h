@@ -381,7 +381,11 @@ typedef struct morph_map_info {
  * free end) folds every shared connectivity: when repair fails, the map is built again without
  * the isolated points, and each is then pushed in along a path that crosses no feature (the map
  * stays a bijection, and is strongly distorted along that path). The result is immutable and
- * may be shared between threads. */
+ * may be shared between threads. Every built map has each feature sample within 1e-4 px of its
+ * counterpart both ways (max_feature_error, checked on every build; a build that misses it
+ * fails with MORPH_ERR_INTERNAL). Coordinates are resolved to 1e-10 of their largest magnitude
+ * on that side: two consecutive points of a constraint closer than that, or a closed outline
+ * thinner than that everywhere, are MORPH_ERR_DEGENERATE_INPUT. */
 MORPH_API morph_status morph_map_build(const morph_shape *src, const morph_shape *dst, const morph_map_options *options,
                                        morph_map **out, morph_diagnostic *diag);
 

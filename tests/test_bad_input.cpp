@@ -1107,6 +1107,31 @@ void add_map_rows() {
         c.opt.spacing = 9;
         c.opt.max_vertices = 1500;
         map_row("corners 1e-139 apart", {MORPH_ERR_DEGENERATE_INPUT, MORPH_ERR_FOLDOVER, MORPH_ERR_SELF_INTERSECTION}, c);
+        // and with its far corner moved (fuzzing again): the build succeeded, but a sample of
+        // the sliver mapped nowhere (feature error 1e300)
+        c.src[0].xy[2] = 92, c.src[0].xy[3] = 8;
+        c.dst[0].xy[2] = 90.5, c.dst[0].xy[3] = 8;
+        map_row("corners 1e-139 apart, a sliver", {MORPH_ERR_DEGENERATE_INPUT}, c, names(0, MORPH_SRC));
+    }
+    // the resolution of a map: 1e-10 of the coordinates' largest magnitude on that side
+    {
+        MapCase c = square_pair();
+        c.dst[0].xy.push_back(10 + 1e-13);
+        c.dst[0].xy.push_back(6);
+        map_row("a closing point 1e-13 px from the first", {MORPH_ERR_DEGENERATE_INPUT}, c, names(0, MORPH_DST));
+        c = square_pair();
+        c.src[0].xy = {8, 8, 56, 8, 32, 8 + 1e-9};
+        c.dst[0].xy = {8, 8, 56, 8, 32, 20};
+        map_row("a boundary 1e-9 px thin", {MORPH_ERR_DEGENERATE_INPUT}, c, names(0, MORPH_SRC));
+        c = square_pair({con(MORPH_STROKE, {20, 30, 20 + 1e-12, 30, 40, 30})}, {con(MORPH_STROKE, {20, 30, 30, 32, 40, 30})});
+        map_row("stroke points 1e-12 px apart", {MORPH_ERR_DEGENERATE_INPUT}, c, names(1, MORPH_SRC));
+        // well above the resolution: what the rest of the build makes of it, not refused here
+        c = square_pair({con(MORPH_STROKE, {20, 30, 20 + 1e-6, 30, 40, 30})}, {con(MORPH_STROKE, {20, 30, 20 + 1e-6, 32, 40, 30})});
+        map_row("stroke points 1e-6 px apart", {OK, MORPH_ERR_LIMIT}, c);
+        c = square_pair();
+        c.src[0].xy = {8, 8, 56, 8, 32, 8 + 1e-5};
+        c.dst[0].xy = {8, 8, 56, 8, 32, 8 + 2e-5};
+        map_row("a boundary 1e-5 px thin", {OK, MORPH_ERR_LIMIT}, c);
     }
     {
         MapCase c;
