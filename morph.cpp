@@ -4136,6 +4136,10 @@ struct morph_map {
     const mvec<int> &side_tri(int s) const { return s == 1 && target_is_image ? tri[0] : tri[s]; }
     const mvec<int> &side_patch(int s) const { return s == 1 && target_is_image ? patch[0] : patch[s]; }
     mvec<int> outline;           /* source dense boundary edges: (a, b, triangle) triples, interior on the left */
+    /* what a frame rasterises (make_render_triangles), over the source side's dense vertices:
+     * empty when that is the dense mesh itself; render_owner gives, per outline edge, the frame
+     * triangle beside it */
+    mvec<int> render_tri, render_owner;
     /* point location per side, built by the first point query of the side (map_grid): a build
      * does not need it, and it is a quarter of a queried map's memory */
     mutable TriGrid grid[2];
@@ -6047,6 +6051,188 @@ bool push_point(PushMesh &m, Vec2 ps, Vec2 pd, const FeatureEdge &feature) {
     return true;
 }
 
+/* The triangles a frame rasterises. A triangular patch whose dense vertices all lie where its
+ * corners' affine map puts them (every triangular patch of the direct mode, and the disk mode's
+ * affine fallbacks) is one affine map: a frame draws it as its coarse triangle, which samples
+ * the same source and target points (to rounding) and spares the per-triangle work of its
+ * dense triangles (some 70 a patch at 10k dense vertices). The frame's triangles must still
+ * tile the shape exactly once after snapping, so a coarse edge is one straight edge only where
+ * the patches on both sides draw it so; beside a patch drawn dense (a loop's interior, a
+ * patch that L3 or a travelling point reshaped) it is the seam's dense vertices, fanned from
+ * the opposite corner. A patch with two such sides is drawn dense itself, and so on until
+ * nothing changes. Left empty (the dense mesh is drawn) when no patch gains. */
+void make_render_triangles(morph_map &M) {
+    M.render_tri.clear();
+    M.render_owner.clear();
+    const mvec<int> &tri = M.tri[0], &patch = M.patch[0], &ctri = M.ctri, &cpatch = M.cpatch;
+    const mvec<Vec2> &xy = M.xy[0], &img = M.mapped[0];
+    const int nt = (int)tri.size() / 3, nc = (int)ctri.size() / 3, nv = (int)xy.size();
+    if (nt == 0 || nc == 0) return;
+    int np = 0;
+    for (int q : patch) np = std::max(np, q + 1);
+    for (int q : cpatch) np = std::max(np, q + 1);
+    /* the dense triangles' orientation (one for all, as the build checked) */
+    const int sign = orient(xy[tri[0]], xy[tri[1]], xy[tri[2]]);
+    if (sign == 0) return;
+    mvec<int> coarse_of((size_t)np, -1), ncoarse((size_t)np, 0);
+    for (int t = 0; t < nc; t++)
+        if (cpatch[t] >= 0) {
+            ncoarse[(size_t)cpatch[t]]++;
+            coarse_of[(size_t)cpatch[t]] = t;
+        }
+    /* corners in the dense triangles' orientation; a candidate has one coarse triangle whose
+     * corners are dense vertices at its samples' positions */
+    mvec<int> corner(3 * (size_t)np, -1);
+    mvec<Affine> affine((size_t)np);
+    mvec<char> dense((size_t)np, 1);
+    for (int q = 0; q < np; q++) {
+        const int t = coarse_of[(size_t)q];
+        if (ncoarse[(size_t)q] != 1) continue;
+        int c[3] = {ctri[3 * (size_t)t], ctri[3 * (size_t)t + 1], ctri[3 * (size_t)t + 2]};
+        bool ok = true;
+        for (int k = 0; k < 3; k++)
+            ok = ok && c[k] >= 0 && c[k] < nv && (size_t)c[k] < M.cs.size() && same(xy[c[k]], M.cs[c[k]]) && same(img[c[k]], M.cd[c[k]]);
+        if (!ok) continue;
+        const int o = orient(xy[c[0]], xy[c[1]], xy[c[2]]);
+        if (o == 0 || orient(img[c[0]], img[c[1]], img[c[2]]) != o) continue;
+        if (o != sign) std::swap(c[1], c[2]);
+        for (int k = 0; k < 3; k++) corner[3 * (size_t)q + k] = c[k];
+        affine[(size_t)q] = affine_from(xy[c[0]], xy[c[1]], xy[c[2]], img[c[0]], img[c[1]], img[c[2]]);
+        dense[(size_t)q] = 0;
+    }
+    for (int t = 0; t < nt; t++) {
+        const int q = patch[t];
+        if (q < 0 || dense[(size_t)q]) continue;
+        for (int k = 0; k < 3; k++) {
+            const int v = tri[3 * (size_t)t + k];
+            const Vec2 want = img[v], got = affine[(size_t)q].apply(xy[v]);
+            const double tol = 1e-9 * (1 + std::max(std::fabs(want.x), std::fabs(want.y)));
+            if (!(std::fabs(got.x - want.x) <= tol && std::fabs(got.y - want.y) <= tol)) dense[(size_t)q] = 1;
+        }
+    }
+    /* the coarse edges' neighbours: side k of a candidate runs from corner k to corner k + 1 */
+    mvec<std::pair<uint64_t, int>> sides;
+    sides.reserve(3 * (size_t)nc);
+    for (int t = 0; t < nc; t++)
+        for (int k = 0; k < 3; k++) sides.push_back({ukey(ctri[3 * (size_t)t + k], ctri[3 * (size_t)t + (k + 1) % 3]), t});
+    std::sort(sides.begin(), sides.end());
+    auto across = [&](int q, int k) -> int { /* the patch across side k of candidate q, or -1 */
+        const uint64_t key = ukey(corner[3 * (size_t)q + k], corner[3 * (size_t)q + (k + 1) % 3]);
+        auto it = std::lower_bound(sides.begin(), sides.end(), std::make_pair(key, -1));
+        for (; it != sides.end() && it->first == key; ++it)
+            if (cpatch[it->second] != q) return cpatch[it->second];
+        return -1;
+    };
+    mvec<int> fan_side((size_t)np, -1); /* the side drawn by its seam's dense vertices, or -1 */
+    mvec<int> chain_start((size_t)np + 1, 0), chain;
+    for (bool changed = true; changed;) {
+        changed = false;
+        for (int q = 0; q < np; q++) {
+            if (dense[(size_t)q]) continue;
+            int n = 0, side = -1;
+            for (int k = 0; k < 3; k++) {
+                const int r = across(q, k);
+                if (r >= 0 && dense[(size_t)r]) n++, side = k;
+            }
+            if (n >= 2) { dense[(size_t)q] = 1; changed = true; }
+            fan_side[(size_t)q] = n == 1 ? side : -1;
+        }
+        if (changed) continue;
+        /* the seams to fan: the patch's boundary edges, followed from the side's first corner */
+        mvec<int> slot((size_t)np, -1), count, start, tris;
+        int nslots = 0;
+        for (int q = 0; q < np; q++)
+            if (!dense[(size_t)q] && fan_side[(size_t)q] >= 0) slot[(size_t)q] = nslots++;
+        if (nslots == 0) break;
+        count.assign((size_t)nslots + 1, 0);
+        for (int t = 0; t < nt; t++)
+            if (patch[t] >= 0 && slot[(size_t)patch[t]] >= 0) count[(size_t)slot[(size_t)patch[t]] + 1]++;
+        for (int i = 0; i < nslots; i++) count[(size_t)i + 1] += count[(size_t)i];
+        start = count;
+        tris.resize((size_t)count[(size_t)nslots]);
+        for (int t = 0; t < nt; t++)
+            if (patch[t] >= 0 && slot[(size_t)patch[t]] >= 0) tris[(size_t)start[(size_t)slot[(size_t)patch[t]]]++] = t;
+        chain.clear();
+        chain_start.assign((size_t)np + 1, 0);
+        mvec<std::pair<uint64_t, std::pair<int, int>>> half;
+        for (int q = 0; q < np; q++) {
+            chain_start[(size_t)q] = (int)chain.size();
+            const int i = slot[(size_t)q];
+            if (i < 0) continue;
+            half.clear();
+            for (int j = count[(size_t)i]; j < count[(size_t)i + 1]; j++)
+                for (int k = 0; k < 3; k++) {
+                    const int a = tri[3 * (size_t)tris[(size_t)j] + k], b = tri[3 * (size_t)tris[(size_t)j] + (k + 1) % 3];
+                    half.push_back({ukey(a, b), {a, b}});
+                }
+            std::sort(half.begin(), half.end());
+            mvec<std::pair<int, int>> rim; /* (from, to), the patch's inside on the left */
+            for (size_t j = 0; j < half.size();) {
+                size_t e = j;
+                while (e < half.size() && half[e].first == half[j].first) e++;
+                if (e - j == 1) rim.push_back(half[j].second);
+                j = e;
+            }
+            std::sort(rim.begin(), rim.end());
+            const int k = fan_side[(size_t)q];
+            const int from = corner[3 * (size_t)q + k], to = corner[3 * (size_t)q + (k + 1) % 3], apex = corner[3 * (size_t)q + (k + 2) % 3];
+            bool ok = true;
+            chain.push_back(from);
+            for (int v = from, steps = 0; v != to && ok; steps++) {
+                auto it = std::lower_bound(rim.begin(), rim.end(), std::make_pair(v, std::numeric_limits<int>::min()));
+                ok = it != rim.end() && it->first == v && (it + 1 == rim.end() || (it + 1)->first != v) && steps < (int)rim.size();
+                if (!ok) break;
+                v = it->second;
+                ok = v != apex;
+                chain.push_back(v);
+            }
+            if (!ok) {
+                chain.resize((size_t)chain_start[(size_t)q]);
+                dense[(size_t)q] = 1;
+                changed = true;
+            }
+        }
+        chain_start[(size_t)np] = (int)chain.size();
+    }
+    /* the frame's triangles: dense patches' dense triangles in mesh order, then one triangle or
+     * one fan a patch; an outline edge's owner is its dense triangle's frame triangle, or the
+     * first of its patch's (one affine map) */
+    size_t kept = 0;
+    for (int t = 0; t < nt; t++) kept += patch[t] < 0 || dense[(size_t)patch[t]];
+    size_t total = kept;
+    for (int q = 0; q < np; q++)
+        if (!dense[(size_t)q]) total += fan_side[(size_t)q] >= 0 ? (size_t)(chain_start[(size_t)q + 1] - chain_start[(size_t)q] - 1) : 1;
+    if (total >= (size_t)nt) return; /* nothing gained */
+    mvec<int> frame_of_dense((size_t)nt, -1), first_of_patch((size_t)np, -1);
+    M.render_tri.reserve(3 * total);
+    for (int t = 0; t < nt; t++) {
+        if (patch[t] >= 0 && !dense[(size_t)patch[t]]) continue;
+        frame_of_dense[(size_t)t] = (int)(M.render_tri.size() / 3);
+        for (int k = 0; k < 3; k++) M.render_tri.push_back(tri[3 * (size_t)t + k]);
+    }
+    for (int q = 0; q < np; q++) {
+        if (dense[(size_t)q]) continue;
+        first_of_patch[(size_t)q] = (int)(M.render_tri.size() / 3);
+        const int *c = &corner[3 * (size_t)q];
+        const int k = fan_side[(size_t)q];
+        if (k < 0) {
+            M.render_tri.insert(M.render_tri.end(), c, c + 3);
+            continue;
+        }
+        const int apex = c[(k + 2) % 3];
+        for (int j = chain_start[(size_t)q]; j + 1 < chain_start[(size_t)q + 1]; j++) {
+            M.render_tri.push_back(apex);
+            M.render_tri.push_back(chain[(size_t)j]);
+            M.render_tri.push_back(chain[(size_t)j + 1]);
+        }
+    }
+    M.render_owner.resize(M.outline.size() / 3);
+    for (size_t i = 0; i < M.render_owner.size(); i++) {
+        const int t = M.outline[3 * i + 2];
+        M.render_owner[i] = frame_of_dense[(size_t)t] >= 0 ? frame_of_dense[(size_t)t] : first_of_patch[(size_t)patch[t]];
+    }
+}
+
 morph_status build_map(const morph_shape *src, const morph_shape *dst, const BuildOptions &O, morph_map *M,
                        morph_diagnostic *diag, const mvec<PushedPoint> *pushes = nullptr) {
     BuildCtx ctx;
@@ -7192,6 +7378,7 @@ morph_status build_map(const morph_shape *src, const morph_shape *dst, const Bui
         make_outline(nt, [&](int t, int k) { return nbr0[3 * (size_t)t + k] < 0; }, [&](int t, int k) { return stri[3 * (size_t)t + k]; });
         release(nbr0);
     }
+    if (npush == 0) make_render_triangles(*M);
     /* figures */
     morph_map_info &I = M->info;
     std::memset(&I, 0, sizeof I);
@@ -7202,6 +7389,7 @@ morph_status build_map(const morph_shape *src, const morph_shape *dst, const Bui
     for (auto &P : C.patches) I.num_polygon_patches += P.polygon;
     I.num_mean_value_patches = ctx.mean_value_patches;
     I.num_affine_patches = ctx.affine_patches;
+    I.num_frame_triangles = (int)((M->render_tri.empty() ? M->tri[0].size() : M->render_tri.size()) / 3);
     I.inverted_coarse = C.inverted_before;
     for (int l = 0; l < 5; l++) I.repaired_by_layer[l] = C.fixed_by[l];
     I.repaired_by_layer[3] += ctx.l3_unfolded;
@@ -7285,7 +7473,8 @@ morph_status build_map(const morph_shape *src, const morph_shape *dst, const Bui
                  (M->tri[s].capacity() + M->patch[s].capacity() + M->grid[s].start.capacity() + M->grid[s].items.capacity()) *
                      sizeof(int);
     bytes += (M->cs.capacity() + M->cd.capacity()) * sizeof(Vec2) +
-             (M->ctri.capacity() + M->cpatch.capacity() + M->outline.capacity()) * sizeof(int);
+             (M->ctri.capacity() + M->cpatch.capacity() + M->outline.capacity() + M->render_tri.capacity() + M->render_owner.capacity()) *
+                 sizeof(int);
     I.bytes = bytes;
     M->spacing = O.spacing;
     if (inv > 0) {
@@ -7509,6 +7698,9 @@ struct Frame {
     Px color;
     bool hq, aa;
     bool deform = false;       /* colours from src only, outline alpha kept for compositing */
+    const int *rtri = nullptr; /* the triangles rasterised (morph_map::render_tri, else the dense mesh's) */
+    int nrt = 0;
+    const int *rowner = nullptr; /* per outline edge, its frame triangle (null: the edge's own) */
     mvec<Vec2> pos;            /* intermediate positions */
     mvec<long long> fx;        /* snapped, 2 per vertex */
     mvec<int> band_start, band_tris; /* per band, its triangles in the order of shading */
@@ -7523,7 +7715,7 @@ struct Frame {
 
 MORPH_HOT_INLINE TriMap tri_map(const Frame &F, int t) {
     const morph_map *M = F.map;
-    const int *v = &M->tri[0][3 * t];
+    const int *v = F.rtri + 3 * (size_t)t;
     Vec2 p0 = F.pos[v[0]], e1 = F.pos[v[1]] - p0, e2 = F.pos[v[2]] - p0;
     /* J [e1 e2] = [E1 E2] on each side, with one inverse of the pixel-space triangle */
     double inv = 1.0 / cross(e1, e2);
@@ -8264,7 +8456,7 @@ MORPH_HOT_INLINE bool triangle_fixed(const TriMap &tm, int i0, int j0, int i1, i
  * has no area or holds no pixel centre of the output. *inverted (when given) tells whether the
  * snapped triangle is clockwise. */
 MORPH_HOT_INLINE bool tri_box(const Frame &F, int t, TriFixed &ft, bool *inverted = nullptr) {
-    const int *tri = &F.map->tri[0][3 * (size_t)t];
+    const int *tri = F.rtri + 3 * (size_t)t;
     const long long *fx = F.fx.data();
     /* in locals first: stores to ft might alias the mesh's indices, and the compiler would
      * load everything again after each */
@@ -8585,7 +8777,7 @@ MORPH_TARGET_AVX2 inline void fixed16_lanes(__m256d m, long long *to) {
 __attribute__((target("avx2"))) int direct_setup(const Frame &F, int t, TriFixed &ft) {
     if (!tri_box(F, t, ft)) return 0;
     if (F.hq || !direct_fits(ft)) return 2;
-    const int *v = &F.map->tri[0][3 * (size_t)t];
+    const int *v = F.rtri + 3 * (size_t)t;
     Vec2 p0 = F.pos[v[0]], e1 = F.pos[v[1]] - p0, e2 = F.pos[v[2]] - p0;
     double inv = 1.0 / cross(e1, e2);
     double i00 = e2.y * inv, i01 = -e2.x * inv, i10 = -e1.y * inv, i11 = e1.x * inv;
@@ -8634,7 +8826,7 @@ __attribute__((target("avx512f,avx512bw,avx512vl,avx2"))) void direct_setup8(con
     alignas(64) long long fxv[6][8];   /* x0 y0 x1 y1 x2 y2, snapped */
     alignas(64) double fv[3][6][8];    /* [intermediate, source, target][x0 y0 x1 y1 x2 y2][lane] */
     const long long *fx = F.fx.data();
-    const int *mtri = F.map->tri[0].data();
+    const int *mtri = F.rtri;
     const Vec2 *P = F.pos.data(), *S = F.map->xy[0].data(), *D = F.map->mapped[0].data();
     for (int k = 0; k < 8; k++) {
         const int t = ts[k < cnt ? k : 0];
@@ -8953,7 +9145,7 @@ void outline_pixels(const Frame &F, int r0, int r1, BandScratch &S) {
     for (size_t i = 0; i < ol.size(); i += 3) {
         Vec2 a = F.pos[ol[i]], b = F.pos[ol[i + 1]];
         if (std::max(a.y, b.y) <= r0 || std::min(a.y, b.y) >= r1) continue;
-        accumulate(a.x, a.y, b.x, b.y, r0, r1, W, ol[i + 2], add);
+        accumulate(a.x, a.y, b.x, b.y, r0, r1, W, F.rowner ? F.rowner[i / 3] : ol[i + 2], add);
     }
     std::sort(S.parts.begin(), S.parts.end(), [](const CoverPart &p, const CoverPart &q) { return p.key < q.key; });
     long long run = 0, row_key = -1;
@@ -9212,8 +9404,12 @@ morph_status frame_setup(Frame &F, int r0 = 0, int r1 = 0, bool shade = false) {
         F.fx[2 * i + 1] = round_nearest_away(p.y * 256.0);
     }
     F.nbands = (F.oh + kBand - 1) / kBand;
-    const mvec<int> &tri = M->tri[0];
-    int nt = (int)tri.size() / 3;
+    const bool own = !M->render_tri.empty();
+    F.rtri = own ? M->render_tri.data() : M->tri[0].data();
+    F.nrt = (int)((own ? M->render_tri.size() : M->tri[0].size()) / 3);
+    F.rowner = own ? M->render_owner.data() : nullptr;
+    const int *tri = F.rtri;
+    int nt = F.nrt;
     /* with every snapped triangle positive the mesh is an embedding, so the fill rule alone
      * writes each pixel once and the per-pixel painted test can be skipped */
     auto inverted = [&](int t) {

@@ -370,6 +370,9 @@ typedef struct morph_map_info {
                                   * weights, matrices, right-hand sides); the rest solves them */
     int num_affine_patches;      /* MORPH_MAP_DISK: triangular patches whose disk composite folded their
                                     mesh, mapped by the affine map instead (the direct mode's) */
+    int num_frame_triangles;     /* triangles a frame rasterises: a triangular patch that is one affine
+                                    map (every one in the direct mode, unless reshaped by repair) is drawn
+                                    as its coarse triangle, the rest by their dense triangles */
 } morph_map_info;
 
 /* Builds the map from a source and a target shape whose constraints match one to one in kind,

@@ -891,9 +891,9 @@ int cmd_inspect(int argc, char **argv) {
                     mi.inverted_coarse, mi.repaired_by_layer[0], mi.repaired_by_layer[1], mi.repaired_by_layer[2],
                     mi.repaired_by_layer[3], mi.repaired_by_layer[4]);
         o += format("\"dense_vertices_src\": %d, \"dense_vertices_dst\": %d, \"dense_triangles_src\": %d, "
-                    "\"dense_triangles_dst\": %d, \"inverted_dense\": %d, ",
+                    "\"dense_triangles_dst\": %d, \"inverted_dense\": %d, \"frame_triangles\": %d, ",
                     mi.num_dense_vertices[0], mi.num_dense_vertices[1], mi.num_dense_triangles[0],
-                    mi.num_dense_triangles[1], mi.inverted_dense);
+                    mi.num_dense_triangles[1], mi.inverted_dense, mi.num_frame_triangles);
         o += "\"max_feature_error_px\": " + json_num(mi.max_feature_error) + ", ";
         o += "\"conformal_distortion_mean\": " + json_num(mi.conformal_mean) + ", ";
         o += "\"conformal_distortion_max\": " + json_num(mi.conformal_max) + ", ";
@@ -924,6 +924,7 @@ int cmd_inspect(int argc, char **argv) {
     std::printf("\n");
     std::printf("  dense mesh             src %d vertices / %d triangles, dst %d / %d\n", mi.num_dense_vertices[0],
                 mi.num_dense_triangles[0], mi.num_dense_vertices[1], mi.num_dense_triangles[1]);
+    std::printf("  frame triangles        %d (each affine patch drawn as one)\n", mi.num_frame_triangles);
     std::printf("  inverted (dense)       %d\n", mi.inverted_dense);
     std::printf("  inverted in between    %d at most (t = k/32%s)\n", inter_max,
                 inter_max ? format(", worst at %.3g", inter_t).c_str() : "");

@@ -446,6 +446,101 @@ TEST_CASE("render: backgrounds outside the shape") {
 
 namespace {
 
+// The library's frame against a reference drawn from the exported (dense) mesh: barycentric uv
+// on each exported triangle, bilinear samples of both images, mixed at w. Pixels within 2 px of
+// the export's outline are left out; over2 counts channels more than 2 levels off.
+struct ExportCompare {
+    int compared = 0, over2 = 0, max_diff = 0;
+    std::string first;
+};
+
+ExportCompare frame_against_export(const morph_map *map, double t, double w, Img &A, Img &B, int OW, int OH) {
+    const int SW = A.w, SH = A.h, DW = B.w, DH = B.h;
+    ExportCompare r;
+    int nv = -1, nt = -1;
+    REQUIRE(morph_mesh_export_size(map, &nv, &nt) == MORPH_OK);
+    std::vector<float> pos(2 * nv), us(2 * nv), ud(2 * nv);
+    std::vector<uint32_t> idx(3 * nt);
+    REQUIRE(morph_mesh_export(map, t, SW, SH, DW, DH, pos.data(), us.data(), ud.data(), nv, idx.data(), nt) == MORPH_OK);
+    int bad_idx = 0;
+    for (uint32_t i : idx) bad_idx += i >= (uint32_t)nv;
+    REQUIRE(bad_idx == 0);
+    // reference: barycentric interpolation of both uv sets, bilinear samples, mix at w
+    std::vector<double> ref((size_t)OW * OH * 3, -1);
+    std::vector<int> hits((size_t)OW * OH, 0);
+    auto P = [&](uint32_t i) { return V{pos[2 * i], pos[2 * i + 1]}; };
+    for (int k = 0; k < nt; ++k) {
+        uint32_t i0 = idx[3 * k], i1 = idx[3 * k + 1], i2 = idx[3 * k + 2];
+        V a0 = P(i0), a1 = P(i1), a2 = P(i2);
+        double area = cross(a1 - a0, a2 - a0);
+        if (area == 0) continue;
+        int x0 = std::max(0, (int)std::floor(std::min({a0.x, a1.x, a2.x}))),
+            x1 = std::min(OW - 1, (int)std::ceil(std::max({a0.x, a1.x, a2.x})));
+        int y0 = std::max(0, (int)std::floor(std::min({a0.y, a1.y, a2.y}))),
+            y1 = std::min(OH - 1, (int)std::ceil(std::max({a0.y, a1.y, a2.y})));
+        for (int y = y0; y <= y1; ++y)
+            for (int x = x0; x <= x1; ++x) {
+                V c = centre(x, y);
+                double l0 = cross(a1 - c, a2 - c) / area, l1 = cross(a2 - c, a0 - c) / area, l2 = 1 - l0 - l1;
+                if (l0 < -1e-9 || l1 < -1e-9 || l2 < -1e-9) continue;
+                V ps{(l0 * us[2 * i0] + l1 * us[2 * i1] + l2 * us[2 * i2]) * SW,
+                     (l0 * us[2 * i0 + 1] + l1 * us[2 * i1 + 1] + l2 * us[2 * i2 + 1]) * SH};
+                V pd{(l0 * ud[2 * i0] + l1 * ud[2 * i1] + l2 * ud[2 * i2]) * DW,
+                     (l0 * ud[2 * i0 + 1] + l1 * ud[2 * i1 + 1] + l2 * ud[2 * i2 + 1]) * DH};
+                size_t o = (size_t)y * OW + x;
+                hits[o]++;
+                for (int ch = 0; ch < 3; ++ch)
+                    ref[3 * o + ch] = w * bilinear(B, pd.x, pd.y, ch) + (1 - w) * bilinear(A, ps.x, ps.y, ch);
+            }
+    }
+    // the outline of the exported mesh: edges of one triangle
+    std::vector<std::pair<uint64_t, int>> edges;
+    for (int k = 0; k < nt; ++k)
+        for (int j = 0; j < 3; ++j) {
+            uint64_t u = idx[3 * k + j], v = idx[3 * k + (j + 1) % 3];
+            edges.push_back({std::min(u, v) << 32 | std::max(u, v), 1});
+        }
+    std::sort(edges.begin(), edges.end());
+    std::vector<std::pair<V, V>> outline;
+    for (size_t i = 0; i < edges.size();) {
+        size_t j = i;
+        while (j < edges.size() && edges[j].first == edges[i].first) ++j;
+        if (j - i == 1) outline.push_back({P((uint32_t)(edges[i].first >> 32)), P((uint32_t)(edges[i].first & 0xffffffffu))});
+        i = j;
+    }
+    Img out(OW, OH, 3, 0, 0);
+    morph_image o = out.view();
+    morph_image a = A.view(), b = B.view();
+    morph_render_options ro = ropts(t, w);
+    REQUIRE(morph_render_frame(map, &a, &b, &o, &ro) == MORPH_OK);
+    for (int y = 0; y < OH; ++y)
+        for (int x = 0; x < OW; ++x) {
+            size_t i = (size_t)y * OW + x;
+            if (!hits[i]) continue;
+            V c = centre(x, y);
+            bool near_outline = false;
+            for (auto &e : outline)
+                if (seg_dist(c, e.first, e.second) < 2) {
+                    near_outline = true;
+                    break;
+                }
+            if (near_outline) continue;
+            ++r.compared;
+            for (int ch = 0; ch < 3; ++ch) {
+                int d = (int)std::ceil(std::fabs(out.px(x, y)[ch] - ref[3 * i + ch]) - 0.5);
+                r.max_diff = std::max(r.max_diff, d);
+                if (d > 2 && !r.over2++)
+                    r.first = "pixel " + std::to_string(x) + "," + std::to_string(y) + " channel " + std::to_string(ch) +
+                              ": library " + std::to_string(out.px(x, y)[ch]) + ", reference " + std::to_string(ref[3 * i + ch]);
+            }
+        }
+    return r;
+}
+
+}  // namespace
+
+namespace {
+
 // Renders a whole-image map at several t with the output's alpha at 0 beforehand and
 // MORPH_BG_KEEP: a pixel missed (a crack) stays transparent, one blended twice at a shared edge
 // or covered partly gets an alpha below 255.
@@ -499,6 +594,63 @@ TEST_CASE("render: a folded intermediate frame still writes every pixel") {
     // the two points meet at t = 0.5, so the intermediate mesh cannot be an embedding there
     CHECK(inverted_mid > 0);
     check_every_pixel_once(m.m, 256, 256);
+}
+
+// A frame draws a triangular patch that is one affine map as its coarse triangle, and a seam it
+// shares with a patch drawn dense (a loop's interior, a patch that L3 reshaped) by that seam's
+// dense vertices. The frame must still write every pixel once (a whole-image map, so no pixel is
+// outside) and sample what the dense mesh gives.
+TEST_CASE("render: affine patches drawn as coarse triangles tile the frame and sample what the dense mesh does") {
+    const int W = 256, H = 256;
+    auto ring = [](V c, double r, int n, double ph) {
+        Poly p;
+        for (int i = 0; i < n; ++i) p.push_back({c.x + r * std::cos(2 * kPi * i / n + ph), c.y + r * std::sin(2 * kPi * i / n + ph)});
+        return p;
+    };
+    auto warp = [](V v) { return V{v.x + 6 * std::sin(v.y / 40), v.y + 5 * std::cos(v.x / 35)}; };
+    for (int crossing = 0; crossing < 2; ++crossing)
+        for (int mode = 0; mode < 2; ++mode) {
+            CAPTURE(crossing);
+            CAPTURE(mode);
+            Pair p;
+            p.add(MORPH_BOUNDARY, {{0, 0}, {(double)W, 0}, {(double)W, (double)H}, {0, (double)H}});
+            p.add(MORPH_LOOP, ring({70, 80}, 30, 9, 0.1));
+            p.add(MORPH_LOOP, ring({180, 170}, 22, 24, 0.0));
+            p.add(MORPH_STROKE, {{40, 200}, {100, 215}, {140, 200}});
+            p.add(MORPH_POINT, {{120, 120}});
+            p.add(MORPH_POINT, {{120, 160}});
+            for (size_t i = 1; i < p.c.size(); ++i) {
+                p.c[i].dst.clear();
+                for (V v : p.c[i].src) p.c[i].dst.push_back(warp(v));
+            }
+            if (crossing) std::swap(p.c[4].dst, p.c[5].dst); // two points trade places: L3 reshapes patches
+            morph_map_options o{};
+            o.mode = mode ? MORPH_MAP_DISK : MORPH_MAP_DIRECT;
+            o.spacing = 16; /* a whole number of steps along each side: the image corners are samples */
+            o.max_area = 20;
+            MapH m;
+            REQUIRE(build(p, &o, m) == MORPH_OK);
+            morph_map_info info{};
+            REQUIRE(morph_map_get_info(m.m, &info) == MORPH_OK);
+            MESSAGE("frame triangles " << info.num_frame_triangles << " of " << info.num_dense_triangles[0] << " dense, L3 "
+                                       << info.repaired_by_layer[3] << ", disk " << mode);
+            CHECK(info.num_frame_triangles > 0);
+            CHECK(info.num_frame_triangles <= info.num_dense_triangles[0]);
+            if (!mode && !crossing) CHECK(info.num_frame_triangles * 3 < info.num_dense_triangles[0]); // most patches: one triangle
+            if (crossing) CHECK(info.repaired_by_layer[3] > 0);
+            check_every_pixel_once(m.m, W, H);
+            Img A = texture(W, H, 3, 30), B = texture(W, H, 3, 31);
+            for (double t : {0.0, 0.4, 1.0}) {
+                CAPTURE(t);
+                // where the intermediate mesh folds (the points meet), which triangle keeps a pixel
+                // is a choice, and the reference's differs
+                if (morph_map_inverted_at(m.m, t) > 0) continue;
+                ExportCompare c = frame_against_export(m.m, t, 0.6, A, B, W, H);
+                INFO(c.first);
+                CHECK(c.compared > 20000);
+                CHECK(c.over2 == 0);
+            }
+        }
 }
 
 TEST_CASE("render: exact coverage of the outline, premultiplied alpha, no fringes") {
@@ -1022,87 +1174,12 @@ TEST_CASE("render: the exported mesh drawn by a reference rasterizer matches the
     }
     for (double t : {0.3, 0.7}) {
         CAPTURE(t);
-        double w = 1 - t;
-        REQUIRE(morph_mesh_export(m.m, t, SW, SH, DW, DH, pos.data(), us.data(), ud.data(), nv, idx.data(), nt) == MORPH_OK);
-        int bad_idx = 0;
-        for (uint32_t i : idx) bad_idx += i >= (uint32_t)nv;
-        REQUIRE(bad_idx == 0);
-        const int OW = 300, OH = 280;
-        // reference: barycentric interpolation of both uv sets, bilinear samples, mix at w
-        std::vector<double> ref((size_t)OW * OH * 3, -1);
-        std::vector<int> hits((size_t)OW * OH, 0);
-        auto P = [&](uint32_t i) { return V{pos[2 * i], pos[2 * i + 1]}; };
-        for (int k = 0; k < nt; ++k) {
-            uint32_t i0 = idx[3 * k], i1 = idx[3 * k + 1], i2 = idx[3 * k + 2];
-            V a0 = P(i0), a1 = P(i1), a2 = P(i2);
-            double area = cross(a1 - a0, a2 - a0);
-            if (area == 0) continue;
-            int x0 = std::max(0, (int)std::floor(std::min({a0.x, a1.x, a2.x}))),
-                x1 = std::min(OW - 1, (int)std::ceil(std::max({a0.x, a1.x, a2.x})));
-            int y0 = std::max(0, (int)std::floor(std::min({a0.y, a1.y, a2.y}))),
-                y1 = std::min(OH - 1, (int)std::ceil(std::max({a0.y, a1.y, a2.y})));
-            for (int y = y0; y <= y1; ++y)
-                for (int x = x0; x <= x1; ++x) {
-                    V c = centre(x, y);
-                    double l0 = cross(a1 - c, a2 - c) / area, l1 = cross(a2 - c, a0 - c) / area, l2 = 1 - l0 - l1;
-                    if (l0 < -1e-9 || l1 < -1e-9 || l2 < -1e-9) continue;
-                    V ps{(l0 * us[2 * i0] + l1 * us[2 * i1] + l2 * us[2 * i2]) * SW,
-                         (l0 * us[2 * i0 + 1] + l1 * us[2 * i1 + 1] + l2 * us[2 * i2 + 1]) * SH};
-                    V pd{(l0 * ud[2 * i0] + l1 * ud[2 * i1] + l2 * ud[2 * i2]) * DW,
-                         (l0 * ud[2 * i0 + 1] + l1 * ud[2 * i1 + 1] + l2 * ud[2 * i2 + 1]) * DH};
-                    size_t o = (size_t)y * OW + x;
-                    hits[o]++;
-                    for (int ch = 0; ch < 3; ++ch)
-                        ref[3 * o + ch] = w * bilinear(B, pd.x, pd.y, ch) + (1 - w) * bilinear(A, ps.x, ps.y, ch);
-                }
-        }
-        // the outline of the exported mesh: edges of one triangle
-        std::vector<std::pair<uint64_t, int>> edges;
-        for (int k = 0; k < nt; ++k)
-            for (int j = 0; j < 3; ++j) {
-                uint64_t u = idx[3 * k + j], v = idx[3 * k + (j + 1) % 3];
-                edges.push_back({std::min(u, v) << 32 | std::max(u, v), 1});
-            }
-        std::sort(edges.begin(), edges.end());
-        std::vector<std::pair<V, V>> outline;
-        for (size_t i = 0; i < edges.size();) {
-            size_t j = i;
-            while (j < edges.size() && edges[j].first == edges[i].first) ++j;
-            if (j - i == 1) outline.push_back({P((uint32_t)(edges[i].first >> 32)), P((uint32_t)(edges[i].first & 0xffffffffu))});
-            i = j;
-        }
-        Img out(OW, OH, 3, 0, 0);
-        morph_image o = out.view();
-        morph_render_options ro = ropts(t, w);
-        REQUIRE(morph_render_frame(m.m, &a, &b, &o, &ro) == MORPH_OK);
-        int compared = 0, over2 = 0, max_diff = 0;
-        std::string first;
-        for (int y = 0; y < OH; ++y)
-            for (int x = 0; x < OW; ++x) {
-                size_t i = (size_t)y * OW + x;
-                if (!hits[i]) continue;
-                V c = centre(x, y);
-                bool near_outline = false;
-                for (auto &e : outline)
-                    if (seg_dist(c, e.first, e.second) < 2) {
-                        near_outline = true;
-                        break;
-                    }
-                if (near_outline) continue;
-                ++compared;
-                for (int ch = 0; ch < 3; ++ch) {
-                    int d = (int)std::ceil(std::fabs(out.px(x, y)[ch] - ref[3 * i + ch]) - 0.5);
-                    max_diff = std::max(max_diff, d);
-                    if (d > 2 && !over2++)
-                        first = "pixel " + std::to_string(x) + "," + std::to_string(y) + " channel " + std::to_string(ch) +
-                                ": library " + std::to_string(out.px(x, y)[ch]) + ", reference " + std::to_string(ref[3 * i + ch]);
-                }
-            }
-        MESSAGE("mesh export at t = " << t << ": " << nv << " vertices, " << nt << " triangles, " << compared
-                                      << " pixels compared, max difference " << max_diff);
-        INFO(first);
-        CHECK(compared > 10000);
-        CHECK(over2 == 0);
+        ExportCompare c = frame_against_export(m.m, t, 1 - t, A, B, 300, 280);
+        MESSAGE("mesh export at t = " << t << ": " << nv << " vertices, " << nt << " triangles, " << c.compared
+                                      << " pixels compared, max difference " << c.max_diff);
+        INFO(c.first);
+        CHECK(c.compared > 10000);
+        CHECK(c.over2 == 0);
     }
 }
 

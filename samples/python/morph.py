@@ -119,7 +119,7 @@ class MapInfo(Structure):
                 ("cg_iterations", c_int), ("cg_max_residual", c_double), ("ms_sampling", c_double),
                 ("ms_coarse", c_double), ("ms_dense", c_double), ("ms_solve", c_double), ("ms_compose", c_double),
                 ("ms_total", c_double), ("bytes", c_size_t), ("ms_assembly", c_double),
-                ("num_affine_patches", c_int)]
+                ("num_affine_patches", c_int), ("num_frame_triangles", c_int)]
 
 
 class ImageView(Structure):
