@@ -621,6 +621,21 @@ void bench_render() {
     morph_map_info info{};
     morph_map *m = build_map(p, resolution_for(p, 10000), &info, nullptr);
     if (!m) return;
+    // the same pair in the disk mode, whose patches are harmonic: its frames draw the dense mesh
+    // (the direct mode's triangular patches are one affine map each, drawn as one triangle)
+    morph_map *md = nullptr;
+    morph_map_info info_disk{};
+    {
+        Res res = resolution_for(p, 10000);
+        morph_map_options o{};
+        o.spacing = res.spacing;
+        o.max_area = res.max_area;
+        o.mode = MORPH_MAP_DISK;
+        morph_diagnostic d{};
+        morph_status st = morph_map_build(p.src, p.dst, &o, &md, &d);
+        if (st != MORPH_OK) fail("render_disk map", st, &d);
+        else morph_map_get_info(md, &info_disk);
+    }
     std::vector<unsigned char> a = photo_like(W, H, 1), b = photo_like(W, H, 2), out((size_t)W * H * 4, 1);
     morph_image ia{a.data(), W, H, 0, 4}, ib{b.data(), W, H, 0, 4}, io{out.data(), W, H, 0, 4};
     double mpix = (double)W * H / 1e6;
@@ -630,11 +645,16 @@ void bench_render() {
         int threads;
         morph_quality q;
         bool workspace;
+        bool disk;
     };
     morph_workspace *ws = nullptr;
     morph_workspace_create(nullptr, &ws);
-    for (Variant v : {Variant{"render", 1, MORPH_QUALITY_FAST, false}, Variant{"render", 2, MORPH_QUALITY_FAST, false},
-                      Variant{"render_workspace", 1, MORPH_QUALITY_FAST, true}, Variant{"render_high", 1, MORPH_QUALITY_HIGH, false}}) {
+    for (Variant v : {Variant{"render", 1, MORPH_QUALITY_FAST, false, false}, Variant{"render", 2, MORPH_QUALITY_FAST, false, false},
+                      Variant{"render_workspace", 1, MORPH_QUALITY_FAST, true, false}, Variant{"render_high", 1, MORPH_QUALITY_HIGH, false, false},
+                      Variant{"render_disk", 1, MORPH_QUALITY_FAST, false, true}, Variant{"render_disk", 2, MORPH_QUALITY_FAST, false, true}}) {
+        const morph_map *map = v.disk ? md : m;
+        const morph_map_info &mi = v.disk ? info_disk : info;
+        if (!map) continue;
         morph_render_options o{};
         o.t = 0.5;
         o.w = 0.5;
@@ -648,7 +668,7 @@ void bench_render() {
         Stats r = measure(
             [&] {
                 double t0 = now_ms(), c0 = cpu_now_ms();
-                st = morph_render_frame(m, &ia, &ib, &io, &o);
+                st = morph_render_frame(map, &ia, &ib, &io, &o);
                 g_last_cpu_ms = cpu_now_ms() - c0;
                 calls++;
                 return now_ms() - t0;
@@ -661,12 +681,14 @@ void bench_render() {
         }
         if (v.threads == 1 && v.q == MORPH_QUALITY_FAST) single = r.median;
         line(v.name, (long long)W * H, r, r.median * 1e6 / ((double)W * H),
-             join({kvi("threads", v.threads), kv("mpixel_per_s", mpix / (r.median / 1000)), kvi("map_dense_vertices", info.num_dense_vertices[0]),
+             join({kvi("threads", v.threads), kv("mpixel_per_s", mpix / (r.median / 1000)), kvi("map_dense_vertices", mi.num_dense_vertices[0]),
+                   kvi("frame_triangles", mi.num_frame_triangles),
                    v.threads == 2 && single > 0 ? kv("speedup", single / r.median) : "", kv("peer_opencv_remap_ms", 3.47),
-                   kv("peer_opencv_warpaffine_morph_ms", 22.2), kv("inverted_at_t", morph_map_inverted_at(m, 0.5)),
+                   kv("peer_opencv_warpaffine_morph_ms", 22.2), kv("inverted_at_t", morph_map_inverted_at(map, 0.5)),
                    kv("page_faults_per_frame", faults)}));
     }
     morph_workspace_destroy(ws);
+    morph_map_destroy(md);
     morph_map_destroy(m);
 }
 
