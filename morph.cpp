@@ -8739,6 +8739,40 @@ __attribute__((target("avx2"))) void shade_triangle_avx2(const FrameTri &ft, con
     }
     _mm256_zeroupper(); /* as in queue_colors_avx2 */
 }
+
+#if MORPH_AVX512
+/* shade_triangle_avx2 sixteen positions per store: a triangle drawn for a whole affine patch has
+ * rows of dozens of pixels. The same positions (U + k step, in 32 bits, to q8). */
+__attribute__((target("avx512f,avx512bw,avx512vl,avx2"))) void shade_triangle_avx512(const FrameTri &ft, const QueueArgs &A, QueueFn colors,
+                                                                                    PixelQueue &Q, SpanWalker &w, int r0, int W, uint32_t *col) {
+    const __m512i lane = _mm512_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15), half = _mm512_set1_epi32(128);
+    const int c0 = A.mode == 1 ? 2 : 0, c1 = A.mode == 0 ? 2 : 4;
+    __m512i D[4];
+    for (int c = 0; c < 4; c++) D[c] = _mm512_add_epi32(_mm512_mullo_epi32(lane, _mm512_set1_epi32((int)ft.fdx[c])), half);
+    int j, x0, x1;
+    while (w.next(j, x0, x1)) {
+        int to = (j - r0) * W + x0;
+        while (x0 <= x1) {
+            const int e = std::min(x1, x0 + kQueue - 1), n = e - x0 + 1;
+            if (Q.n + n > kQueue) flush_queue(A, colors, Q, col);
+            const int at = Q.n;
+            for (int k = 0; k < n; k += 16)
+                _mm512_storeu_si512((void *)(Q.at.data() + at + k), _mm512_add_epi32(_mm512_set1_epi32(to + k), lane));
+            int32_t *qs[4] = {Q.su.data() + at, Q.sv.data() + at, Q.du.data() + at, Q.dv.data() + at};
+            const long long ox = x0 - ft.i0, oy = j - ft.j0;
+            for (int c = c0; c < c1; c++) {
+                long long U = ft.fc[c] + ox * ft.fdx[c] + oy * ft.fdy[c];
+                for (int k = 0; k < n; k += 16, U += 16 * ft.fdx[c])
+                    _mm512_storeu_si512((void *)(qs[c] + k), srai16(_mm512_add_epi32(_mm512_set1_epi32((int32_t)U), D[c]), 8));
+            }
+            Q.n += n;
+            to += n;
+            x0 = e + 1;
+        }
+    }
+    _mm256_zeroupper();
+}
+#endif
 #endif
 
 #if MORPH_AVX2
@@ -9280,7 +9314,11 @@ void render_band(const Frame &F, int r0, int r1, BandScratch &S) {
         if (!F.overlaps) {
 #if MORPH_AVX2
             if (F.avx2 && !ft.slow && ft.small) {
-                shade_triangle_avx2(ft, A, colors, Q, w, r0, W, col);
+#if MORPH_AVX512
+                if (F.avx512) shade_triangle_avx512(ft, A, colors, Q, w, r0, W, col);
+                else
+#endif
+                    shade_triangle_avx2(ft, A, colors, Q, w, r0, W, col);
                 if (ft.j1 >= r1) S.next_carry.push_back(*p);
                 continue;
             }
