@@ -6060,7 +6060,9 @@ bool push_point(PushMesh &m, Vec2 ps, Vec2 pd, const FeatureEdge &feature) {
  * the patches on both sides draw it so; beside a patch drawn dense (a loop's interior, a
  * patch that L3 or a travelling point reshaped) it is the seam's dense vertices, fanned from
  * the opposite corner. A patch with two such sides is drawn dense itself, and so on until
- * nothing changes. Left empty (the dense mesh is drawn) when no patch gains. */
+ * nothing changes. Left empty (the dense mesh is drawn) when no patch gains. It relies on the
+ * frames' linear vertex paths: a patch affine at both ends is affine at every t (a path that
+ * bends per vertex, as-rigid-as-possible say, must draw the dense mesh). */
 void make_render_triangles(morph_map &M) {
     M.render_tri.clear();
     M.render_owner.clear();
