@@ -9666,8 +9666,8 @@ morph_status coverage_map(const morph_map *map, double t, int W, int H, mvec<flo
 
 /* ---- inpainting -------------------------------------------------------------------------- */
 
-/* Four floats (a pixel's channels) and per-lane double dot products: SSE2 where there is
- * SSE2, else plain arrays; the same IEEE operations lane by lane either way. */
+/* Four floats (a pixel's channels) and per-lane double dot products, like the solver's D2: SSE2
+ * where there is SSE2, else plain arrays; the same IEEE operations lane by lane either way. */
 #if MORPH_SSE2
 struct F4 {
     __m128 v;
@@ -9675,9 +9675,9 @@ struct F4 {
 inline F4 load4(const float *p) { return {_mm_loadu_ps(p)}; }
 inline void store4(float *p, F4 a) { _mm_storeu_ps(p, a.v); }
 inline F4 splat4(float a) { return {_mm_set1_ps(a)}; }
-inline F4 add4(F4 a, F4 b) { return {_mm_add_ps(a.v, b.v)}; }
-inline F4 sub4(F4 a, F4 b) { return {_mm_sub_ps(a.v, b.v)}; }
-inline F4 mul4(F4 a, F4 b) { return {_mm_mul_ps(a.v, b.v)}; }
+inline F4 operator+(F4 a, F4 b) { return {_mm_add_ps(a.v, b.v)}; }
+inline F4 operator-(F4 a, F4 b) { return {_mm_sub_ps(a.v, b.v)}; }
+inline F4 operator*(F4 a, F4 b) { return {_mm_mul_ps(a.v, b.v)}; }
 struct Dot4 { /* lanes 0-1 and 2-3 */
     __m128d lo = _mm_setzero_pd(), hi = _mm_setzero_pd();
     void add(F4 a, F4 b) {
@@ -9696,9 +9696,9 @@ struct F4 {
 inline F4 load4(const float *p) { return {{p[0], p[1], p[2], p[3]}}; }
 inline void store4(float *p, F4 a) { for (int c = 0; c < 4; c++) p[c] = a.v[c]; }
 inline F4 splat4(float a) { return {{a, a, a, a}}; }
-inline F4 add4(F4 a, F4 b) { return {{a.v[0] + b.v[0], a.v[1] + b.v[1], a.v[2] + b.v[2], a.v[3] + b.v[3]}}; }
-inline F4 sub4(F4 a, F4 b) { return {{a.v[0] - b.v[0], a.v[1] - b.v[1], a.v[2] - b.v[2], a.v[3] - b.v[3]}}; }
-inline F4 mul4(F4 a, F4 b) { return {{a.v[0] * b.v[0], a.v[1] * b.v[1], a.v[2] * b.v[2], a.v[3] * b.v[3]}}; }
+inline F4 operator+(F4 a, F4 b) { return {{a.v[0] + b.v[0], a.v[1] + b.v[1], a.v[2] + b.v[2], a.v[3] + b.v[3]}}; }
+inline F4 operator-(F4 a, F4 b) { return {{a.v[0] - b.v[0], a.v[1] - b.v[1], a.v[2] - b.v[2], a.v[3] - b.v[3]}}; }
+inline F4 operator*(F4 a, F4 b) { return {{a.v[0] * b.v[0], a.v[1] * b.v[1], a.v[2] * b.v[2], a.v[3] * b.v[3]}}; }
 struct Dot4 {
     double s[4] = {0, 0, 0, 0};
     void add(F4 a, F4 b) { for (int c = 0; c < 4; c++) s[c] += (double)a.v[c] * (double)b.v[c]; }
@@ -9802,11 +9802,8 @@ void inpaint(int W, int H, const mvec<unsigned char> &mask, mvec<float> &val, in
         Dot4 dot;
         for (int u = 0; u < n; u++) {
             const int *e = NB + 4 * (size_t)u;
-            F4 sum = mul4(splat4(diag[u]), load4(v + 4 * (size_t)u));
-            sum = sub4(sum, load4(v + 4 * (size_t)e[0]));
-            sum = sub4(sum, load4(v + 4 * (size_t)e[1]));
-            sum = sub4(sum, load4(v + 4 * (size_t)e[2]));
-            sum = sub4(sum, load4(v + 4 * (size_t)e[3]));
+            const F4 sum = splat4(diag[u]) * load4(v + 4 * (size_t)u) - load4(v + 4 * (size_t)e[0]) - load4(v + 4 * (size_t)e[1]) -
+                           load4(v + 4 * (size_t)e[2]) - load4(v + 4 * (size_t)e[3]);
             store4(out + 4 * (size_t)u, sum);
             if (dotv) dot.add(load4(v + 4 * (size_t)u), sum);
         }
@@ -9818,7 +9815,7 @@ void inpaint(int W, int H, const mvec<unsigned char> &mask, mvec<float> &val, in
         Dot4 drz, drr, dbn;
         for (int u = 0; u < n; u++) {
             const size_t i = 4 * (size_t)u;
-            F4 rv = sub4(load4(B + i), load4(Q + i)), zv = mul4(rv, splat4(inv_diag[u]));
+            const F4 rv = load4(B + i) - load4(Q + i), zv = rv * splat4(inv_diag[u]);
             store4(R + i, rv);
             store4(Z + i, zv);
             store4(P + i, zv);
@@ -9846,9 +9843,8 @@ void inpaint(int W, int H, const mvec<unsigned char> &mask, mvec<float> &val, in
             Dot4 drz, drr;
             for (int u = 0; u < n; u++) {
                 const size_t i = 4 * (size_t)u;
-                store4(X_ + i, add4(load4(X_ + i), mul4(alv, load4(P + i))));
-                F4 rv = sub4(load4(R + i), mul4(alv, load4(Q + i)));
-                F4 zv = mul4(rv, splat4(inv_diag[u]));
+                store4(X_ + i, load4(X_ + i) + alv * load4(P + i));
+                const F4 rv = load4(R + i) - alv * load4(Q + i), zv = rv * splat4(inv_diag[u]);
                 store4(R + i, rv);
                 store4(Z + i, zv);
                 drz.add(rv, zv);
@@ -9862,7 +9858,7 @@ void inpaint(int W, int H, const mvec<unsigned char> &mask, mvec<float> &val, in
         const F4 bev = load4(be);
         for (int u = 0; u < n; u++) {
             const size_t i = 4 * (size_t)u;
-            store4(P + i, add4(load4(Z + i), mul4(bev, load4(P + i))));
+            store4(P + i, load4(Z + i) + bev * load4(P + i));
         }
         for (int c = 0; c < k; c++) rz[c] = rz2[c];
     }
