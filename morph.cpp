@@ -8220,8 +8220,20 @@ MORPH_TARGET_AVX512 inline __m512i lanes_of(__m128i a, __m128i b, __m128i c, __m
 /* The sixteen neighbourhoods' rows as pairs of 8-byte loads (four 512-bit gathers of the pairs
  * were 2% of a frame slower on Zen 4). */
 MORPH_TARGET_AVX512 inline bool bilinear16(const FixedImage &im, const Lanes16 &k, __m512i u, __m512i v, __m512i &out) {
-    __m512i xi = srai16(u, 8), yi = srai16(v, 8);
-    if ((__mmask16)(_mm512_cmple_epu32_mask(xi, k.wl) & _mm512_cmple_epu32_mask(yi, k.hl)) != 0xFFFF) return false;
+    const __m512i m255 = _mm512_set1_epi32(255);
+    __m512i xi = srai16(u, 8), yi = srai16(v, 8), fx = _mm512_and_si512(u, m255), fy = _mm512_and_si512(v, m255);
+    if ((__mmask16)(_mm512_cmple_epu32_mask(xi, k.wl) & _mm512_cmple_epu32_mask(yi, k.hl)) != 0xFFFF) {
+        /* a tap past an edge takes the edge pixel (bilinear_q8 clamps both taps): past the last
+         * column, the last two columns with all the weight on the last; before the first, the
+         * first two with none on the second. The same integers. */
+        const __m512i zero = _mm512_setzero_si512(), full = _mm512_set1_epi32(256);
+        const __mmask16 xo = _mm512_cmpgt_epi32_mask(xi, k.wl), xu = _mm512_cmplt_epi32_mask(xi, zero);
+        const __mmask16 yo = _mm512_cmpgt_epi32_mask(yi, k.hl), yu = _mm512_cmplt_epi32_mask(yi, zero);
+        xi = _mm512_mask_mov_epi32(_mm512_mask_mov_epi32(xi, xo, k.wl), xu, zero);
+        fx = _mm512_mask_mov_epi32(_mm512_mask_mov_epi32(fx, xo, full), xu, zero);
+        yi = _mm512_mask_mov_epi32(_mm512_mask_mov_epi32(yi, yo, k.hl), yu, zero);
+        fy = _mm512_mask_mov_epi32(_mm512_mask_mov_epi32(fy, yo, full), yu, zero);
+    }
     __m512i off = _mm512_add_epi32(_mm512_mullo_epi32(yi, k.stride), slli16(xi, 2));
     alignas(64) int o[16];
     _mm512_store_si512((void *)o, off);
@@ -8239,10 +8251,9 @@ MORPH_TARGET_AVX512 inline bool bilinear16(const FixedImage &im, const Lanes16 &
     const __m512i amask = _mm512_set1_epi32((int)0xFF000000u);
     __m512i a = _mm512_and_si512(_mm512_and_si512(p00, p01), _mm512_and_si512(p10, p11));
     if (_mm512_cmpeq_epi32_mask(_mm512_and_si512(a, amask), amask) != 0xFFFF) return false;
-    const __m512i m255 = _mm512_set1_epi32(255);
     __m512i fw, gw, hw, iw;
-    weights16(_mm512_and_si512(u, m255), fw, gw);
-    weights16(_mm512_and_si512(v, m255), hw, iw);
+    weights16(fx, fw, gw);
+    weights16(fy, hw, iw);
     out = lerp16(lerp16(p00, p01, fw, gw), lerp16(p10, p11, fw, gw), hw, iw);
     return true;
 }

@@ -942,11 +942,14 @@ TEST_CASE("render: every SIMD level gives the plain path's pixels") {
         const char *name;
         Pair p;
         double spacing;
+        int iw, ih; /* the images' size */
     };
     std::vector<Case> cases;
-    cases.push_back({"blob, small triangles", blob_pair(Sim::make({128, 128}, 25, 1.1, {6, -4})), 0});
-    cases.push_back({"blob, big triangles", blob_pair(Sim::make({128, 128}, -20, 0.9, {-5, 3})), 40});
-    cases.push_back({"folding frame", frame_pair(256, 256, true), 0});
+    cases.push_back({"blob, small triangles", blob_pair(Sim::make({128, 128}, 25, 1.1, {6, -4})), 0, 256, 256});
+    cases.push_back({"blob, big triangles", blob_pair(Sim::make({128, 128}, -20, 0.9, {-5, 3})), 40, 256, 256});
+    cases.push_back({"folding frame", frame_pair(256, 256, true), 0, 256, 256});
+    // images smaller than the shape on both sides: taps past every edge, clamped
+    cases.push_back({"past the images' edges", blob_pair(Sim::make({128, 128}, 15, 1.3, {12, 8})), 0, 150, 140});
     int compared = 0;
     for (Case &c : cases) {
         CAPTURE(c.name);
@@ -956,10 +959,10 @@ TEST_CASE("render: every SIMD level gives the plain path's pixels") {
         MapH m;
         REQUIRE(build(c.p, &mo, m) == MORPH_OK);
         for (int ch : {4, 3, 1}) {
-            Img A = texture(256, 256, ch, 21), B = texture(256, 256, ch, 22);
+            Img A = texture(c.iw, c.ih, ch, 21), B = texture(c.iw, c.ih, ch, 22);
             if (ch == 4) // some translucent texels, which the wide path hands to the premultiplying one
                 for (int y = 40; y < 90; ++y)
-                    for (int x = 60; x < 200; ++x) A.px(x, y)[3] = (unsigned char)(120 + (x * 7 + y * 3) % 130);
+                    for (int x = 60; x < std::min(200, c.iw); ++x) A.px(x, y)[3] = (unsigned char)(120 + (x * 7 + y * 3) % 130);
             morph_image a = A.view(), b = B.view();
             for (double w : {0.0, 0.45, 1.0})
                 for (double t : {0.3, 0.5, 1.0})
@@ -987,14 +990,14 @@ TEST_CASE("render: every SIMD level gives the plain path's pixels") {
                             compared++;
                         }
                     }
-            Img e2(256, 256, ch, 0, 0);
+            Img e2(c.iw, c.ih, ch, 0, 0);
             morph_image v2 = e2.view();
             morph_render_options ro = ropts(0.8, 0);
             ro.simd = MORPH_SIMD_NONE;
             REQUIRE(morph_render_deform(m.m, &a, &v2, MORPH_FILL_INPAINT, &ro, nullptr) == MORPH_OK);
             for (morph_simd level : {MORPH_SIMD_BEST, MORPH_SIMD_AVX2, MORPH_SIMD_SSE2}) {
                 CAPTURE(level);
-                Img e1(256, 256, ch, 0, 0);
+                Img e1(c.iw, c.ih, ch, 0, 0);
                 morph_image v1 = e1.view();
                 ro.simd = level;
                 REQUIRE(morph_render_deform(m.m, &a, &v1, MORPH_FILL_INPAINT, &ro, nullptr) == MORPH_OK);
@@ -1003,7 +1006,7 @@ TEST_CASE("render: every SIMD level gives the plain path's pixels") {
             }
         }
     }
-    CHECK(compared == 3 * 3 * 3 * 3 * 2 * 3);
+    CHECK(compared == 4 * 3 * 3 * 3 * 2 * 3);
 }
 
 // Counts the bytes handed out in blocks a workspace keeps (64 KiB and more); called from the
