@@ -9782,7 +9782,7 @@ void inpaint(int W, int H, const mvec<unsigned char> &mask, mvec<float> &val, in
      * +0 changes no sum, so the products need no branch and are what the plain loop gave */
     const size_t padded = ((size_t)n + 1) * k;
     mvec<int> nb(4 * (size_t)n);
-    mvec<float> diag(n), b(padded, 0.f), x(padded, 0.f), r(padded, 0.f), z(padded, 0.f), p(padded, 0.f), q(padded, 0.f);
+    mvec<float> diag(n), b(padded, 0.f), x(padded, 0.f), r(padded, 0.f), p(padded, 0.f), q(padded, 0.f);
     for (int u = 0; u < n; u++) {
         int i = px[u], X = i % W, Y = i / W;
         int cand[4] = {X > 0 ? i - 1 : -1, X < W - 1 ? i + 1 : -1, Y > 0 ? i - W : -1, Y < H - 1 ? i + W : -1};
@@ -9805,7 +9805,8 @@ void inpaint(int W, int H, const mvec<unsigned char> &mask, mvec<float> &val, in
     for (int u = 0; u < n; u++) inv_diag[u] = 1.f / diag[u];
     /* the four channels of a pixel side by side: each operation is the plain loop's, per
      * channel, in the same order (dot products in double, accumulated pixel after pixel) */
-    float *const X_ = x.data(), *const R = r.data(), *const Z = z.data(), *const P = p.data(), *const Q = q.data();
+    /* the preconditioned residual z = r / diag is not kept: recomputed where p takes it */
+    float *const X_ = x.data(), *const R = r.data(), *const P = p.data(), *const Q = q.data();
     const float *const B = b.data();
     const int *const NB = nb.data();
     /* out = A v (v's padding zero), with v.out per channel when dotv is given */
@@ -9828,7 +9829,6 @@ void inpaint(int W, int H, const mvec<unsigned char> &mask, mvec<float> &val, in
             const size_t i = 4 * (size_t)u;
             const F4 rv = load4(B + i) - load4(Q + i), zv = rv * splat4(inv_diag[u]);
             store4(R + i, rv);
-            store4(Z + i, zv);
             store4(P + i, zv);
             drz.add(rv, zv);
             drr.add(rv, rv);
@@ -9857,7 +9857,6 @@ void inpaint(int W, int H, const mvec<unsigned char> &mask, mvec<float> &val, in
                 store4(X_ + i, load4(X_ + i) + alv * load4(P + i));
                 const F4 rv = load4(R + i) - alv * load4(Q + i), zv = rv * splat4(inv_diag[u]);
                 store4(R + i, rv);
-                store4(Z + i, zv);
                 drz.add(rv, zv);
                 drr.add(rv, rv);
             }
@@ -9869,7 +9868,7 @@ void inpaint(int W, int H, const mvec<unsigned char> &mask, mvec<float> &val, in
         const F4 bev = load4(be);
         for (int u = 0; u < n; u++) {
             const size_t i = 4 * (size_t)u;
-            store4(P + i, load4(Z + i) + bev * load4(P + i));
+            store4(P + i, load4(R + i) * splat4(inv_diag[u]) + bev * load4(P + i));
         }
         for (int c = 0; c < k; c++) rz[c] = rz2[c];
     }
