@@ -6235,120 +6235,318 @@ void make_render_triangles(morph_map &M) {
     }
 }
 
+/* ---- the map build ---------------------------------------------------------------------------
+ * build_map is a short driver over the stages of one Build: validate and sample the shapes,
+ * triangulate the source samples (the coarse mesh), repair what folds in the target (L1: flips,
+ * then the target's own CDT; L2: polygon patches), refine the dense source mesh, map every patch
+ * (the direct mode's affine maps, the disk mode's harmonic composites, L3 on polygon patches),
+ * untangle what still folds (L3 on the whole mesh), push travelling points in, store the meshes
+ * in the map, then fill the figures and check the guarantees.
+ *
+ * Each stage is a member function of Build that fills the group of fields headed by its name and
+ * reads only the groups above it. A stage that fails sets the diagnostic and returns its status;
+ * the driver returns that status at once (the caller frees the half-built map).
+ *
+ * Invariants between stages: after `repair` every coarse triangle of a triangular patch is
+ * positive in the target or counted in coarse_left for L3; after `dense_mesh` the samples are
+ * dense vertices 0 .. ns-1 and every dense triangle has a patch; after `map_patches` smap holds
+ * every source dense vertex's target position, and the target mesh is either the image of the
+ * source mesh (image, nothing stored) or written out in dxy/dtri; after `untangle_folds` no
+ * triangle folds on either side unless the build fails. */
+
+/* A patch's working arrays, kept from patch to patch (a build has hundreds of small patches:
+ * allocating and growing these for each made thousands of allocations). */
+struct PatchWork {
+    mvec<int> ring;    /* the rim: dense seam vertices, counter-clockwise in the source */
+    mvec<int> sverts;  /* the source patch mesh's vertices (global ids): ring first, interior after */
+    int nring = 0;     /* ring size */
+    int nlt = 0;       /* target patch mesh's vertex count */
+    LocalMesh Ls, Lt;  /* source and target patch meshes in local numbering */
+    LocalMesh Gs, Gt;  /* their disk maps (disk mode, polygon patches) */
+    mvec<Vec2> tring;  /* the ring's target positions */
+    Affine Fwd = {}, Inv = {}; /* a triangular patch's affine map and its inverse */
+    bool folded = false;    /* a triangle L2 could not repair (inverted in the target) */
+    bool direct_ok = false; /* the target patch mesh came without a target CDT */
+    mvec<Vec2> tsrc;   /* source position of each target-patch vertex */
+    mvec<Vec2> sdst;   /* target position of each source-patch vertex */
+    /* scratch */
+    mvec<int> rs, gid;
+    mvec<Vec2> ps, img, tp;
+    mvec<char> fs, fixed_t, fixed_s;
+    mvec<double> ang;
+};
+
+struct Build {
+    Build(const morph_shape *src_, const morph_shape *dst_, const BuildOptions &O_, morph_map *M_, morph_diagnostic *diag_,
+          const mvec<PushedPoint> *pushes_)
+        : src(src_), dst(dst_), O(O_), M(M_), diag(diag_), pushes(pushes_), npush(pushes_ ? (int)pushes_->size() : 0),
+          disk(O_.mode == MORPH_MAP_DISK), stri(M_->tri[0]), spatch(M_->patch[0]), sxy(M_->xy[0]), smap(M_->mapped[0]),
+          dxy(M_->xy[1]), dmap(M_->mapped[1]), dtri(M_->tri[1]), dpatch(M_->patch[1]) {
+        ctx.opt = &O;
+        t0 = now_ms();
+        std::memset(&coarse_report, 0, sizeof coarse_report);
+    }
+
+    /* ---- the call ---- */
+    const morph_shape *src, *dst;
+    const BuildOptions &O;
+    morph_map *M;
+    morph_diagnostic *diag;
+    const mvec<PushedPoint> *pushes; /* travelling points to push in (a retry), or null */
+    int npush;
+    bool disk; /* the disk mode (else the direct mode) */
+    BuildCtx ctx;
+    double t0 = 0, t1 = 0, t2 = 0, t3 = 0; /* starts of the build, coarse, dense and patch stages */
+
+    /* ---- sample, validate ---- */
+    Sampled S;  /* both sides' samples and each constraint's chain of them */
+    int ns = 0; /* samples (travelling points not among them) */
+
+    /* ---- coarse mesh ---- */
+    mvec<int> ctris, ccon;     /* coarse triangles (sample ids) and each edge's constraint piece (-1: none) */
+    mvec<int> segs, seg_owner; /* constraint pieces (two samples each) and the constraint of each */
+    mvec<char> bounding;       /* per piece: on an outline */
+    mvec<std::pair<uint64_t, int>> ckey; /* constraint pieces by their samples' key */
+
+    /* ---- repair ---- */
+    Coarse C;                       /* the coarse mesh and its patches, after L1 and L2 */
+    morph_diagnostic coarse_report; /* the fold report, given only if L3 fails too */
+    int coarse_left = 0;            /* coarse triangles L1 and L2 left folded, for L3 */
+
+    /* ---- dense mesh ---- */
+    int ne = 0;                    /* coarse edges */
+    int nv = 0, nt = 0;            /* source dense vertices and triangles (as the later stages change them) */
+    mvec<int> dvseg;               /* per dense vertex: the coarse edge it lies on (-1: inside a patch) */
+    mvec<double> dvt;              /* and its parameter along that edge */
+    mvec<std::pair<uint64_t, int>> ekey; /* coarse edges by their corners' key */
+    mvec<int> &stri, &spatch;      /* the map's source dense mesh: triangles, the patch of each */
+    mvec<Vec2> &sxy;               /* and its vertices */
+    morph_status fill_status = MORPH_OK; /* a region in no patch (flood_patches) */
+    bool outline_stale = false;    /* the source mesh changed since its outline was written */
+
+    /* ---- patch maps ---- */
+    mvec<Vec2> &smap;              /* target position of each source dense vertex */
+    mvec<Vec2> &dxy, &dmap;        /* the target dense mesh (when not the image): vertices, their sources */
+    mvec<int> &dtri, &dpatch;      /* its triangles and their patches */
+    bool image = true;             /* the target mesh is the image of the source mesh, so not stored */
+    size_t room_v = 0, room_t = 0; /* the target mesh's reserve */
+    int np = 0;                    /* patches */
+    mvec<char> seam;               /* per dense vertex: on a coarse edge (or a sample) */
+    mvec<int> edge_start;          /* coarse edge e's dense vertices are on_edge[edge_start[e] .. edge_start[e + 1]) */
+    mvec<std::pair<double, int>> on_edge; /* (parameter, vertex), by parameter */
+    mvec<char> locked;             /* what the untangler may not move: samples and vertices on features */
+    mvec<int> vedge;               /* dvseg, following the renumberings of the later stages */
+    mvec<int> pstart, plist;       /* patch p's dense triangles are plist[pstart[p] .. pstart[p + 1]) */
+    mvec<int> tid;                 /* a seam vertex's id in the target mesh */
+    mvec<int> local_of;            /* a dense vertex's id in the current patch mesh (-1 between patches) */
+    Cdt patch_cdt;                 /* reused by every target patch CDT */
+    mvec<int> remesh_tri, remesh_patch, gid_src; /* source patch meshes replaced by L3: triangles (global ids), patches */
+    mvec<char> replaced;           /* per patch: replaced by L3 */
+    PatchWork W;                   /* the current patch */
+
+    /* ---- figures ---- */
+    int inv = 0;                   /* dense triangles inverted on either side */
+    mvec<char> bad_patch;          /* the patches they are in */
+
+    /* stages, in order */
+    morph_status sample();
+    morph_status check_target_crossings();
+    morph_status check_junction_order();
+    morph_status coarse_mesh();
+    void index_constraint_pieces();
+    int repair_l1_flips();
+    void repair_l1_target_cdt();
+    void repair_l2_polygons();
+    morph_status report_coarse_folds();
+    morph_status refine_dense(Cdt &D);
+    morph_status extract_dense(Cdt &D);
+    void index_seams();
+    morph_status map_patches();
+    void drop_replaced_patches();
+    morph_status untangle_folds();
+    morph_status push_points();
+    void store_meshes();
+    void fill_info();
+    morph_status check_guarantees();
+
+    /* one patch of map_patches */
+    morph_status map_patch(int p);
+    void patch_ring(const CoarsePatch &P);
+    void source_patch_mesh(int p);
+    morph_status target_patch_mesh(int p, const CoarsePatch &P);
+    void patch_correspondence(const CoarsePatch &P);
+    void carry_disk_patch();
+    bool repair_polygon_patch(int p);
+    morph_status commit_patch(int p, bool remeshed);
+
+    /* lookups and helpers the stages share */
+    int con_of(int a, int b) const;
+    void rebuild_con(const mvec<int> &tr, mvec<int> &con) const;
+    double param(int v, int e) const;
+    int edge_of(int a, int b) const;
+    int coarse_edge_of(int a, int b) const;
+    template <class Border, class Corner> void make_outline(int n, Border border, Corner corner);
+    template <class Kept, class Nbr, class Corner> void flood_patches(int n, Kept kept, Nbr nbr, Corner corner, mvec<int> &out);
+    void patches_and_outline(const SlotView &V);
+    void reserve_target();
+    void push_seams();
+    void write_out_target(int upto);
+    void list_patch(morph_diagnostic *dg, int p);
+    void forget_patch() { for (int v : W.sverts) local_of[v] = -1; }
+};
+
+/* The driver: each stage in order, the first failure returned as it is. */
 morph_status build_map(const morph_shape *src, const morph_shape *dst, const BuildOptions &O, morph_map *M,
                        morph_diagnostic *diag, const mvec<PushedPoint> *pushes = nullptr) {
-    BuildCtx ctx;
-    ctx.opt = &O;
-    mvec<int> nbr0; /* adjacency of the source dense mesh, constrained edges marked (pack_link): the build's, not the map's */
-    double t0 = now_ms();
-    Sampled S;
+    Build B(src, dst, O, M, diag, pushes);
+    morph_status s;
+    /* validate and sample */
+    if ((s = B.sample()) != MORPH_OK || (s = B.check_target_crossings()) != MORPH_OK || (s = B.check_junction_order()) != MORPH_OK)
+        return s;
+    B.ctx.t_sampling = now_ms() - B.t0;
+    /* coarse mesh and its repair (L1, L2) */
+    B.t1 = now_ms();
+    if ((s = B.coarse_mesh()) != MORPH_OK) return s;
+    B.index_constraint_pieces();
+    if (B.C.inverted_before > 0 && !O.no_repair && B.repair_l1_flips() > 0) B.repair_l1_target_cdt();
+    B.repair_l2_polygons();
+    if ((s = B.report_coarse_folds()) != MORPH_OK) return s;
+    B.ctx.t_coarse = now_ms() - B.t1;
+    /* dense mesh */
+    B.t2 = now_ms();
+    {
+        Cdt D;
+        if ((s = B.refine_dense(D)) != MORPH_OK || (s = B.extract_dense(D)) != MORPH_OK) return s;
+    }
+    B.ctx.t_dense = now_ms() - B.t2;
+    /* patch maps, L3, travelling points */
+    B.t3 = now_ms();
+    B.index_seams();
+    if ((s = B.map_patches()) != MORPH_OK) return s;
+    B.drop_replaced_patches();
+    if ((s = B.untangle_folds()) != MORPH_OK || (s = B.push_points()) != MORPH_OK) return s;
+    B.ctx.t_compose = now_ms() - B.t3 - B.ctx.t_solve;
+    /* the map */
+    B.store_meshes();
+    B.fill_info();
+    return B.check_guarantees();
+}
+
+/* Stage "sample": every constraint sampled at the spacing, equally on both sides (travelling
+ * points already left out by the caller). */
+morph_status Build::sample() {
     BuildError E;
     if (!sample_shapes(src, dst, O.spacing, S, E, O.max_vertices)) {
         fill_error(diag, E, &S);
         return E.st;
     }
-    int ns = (int)S.s.size();
+    ns = (int)S.s.size();
     if (ns > O.max_vertices) {
         diag_set(diag, MORPH_ERR_LIMIT, "%d samples exceed the limit of %d vertices", ns, O.max_vertices);
         return MORPH_ERR_LIMIT;
     }
-    /* the target's sampled chords must not cross (the source's are checked by its CDT) */
-    {
-        mvec<SegRef> segs;
-        mvec<char> closed_of(S.nc);
-        mvec<int> count_of(S.nc);
-        for (int c = 0; c < S.nc; c++) {
-            int a0 = S.chain_start[c], m = S.chain_start[c + 1] - a0;
-            closed_of[c] = S.closed[c];
-            int nseg = S.kind[c] == MORPH_POINT ? 0 : (S.closed[c] ? m : m - 1);
-            count_of[c] = nseg;
-            for (int k = 0; k < nseg; k++) {
-                int x = S.chain[a0 + k], y = S.chain[a0 + (k + 1) % m];
-                segs.push_back({c, k, S.d[x], S.d[y], x, y});
-            }
-        }
-        /* isolated points: tiny zero-length probes are not needed; they are checked below */
-        int i1, i2;
-        Vec2 w;
-        if (find_crossing(segs, closed_of, count_of, &i1, &i2, &w)) {
-            const SegRef &x = segs[i1], &y = segs[i2];
-            BuildError F;
-            fail(F, x.c == y.c ? MORPH_ERR_SELF_INTERSECTION : MORPH_ERR_INTERSECTING_CONSTRAINTS, x.c, 1,
-                 "%s %d and %s %d (dst) cross at (%g, %g) once sampled every %g px: lower the spacing or move them apart",
-                 kind_name(S.kind[x.c]), x.c, kind_name(S.kind[y.c]), y.c, w.x, w.y, O.spacing);
-            F.c2 = y.c;
-            F.seg1 = x.k;
-            F.seg2 = y.k;
-            F.where = w;
-            fill_error(diag, F, &S);
-            return F.st;
+    return MORPH_OK;
+}
+
+/* Validation: the target's sampled chords must not cross (the source's are checked by its CDT). */
+morph_status Build::check_target_crossings() {
+    mvec<SegRef> chords;
+    mvec<char> closed_of(S.nc);
+    mvec<int> count_of(S.nc);
+    for (int c = 0; c < S.nc; c++) {
+        int a0 = S.chain_start[c], m = S.chain_start[c + 1] - a0;
+        closed_of[c] = S.closed[c];
+        int nseg = S.kind[c] == MORPH_POINT ? 0 : (S.closed[c] ? m : m - 1);
+        count_of[c] = nseg;
+        for (int k = 0; k < nseg; k++) {
+            int x = S.chain[a0 + k], y = S.chain[a0 + (k + 1) % m];
+            chords.push_back({c, k, S.d[x], S.d[y], x, y});
         }
     }
-    /* Where three or more feature arms meet at a junction, they must meet in the same cyclic
-     * order on both sides: a stroke may not swing over to the other side of its neighbours
-     * there (no bijection keeps the features and reverses the order round a point). */
-    {
-        struct Arm {
-            int sample, constraint, other;
-            double as, ad;
-        };
-        mvec<Arm> arms;
-        for (int c = 0; c < S.nc; c++) {
-            int a0 = S.chain_start[c], m = S.chain_start[c + 1] - a0;
-            if (S.kind[c] == MORPH_POINT || m < 2) continue;
-            for (int k = 0; k < m; k++) {
-                int i = S.chain[a0 + k];
-                for (int dir = -1; dir <= 1; dir += 2) {
-                    int q = k + dir;
-                    if (S.closed[c]) q = (q + m) % m;
-                    else if (q < 0 || q >= m) continue;
-                    int j = S.chain[a0 + q];
-                    Vec2 es = S.s[j] - S.s[i], ed = S.d[j] - S.d[i];
-                    arms.push_back({i, c, j, std::atan2(es.y, es.x), std::atan2(ed.y, ed.x)});
-                }
+    /* isolated points: tiny zero-length probes are not needed; they are checked below */
+    int i1, i2;
+    Vec2 w;
+    if (find_crossing(chords, closed_of, count_of, &i1, &i2, &w)) {
+        const SegRef &x = chords[i1], &y = chords[i2];
+        BuildError F;
+        fail(F, x.c == y.c ? MORPH_ERR_SELF_INTERSECTION : MORPH_ERR_INTERSECTING_CONSTRAINTS, x.c, 1,
+             "%s %d and %s %d (dst) cross at (%g, %g) once sampled every %g px: lower the spacing or move them apart",
+             kind_name(S.kind[x.c]), x.c, kind_name(S.kind[y.c]), y.c, w.x, w.y, O.spacing);
+        F.c2 = y.c;
+        F.seg1 = x.k;
+        F.seg2 = y.k;
+        F.where = w;
+        fill_error(diag, F, &S);
+        return F.st;
+    }
+    return MORPH_OK;
+}
+
+/* Validation: where three or more feature arms meet at a junction, they must meet in the same
+ * cyclic order on both sides: a stroke may not swing over to the other side of its neighbours
+ * there (no bijection keeps the features and reverses the order round a point). */
+morph_status Build::check_junction_order() {
+    struct Arm {
+        int sample, constraint, other;
+        double as, ad;
+    };
+    mvec<Arm> arms;
+    for (int c = 0; c < S.nc; c++) {
+        int a0 = S.chain_start[c], m = S.chain_start[c + 1] - a0;
+        if (S.kind[c] == MORPH_POINT || m < 2) continue;
+        for (int k = 0; k < m; k++) {
+            int i = S.chain[a0 + k];
+            for (int dir = -1; dir <= 1; dir += 2) {
+                int q = k + dir;
+                if (S.closed[c]) q = (q + m) % m;
+                else if (q < 0 || q >= m) continue;
+                int j = S.chain[a0 + q];
+                Vec2 es = S.s[j] - S.s[i], ed = S.d[j] - S.d[i];
+                arms.push_back({i, c, j, std::atan2(es.y, es.x), std::atan2(ed.y, ed.x)});
             }
-        }
-        std::sort(arms.begin(), arms.end(), [](const Arm &x, const Arm &y) {
-            return x.sample != y.sample ? x.sample < y.sample : x.as < y.as;
-        });
-        for (size_t a = 0; a < arms.size();) {
-            size_t b = a;
-            while (b < arms.size() && arms[b].sample == arms[a].sample) b++;
-            size_t k = b - a;
-            if (k >= 3) {
-                /* the arms in source order; their rank in target order must be a rotation */
-                mvec<std::pair<double, int>> by_d;
-                for (size_t q = 0; q < k; q++) by_d.push_back({arms[a + q].ad, (int)q});
-                std::sort(by_d.begin(), by_d.end());
-                size_t start = 0;
-                while (by_d[start].second != 0) start++;
-                bool same_order = true;
-                for (size_t q = 0; q < k && same_order; q++)
-                    if (by_d[(start + q) % k].second != (int)q) same_order = false;
-                if (!same_order) {
-                    const Arm &x = arms[a];
-                    BuildError F;
-                    fail(F, MORPH_ERR_TOPOLOGY, x.constraint, 1,
-                         "the %d feature arms meeting at (%g, %g) (src) go round it in another order on the target: "
-                         "a feature there crosses over to the other side of its neighbours",
-                         (int)k, S.s[x.sample].x, S.s[x.sample].y);
-                    for (size_t q = 1; q < k; q++)
-                        if (arms[a + q].constraint != x.constraint) { F.c2 = arms[a + q].constraint; break; }
-                    F.where = S.s[x.sample];
-                    fill_error(diag, F, &S);
-                    return F.st;
-                }
-            }
-            a = b;
         }
     }
-    ctx.t_sampling = now_ms() - t0;
-    double t1 = now_ms();
-    /* ---- coarse mesh ---- */
-    Coarse C;
-    mvec<int> ctris, ccon;
-    mvec<int> segs, seg_owner;
-    mvec<char> bounding;
+    std::sort(arms.begin(), arms.end(), [](const Arm &x, const Arm &y) {
+        return x.sample != y.sample ? x.sample < y.sample : x.as < y.as;
+    });
+    for (size_t a = 0; a < arms.size();) {
+        size_t b = a;
+        while (b < arms.size() && arms[b].sample == arms[a].sample) b++;
+        size_t k = b - a;
+        if (k >= 3) {
+            /* the arms in source order; their rank in target order must be a rotation */
+            mvec<std::pair<double, int>> by_d;
+            for (size_t q = 0; q < k; q++) by_d.push_back({arms[a + q].ad, (int)q});
+            std::sort(by_d.begin(), by_d.end());
+            size_t start = 0;
+            while (by_d[start].second != 0) start++;
+            bool same_order = true;
+            for (size_t q = 0; q < k && same_order; q++)
+                if (by_d[(start + q) % k].second != (int)q) same_order = false;
+            if (!same_order) {
+                const Arm &x = arms[a];
+                BuildError F;
+                fail(F, MORPH_ERR_TOPOLOGY, x.constraint, 1,
+                     "the %d feature arms meeting at (%g, %g) (src) go round it in another order on the target: "
+                     "a feature there crosses over to the other side of its neighbours",
+                     (int)k, S.s[x.sample].x, S.s[x.sample].y);
+                for (size_t q = 1; q < k; q++)
+                    if (arms[a + q].constraint != x.constraint) { F.c2 = arms[a + q].constraint; break; }
+                F.where = S.s[x.sample];
+                fill_error(diag, F, &S);
+                return F.st;
+            }
+        }
+        a = b;
+    }
+    return MORPH_OK;
+}
+
+/* Stage "coarse mesh": the CDT of the source samples with every constraint piece as a segment.
+ * Samples of two features that coincide (they touch where neither ends), pieces that cross, a
+ * sample that the coarse sampling left outside the outline, and a region too big for the vertex
+ * limit are refused here, each naming the constraints. */
+morph_status Build::coarse_mesh() {
     {
         Cdt cdt;
         CdtResult r;
@@ -6427,8 +6625,12 @@ morph_status build_map(const morph_shape *src, const morph_shape *dst, const Bui
             return MORPH_ERR_LIMIT;
         }
     }
-    /* constrained coarse edges by key, for repairs that change the connectivity */
-    mvec<std::pair<uint64_t, int>> ckey;
+    return MORPH_OK;
+}
+
+/* Constrained coarse edges by key (for repairs that change the connectivity), each coarse edge's
+ * constraint piece, the patches, and the coarse triangles that invert in the target. */
+void Build::index_constraint_pieces() {
     for (size_t i = 0; i < segs.size() / 2; i++) ckey.push_back({ukey(segs[2 * i], segs[2 * i + 1]), (int)i});
     std::sort(ckey.begin(), ckey.end());
     auto con_of = [&](int a, int b) -> int {
@@ -6442,73 +6644,95 @@ morph_status build_map(const morph_shape *src, const morph_shape *dst, const Bui
     };
     rebuild_con(ctris, ccon); /* split constraint pieces are looked up by their vertices too */
     make_patches(S, ctris, ccon, seg_owner, bounding, C);
-    mvec<int> inv_list;
-    C.inverted_before = count_inverted(C, S, &inv_list);
-    if (C.inverted_before > 0 && !O.no_repair) {
-        /* L1: flips that stay valid in the source and shrink the inverted target area */
-        mvec<int> tr = ctris, con1 = ccon;
-        greedy_flips(S, tr, con1);
-        mvec<int> con2;
-        rebuild_con(tr, con2);
-        Coarse C2;
-        make_patches(S, tr, con2, seg_owner, bounding, C2);
-        int left = count_inverted(C2, S, nullptr);
-        if (left < C.inverted_before) {
-            C2.inverted_before = C.inverted_before;
-            C2.fixed_by[1] = C.inverted_before - left;
-            ctris = tr;
-            ccon = con2;
-            C = C2;
+    C.inverted_before = count_inverted(C, S, nullptr);
+}
+
+/* The constraint piece between samples a and b, or -1. */
+int Build::con_of(int a, int b) const {
+    auto it = std::lower_bound(ckey.begin(), ckey.end(), std::make_pair(ukey(a, b), -1));
+    return (it != ckey.end() && it->first == ukey(a, b)) ? it->second : -1;
+}
+
+/* Each edge's constraint piece for triangles tr. */
+void Build::rebuild_con(const mvec<int> &tr, mvec<int> &con) const {
+    con.assign(tr.size(), -1);
+    for (size_t t = 0; t < tr.size() / 3; t++)
+        for (int k = 0; k < 3; k++) con[3 * t + k] = con_of(tr[3 * t + k], tr[3 * t + nx3(k)]);
+}
+
+/* Repair L1: flips that stay valid in the source and shrink the inverted target area, kept when
+ * they fold fewer triangles. Returns the folds the flipped mesh has left. */
+int Build::repair_l1_flips() {
+    mvec<int> tr = ctris, con1 = ccon;
+    greedy_flips(S, tr, con1);
+    mvec<int> con2;
+    rebuild_con(tr, con2);
+    Coarse C2;
+    make_patches(S, tr, con2, seg_owner, bounding, C2);
+    int left = count_inverted(C2, S, nullptr);
+    if (left < C.inverted_before) {
+        C2.inverted_before = C.inverted_before;
+        C2.fixed_by[1] = C.inverted_before - left;
+        ctris = tr;
+        ccon = con2;
+        C = C2;
+    }
+    return left;
+}
+
+/* Repair L1: the target's own CDT, when it is valid in the source too (every triangle sound and
+ * the angles round every inner sample closing to 2 pi) and folds nothing. */
+void Build::repair_l1_target_cdt() {
+    Cdt cdt;
+    CdtResult r;
+    mvec<int> s2, o2;
+    mvec<char> b2;
+    if (coarse_cdt(S, 1, cdt, s2, b2, o2, r) == MORPH_OK && cdt.num_duplicates == 0) {
+        mvec<int> tt;
+        cdt.extract(tt, nullptr, nullptr, nullptr);
+        bool valid = true;
+        for (size_t t = 0; t < tt.size() / 3 && valid; t++)
+            if (!sound_triangle(S.s[tt[3 * t]], S.s[tt[3 * t + 1]], S.s[tt[3 * t + 2]])) valid = false;
+        /* positive triangles can still overlap around a branch point: angles must close to 2 pi */
+        if (valid) {
+            mvec<double> sum(S.s.size(), 0.0);
+            mvec<std::pair<uint64_t, int>> ek2;
+            for (size_t t = 0; t < tt.size() / 3; t++)
+                for (int k = 0; k < 3; k++) {
+                    int v = tt[3 * t + k];
+                    Vec2 o = S.s[v], a = S.s[tt[3 * t + nx3(k)]], b = S.s[tt[3 * t + pv3(k)]];
+                    sum[v] += std::atan2(cross(a - o, b - o), dot(a - o, b - o));
+                    ek2.push_back({ukey(tt[3 * t + k], tt[3 * t + nx3(k)]), 0});
+                }
+            std::sort(ek2.begin(), ek2.end());
+            mvec<char> rim(S.s.size(), 0);
+            for (size_t i = 0; i < ek2.size(); i++) {
+                bool single = (i == 0 || ek2[i - 1].first != ek2[i].first) &&
+                              (i + 1 == ek2.size() || ek2[i + 1].first != ek2[i].first);
+                if (single) rim[ek2[i].first >> 32] = rim[ek2[i].first & 0xffffffffu] = 1;
+            }
+            for (size_t v = 0; v < S.s.size() && valid; v++)
+                if (!rim[v] && sum[v] != 0 && std::fabs(sum[v] - 2 * kPi) > 1e-6) valid = false;
         }
-        /* L1: the target's own CDT, when it is valid in the source too */
-        if (left > 0) {
-            Cdt cdt;
-            CdtResult r;
-            mvec<int> s2, o2;
-            mvec<char> b2;
-            if (coarse_cdt(S, 1, cdt, s2, b2, o2, r) == MORPH_OK && cdt.num_duplicates == 0) {
-                mvec<int> tt;
-                cdt.extract(tt, nullptr, nullptr, nullptr);
-                bool valid = true;
-                for (size_t t = 0; t < tt.size() / 3 && valid; t++)
-                    if (!sound_triangle(S.s[tt[3 * t]], S.s[tt[3 * t + 1]], S.s[tt[3 * t + 2]])) valid = false;
-                /* positive triangles can still overlap around a branch point: angles must close to 2 pi */
-                if (valid) {
-                    mvec<double> sum(S.s.size(), 0.0);
-                    mvec<std::pair<uint64_t, int>> ek2;
-                    for (size_t t = 0; t < tt.size() / 3; t++)
-                        for (int k = 0; k < 3; k++) {
-                            int v = tt[3 * t + k];
-                            Vec2 o = S.s[v], a = S.s[tt[3 * t + nx3(k)]], b = S.s[tt[3 * t + pv3(k)]];
-                            sum[v] += std::atan2(cross(a - o, b - o), dot(a - o, b - o));
-                            ek2.push_back({ukey(tt[3 * t + k], tt[3 * t + nx3(k)]), 0});
-                        }
-                    std::sort(ek2.begin(), ek2.end());
-                    mvec<char> rim(S.s.size(), 0);
-                    for (size_t i = 0; i < ek2.size(); i++) {
-                        bool single = (i == 0 || ek2[i - 1].first != ek2[i].first) &&
-                                      (i + 1 == ek2.size() || ek2[i + 1].first != ek2[i].first);
-                        if (single) rim[ek2[i].first >> 32] = rim[ek2[i].first & 0xffffffffu] = 1;
-                    }
-                    for (size_t v = 0; v < S.s.size() && valid; v++)
-                        if (!rim[v] && sum[v] != 0 && std::fabs(sum[v] - 2 * kPi) > 1e-6) valid = false;
-                }
-                if (valid && tt.size() == ctris.size()) {
-                    mvec<int> con3;
-                    rebuild_con(tt, con3);
-                    Coarse C3;
-                    make_patches(S, tt, con3, seg_owner, bounding, C3);
-                    if (count_inverted(C3, S, nullptr) == 0) {
-                        C3.inverted_before = C.inverted_before;
-                        C3.fixed_by[1] = C.inverted_before;
-                        ctris = tt;
-                        ccon = con3;
-                        C = C3;
-                    }
-                }
+        if (valid && tt.size() == ctris.size()) {
+            mvec<int> con3;
+            rebuild_con(tt, con3);
+            Coarse C3;
+            make_patches(S, tt, con3, seg_owner, bounding, C3);
+            if (count_inverted(C3, S, nullptr) == 0) {
+                C3.inverted_before = C.inverted_before;
+                C3.fixed_by[1] = C.inverted_before;
+                ctris = tt;
+                ccon = con3;
+                C = C3;
             }
         }
     }
+}
+
+/* Repair L2: what still folds (or is a sliver) in the target grows into polygon patches, mapped
+ * as one region each. */
+void Build::repair_l2_polygons() {
     int unfit = 0;
     for (size_t t = 0; t < C.tri.size() / 3; t++)
         if (!C.patches[C.tri_patch[t]].polygon && !target_fine(S, C.tri, (int)t)) unfit++;
@@ -6527,46 +6751,49 @@ morph_status build_map(const morph_shape *src, const morph_shape *dst, const Bui
             C = C4;
         }
     }
-    inv_list.clear();
+}
+
+/* What L1 and L2 left folded: the report (the triangles, where, a suggested move) is written
+ * now, into the caller's diagnostic when repair is off (the build fails here), else into
+ * coarse_report for L3's untangler on the dense mesh, given only if that fails too. */
+morph_status Build::report_coarse_folds() {
+    mvec<int> inv_list;
     int still = count_inverted(C, S, &inv_list);
-    /* What L2 left folded goes on to L3's untangler on the dense mesh; its report is written
-     * now and given only if that fails too. */
-    morph_diagnostic coarse_report;
-    std::memset(&coarse_report, 0, sizeof coarse_report);
-    int coarse_left = O.no_repair ? 0 : still;
+    coarse_left = O.no_repair ? 0 : still;
     if (still > 0) {
-        morph_diagnostic *final_diag = diag;
-        if (coarse_left > 0) diag = &coarse_report;
-        if (diag) {
-            diag->status = MORPH_ERR_FOLDOVER;
-            diag->inverted_count = still;
+        morph_diagnostic *dg = coarse_left > 0 ? &coarse_report : diag;
+        if (dg) {
+            dg->status = MORPH_ERR_FOLDOVER;
+            dg->inverted_count = still;
             for (int i = 0; i < still; i++) list_triangle(diag, i, C, S, inv_list[i]);
             int t = inv_list[0];
             Vec2 c = (1.0 / 3) * (S.d[C.tri[3 * t]] + S.d[C.tri[3 * t + 1]] + S.d[C.tri[3 * t + 2]]);
-            diag->x = c.x;
-            diag->y = c.y;
-            diag->index = t;
+            dg->x = c.x;
+            dg->y = c.y;
+            dg->index = t;
             int sv = -1;
             Vec2 sq = {0, 0};
             char hint[96] = "";
             if (suggest_move(C, S, inv_list, &sv, &sq)) {
-                diag->suggest_sample = sv;
-                diag->suggest_x = sq.x;
-                diag->suggest_y = sq.y;
+                dg->suggest_sample = sv;
+                dg->suggest_x = sq.x;
+                dg->suggest_y = sq.y;
                 std::snprintf(hint, sizeof hint, "; try moving target sample %d to (%g, %g)", sv, sq.x, sq.y);
             }
-            std::snprintf(diag->message, sizeof diag->message,
+            std::snprintf(dg->message, sizeof dg->message,
                           "%d coarse triangle%s invert in the target%s (first: triangle %d of samples %d %d %d near (%g, %g))%s",
                           still, still > 1 ? "s" : "", O.no_repair ? "" : " and could not be repaired", t, C.tri[3 * t],
                           C.tri[3 * t + 1], C.tri[3 * t + 2], c.x, c.y, hint);
         }
-        diag = final_diag;
         if (coarse_left == 0) return MORPH_ERR_FOLDOVER;
     }
-    ctx.t_coarse = now_ms() - t1;
-    double t2 = now_ms();
-    /* ---- dense source mesh: one global refined CDT with every coarse edge as a constraint ---- */
-    int ne = (int)C.edges.size();
+    return MORPH_OK;
+}
+
+/* Stage "dense mesh", refinement: one global refined CDT of the samples with every coarse edge
+ * as a constraint, so every patch's mesh shares its seams with its neighbours'. */
+morph_status Build::refine_dense(Cdt &D) {
+    ne = (int)C.edges.size();
     mvec<int> dseg(2 * (size_t)ne);
     mvec<char> dbound(ne);
     for (int e = 0; e < ne; e++) {
@@ -6574,7 +6801,6 @@ morph_status build_map(const morph_shape *src, const morph_shape *dst, const Bui
         dseg[2 * e + 1] = C.edges[e].q;
         dbound[e] = C.edges[e].bounding;
     }
-    Cdt D;
     {
         CdtSettings st;
         st.refine = true;
@@ -6603,136 +6829,28 @@ morph_status build_map(const morph_shape *src, const morph_shape *dst, const Bui
         }
         D.release_scratch();
     }
-    mvec<int> &stri = M->tri[0];
-    mvec<Vec2> &sxy = M->xy[0];
-    mvec<int> dvseg;
-    mvec<double> dvt;
-    int nv = (int)D.P.size();
-    /* parameter of a dense vertex along coarse edge e */
-    auto param = [&](int v, int e) -> double {
-        if (v == C.edges[e].p) return 0.0;
-        if (v == C.edges[e].q) return 1.0;
-        return dvseg[v] == e ? dvt[v] : -1.0;
-    };
-    /* coarse edge lookup by corner pair */
-    mvec<std::pair<uint64_t, int>> ekey;
+    return MORPH_OK;
+}
+
+/* Stage "dense mesh", extraction: the kept triangles as the map's source mesh, each with its
+ * patch, and the mesh's outline. Refinement numbers its vertices in the order it inserts them,
+ * scattered over the region; every later stage (patches, maps, statistics, point location,
+ * rendering) walks the mesh, so a mesh too big for the caches has its added vertices renumbered
+ * along a Hilbert curve and its triangles by their lowest corner (a third less build time at a
+ * million vertices; below the threshold the sorts cost more than they save). The samples keep
+ * their indices. */
+morph_status Build::extract_dense(Cdt &D) {
+    nv = (int)D.P.size();
     for (int e = 0; e < ne; e++) ekey.push_back({ukey(C.edges[e].p, C.edges[e].q), e});
     std::sort(ekey.begin(), ekey.end());
-    auto edge_of = [&](int a, int b) -> int {
-        auto it = std::lower_bound(ekey.begin(), ekey.end(), std::make_pair(ukey(a, b), -1));
-        return (it != ekey.end() && it->first == ukey(a, b)) ? it->second : -1;
-    };
-    /* the coarse edge a constrained dense edge a-b lies on: the one its added end was put on,
-     * or the coarse edge between its two ends where both are samples */
-    auto coarse_edge_of = [&](int a, int b) -> int {
-        if (a >= ns && dvseg[a] >= 0) return dvseg[a];
-        if (b >= ns && dvseg[b] >= 0) return dvseg[b];
-        return edge_of(a, b);
-    };
-    /* The outline of the source dense mesh, for coverage: its border edges, (a, b, triangle). */
-    auto make_outline = [&](int nt, auto border, auto corner) {
-        M->outline.clear();
-        for (int t = 0; t < nt; t++)
-            for (int k = 0; k < 3; k++)
-                if (border(t, k)) {
-                    M->outline.push_back(corner(t, k));
-                    M->outline.push_back(corner(t, nx3(k)));
-                    M->outline.push_back(t);
-                }
-    };
-    /* Patches of dense triangles: the regions between coarse edges, each named by a bounding
-     * edge. The mesh comes through kept(t), nbr(t, k) (a pack_link) and corner(t, k) for n ids,
-     * so the extraction of a big mesh can run this on the triangulation's own adjacency (the
-     * renumbered adjacency is never stored: at a million vertices, 23 MB of fresh pages fewer).
-     * The regions are joined by union-find in one pass over the ids rather than walked: a walk
-     * of a million-triangle mesh by slot was a cache miss a step. out[t] is t's patch, -1 where
-     * t is not kept; out is the union-find forest until then, and a root holds -2 - patch once
-     * its region is named. */
-    morph_status fill_status = MORPH_OK;
-    auto flood_patches = [&](int n, auto kept, auto nbr, auto corner, mvec<int> &out) {
-        out.resize((size_t)n);
-        for (int t = 0; t < n; t++) out[(size_t)t] = kept(t) ? t : -1;
-        auto find = [&](int x) {
-            while (out[(size_t)x] != x) {
-                out[(size_t)x] = out[(size_t)out[(size_t)x]]; /* path halving */
-                x = out[(size_t)x];
-            }
-            return x;
-        };
-        for (int t = 0; t < n; t++) {
-            if (out[(size_t)t] < 0) continue;
-            for (int k = 0; k < 3; k++) {
-                const int u = nbr(t, k);
-                if (u < 0 || link_constrained(u)) continue;
-                int a = find(t), b = find(u);
-                if (a != b) out[(size_t)std::max(a, b)] = std::min(a, b);
-            }
-        }
-        for (int t = 0; t < n; t++)
-            if (out[(size_t)t] >= 0) out[(size_t)t] = find(t);
-        /* name each region by the first of its bounding edges */
-        for (int t = 0; t < n; t++) {
-            if (out[(size_t)t] < 0) continue;
-            const int r = out[(size_t)t] <= -2 ? t : out[(size_t)t];
-            if (out[(size_t)r] <= -2) continue;
-            for (int k = 0; k < 3; k++) {
-                if (!link_constrained(nbr(t, k))) continue;
-                int a = corner(t, k), b = corner(t, nx3(k));
-                int e = coarse_edge_of(a, b);
-                if (e < 0) continue;
-                const int pid = param(a, e) < param(b, e) ? C.edges[e].left : C.edges[e].right;
-                if (pid < 0) continue; /* no patch on that side: look further */
-                out[(size_t)r] = -2 - pid;
-                break;
-            }
-        }
-        /* a region's root is its smallest id (unions keep the smaller root), so an unnamed
-         * region is found at its root, before any of its other ids */
-        for (int t = 0; t < n; t++) {
-            const int r = out[(size_t)t];
-            if (r < 0 || r == t) {
-                if (r == t) {
-                    /* a region that no coarse edge names a patch for: only inputs at the edge of
-                     * what floating point resolves get here (points 1e-139 apart on a 100-pixel
-                     * shape) */
-                    const Vec2 &q = sxy[corner(t, 0)];
-                    diag_set(diag, MORPH_ERR_DEGENERATE_INPUT,
-                             "the dense mesh has a region in no patch near (%g, %g): the input is too degenerate", q.x, q.y);
-                    fill_status = MORPH_ERR_DEGENERATE_INPUT;
-                    return;
-                }
-                continue;
-            }
-            out[(size_t)t] = -2 - out[(size_t)r]; /* r still holds -2 - patch (roots are rewritten below) */
-        }
-        for (int t = 0; t < n; t++)
-            if (out[(size_t)t] <= -2) out[(size_t)t] = -2 - out[(size_t)t];
-    };
-    mvec<int> &spatch = M->patch[0];
-    /* the big mesh: patches by slot, then in the renumbered order */
-    auto patches_and_outline = [&](const SlotView &V) {
-        mvec<int> by_slot;
-        flood_patches(V.nslots(), [&](int s) { return V.kept(s); }, [&](int s, int k) { return V.nbr(s, k); },
-                      [&](int s, int k) { return V.corner(s, k); }, by_slot);
-        if (fill_status != MORPH_OK) return;
-        spatch.resize((size_t)V.nt());
-        for (int u = 0; u < V.nt(); u++) spatch[(size_t)u] = by_slot[(size_t)V.slot(u)];
-        release(by_slot);
-        make_outline(V.nt(), [&](int u, int k) { return V.border(u, k); }, [&](int u, int k) { return V.corner(V.slot(u), k); });
-    };
-    /* Refinement numbers its vertices in the order it inserts them, scattered over the region;
-     * every later stage (patches, maps, statistics, point location, rendering) walks the mesh,
-     * so a mesh too big for the caches has its added vertices renumbered along a Hilbert curve
-     * and its triangles by their lowest corner (a third less build time at a million vertices;
-     * below the threshold the sorts cost more than they save). The samples keep their indices. */
     if ((size_t)D.T.size() >= (size_t)kConstrainedEdge) {
         diag_set(diag, MORPH_ERR_LIMIT, "the dense mesh needs more than %d triangles", kConstrainedEdge - 1);
         return MORPH_ERR_LIMIT;
     }
     if (nv - ns >= 32768) {
-        extract_renumbered(D, ns, S.s, sxy, dvseg, dvt, stri, patches_and_outline);
+        extract_renumbered(D, ns, S.s, sxy, dvseg, dvt, stri, [this](const SlotView &V) { patches_and_outline(V); });
     } else {
-        mvec<int> scon;
+        mvec<int> nbr0, scon; /* adjacency, constrained edges marked (pack_link) */
         D.extract(stri, &nbr0, nullptr, &scon);
         for (size_t i = 0; i < nbr0.size(); i++) nbr0[i] = pack_link(nbr0[i], scon[i] >= 0);
         sxy.resize(nv);
@@ -6749,49 +6867,156 @@ morph_status build_map(const morph_shape *src, const morph_shape *dst, const Bui
     /* the triangulation is not needed again: its blocks (some 120 bytes a vertex) go now, where
      * the arrays that follow can take them back from a workspace */
     D = Cdt();
-    int nt = (int)stri.size() / 3;
-    bool outline_stale = false;
-    ctx.t_dense = now_ms() - t2;
-    double t3 = now_ms();
-    /* The target mesh grows patch by patch to about the source mesh's size. Room for a quarter
-     * more is reserved up front: grown by doubling instead, a million-vertex map allocated and
-     * copied some 50 MB of arrays it then dropped, and a fresh page costs more than a copy.
-     * Room never written is never touched. Reserved before the stage's other arrays (when the
-     * target mesh is stored, below), biggest first: the blocks the triangulation gave back then
-     * go to the arrays they fit best. */
-    mvec<Vec2> &dxy = M->xy[1], &dmap = M->mapped[1];
-    mvec<int> &dtri = M->tri[1], &dpatch = M->patch[1];
-    const size_t room_v = (size_t)nv + (size_t)nv / 4 + 64, room_t = (size_t)nt + (size_t)nt / 4 + 64;
-    auto reserve_target = [&] {
-        dtri.clear();
-        dtri.reserve(3 * room_t);
-        dxy.clear();
-        dxy.reserve(room_v);
-        dmap.clear();
-        dmap.reserve(room_v);
-        dpatch.clear();
-        dpatch.reserve(room_t);
+    nt = (int)stri.size() / 3;
+    return MORPH_OK;
+}
+
+/* The parameter of dense vertex v along coarse edge e (-1: not on it). */
+double Build::param(int v, int e) const {
+    if (v == C.edges[e].p) return 0.0;
+    if (v == C.edges[e].q) return 1.0;
+    return dvseg[v] == e ? dvt[v] : -1.0;
+}
+
+/* The coarse edge between samples a and b, or -1. */
+int Build::edge_of(int a, int b) const {
+    auto it = std::lower_bound(ekey.begin(), ekey.end(), std::make_pair(ukey(a, b), -1));
+    return (it != ekey.end() && it->first == ukey(a, b)) ? it->second : -1;
+}
+
+/* The coarse edge a constrained dense edge a-b lies on: the one its added end was put on, or the
+ * coarse edge between its two ends where both are samples. */
+int Build::coarse_edge_of(int a, int b) const {
+    if (a >= ns && dvseg[a] >= 0) return dvseg[a];
+    if (b >= ns && dvseg[b] >= 0) return dvseg[b];
+    return edge_of(a, b);
+}
+
+/* The outline of the source dense mesh, for coverage: its border edges, (a, b, triangle). */
+template <class Border, class Corner>
+void Build::make_outline(int n, Border border, Corner corner) {
+    M->outline.clear();
+    for (int t = 0; t < n; t++)
+        for (int k = 0; k < 3; k++)
+            if (border(t, k)) {
+                M->outline.push_back(corner(t, k));
+                M->outline.push_back(corner(t, nx3(k)));
+                M->outline.push_back(t);
+            }
+}
+
+/* Patches of dense triangles: the regions between coarse edges, each named by a bounding
+ * edge. The mesh comes through kept(t), nbr(t, k) (a pack_link) and corner(t, k) for n ids,
+ * so the extraction of a big mesh can run this on the triangulation's own adjacency (the
+ * renumbered adjacency is never stored: at a million vertices, 23 MB of fresh pages fewer).
+ * The regions are joined by union-find in one pass over the ids rather than walked: a walk
+ * of a million-triangle mesh by slot was a cache miss a step. out[t] is t's patch, -1 where
+ * t is not kept; out is the union-find forest until then, and a root holds -2 - patch once
+ * its region is named. */
+template <class Kept, class Nbr, class Corner>
+void Build::flood_patches(int n, Kept kept, Nbr nbr, Corner corner, mvec<int> &out) {
+    out.resize((size_t)n);
+    for (int t = 0; t < n; t++) out[(size_t)t] = kept(t) ? t : -1;
+    auto find = [&](int x) {
+        while (out[(size_t)x] != x) {
+            out[(size_t)x] = out[(size_t)out[(size_t)x]]; /* path halving */
+            x = out[(size_t)x];
+        }
+        return x;
     };
-    /* Usually every patch's target mesh is its source mesh carried by the map (the direct
-     * mode's affine image, or the disk composite's image where that is a valid mesh, below):
-     * while that holds nothing of the target mesh is stored (a million-vertex map is half the
-     * memory and its build some 60 MB of fresh pages less); the first patch whose target mesh
-     * is its own writes out the target mesh so far, which is what the patches before it would
-     * have written. */
-    const bool disk = O.mode == MORPH_MAP_DISK;
-    bool image = true;
+    for (int t = 0; t < n; t++) {
+        if (out[(size_t)t] < 0) continue;
+        for (int k = 0; k < 3; k++) {
+            const int u = nbr(t, k);
+            if (u < 0 || link_constrained(u)) continue;
+            int a = find(t), b = find(u);
+            if (a != b) out[(size_t)std::max(a, b)] = std::min(a, b);
+        }
+    }
+    for (int t = 0; t < n; t++)
+        if (out[(size_t)t] >= 0) out[(size_t)t] = find(t);
+    /* name each region by the first of its bounding edges */
+    for (int t = 0; t < n; t++) {
+        if (out[(size_t)t] < 0) continue;
+        const int r = out[(size_t)t] <= -2 ? t : out[(size_t)t];
+        if (out[(size_t)r] <= -2) continue;
+        for (int k = 0; k < 3; k++) {
+            if (!link_constrained(nbr(t, k))) continue;
+            int a = corner(t, k), b = corner(t, nx3(k));
+            int e = coarse_edge_of(a, b);
+            if (e < 0) continue;
+            const int pid = param(a, e) < param(b, e) ? C.edges[e].left : C.edges[e].right;
+            if (pid < 0) continue; /* no patch on that side: look further */
+            out[(size_t)r] = -2 - pid;
+            break;
+        }
+    }
+    /* a region's root is its smallest id (unions keep the smaller root), so an unnamed
+     * region is found at its root, before any of its other ids */
+    for (int t = 0; t < n; t++) {
+        const int r = out[(size_t)t];
+        if (r < 0 || r == t) {
+            if (r == t) {
+                /* a region that no coarse edge names a patch for: only inputs at the edge of
+                 * what floating point resolves get here (points 1e-139 apart on a 100-pixel
+                 * shape) */
+                const Vec2 &q = sxy[corner(t, 0)];
+                diag_set(diag, MORPH_ERR_DEGENERATE_INPUT,
+                         "the dense mesh has a region in no patch near (%g, %g): the input is too degenerate", q.x, q.y);
+                fill_status = MORPH_ERR_DEGENERATE_INPUT;
+                return;
+            }
+            continue;
+        }
+        out[(size_t)t] = -2 - out[(size_t)r]; /* r still holds -2 - patch (roots are rewritten below) */
+    }
+    for (int t = 0; t < n; t++)
+        if (out[(size_t)t] <= -2) out[(size_t)t] = -2 - out[(size_t)t];
+}
+
+/* The big mesh's patches by slot, then in the renumbered order, and its outline. */
+void Build::patches_and_outline(const SlotView &V) {
+    mvec<int> by_slot;
+    flood_patches(V.nslots(), [&](int s) { return V.kept(s); }, [&](int s, int k) { return V.nbr(s, k); },
+                  [&](int s, int k) { return V.corner(s, k); }, by_slot);
+    if (fill_status != MORPH_OK) return;
+    spatch.resize((size_t)V.nt());
+    for (int u = 0; u < V.nt(); u++) spatch[(size_t)u] = by_slot[(size_t)V.slot(u)];
+    release(by_slot);
+    make_outline(V.nt(), [&](int u, int k) { return V.border(u, k); }, [&](int u, int k) { return V.corner(V.slot(u), k); });
+}
+
+/* Stage "patch maps", set-up: the seam vertices (on coarse edges) with their targets, linear
+ * along each coarse edge; each coarse edge's dense vertices in order; what the untangler may not
+ * move; each patch's dense triangles.
+ *
+ * The target mesh grows patch by patch to about the source mesh's size. Room for a quarter
+ * more is reserved up front: grown by doubling instead, a million-vertex map allocated and
+ * copied some 50 MB of arrays it then dropped, and a fresh page costs more than a copy.
+ * Room never written is never touched. Reserved before the stage's other arrays (when the
+ * target mesh is stored, below), biggest first: the blocks the triangulation gave back then
+ * go to the arrays they fit best.
+ *
+ * Usually every patch's target mesh is its source mesh carried by the map (the direct
+ * mode's affine image, or the disk composite's image where that is a valid mesh, below):
+ * while that holds nothing of the target mesh is stored (a million-vertex map is half the
+ * memory and its build some 60 MB of fresh pages less); the first patch whose target mesh
+ * is its own writes out the target mesh so far, which is what the patches before it would
+ * have written. */
+void Build::index_seams() {
+    room_v = (size_t)nv + (size_t)nv / 4 + 64;
+    room_t = (size_t)nt + (size_t)nt / 4 + 64;
     /* seam vertices and their targets */
-    mvec<Vec2> &smap = M->mapped[0];
     smap.assign(nv, {0, 0});
-    mvec<char> seam(nv, 0);
+    seam.assign(nv, 0);
     for (int v = 0; v < ns; v++) { smap[v] = S.d[v]; seam[v] = 1; }
     /* each coarse edge's dense vertices by parameter: edge e's are on_edge[edge_start[e] ..
      * edge_start[e + 1]) (one array for all: an edge holds a few) */
-    mvec<int> edge_start((size_t)ne + 1, 0);
+    edge_start.assign((size_t)ne + 1, 0);
     for (int v = ns; v < nv; v++)
         if (dvseg[v] >= 0) edge_start[(size_t)dvseg[v] + 1]++;
     for (int e = 0; e < ne; e++) edge_start[(size_t)e + 1] += edge_start[(size_t)e];
-    mvec<std::pair<double, int>> on_edge((size_t)edge_start[(size_t)ne]);
+    on_edge.resize((size_t)edge_start[(size_t)ne]);
     {
         mvec<int> at(edge_start.begin(), edge_start.end() - 1);
         for (int v = ns; v < nv; v++) {
@@ -6805,12 +7030,13 @@ morph_status build_map(const morph_shape *src, const morph_shape *dst, const Bui
     for (int e = 0; e < ne; e++) std::sort(on_edge.begin() + edge_start[(size_t)e], on_edge.begin() + edge_start[(size_t)e + 1]);
     release(dvt);
     /* what the untangler may not move: the samples and the dense vertices on features */
-    mvec<char> locked(nv, 0);
+    locked.assign(nv, 0);
     for (int v = 0; v < nv; v++) locked[v] = v < ns || (dvseg[v] >= 0 && C.edges[dvseg[v]].constrained);
-    mvec<int> vedge(std::move(dvseg)); /* follows the renumbering below */
+    vedge = std::move(dvseg); /* follows the renumbering below */
     /* per patch: its dense triangles and interior vertices */
-    int np = (int)C.patches.size();
-    mvec<int> pstart(np + 1, 0), plist(nt);
+    np = (int)C.patches.size();
+    pstart.assign(np + 1, 0);
+    plist.assign(nt, 0);
     for (int t = 0; t < nt; t++) pstart[spatch[t] + 1]++;
     for (int p = 0; p < np; p++) pstart[p + 1] += pstart[p];
     {
@@ -6818,380 +7044,442 @@ morph_status build_map(const morph_shape *src, const morph_shape *dst, const Bui
         for (int t = 0; t < nt; t++) plist[fill[spatch[t]]++] = t;
     }
     /* target dense mesh: seam vertices first (same order as the source ids that are seams) */
-    mvec<int> tid(nv, -1);
-    auto push_seams = [&] {
-        for (int v = 0; v < nv; v++)
-            if (seam[v]) {
-                tid[v] = (int)dxy.size();
-                dxy.push_back(smap[v]);
-                dmap.push_back(sxy[v]);
-            }
-    };
-    /* the target mesh of patches 0 .. upto-1, each the image of its source patch mesh, as
-     * the loop below appends a patch: interior vertices in the order of first use */
-    auto write_out_target = [&](int upto) {
-        reserve_target();
-        push_seams();
-        for (int q = 0; q < upto; q++)
-            for (int k = pstart[q]; k < pstart[q + 1]; k++) {
-                const int t = plist[k];
-                for (int j = 0; j < 3; j++) {
-                    const int v = stri[3 * t + j];
-                    if (tid[v] < 0) {
-                        tid[v] = (int)dxy.size();
-                        dxy.push_back(smap[v]);
-                        dmap.push_back(sxy[v]);
-                    }
-                    dtri.push_back(tid[v]);
+    tid.assign(nv, -1);
+    local_of.assign(nv, -1);
+    replaced.assign(np, 0);
+}
+
+/* Room for the target mesh (see index_seams). */
+void Build::reserve_target() {
+    dtri.clear();
+    dtri.reserve(3 * room_t);
+    dxy.clear();
+    dxy.reserve(room_v);
+    dmap.clear();
+    dmap.reserve(room_v);
+    dpatch.clear();
+    dpatch.reserve(room_t);
+}
+
+/* The target dense mesh starts with the seam vertices (same order as the source ids that are seams). */
+void Build::push_seams() {
+    for (int v = 0; v < nv; v++)
+        if (seam[v]) {
+            tid[v] = (int)dxy.size();
+            dxy.push_back(smap[v]);
+            dmap.push_back(sxy[v]);
+        }
+}
+
+/* The target mesh of patches 0 .. upto-1, each the image of its source patch mesh, as the patch
+ * loop would have appended them: interior vertices in the order of first use. */
+void Build::write_out_target(int upto) {
+    reserve_target();
+    push_seams();
+    for (int q = 0; q < upto; q++)
+        for (int k = pstart[q]; k < pstart[q + 1]; k++) {
+            const int t = plist[k];
+            for (int j = 0; j < 3; j++) {
+                const int v = stri[3 * t + j];
+                if (tid[v] < 0) {
+                    tid[v] = (int)dxy.size();
+                    dxy.push_back(smap[v]);
+                    dmap.push_back(sxy[v]);
                 }
-                dpatch.push_back(q);
+                dtri.push_back(tid[v]);
             }
-    };
-    mvec<int> ring, local_of(nv, -1);
-    LocalMesh Ls, Lt, Gs, Gt;
-    /* a patch that cannot be meshed in the target is reported like a fold: its triangles */
-    auto list_patch = [&](morph_diagnostic *dg, int p) {
-        if (!dg) return;
-        dg->index = p;
-        int n = 0;
-        for (int t = 0; t < (int)C.tri.size() / 3; t++)
-            if (C.tri_patch[t] == p) list_triangle(dg, n++, C, S, t);
-        dg->inverted_count = n;
-        if (n == 0) return;
-        /* where it is: the target centre of its first triangle, in the message as well */
-        const double *q = dg->inverted[0].xy;
-        dg->x = (q[0] + q[2] + q[4]) / 3;
-        dg->y = (q[1] + q[3] + q[5]) / 3;
-        size_t len = std::strlen(dg->message);
-        std::snprintf(dg->message + len, sizeof dg->message - len, " near (%.6g, %.6g)", dg->x, dg->y);
-    };
-    Cdt patch_cdt;
-    /* source patch meshes replaced by L3: new triangles (global ids) and their patches */
-    mvec<int> remesh_tri, remesh_patch, gid_src;
-    mvec<char> replaced(np, 0);
-    /* a patch's working arrays, kept from patch to patch (a build has hundreds of small
-     * patches: allocating and growing these for each made thousands of allocations) */
-    mvec<int> sverts, rs, gid;
-    mvec<Vec2> tring, ps, img, tp, tsrc, sdst;
-    mvec<char> fs, fixed_t, fixed_s;
-    mvec<double> ang;
+            dpatch.push_back(q);
+        }
+}
+
+/* A patch that cannot be meshed in the target is reported like a fold: its triangles. */
+void Build::list_patch(morph_diagnostic *dg, int p) {
+    if (!dg) return;
+    dg->index = p;
+    int n = 0;
+    for (int t = 0; t < (int)C.tri.size() / 3; t++)
+        if (C.tri_patch[t] == p) list_triangle(dg, n++, C, S, t);
+    dg->inverted_count = n;
+    if (n == 0) return;
+    /* where it is: the target centre of its first triangle, in the message as well */
+    const double *q = dg->inverted[0].xy;
+    dg->x = (q[0] + q[2] + q[4]) / 3;
+    dg->y = (q[1] + q[3] + q[5]) / 3;
+    size_t len = std::strlen(dg->message);
+    std::snprintf(dg->message + len, sizeof dg->message - len, " near (%.6g, %.6g)", dg->x, dg->y);
+}
+
+/* Stage "patch maps": every patch mapped in turn (map_patch). */
+morph_status Build::map_patches() {
     for (int p = 0; p < np; p++) {
-        const CoarsePatch &P = C.patches[p];
-        int mean_value_before = ctx.solve.mean_value_solves;
-        /* boundary ring of dense seam vertices, counter-clockwise in the source */
-        ring.clear();
-        int nc = (int)P.corners.size();
-        for (int i = 0; i < nc; i++) {
-            int a = P.corners[i], b = P.corners[(i + 1) % nc];
-            ring.push_back(a);
-            int e = edge_of(a, b);
-            if (e < 0) continue;
-            const int l0 = edge_start[(size_t)e], l1 = edge_start[(size_t)e + 1];
-            if (C.edges[e].p == a)
-                for (int k = l0; k < l1; k++) ring.push_back(on_edge[(size_t)k].second);
-            else
-                for (int k = l1; k-- > l0;) ring.push_back(on_edge[(size_t)k].second);
+        morph_status s = map_patch(p);
+        if (s != MORPH_OK) return s;
+    }
+    return MORPH_OK;
+}
+
+/* One patch: its rim, its source mesh, its target mesh, the correspondence between them (affine,
+ * harmonic onto the target polygon, or the disk maps' composite), then repair (a local Tutte
+ * relaxation; L3 on a polygon patch), and the patch joins the map.
+ * The composite is bijective, but its vertex samples joined by straight edges can fold
+ * where it bends sharply inside one source triangle. Such vertices are relaxed toward
+ * the average of their neighbours (a local Tutte step), seam vertices never moving,
+ * and a move is kept only when it lowers the number of folded triangles around. */
+morph_status Build::map_patch(int p) {
+    const CoarsePatch &P = C.patches[p];
+    const int mean_value_before = ctx.solve.mean_value_solves;
+    patch_ring(P);
+    source_patch_mesh(p);
+    morph_status s = target_patch_mesh(p, P);
+    if (s != MORPH_OK) return s;
+    patch_correspondence(P);
+    if (ctx.solve.mean_value_solves > mean_value_before) ctx.mean_value_patches++;
+    if (P.polygon) untangle(W.Ls, W.nring, W.sdst);
+    if (!P.polygon && disk && !W.folded) carry_disk_patch();
+    const bool remeshed = P.polygon && repair_polygon_patch(p);
+    return commit_patch(p, remeshed);
+}
+
+/* The patch's rim: its corners and the dense seam vertices between, counter-clockwise in the source. */
+void Build::patch_ring(const CoarsePatch &P) {
+    W.ring.clear();
+    int nc = (int)P.corners.size();
+    for (int i = 0; i < nc; i++) {
+        int a = P.corners[i], b = P.corners[(i + 1) % nc];
+        W.ring.push_back(a);
+        int e = edge_of(a, b);
+        if (e < 0) continue;
+        const int l0 = edge_start[(size_t)e], l1 = edge_start[(size_t)e + 1];
+        if (C.edges[e].p == a)
+            for (int k = l0; k < l1; k++) W.ring.push_back(on_edge[(size_t)k].second);
+        else
+            for (int k = l1; k-- > l0;) W.ring.push_back(on_edge[(size_t)k].second);
+    }
+}
+
+/* The source patch mesh in local numbering: ring first, interior after. */
+void Build::source_patch_mesh(int p) {
+    W.Ls.p.clear();
+    W.Ls.tri.clear();
+    W.sverts.clear();
+    for (int v : W.ring) { local_of[v] = (int)W.sverts.size(); W.sverts.push_back(v); }
+    W.nring = (int)W.ring.size();
+    for (int k = pstart[p]; k < pstart[p + 1]; k++) {
+        int t = plist[k];
+        for (int q = 0; q < 3; q++) {
+            int v = stri[3 * t + q];
+            if (local_of[v] < 0) { local_of[v] = (int)W.sverts.size(); W.sverts.push_back(v); }
+            W.Ls.tri.push_back(local_of[v]);
         }
-        /* source patch mesh in local numbering: ring first, interior after */
-        Ls.p.clear();
-        Ls.tri.clear();
-        sverts.clear();
-        for (int v : ring) { local_of[v] = (int)sverts.size(); sverts.push_back(v); }
-        int nring = (int)ring.size();
-        for (int k = pstart[p]; k < pstart[p + 1]; k++) {
-            int t = plist[k];
-            for (int q = 0; q < 3; q++) {
-                int v = stri[3 * t + q];
-                if (local_of[v] < 0) { local_of[v] = (int)sverts.size(); sverts.push_back(v); }
-                Ls.tri.push_back(local_of[v]);
-            }
+    }
+    for (int v : W.sverts) W.Ls.p.push_back(sxy[v]);
+}
+
+/* The target patch mesh. Its boundary is the mapped ring and it adds no boundary vertex.
+ * A triangular patch takes the CDT of the ring and of the affine images of the source
+ * patch's interior points (Delaunay in the target, the same vertex count, and for a
+ * similarity the very same mesh, so the disk maps agree exactly); a polygon patch is
+ * refined on its own inside its frozen ring. */
+morph_status Build::target_patch_mesh(int p, const CoarsePatch &P) {
+    W.tring.resize(W.nring);
+    for (int i = 0; i < W.nring; i++) W.tring[i] = smap[W.ring[i]];
+    W.Lt.p.clear();
+    W.Lt.tri.clear();
+    W.Fwd = {};
+    W.Inv = {};
+    if (!P.polygon) {
+        Vec2 a0 = S.s[P.corners[0]], a1 = S.s[P.corners[1]], a2 = S.s[P.corners[2]];
+        Vec2 b0 = S.d[P.corners[0]], b1 = S.d[P.corners[1]], b2 = S.d[P.corners[2]];
+        W.Fwd = affine_from(a0, a1, a2, b0, b1, b2);
+        W.Inv = affine_from(b0, b1, b2, a0, a1, a2);
+    }
+    /* A polygon patch first tries the harmonic map straight onto the target polygon (linear
+     * precision: exact for affine targets). It is kept only if no triangle folds (a
+     * non-convex target voids Tutte's guarantee); its image is then the target mesh. */
+    W.direct_ok = false;
+    /* a triangle L2 could not repair: its affine (inverted) image is the untangler's start */
+    W.folded = !P.polygon && orient(S.d[P.corners[0]], S.d[P.corners[1]], S.d[P.corners[2]]) <= 0;
+    if (W.folded) {
+        W.Lt.p.assign(W.tring.begin(), W.tring.end());
+        for (size_t i = W.nring; i < W.sverts.size(); i++) W.Lt.p.push_back(W.Fwd.apply(W.Ls.p[i]));
+        W.Lt.tri = W.Ls.tri;
+        W.direct_ok = true;
+    }
+    W.ps.clear();
+    if (P.polygon) {
+        double ts = now_ms();
+        W.fs.assign(W.sverts.size(), 0);
+        W.ps.assign(W.Ls.p.begin(), W.Ls.p.end());
+        for (int i = 0; i < W.nring; i++) { W.fs[i] = 1; W.ps[i] = W.tring[i]; }
+        harmonic(W.Ls, W.fs, W.ps, O.tol, ctx.solve, O.mean_value);
+        ctx.t_solve += now_ms() - ts;
+        W.direct_ok = count_unsound(W.Ls.tri, W.ps) == 0;
+        if (W.direct_ok) {
+            W.Lt.p = W.ps;
+            W.Lt.tri = W.Ls.tri;
         }
-        for (int v : sverts) Ls.p.push_back(sxy[v]);
-        /* Target patch mesh. Its boundary is the mapped ring and it adds no boundary vertex.
-         * A triangular patch takes the CDT of the ring and of the affine images of the source
-         * patch's interior points (Delaunay in the target, the same vertex count, and for a
-         * similarity the very same mesh, so the disk maps agree exactly); a polygon patch is
-         * refined on its own inside its frozen ring. */
-        tring.resize(nring);
-        for (int i = 0; i < nring; i++) tring[i] = smap[ring[i]];
-        Lt.p.clear();
-        Lt.tri.clear();
-        Affine Fwd = {}, Inv = {};
+    }
+    /* In the direct mode a triangular patch's map is the affine map itself, so the target
+     * patch mesh is the affine image of the source one (the same map from either side, with
+     * no second triangulation); its orientation is checked exactly, since the rim takes the
+     * shared seam positions, which may round differently from the image of the source rim. */
+    if (!P.polygon && !disk && !W.folded) {
+        W.img.resize(W.sverts.size());
+        for (int i = 0; i < W.nring; i++) W.img[i] = W.tring[i];
+        for (size_t i = W.nring; i < W.sverts.size(); i++) W.img[i] = W.Fwd.apply(W.Ls.p[i]);
+        if (count_folds(W.Ls.tri, W.img) == 0) {
+            W.Lt.p.swap(W.img);
+            W.Lt.tri = W.Ls.tri;
+            W.direct_ok = true;
+        }
+    }
+    if (!W.direct_ok) {
+        Cdt &T = patch_cdt;
+        CdtSettings st;
+        W.tp.assign(W.tring.begin(), W.tring.end());
         if (!P.polygon) {
-            Vec2 a0 = S.s[P.corners[0]], a1 = S.s[P.corners[1]], a2 = S.s[P.corners[2]];
-            Vec2 b0 = S.d[P.corners[0]], b1 = S.d[P.corners[1]], b2 = S.d[P.corners[2]];
-            Fwd = affine_from(a0, a1, a2, b0, b1, b2);
-            Inv = affine_from(b0, b1, b2, a0, a1, a2);
+            for (size_t i = W.nring; i < W.sverts.size(); i++) W.tp.push_back(W.Fwd.apply(W.Ls.p[i]));
+        } else {
+            st.refine = true;
+            st.freeze_segments = true;
+            st.min_angle_deg = O.min_angle;
+            st.max_area = O.max_area;
+            st.max_steiner = std::max(16, 4 * (int)W.sverts.size() + 64);
         }
-        /* A polygon patch first tries the harmonic map straight onto the target polygon (linear
-         * precision: exact for affine targets). It is kept only if no triangle folds (a
-         * non-convex target voids Tutte's guarantee); its image is then the target mesh. */
-        bool direct_ok = false;
-        /* a triangle L2 could not repair: its affine (inverted) image is the untangler's start */
-        bool folded = !P.polygon && orient(S.d[P.corners[0]], S.d[P.corners[1]], S.d[P.corners[2]]) <= 0;
-        if (folded) {
-            Lt.p.assign(tring.begin(), tring.end());
-            for (size_t i = nring; i < sverts.size(); i++) Lt.p.push_back(Fwd.apply(Ls.p[i]));
-            Lt.tri = Ls.tri;
-            direct_ok = true;
-        }
-        ps.clear();
-        if (P.polygon) {
-            double ts = now_ms();
-            fs.assign(sverts.size(), 0);
-            ps.assign(Ls.p.begin(), Ls.p.end());
-            for (int i = 0; i < nring; i++) { fs[i] = 1; ps[i] = tring[i]; }
-            harmonic(Ls, fs, ps, O.tol, ctx.solve, O.mean_value);
-            ctx.t_solve += now_ms() - ts;
-            direct_ok = count_unsound(Ls.tri, ps) == 0;
-            if (direct_ok) {
-                Lt.p = ps;
-                Lt.tri = Ls.tri;
-            }
-        }
-        /* In the direct mode a triangular patch's map is the affine map itself, so the target
-         * patch mesh is the affine image of the source one (the same map from either side, with
-         * no second triangulation); its orientation is checked exactly, since the rim takes the
-         * shared seam positions, which may round differently from the image of the source rim. */
-        if (!P.polygon && !disk && !folded) {
-            img.resize(sverts.size());
-            for (int i = 0; i < nring; i++) img[i] = tring[i];
-            for (size_t i = nring; i < sverts.size(); i++) img[i] = Fwd.apply(Ls.p[i]);
-            if (count_folds(Ls.tri, img) == 0) {
-                Lt.p.swap(img);
-                Lt.tri = Ls.tri;
-                direct_ok = true;
-            }
-        }
-        if (!direct_ok) {
-            Cdt &T = patch_cdt;
-            CdtSettings st;
-            tp.assign(tring.begin(), tring.end());
-            if (!P.polygon) {
-                for (size_t i = nring; i < sverts.size(); i++) tp.push_back(Fwd.apply(Ls.p[i]));
-            } else {
-                st.refine = true;
-                st.freeze_segments = true;
-                st.min_angle_deg = O.min_angle;
-                st.max_area = O.max_area;
-                st.max_steiner = std::max(16, 4 * (int)sverts.size() + 64);
-            }
-            rs.resize(2 * (size_t)nring);
-            for (int i = 0; i < nring; i++) { rs[2 * i] = i; rs[2 * i + 1] = (i + 1) % nring; }
-            CdtResult r;
-            morph_status s = cdt_run(T, tp.data(), (int)tp.size(), rs.data(), nring, nullptr, nullptr, 0, st, r);
-            bool ok = (s == MORPH_OK || s == MORPH_PARTIAL) && T.num_duplicates == 0;
-            for (int v = 0; ok && v < nring; v++)
-                if (T.vseg.size() > (size_t)v && T.vseg[v] >= 0) ok = false;
-            if (ok && !P.polygon && (int)T.P.size() != (int)tp.size()) ok = false; /* a point fell on the ring */
-            if (ok) {
-                mvec<int> tt;
-                T.extract(tt, nullptr, nullptr, nullptr);
-                Lt.tri = tt;
-                Lt.p.resize(T.P.size());
-                for (size_t v = 0; v < T.P.size(); v++) Lt.p[v] = v < tp.size() ? tp[v] : T.out_xy((int)v);
-            } else if (!P.polygon) {
-                /* a sliver whose mapped ring rounds into itself: the affine image of the source
-                 * patch mesh is still a valid mesh of the target triangle */
-                Lt.p.assign(tp.begin(), tp.end());
-                Lt.tri = Ls.tri;
-                if (count_folds(Lt.tri, Lt.p) > 0) {
-                    for (int v : sverts) local_of[v] = -1;
-                    diag_set(diag, MORPH_ERR_FOLDOVER, "target patch %d is too flat to mesh (%s)", p, morph_status_string(s));
-                    list_patch(diag, p);
-                    return MORPH_ERR_FOLDOVER;
-                }
-            } else {
-                for (int v : sverts) local_of[v] = -1;
-                diag_set(diag, MORPH_ERR_FOLDOVER, "target patch %d could not be meshed (%s)", p, morph_status_string(s));
+        W.rs.resize(2 * (size_t)W.nring);
+        for (int i = 0; i < W.nring; i++) { W.rs[2 * i] = i; W.rs[2 * i + 1] = (i + 1) % W.nring; }
+        CdtResult r;
+        morph_status s = cdt_run(T, W.tp.data(), (int)W.tp.size(), W.rs.data(), W.nring, nullptr, nullptr, 0, st, r);
+        bool ok = (s == MORPH_OK || s == MORPH_PARTIAL) && T.num_duplicates == 0;
+        for (int v = 0; ok && v < W.nring; v++)
+            if (T.vseg.size() > (size_t)v && T.vseg[v] >= 0) ok = false;
+        if (ok && !P.polygon && (int)T.P.size() != (int)W.tp.size()) ok = false; /* a point fell on the W.ring */
+        if (ok) {
+            mvec<int> tt;
+            T.extract(tt, nullptr, nullptr, nullptr);
+            W.Lt.tri = tt;
+            W.Lt.p.resize(T.P.size());
+            for (size_t v = 0; v < T.P.size(); v++) W.Lt.p[v] = v < W.tp.size() ? W.tp[v] : T.out_xy((int)v);
+        } else if (!P.polygon) {
+            /* a sliver whose mapped W.ring rounds into itself: the affine image of the source
+             * patch mesh is still a valid mesh of the target triangle */
+            W.Lt.p.assign(W.tp.begin(), W.tp.end());
+            W.Lt.tri = W.Ls.tri;
+            if (count_folds(W.Lt.tri, W.Lt.p) > 0) {
+                forget_patch();
+                diag_set(diag, MORPH_ERR_FOLDOVER, "target patch %d is too flat to mesh (%s)", p, morph_status_string(s));
                 list_patch(diag, p);
                 return MORPH_ERR_FOLDOVER;
             }
-        }
-        int nlt = (int)Lt.p.size();
-        tsrc.assign(nlt, Vec2{0, 0});           /* source position of each target-patch vertex */
-        sdst.assign(sverts.size(), Vec2{0, 0}); /* target position of each source-patch vertex */
-        for (int i = 0; i < nring; i++) { tsrc[i] = sxy[ring[i]]; sdst[i] = smap[ring[i]]; }
-        bool done = false;
-        if (folded) {
-            for (size_t i = nring; i < sverts.size(); i++) sdst[i] = Lt.p[i];
-            for (int i = nring; i < nlt; i++) tsrc[i] = Ls.p[i];
-            done = true;
-        } else if (!P.polygon && !disk) {
-            for (size_t i = nring; i < sverts.size(); i++) sdst[i] = Lt.p[i]; /* = Fwd(source point) */
-            for (int i = nring; i < nlt; i++) tsrc[i] = i < (int)sverts.size() ? Ls.p[i] : Inv.apply(Lt.p[i]);
-            /* a target-Delaunay sliver against the rim can flip when carried back (the rim is
-             * linear along the coarse edges, the inside affine): then the target mesh is the
-             * affine image of the source patch mesh itself */
-            if (count_folds(Lt.tri, tsrc) > 0 && nlt == (int)sverts.size()) {
-                if (count_folds(Ls.tri, sdst) == 0) {
-                    Lt.p.assign(sdst.begin(), sdst.end());
-                    Lt.tri = Ls.tri;
-                    tsrc.assign(Ls.p.begin(), Ls.p.end());
-                }
-            }
-            done = true;
-        } else if (direct_ok && !disk) { /* a polygon patch mapped straight onto its target */
-            for (size_t i = nring; i < sverts.size(); i++) sdst[i] = ps[i];
-            for (int i = nring; i < nlt; i++) tsrc[i] = Ls.p[i];
-            done = true;
-        }
-        if (!done) {
-            /* disk maps: g for the target patch, h o f for the source patch, same rim angles */
-            ring_angles(tring, ang);
-            double ts = now_ms();
-            Gt = Lt;
-            fixed_t.assign(nlt, 0);
-            for (int i = 0; i < nring; i++) { fixed_t[i] = 1; Gt.p[i] = {std::cos(ang[i]), std::sin(ang[i])}; }
-            harmonic(Lt, fixed_t, Gt.p, O.tol, ctx.solve, O.mean_value);
-            Gs = Ls;
-            fixed_s.assign(sverts.size(), 0);
-            for (int i = 0; i < nring; i++) { fixed_s[i] = 1; Gs.p[i] = Gt.p[i]; }
-            harmonic(Ls, fixed_s, Gs.p, O.tol, ctx.solve, O.mean_value);
-            ctx.t_solve += now_ms() - ts;
-            Gt.build_adjacency();
-            Gs.build_adjacency();
-            int hint = 0;
-            for (size_t i = nring; i < sverts.size(); i++) {
-                double b[3];
-                int t = Gt.locate(Gs.p[i], hint, b);
-                hint = t;
-                sdst[i] = b[0] * Lt.p[Gt.tri[3 * t]] + b[1] * Lt.p[Gt.tri[3 * t + 1]] + b[2] * Lt.p[Gt.tri[3 * t + 2]];
-            }
-            hint = 0;
-            for (int i = nring; i < nlt; i++) {
-                double b[3];
-                int t = Gs.locate(Gt.p[i], hint, b);
-                hint = t;
-                tsrc[i] = b[0] * Ls.p[Gs.tri[3 * t]] + b[1] * Ls.p[Gs.tri[3 * t + 1]] + b[2] * Ls.p[Gs.tri[3 * t + 2]];
-            }
-        }
-        /* The composite is bijective, but its vertex samples joined by straight edges can fold
-         * where it bends sharply inside one source triangle. Such vertices are relaxed toward
-         * the average of their neighbours (a local Tutte step), seam vertices never moving,
-         * and a move is kept only when it lowers the number of folded triangles around. */
-        if (ctx.solve.mean_value_solves > mean_value_before) ctx.mean_value_patches++;
-        if (P.polygon) untangle(Ls, nring, sdst);
-        /* A patch's target mesh becomes the image of its source mesh when that image is a valid
-         * triangulation (checked exactly): both directions are then the same piecewise-linear
-         * map, inverse to each other vertex for vertex. The target patch's own mesh was needed
-         * for its disk map; kept as the target side, the two directions would be two
-         * different piecewise-linear maps, whose round trip strays by up to a pixel where a
-         * target shears the shape (the disk maps bend sharply at patch corners). */
-        if (!P.polygon && disk && !folded) {
-            bool carried = count_unsound(Ls.tri, sdst) == 0;
-            if (!carried) {
-                /* The composite folds the source patch mesh (it bends sharply at the corners
-                 * of a thin or strongly sheared target triangle), and carried back the target
-                 * patch mesh may fold too, which only the untangler could then mend, or not
-                 * (a valid pair the direct mode maps failed here): the patch takes the direct
-                 * mode's affine map, valid wherever the target triangle is. */
-                img.resize(sverts.size());
-                for (int i = 0; i < nring; i++) img[i] = sdst[i];
-                for (size_t i = nring; i < sverts.size(); i++) img[i] = Fwd.apply(Ls.p[i]);
-                if (count_unsound(Ls.tri, img) == 0) {
-                    sdst.swap(img);
-                    carried = true;
-                    ctx.affine_patches++;
-                }
-            }
-            /* slivers but no fold, and no better map: carried as before */
-            if (!carried && count_folds(Ls.tri, sdst) == 0) carried = true;
-            if (carried) {
-                Lt.p.assign(sdst.begin(), sdst.end());
-                Lt.tri = Ls.tri;
-                nlt = (int)Lt.p.size();
-                tsrc.assign(Ls.p.begin(), Ls.p.end());
-            }
-        }
-        bool remeshed = false;
-        if (P.polygon) {
-            /* a sliver is as bad as a fold here: a source triangle with three rim vertices
-             * that the target has on a straight line maps onto a line (32 px^2 of source onto
-             * 5e-15 in a test) */
-            const int folds = count_folds(Ls.tri, sdst), unsound = folds > 0 ? folds : count_unsound(Ls.tri, sdst);
-            auto carry_source_mesh = [&] {
-                Lt.p.assign(sdst.begin(), sdst.end());
-                Lt.tri = Ls.tri;
-                nlt = (int)Lt.p.size();
-                tsrc.assign(Ls.p.begin(), Ls.p.end());
-            };
-            if (unsound == 0) {
-                carry_source_mesh();
-            } else {
-                /* L3: no placement of the source mesh's free vertices may exist (a triangle
-                 * with three rim vertices across a reflex target corner, say). The target
-                 * patch mesh carried back is then tried as the source patch mesh: it was
-                 * built inside the target polygon, so it has no such triangle there. */
-                untangle(Lt, nring, tsrc);
-                if (count_unsound(Lt.tri, tsrc) > 0 || count_unsound(Lt.tri, Lt.p) > 0) {
-                    /* neither mesh can carry the map: their overlay in the disk can */
-                    LocalMesh Ov;
-                    mvec<Vec2> osrc;
-                    if (disk_overlay(Ls, Gs, Lt, Gt, nring, patch_cdt, Ov, osrc)) {
-                        untangle(Ov, nring, osrc);
-                        untangle(Ov, nring, Ov.p);
-                        if (count_unsound(Ov.tri, osrc) == 0 && count_unsound(Ov.tri, Ov.p) == 0) {
-                            Lt.p.swap(Ov.p);
-                            Lt.tri.swap(Ov.tri);
-                            tsrc.swap(osrc);
-                            nlt = (int)Lt.p.size();
-                        }
-                    }
-                }
-                if (count_unsound(Lt.tri, tsrc) == 0 && count_unsound(Lt.tri, Lt.p) == 0) {
-                    remeshed = true;
-                    ctx.l3_unfolded += folds;
-                    for (int i = 0; i < nlt; i++) {
-                        int g = i < nring ? ring[i] : (int)sxy.size();
-                        if (i >= nring) {
-                            sxy.push_back(tsrc[i]);
-                            smap.push_back(Lt.p[i]);
-                            locked.push_back(0);
-                            vedge.push_back(-1);
-                        }
-                        gid_src.push_back(g);
-                    }
-                    for (int k : Lt.tri) remesh_tri.push_back(gid_src[gid_src.size() - nlt + k]);
-                    for (size_t k = 0; k < Lt.tri.size() / 3; k++) remesh_patch.push_back(p);
-                    replaced[p] = 1;
-                } else if (folds == 0) {
-                    carry_source_mesh(); /* slivers only, and nothing better: as it was */
-                }
-            }
-        }
-        if (!remeshed)
-            for (size_t i = nring; i < sverts.size(); i++) smap[sverts[i]] = sdst[i];
-        if (image) {
-            /* still the image of the source patch mesh, position for position? */
-            bool same = !remeshed && nlt == (int)sverts.size() && Lt.tri == Ls.tri;
-            for (int i = 0; same && i < nlt; i++)
-                same = Lt.p[i].x == smap[sverts[i]].x && Lt.p[i].y == smap[sverts[i]].y && tsrc[i].x == sxy[sverts[i]].x &&
-                       tsrc[i].y == sxy[sverts[i]].y;
-            if (same) {
-                for (int v : sverts) local_of[v] = -1;
-                continue;
-            }
-            image = false;
-            write_out_target(p);
-        }
-        /* append the target patch to the global target mesh */
-        gid.resize(nlt);
-        for (int i = 0; i < nring; i++) gid[i] = tid[ring[i]];
-        for (int i = nring; i < nlt; i++) {
-            gid[i] = (int)dxy.size();
-            dxy.push_back(Lt.p[i]);
-            dmap.push_back(tsrc[i]);
-        }
-        for (size_t k = 0; k < Lt.tri.size(); k++) dtri.push_back(gid[Lt.tri[k]]);
-        for (size_t k = 0; k < Lt.tri.size() / 3; k++) dpatch.push_back(p);
-        for (int v : sverts) local_of[v] = -1;
-        if ((int)dxy.size() > O.max_vertices) {
-            diag_set(diag, MORPH_ERR_LIMIT, "the target mesh needs more than %d vertices", O.max_vertices);
-            return MORPH_ERR_LIMIT;
+        } else {
+            forget_patch();
+            diag_set(diag, MORPH_ERR_FOLDOVER, "target patch %d could not be meshed (%s)", p, morph_status_string(s));
+            list_patch(diag, p);
+            return MORPH_ERR_FOLDOVER;
         }
     }
-    if (!remesh_tri.empty()) {
+    return MORPH_OK;
+}
+
+/* Where each patch mesh's vertices go on the other side: tsrc for the target patch mesh, sdst for
+ * the source one (the affine map, the harmonic map onto the target polygon, or the disk maps'
+ * composite g^-1 o f both ways). */
+void Build::patch_correspondence(const CoarsePatch &P) {
+    W.nlt = (int)W.Lt.p.size();
+    W.tsrc.assign(W.nlt, Vec2{0, 0});           /* source position of each target-patch vertex */
+    W.sdst.assign(W.sverts.size(), Vec2{0, 0}); /* target position of each source-patch vertex */
+    for (int i = 0; i < W.nring; i++) { W.tsrc[i] = sxy[W.ring[i]]; W.sdst[i] = smap[W.ring[i]]; }
+    bool done = false;
+    if (W.folded) {
+        for (size_t i = W.nring; i < W.sverts.size(); i++) W.sdst[i] = W.Lt.p[i];
+        for (int i = W.nring; i < W.nlt; i++) W.tsrc[i] = W.Ls.p[i];
+        done = true;
+    } else if (!P.polygon && !disk) {
+        for (size_t i = W.nring; i < W.sverts.size(); i++) W.sdst[i] = W.Lt.p[i]; /* = W.Fwd(source point) */
+        for (int i = W.nring; i < W.nlt; i++) W.tsrc[i] = i < (int)W.sverts.size() ? W.Ls.p[i] : W.Inv.apply(W.Lt.p[i]);
+        /* a target-Delaunay sliver against the rim can flip when carried back (the rim is
+         * linear along the coarse edges, the inside affine): then the target mesh is the
+         * affine image of the source patch mesh itself */
+        if (count_folds(W.Lt.tri, W.tsrc) > 0 && W.nlt == (int)W.sverts.size()) {
+            if (count_folds(W.Ls.tri, W.sdst) == 0) {
+                W.Lt.p.assign(W.sdst.begin(), W.sdst.end());
+                W.Lt.tri = W.Ls.tri;
+                W.tsrc.assign(W.Ls.p.begin(), W.Ls.p.end());
+            }
+        }
+        done = true;
+    } else if (W.direct_ok && !disk) { /* a polygon patch mapped straight onto its target */
+        for (size_t i = W.nring; i < W.sverts.size(); i++) W.sdst[i] = W.ps[i];
+        for (int i = W.nring; i < W.nlt; i++) W.tsrc[i] = W.Ls.p[i];
+        done = true;
+    }
+    if (!done) {
+        /* disk maps: g for the target patch, h o f for the source patch, same rim angles */
+        ring_angles(W.tring, W.ang);
+        double ts = now_ms();
+        W.Gt = W.Lt;
+        W.fixed_t.assign(W.nlt, 0);
+        for (int i = 0; i < W.nring; i++) { W.fixed_t[i] = 1; W.Gt.p[i] = {std::cos(W.ang[i]), std::sin(W.ang[i])}; }
+        harmonic(W.Lt, W.fixed_t, W.Gt.p, O.tol, ctx.solve, O.mean_value);
+        W.Gs = W.Ls;
+        W.fixed_s.assign(W.sverts.size(), 0);
+        for (int i = 0; i < W.nring; i++) { W.fixed_s[i] = 1; W.Gs.p[i] = W.Gt.p[i]; }
+        harmonic(W.Ls, W.fixed_s, W.Gs.p, O.tol, ctx.solve, O.mean_value);
+        ctx.t_solve += now_ms() - ts;
+        W.Gt.build_adjacency();
+        W.Gs.build_adjacency();
+        int hint = 0;
+        for (size_t i = W.nring; i < W.sverts.size(); i++) {
+            double b[3];
+            int t = W.Gt.locate(W.Gs.p[i], hint, b);
+            hint = t;
+            W.sdst[i] = b[0] * W.Lt.p[W.Gt.tri[3 * t]] + b[1] * W.Lt.p[W.Gt.tri[3 * t + 1]] + b[2] * W.Lt.p[W.Gt.tri[3 * t + 2]];
+        }
+        hint = 0;
+        for (int i = W.nring; i < W.nlt; i++) {
+            double b[3];
+            int t = W.Gs.locate(W.Gt.p[i], hint, b);
+            hint = t;
+            W.tsrc[i] = b[0] * W.Ls.p[W.Gs.tri[3 * t]] + b[1] * W.Ls.p[W.Gs.tri[3 * t + 1]] + b[2] * W.Ls.p[W.Gs.tri[3 * t + 2]];
+        }
+    }
+}
+
+/* Disk mode, triangular patch: a's target mesh becomes the image of its source mesh when that image is a valid
+ * triangulation (checked exactly): both directions are then the same piecewise-linear
+ * map, inverse to each other vertex for vertex. The target patch's own mesh was needed
+ * for its disk map; kept as the target side, the two directions would be two
+ * different piecewise-linear maps, whose round trip strays by up to a pixel where a
+ * target shears the shape (the disk maps bend sharply at patch corners). */
+void Build::carry_disk_patch() {
+    bool carried = count_unsound(W.Ls.tri, W.sdst) == 0;
+    if (!carried) {
+        /* The composite folds the source patch mesh (it bends sharply at the corners
+         * of a thin or strongly sheared target triangle), and carried back the target
+         * patch mesh may fold too, which only the untangler could then mend, or not
+         * (a valid pair the direct mode maps failed here): the patch takes the direct
+         * mode's affine map, valid wherever the target triangle is. */
+        W.img.resize(W.sverts.size());
+        for (int i = 0; i < W.nring; i++) W.img[i] = W.sdst[i];
+        for (size_t i = W.nring; i < W.sverts.size(); i++) W.img[i] = W.Fwd.apply(W.Ls.p[i]);
+        if (count_unsound(W.Ls.tri, W.img) == 0) {
+            W.sdst.swap(W.img);
+            carried = true;
+            ctx.affine_patches++;
+        }
+    }
+    /* slivers but no fold, and no better map: carried as before */
+    if (!carried && count_folds(W.Ls.tri, W.sdst) == 0) carried = true;
+    if (carried) {
+        W.Lt.p.assign(W.sdst.begin(), W.sdst.end());
+        W.Lt.tri = W.Ls.tri;
+        W.nlt = (int)W.Lt.p.size();
+        W.tsrc.assign(W.Ls.p.begin(), W.Ls.p.end());
+    }
+}
+
+/* A polygon patch's map, checked: the source mesh carried, else (L3) the target patch mesh
+ * carried back, else their overlay in the disk. Returns whether the patch was re-meshed (its
+ * source mesh replaced, see drop_replaced_patches). */
+bool Build::repair_polygon_patch(int p) {
+    bool remeshed = false;
+        /* a sliver is as bad as a fold here: a source triangle with three rim vertices
+         * that the target has on a straight line maps onto a line (32 px^2 of source onto
+         * 5e-15 in a test) */
+        const int folds = count_folds(W.Ls.tri, W.sdst), unsound = folds > 0 ? folds : count_unsound(W.Ls.tri, W.sdst);
+        auto carry_source_mesh = [&] {
+            W.Lt.p.assign(W.sdst.begin(), W.sdst.end());
+            W.Lt.tri = W.Ls.tri;
+            W.nlt = (int)W.Lt.p.size();
+            W.tsrc.assign(W.Ls.p.begin(), W.Ls.p.end());
+        };
+        if (unsound == 0) {
+            carry_source_mesh();
+        } else {
+            /* L3: no placement of the source mesh's free vertices may exist (a triangle
+             * with three rim vertices across a reflex target corner, say). The target
+             * patch mesh carried back is then tried as the source patch mesh: it was
+             * built inside the target polygon, so it has no such triangle there. */
+            untangle(W.Lt, W.nring, W.tsrc);
+            if (count_unsound(W.Lt.tri, W.tsrc) > 0 || count_unsound(W.Lt.tri, W.Lt.p) > 0) {
+                /* neither mesh can carry the map: their overlay in the disk can */
+                LocalMesh Ov;
+                mvec<Vec2> osrc;
+                if (disk_overlay(W.Ls, W.Gs, W.Lt, W.Gt, W.nring, patch_cdt, Ov, osrc)) {
+                    untangle(Ov, W.nring, osrc);
+                    untangle(Ov, W.nring, Ov.p);
+                    if (count_unsound(Ov.tri, osrc) == 0 && count_unsound(Ov.tri, Ov.p) == 0) {
+                        W.Lt.p.swap(Ov.p);
+                        W.Lt.tri.swap(Ov.tri);
+                        W.tsrc.swap(osrc);
+                        W.nlt = (int)W.Lt.p.size();
+                    }
+                }
+            }
+            if (count_unsound(W.Lt.tri, W.tsrc) == 0 && count_unsound(W.Lt.tri, W.Lt.p) == 0) {
+                remeshed = true;
+                ctx.l3_unfolded += folds;
+                for (int i = 0; i < W.nlt; i++) {
+                    int g = i < W.nring ? W.ring[i] : (int)sxy.size();
+                    if (i >= W.nring) {
+                        sxy.push_back(W.tsrc[i]);
+                        smap.push_back(W.Lt.p[i]);
+                        locked.push_back(0);
+                        vedge.push_back(-1);
+                    }
+                    gid_src.push_back(g);
+                }
+                for (int k : W.Lt.tri) remesh_tri.push_back(gid_src[gid_src.size() - W.nlt + k]);
+                for (size_t k = 0; k < W.Lt.tri.size() / 3; k++) remesh_patch.push_back(p);
+                replaced[p] = 1;
+            } else if (folds == 0) {
+                carry_source_mesh(); /* slivers only, and nothing better: as it was */
+            }
+        }
+    return remeshed;
+}
+
+/* The patch joins the map: its source vertices' targets, and its target mesh appended to the
+ * target dense mesh unless it is still the image of the source mesh. */
+morph_status Build::commit_patch(int p, bool remeshed) {
+    if (!remeshed)
+        for (size_t i = W.nring; i < W.sverts.size(); i++) smap[W.sverts[i]] = W.sdst[i];
+    if (image) {
+        /* still the image of the source patch mesh, position for position? */
+        bool same = !remeshed && W.nlt == (int)W.sverts.size() && W.Lt.tri == W.Ls.tri;
+        for (int i = 0; same && i < W.nlt; i++)
+            same = W.Lt.p[i].x == smap[W.sverts[i]].x && W.Lt.p[i].y == smap[W.sverts[i]].y && W.tsrc[i].x == sxy[W.sverts[i]].x &&
+                   W.tsrc[i].y == sxy[W.sverts[i]].y;
+        if (same) {
+            forget_patch();
+            return MORPH_OK;
+        }
+        image = false;
+        write_out_target(p);
+    }
+    /* append the target patch to the global target mesh */
+    W.gid.resize(W.nlt);
+    for (int i = 0; i < W.nring; i++) W.gid[i] = tid[W.ring[i]];
+    for (int i = W.nring; i < W.nlt; i++) {
+        W.gid[i] = (int)dxy.size();
+        dxy.push_back(W.Lt.p[i]);
+        dmap.push_back(W.tsrc[i]);
+    }
+    for (size_t k = 0; k < W.Lt.tri.size(); k++) dtri.push_back(W.gid[W.Lt.tri[k]]);
+    for (size_t k = 0; k < W.Lt.tri.size() / 3; k++) dpatch.push_back(p);
+    forget_patch();
+    if ((int)dxy.size() > O.max_vertices) {
+        diag_set(diag, MORPH_ERR_LIMIT, "the target mesh needs more than %d vertices", O.max_vertices);
+        return MORPH_ERR_LIMIT;
+    }
+    return MORPH_OK;
+}
+
+/* The source patch meshes L3 replaced: their old triangles and interior vertices leave the source
+ * mesh; the samples keep their indices (every sample is a vertex of a kept triangle). */
+void Build::drop_replaced_patches() {
+    if (remesh_tri.empty()) return;
+    {
         /* the replaced patches' old triangles and interior vertices leave the source mesh;
          * the samples keep their indices (every sample is a vertex of a kept triangle) */
         mvec<int> keep_tri, keep_patch;
@@ -7227,9 +7515,12 @@ morph_status build_map(const morph_shape *src, const morph_shape *dst, const Bui
         nt = (int)stri.size() / 3;
         nv = nn;
     }
-    /* L3, the last net: a fold left on either side (a triangle L2 could not absorb, or a
-     * patch map that folds) is untangled on the whole source mesh with the features locked;
-     * the target mesh is then the image of the source mesh, the same map both ways. */
+}
+
+/* Stage "untangle", L3, the last net: a fold left on either side (a triangle L2 could not absorb, or a
+ * patch map that folds) is untangled on the whole source mesh with the features locked;
+ * the target mesh is then the image of the source mesh, the same map both ways. */
+morph_status Build::untangle_folds() {
     if (!O.no_repair) {
         int folds_src = count_folds(stri, smap);
         int folds_dst = image ? count_folds(stri, sxy) : count_folds(dtri, dmap);
@@ -7237,7 +7528,8 @@ morph_status build_map(const morph_shape *src, const morph_shape *dst, const Bui
             double tu = now_ms();
             bool clean = folds_src == 0;
             if (!clean) {
-                int added = split_locked_edges(stri, spatch, sxy, smap, locked, vedge, ns, C, edge_of);
+                int added = split_locked_edges(stri, spatch, sxy, smap, locked, vedge, ns, C,
+                                               [this](int a, int b) { return edge_of(a, b); });
                 if (added > 0) {
                     outline_stale = true;
                     nt = (int)stri.size() / 3;
@@ -7285,12 +7577,16 @@ morph_status build_map(const morph_shape *src, const morph_shape *dst, const Bui
         M->info.inverted_coarse = C.inverted_before; /* for a retry with travelling points */
         return MORPH_ERR_FOLDOVER;
     }
-    /* travelling points, left out of the mesh so far, are pushed in; the target mesh is then
-     * the image of the source mesh, the same map both ways */
-    int npush = pushes ? (int)pushes->size() : 0;
-    if (npush > 0) {
+    return MORPH_OK;
+}
+
+/* Stage "push": travelling points, left out of the mesh so far, are pushed in; the target mesh is then
+ * the image of the source mesh, the same map both ways */
+morph_status Build::push_points() {
+    if (npush == 0) return MORPH_OK;
+    {
         PushMesh pm{stri, spatch, sxy, smap, locked, vedge};
-        auto feature = [&](int a, int b) { return feature_edge(a, b, ns, C, vedge, edge_of); };
+        auto feature = [&](int a, int b) { return feature_edge(a, b, ns, C, vedge, [this](int x, int y) { return edge_of(x, y); }); };
         /* what a push must not change: the rim (boundary edges, by their length both ways) and
          * the area covered on either side; with every triangle positive, an unchanged rim makes
          * the map a bijection, and the areas catch a region lost or covered twice */
@@ -7349,7 +7645,13 @@ morph_status build_map(const morph_shape *src, const morph_shape *dst, const Bui
         nv = (int)sxy.size();
         image = true;
     }
-    ctx.t_compose = now_ms() - t3 - ctx.t_solve;
+    return MORPH_OK;
+}
+
+/* Stage "store": the target mesh dropped when it is the image, the coarse mesh for the API (a
+ * pushed point is a sample but no coarse triangle's corner), the outline rewritten where the
+ * mesh changed, and the triangles a frame draws. */
+void Build::store_meshes() {
     M->target_is_image = image;
     if (image) {
         release(dxy);
@@ -7376,12 +7678,16 @@ morph_status build_map(const morph_shape *src, const morph_shape *dst, const Bui
         for (int &v : M->ctri) v = renum[v];
     }
     if (outline_stale) {
-        nbr0 = edge_neighbours(stri);
+        mvec<int> nbr0 = edge_neighbours(stri);
         make_outline(nt, [&](int t, int k) { return nbr0[3 * (size_t)t + k] < 0; }, [&](int t, int k) { return stri[3 * (size_t)t + k]; });
         release(nbr0);
     }
     if (npush == 0) make_render_triangles(*M);
-    /* figures */
+}
+
+/* Stage "figures": the map info, with the dense inversions and the feature error measured on the
+ * stored meshes (check_guarantees refuses the map on them). */
+void Build::fill_info() {
     morph_map_info &I = M->info;
     std::memset(&I, 0, sizeof I);
     I.num_constraints = S.nc + npush;
@@ -7399,9 +7705,9 @@ morph_status build_map(const morph_shape *src, const morph_shape *dst, const Bui
         I.num_dense_vertices[s] = (int)M->side_xy(s).size();
         I.num_dense_triangles[s] = (int)M->side_tri(s).size() / 3;
     }
-    int inv = 0;
+    inv = 0;
     double area_s = 0, area_t = 0;
-    mvec<char> bad_patch(np, 0);
+    bad_patch.assign(np, 0);
     for (int s = 0; s < 2; s++)
         for (size_t t = 0; t < M->side_tri(s).size() / 3; t++) {
             const int *v = &M->side_tri(s)[3 * t];
@@ -7479,6 +7785,11 @@ morph_status build_map(const morph_shape *src, const morph_shape *dst, const Bui
                  sizeof(int);
     I.bytes = bytes;
     M->spacing = O.spacing;
+}
+
+/* The promises of morph.h, checked on every build: no dense triangle inverted on either side, and
+ * every feature sample within kFeatureTolerance of its counterpart; a map that misses one is no map. */
+morph_status Build::check_guarantees() {
     if (inv > 0) {
         diag_set(diag, MORPH_ERR_FOLDOVER, "%d dense triangles invert after mapping", inv);
         if (diag) {
@@ -7490,7 +7801,7 @@ morph_status build_map(const morph_shape *src, const morph_shape *dst, const Bui
         }
         return MORPH_ERR_FOLDOVER;
     }
-    /* the promise of morph.h, checked on every build: a map that misses a feature is no map */
+    const morph_map_info &I = M->info;
     if (!(I.max_feature_error <= kFeatureTolerance)) {
         diag_set(diag, MORPH_ERR_INTERNAL, "a feature sample maps %g px from its counterpart (the guarantee is %g px); please report the input",
                  I.max_feature_error, kFeatureTolerance);
@@ -7498,6 +7809,7 @@ morph_status build_map(const morph_shape *src, const morph_shape *dst, const Bui
     }
     return MORPH_OK;
 }
+
 
 /* The retry for travelling points, after a build that failed with a fold: the same shapes
  * without their isolated point features (those that are no junction), whose points are then
