@@ -7811,19 +7811,12 @@ morph_status Build::check_guarantees() {
 }
 
 
-/* The retry for travelling points, after a build that failed with a fold: the same shapes
- * without their isolated point features (those that are no junction), whose points are then
- * pushed into the map. The samples of the rest must come out exactly as before, so every
- * sample keeps its index. */
-morph_status build_with_pushed_points(const morph_shape *src, const morph_shape *dst, const BuildOptions &O, morph_map *M,
-                                      morph_diagnostic *diag) {
-    Sampled full;
-    BuildError E;
-    if (!sample_shapes(src, dst, O.spacing, full, E, O.max_vertices)) return E.st;
+/* The travelling points of a sampled pair: its isolated point features (those that are no
+ * junction: their sample is on no other constraint), marked in drop and listed by sample. */
+void find_travelling_points(const Sampled &full, mvec<PushedPoint> &pushes, mvec<char> &drop) {
     mvec<int> uses(full.s.size(), 0);
     for (int id : full.chain) uses[id]++;
-    mvec<PushedPoint> pushes;
-    mvec<char> drop(full.nc, 0);
+    drop.assign(full.nc, 0);
     for (int c = 0; c < full.nc; c++) {
         if (full.kind[c] != MORPH_POINT) continue;
         int id = full.chain[full.chain_start[c]];
@@ -7831,10 +7824,37 @@ morph_status build_with_pushed_points(const morph_shape *src, const morph_shape 
         drop[c] = 1;
         pushes.push_back({full.s[id], full.d[id], id});
     }
-    /* a bounded effort: each push walks its own path through the mesh */
+    std::sort(pushes.begin(), pushes.end(), [](const PushedPoint &a, const PushedPoint &b) { return a.sample < b.sample; });
+}
+
+/* Whether the pair without its travelling points samples exactly as the full pair does (every
+ * other sample at the same index and position), so the pushes can name their samples. */
+bool samples_agree(const Sampled &full, const Sampled &rest, const mvec<PushedPoint> &pushes) {
+    if (rest.s.size() + pushes.size() != full.s.size()) return false;
+    size_t j = 0, k = 0;
+    for (size_t i = 0; i < full.s.size(); i++) {
+        if (k < pushes.size() && pushes[k].sample == (int)i) { k++; continue; }
+        if (!same(rest.s[j], full.s[i]) || !same(rest.d[j], full.d[i])) return false;
+        j++;
+    }
+    return true;
+}
+
+/* The retry for travelling points, after a build that failed with a fold: the pipeline again on
+ * the same shapes without their travelling points (find_travelling_points), whose points its
+ * "push" stage then pushes into the map. The samples of the rest must come out exactly as
+ * before, so every sample keeps its index. A bounded effort: at most 64 points, each walking its
+ * own path through the mesh. */
+morph_status build_with_pushed_points(const morph_shape *src, const morph_shape *dst, const BuildOptions &O, morph_map *M,
+                                      morph_diagnostic *diag) {
+    Sampled full;
+    BuildError E;
+    if (!sample_shapes(src, dst, O.spacing, full, E, O.max_vertices)) return E.st;
+    mvec<PushedPoint> pushes;
+    mvec<char> drop;
+    find_travelling_points(full, pushes, drop);
     if (pushes.empty() || pushes.size() > 64 || (int)src->items.size() != full.nc || (int)dst->items.size() != full.nc)
         return MORPH_ERR_FOLDOVER;
-    std::sort(pushes.begin(), pushes.end(), [](const PushedPoint &a, const PushedPoint &b) { return a.sample < b.sample; });
     morph_shape rs, rd;
     rs.hook = src->hook;
     rd.hook = dst->hook;
@@ -7845,14 +7865,65 @@ morph_status build_with_pushed_points(const morph_shape *src, const morph_shape 
         }
     Sampled rest;
     if (!sample_shapes(&rs, &rd, O.spacing, rest, E, O.max_vertices)) return E.st;
-    if (rest.s.size() + pushes.size() != full.s.size()) return MORPH_ERR_FOLDOVER;
-    size_t j = 0, k = 0;
-    for (size_t i = 0; i < full.s.size(); i++) {
-        if (k < pushes.size() && pushes[k].sample == (int)i) { k++; continue; }
-        if (!same(rest.s[j], full.s[i]) || !same(rest.d[j], full.d[i])) return MORPH_ERR_FOLDOVER;
-        j++;
-    }
+    if (!samples_agree(full, rest, pushes)) return MORPH_ERR_FOLDOVER;
     return build_map(&rs, &rd, O, M, diag, &pushes);
+}
+
+/* The build's settings from the caller's options: all-zero fields mean the defaults; an unknown
+ * mode or weighting, or a negative or non-finite number, is refused. */
+morph_status build_options_from(const morph_map_options &o, BuildOptions &B, morph_diagnostic *diag) {
+    if (enum_int(o.mode) != MORPH_MAP_DIRECT && enum_int(o.mode) != MORPH_MAP_DISK) {
+        diag_set(diag, MORPH_ERR_INVALID_ARGUMENT, "morph_map_build: unknown mode %d", (int)o.mode);
+        return MORPH_ERR_INVALID_ARGUMENT;
+    }
+    if (enum_int(o.weights) != MORPH_WEIGHTS_AUTO && enum_int(o.weights) != MORPH_WEIGHTS_MEAN_VALUE) {
+        diag_set(diag, MORPH_ERR_INVALID_ARGUMENT, "morph_map_build: unknown weights %d", (int)o.weights);
+        return MORPH_ERR_INVALID_ARGUMENT;
+    }
+    if (o.spacing < 0 || o.max_area < 0 || o.min_angle_deg < 0 || o.tolerance < 0 || o.max_vertices < 0 ||
+        !std::isfinite(o.spacing) || !std::isfinite(o.max_area) || !std::isfinite(o.min_angle_deg) || !std::isfinite(o.tolerance)) {
+        diag_set(diag, MORPH_ERR_INVALID_ARGUMENT, "morph_map_build: negative or non-finite option");
+        return MORPH_ERR_INVALID_ARGUMENT;
+    }
+    B.spacing = o.spacing > 0 ? o.spacing : 8.0;
+    B.max_area = o.max_area > 0 ? o.max_area : B.spacing * B.spacing;
+    B.min_angle = o.min_angle_deg > 0 ? std::min(o.min_angle_deg, 30.0) : 25.0;
+    B.tol = o.tolerance > 0 ? o.tolerance : 1e-10;
+    B.mode = o.mode;
+    B.no_repair = o.no_repair != 0;
+    B.mean_value = o.weights == MORPH_WEIGHTS_MEAN_VALUE;
+    B.max_vertices = o.max_vertices > 0 ? std::min(o.max_vertices, 1 << 26) : 4000000;
+    return MORPH_OK;
+}
+
+/* What morph_map_build runs in its allocation scope: the pipeline, and after a fold that no
+ * connectivity repairs, the retry with travelling points, kept only where it succeeds. m is the
+ * map built (the caller frees it on failure). */
+morph_status build_with_retry(const morph_shape *src, const morph_shape *dst, const BuildOptions &B, const HookState &hook,
+                              morph_map *&m, morph_diagnostic *diag) {
+    m = hook_new<morph_map>();
+    m->hook = hook;
+    morph_status st = build_map(src, dst, B, m, diag);
+    if (st != MORPH_ERR_FOLDOVER || B.no_repair) return st;
+    /* a fold no connectivity repairs may be a point that travels round another feature */
+    int inverted_first = m->info.inverted_coarse;
+    morph_map *retry = hook_new<morph_map>();
+    retry->hook = hook;
+    morph_diagnostic scratch;
+    std::memset(&scratch, 0, sizeof scratch);
+    if (build_with_pushed_points(src, dst, B, retry, &scratch) != MORPH_OK) {
+        hook_delete(retry);
+        return st;
+    }
+    hook_delete(m);
+    m = retry;
+    morph_map_info &I = m->info;
+    /* what the first connectivity folded counts as fixed by the Steiner-point layer */
+    int more = std::max(1, inverted_first - I.inverted_coarse);
+    I.inverted_coarse = std::max(I.inverted_coarse, inverted_first);
+    I.repaired_by_layer[3] += more;
+    diag_clear(diag);
+    return MORPH_OK;
 }
 
 } /* namespace */
@@ -9749,9 +9820,10 @@ void render_rows(const Frame &F, int r0, int r1, BandScratch &S) {
     }
 }
 
-/* Prepares the intermediate mesh; with `shade`, also the triangles that reach rows [r0, r1),
- * ready to shade, bucketed by band. */
-morph_status frame_setup(Frame &F, int r0 = 0, int r1 = 0, bool shade = false) {
+/* The intermediate mesh at F.t: every vertex's position on its path (linear between its source
+ * and target positions; exactly the target at t = 1), and snapped to 1/256 px for the integer
+ * edge functions. A path other than the linear one slots in here. */
+morph_status frame_positions(Frame &F) {
     const morph_map *M = F.map;
     size_t nv = M->xy[0].size();
     F.pos.resize(nv);
@@ -9766,37 +9838,36 @@ morph_status frame_setup(Frame &F, int r0 = 0, int r1 = 0, bool shade = false) {
         F.fx[2 * i] = round_nearest_away(p.x * 256.0);
         F.fx[2 * i + 1] = round_nearest_away(p.y * 256.0);
     }
-    F.nbands = (F.oh + kBand - 1) / kBand;
+    return MORPH_OK;
+}
+
+/* The triangles a frame draws: the map's frame triangles (affine patches drawn whole), else the
+ * dense mesh's. */
+void frame_triangles(Frame &F) {
+    const morph_map *M = F.map;
     const bool own = !M->render_tri.empty();
     F.rtri = own ? M->render_tri.data() : M->tri[0].data();
     F.nrt = (int)((own ? M->render_tri.size() : M->tri[0].size()) / 3);
     F.rowner = own ? M->render_owner.data() : nullptr;
-    const int *tri = F.rtri;
-    int nt = F.nrt;
-    /* with every snapped triangle positive the mesh is an embedding, so the fill rule alone
-     * writes each pixel once and the per-pixel painted test can be skipped */
-    auto inverted = [&](int t) {
-        const int *v = &tri[3 * (size_t)t];
-        long long X0 = F.fx[2 * v[0]], Y0 = F.fx[2 * v[0] + 1];
-        return (F.fx[2 * v[1]] - X0) * (F.fx[2 * v[2] + 1] - Y0) - (F.fx[2 * v[1] + 1] - Y0) * (F.fx[2 * v[2]] - X0) < 0;
-    };
-    F.overlaps = false;
-    if (!shade) {
-        for (int t = 0; t < nt && !F.overlaps; t++) F.overlaps = inverted(t);
-        return MORPH_OK;
-    }
-#if MORPH_AVX2
-    F.avx2 = F.sse2 && F.allow_avx2 && cpu_has_avx2();
-#endif
-#if MORPH_AVX512
-    F.avx512 = F.avx2 && F.allow_avx512 && cpu_has_avx512();
-#endif
-    /* the order of shading: by the band of the first row, then left to right (by the box's
-     * first column), so that consecutive triangles read neighbouring texels (the dense mesh's
-     * own order jumps across the image); one counting sort on band * width + column. Only for
-     * an embedding: where triangles overlap, the first one to paint a pixel keeps it, and that
-     * order stays the mesh's. Each triangle is set up for shading where a band takes it
-     * (render_band): a table of them for the frame would take some 170 bytes a triangle. */
+}
+
+/* Whether frame triangle t is inverted once snapped. With every snapped triangle positive the
+ * mesh is an embedding, so the fill rule alone writes each pixel once and the per-pixel painted
+ * test can be skipped. */
+inline bool frame_inverted(const Frame &F, int t) {
+    const int *v = &F.rtri[3 * (size_t)t];
+    long long X0 = F.fx[2 * v[0]], Y0 = F.fx[2 * v[0] + 1];
+    return (F.fx[2 * v[1]] - X0) * (F.fx[2 * v[2] + 1] - Y0) - (F.fx[2 * v[1] + 1] - Y0) * (F.fx[2 * v[2]] - X0) < 0;
+}
+
+/* Each band's list of the triangles that reach rows [r0, r1), in the order of shading: by the
+ * band of the first row, then left to right (by the box's first column), so that consecutive triangles read neighbouring texels (the dense mesh's
+ * own order jumps across the image); one counting sort on band * width + column. Only for
+ * an embedding: where triangles overlap, the first one to paint a pixel keeps it, and that
+ * order stays the mesh's. Each triangle is set up for shading where a band takes it
+ * (render_band): a table of them for the frame would take some 170 bytes a triangle. */
+void frame_band_lists(Frame &F, int r0, int r1) {
+    const int nt = F.nrt;
     mvec<int> first_band((size_t)nt), last_band((size_t)nt); /* the bands a triangle's rows reach */
     mvec<int> order, order_last, fresh_start((size_t)F.nbands + 1, 0);
     size_t entries = 0; /* band list entries: a triangle once in each band it reaches */
@@ -9869,6 +9940,11 @@ morph_status frame_setup(Frame &F, int r0 = 0, int r1 = 0, bool shade = false) {
     }
     F.band_tris_max = 0;
     for (int b = 0; b < F.nbands; b++) F.band_tris_max = std::max(F.band_tris_max, (size_t)(start[b + 1] - start[b]));
+}
+
+/* A bound on each band's outline contributions (accumulate), to size a worker's scratch. */
+void frame_band_parts(Frame &F) {
+    const morph_map *M = F.map;
     /* a bound on a band's outline contributions (accumulate): an edge adds at most two per
      * pixel it crosses, 2 (|dx/dy| h + 2) in a row it spans h of, and 2 (|dx| + 2) if level */
     mvec<size_t> parts((size_t)F.nbands, 0);
@@ -9887,6 +9963,28 @@ morph_status frame_setup(Frame &F, int r0 = 0, int r1 = 0, bool shade = false) {
     }
     F.band_parts_max = 0;
     for (size_t n : parts) F.band_parts_max = std::max(F.band_parts_max, n);
+}
+
+/* Prepares the intermediate mesh; with `shade`, also the triangles that reach rows [r0, r1),
+ * ready to shade, bucketed by band: positions, triangles, then (to shade) the band lists and the
+ * scratch bounds. The frame's bands are then rendered by run_rows. */
+morph_status frame_setup(Frame &F, int r0 = 0, int r1 = 0, bool shade = false) {
+    if (morph_status s = frame_positions(F)) return s;
+    F.nbands = (F.oh + kBand - 1) / kBand;
+    frame_triangles(F);
+    F.overlaps = false;
+    if (!shade) {
+        for (int t = 0; t < F.nrt && !F.overlaps; t++) F.overlaps = frame_inverted(F, t);
+        return MORPH_OK;
+    }
+#if MORPH_AVX2
+    F.avx2 = F.sse2 && F.allow_avx2 && cpu_has_avx2();
+#endif
+#if MORPH_AVX512
+    F.avx512 = F.avx2 && F.allow_avx512 && cpu_has_avx512();
+#endif
+    frame_band_lists(F, r0, r1);
+    frame_band_parts(F);
     return MORPH_OK;
 }
 
@@ -11416,28 +11514,8 @@ MORPH_API morph_status morph_map_build(const morph_shape *src, const morph_shape
     morph_map_options o;
     std::memset(&o, 0, sizeof o);
     if (options) o = *options;
-    if (enum_int(o.mode) != MORPH_MAP_DIRECT && enum_int(o.mode) != MORPH_MAP_DISK) {
-        diag_set(diag, MORPH_ERR_INVALID_ARGUMENT, "morph_map_build: unknown mode %d", (int)o.mode);
-        return MORPH_ERR_INVALID_ARGUMENT;
-    }
-    if (enum_int(o.weights) != MORPH_WEIGHTS_AUTO && enum_int(o.weights) != MORPH_WEIGHTS_MEAN_VALUE) {
-        diag_set(diag, MORPH_ERR_INVALID_ARGUMENT, "morph_map_build: unknown weights %d", (int)o.weights);
-        return MORPH_ERR_INVALID_ARGUMENT;
-    }
-    if (o.spacing < 0 || o.max_area < 0 || o.min_angle_deg < 0 || o.tolerance < 0 || o.max_vertices < 0 ||
-        !std::isfinite(o.spacing) || !std::isfinite(o.max_area) || !std::isfinite(o.min_angle_deg) || !std::isfinite(o.tolerance)) {
-        diag_set(diag, MORPH_ERR_INVALID_ARGUMENT, "morph_map_build: negative or non-finite option");
-        return MORPH_ERR_INVALID_ARGUMENT;
-    }
     BuildOptions B;
-    B.spacing = o.spacing > 0 ? o.spacing : 8.0;
-    B.max_area = o.max_area > 0 ? o.max_area : B.spacing * B.spacing;
-    B.min_angle = o.min_angle_deg > 0 ? std::min(o.min_angle_deg, 30.0) : 25.0;
-    B.tol = o.tolerance > 0 ? o.tolerance : 1e-10;
-    B.mode = o.mode;
-    B.no_repair = o.no_repair != 0;
-    B.mean_value = o.weights == MORPH_WEIGHTS_MEAN_VALUE;
-    B.max_vertices = o.max_vertices > 0 ? std::min(o.max_vertices, 1 << 26) : 4000000;
+    if (morph_status st = build_options_from(o, B, diag)) return st;
     HookState hook = make_hook(o.allocator);
     if (o.workspace && !same_allocator(o.workspace->base, hook)) {
         diag_set(diag, MORPH_ERR_INVALID_ARGUMENT, "morph_map_build: the workspace was created with another allocator");
@@ -11468,31 +11546,7 @@ MORPH_API morph_status morph_map_build(const morph_shape *src, const morph_shape
     build_hook.ws = o.workspace ? o.workspace : &own;
     AllocScope scope(&build_hook);
     morph_map *m = nullptr;
-    morph_status s = guarded(diag, [&]() {
-        m = hook_new<morph_map>();
-        m->hook = hook;
-        morph_status st = build_map(src, dst, B, m, diag);
-        if (st != MORPH_ERR_FOLDOVER || B.no_repair) return st;
-        /* a fold no connectivity repairs may be a point that travels round another feature */
-        int inverted_first = m->info.inverted_coarse;
-        morph_map *retry = hook_new<morph_map>();
-        retry->hook = hook;
-        morph_diagnostic scratch;
-        std::memset(&scratch, 0, sizeof scratch);
-        if (build_with_pushed_points(src, dst, B, retry, &scratch) != MORPH_OK) {
-            hook_delete(retry);
-            return st;
-        }
-        hook_delete(m);
-        m = retry;
-        morph_map_info &I = m->info;
-        /* what the first connectivity folded counts as fixed by the Steiner-point layer */
-        int more = std::max(1, inverted_first - I.inverted_coarse);
-        I.inverted_coarse = std::max(I.inverted_coarse, inverted_first);
-        I.repaired_by_layer[3] += more;
-        diag_clear(diag);
-        return MORPH_OK;
-    });
+    morph_status s = guarded(diag, [&]() { return build_with_retry(src, dst, B, hook, m, diag); });
     if (s != MORPH_OK) {
         try {
             hook_delete(m);
@@ -11702,6 +11756,157 @@ MORPH_API morph_status morph_render_frame(const morph_map *map, const morph_imag
     });
 }
 
+/* A deformation's state after its warped layer: the vacated pixels (state 1: covered by the
+ * source region more than by the edited one; 2: inside the edited region) and the base image
+ * kept for their box and one pixel round it. */
+namespace {
+struct Vacated {
+    mvec<unsigned char> state;
+    size_t vacated = 0;
+    int bx0 = 0, by0 = 0, bx1 = -1, by1 = -1, bw = 0, bh = 0;
+    mvec<float> base;          /* premultiplied, 4 floats a pixel of the box */
+    mvec<unsigned char> bstate;
+};
+} /* namespace */
+
+/* Deformation, step 1: the warped layer (RGBA, coverage in alpha) of the image at t. */
+static morph_status deform_layer(const morph_map *map, View src, int W, int H, double t, const morph_render_options &o,
+                          mvec<unsigned char> &layer) {
+    morph_image L = {layer.data(), W, H, W * 4, 4};
+    Frame F;
+    F.map = map;
+    F.src = src;
+    F.dst = F.src;
+    F.out = L.data;
+    F.ow = W;
+    F.oh = H;
+    F.ostride = W * 4;
+    F.och = 4;
+    F.t = t;
+    F.w = 0;
+    F.bg = MORPH_BG_TRANSPARENT;
+    F.hq = o.quality == MORPH_QUALITY_HIGH;
+    F.aa = !o.no_antialias;
+    simd_limits(F, o.simd);
+    F.deform = true;
+    morph_status s = frame_setup(F, 0, H, true);
+    if (s != MORPH_OK) return s;
+    s = run_rows(F, 0, H, o.threads);
+    if (s != MORPH_OK) return s;
+    return MORPH_OK;
+}
+
+/* Deformation, step 3a: the vacated pixels and the base's box. The base differs from the image
+ * only at vacated pixels, so it is kept for their box and one pixel round it (the fill's
+ * boundary values); elsewhere it is the image: a full-size float copy costs more in page faults
+ * than all the rest. */
+static void vacated_area(View img, const mvec<float> &scov, const mvec<float> &tcov, int W, int H, Vacated &V) {
+    mvec<unsigned char> &state = V.state;
+    size_t &vacated = V.vacated;
+    int &bx0 = V.bx0, &by0 = V.by0, &bx1 = V.bx1, &by1 = V.by1; /* box of the vacated pixels */
+    state.assign((size_t)W * H, 0);
+    vacated = 0;
+    bx0 = W, by0 = H, bx1 = -1, by1 = -1;
+    for (int y = 0; y < H; y++)
+        for (int x = 0; x < W; x++) {
+            size_t i = (size_t)y * W + x;
+            if (scov[i] > tcov[i] + 2e-3f) {
+                state[i] = 1;
+                vacated++;
+                bx0 = std::min(bx0, x); bx1 = std::max(bx1, x);
+                by0 = std::min(by0, y); by1 = std::max(by1, y);
+            } else if (tcov[i] > 0.f) {
+                state[i] = 2;
+            }
+        }
+    /* The base differs from the image only at vacated pixels, so it is kept for their box
+     * and one pixel round it (the fill's boundary values); elsewhere it is the image: a
+     * full-size float copy costs more in page faults than all the rest. */
+    if (bx1 < 0) bx0 = by0 = 0, bx1 = by1 = -1;
+    else {
+        bx0 = std::max(0, bx0 - 1); by0 = std::max(0, by0 - 1);
+        bx1 = std::min(W - 1, bx1 + 1); by1 = std::min(H - 1, by1 + 1);
+    }
+    int bw = bx1 - bx0 + 1, bh = by1 - by0 + 1;
+    mvec<float> base((size_t)bw * bh * 4);
+    mvec<unsigned char> bstate((size_t)bw * bh);
+    for (int y = 0; y < bh; y++)
+        for (int x = 0; x < bw; x++) {
+            size_t j = (size_t)y * bw + x;
+            Px c = fetch(img, x + bx0, y + by0);
+            base[j * 4] = c.r;
+            base[j * 4 + 1] = c.g;
+            base[j * 4 + 2] = c.b;
+            base[j * 4 + 3] = c.a;
+            bstate[j] = state[(size_t)(y + by0) * W + (x + bx0)];
+        }
+    V.bw = bw;
+    V.bh = bh;
+    V.base.swap(base);
+    V.bstate.swap(bstate);
+}
+
+/* Deformation, step 3b: the vacated pixels filled (inpainted from their surroundings, a colour,
+ * a background image, or transparent). */
+static void fill_vacated(Vacated &V, morph_fill fill, const morph_render_options &o, View bgimage) {
+    const int bw = V.bw, bh = V.bh, bx0 = V.bx0, by0 = V.by0;
+    const size_t vacated = V.vacated;
+    mvec<float> &base = V.base;
+    mvec<unsigned char> &bstate = V.bstate;
+    Px fillc = {(float)o.color[0] * o.color[3] / 255.f, (float)o.color[1] * o.color[3] / 255.f,
+                (float)o.color[2] * o.color[3] / 255.f, (float)o.color[3]};
+    const View &bgv = bgimage;
+    if (fill == MORPH_FILL_INPAINT) {
+        if (vacated) inpaint(bw, bh, bstate, base);
+    } else {
+        for (size_t j = 0; j < bstate.size(); j++) {
+            if (bstate[j] != 1) continue;
+            Px c = fill == MORPH_FILL_COLOR ? fillc
+                 : fill == MORPH_FILL_BACKGROUND ? fetch(bgv, (int)(j % bw) + bx0, (int)(j / bw) + by0)
+                 : Px{0, 0, 0, 0};
+            base[j * 4] = c.r; base[j * 4 + 1] = c.g; base[j * 4 + 2] = c.b; base[j * 4 + 3] = c.a;
+        }
+    }
+}
+
+/* Deformation, step 4: the warped pixels over the base, by the edited region's coverage; pixels
+ * outside both regions are the image's. */
+static void composite_deform(const morph_image *image, int is, morph_image *out, int os, const mvec<unsigned char> &layer,
+                      const mvec<float> &tcov, const Vacated &V) {
+    const int W = image->width, H = image->height, ch = image->channels;
+    const View img = view_of(image, is);
+    const mvec<unsigned char> &state = V.state;
+    const int bw = V.bw, bx0 = V.bx0, by0 = V.by0, bx1 = V.bx1, by1 = V.by1;
+    const mvec<float> &base = V.base;
+    View lv = {layer.data(), W, H, W * 4, 4};
+    for (int y = 0; y < H; y++) {
+        unsigned char *orow = out->data + (size_t)y * os;
+        for (int x = 0; x < W; x++) {
+            size_t i = (size_t)y * W + x;
+            float a = tcov[i];
+            if (a <= 0.f && state[i] != 1) {
+                std::memcpy(orow + (size_t)x * ch, image->data + (size_t)y * is + (size_t)x * ch, ch);
+                continue;
+            }
+            if (a >= 1.f) {
+                if (ch == 4) std::memcpy(orow + (size_t)x * 4, &layer[i * 4], 4);
+                else store(orow + (size_t)x * ch, ch, fetch(lv, x, y));
+                continue;
+            }
+            Px l = fetch(lv, x, y);
+            float u = 1.f - a;
+            Px b;
+            if (x >= bx0 && x <= bx1 && y >= by0 && y <= by1) {
+                size_t j = (size_t)(y - by0) * bw + (x - bx0);
+                b = {base[j * 4], base[j * 4 + 1], base[j * 4 + 2], base[j * 4 + 3]};
+            } else {
+                b = fetch(img, x, y);
+            }
+            store(orow + (size_t)x * ch, ch, {l.r * a + b.r * u, l.g * a + b.g * u, l.b * a + b.b * u, l.a * a + b.a * u});
+        }
+    }
+}
+
 MORPH_API morph_status morph_render_deform(const morph_map *map, const morph_image *image, morph_image *out, morph_fill fill,
                                            const morph_render_options *options, double *ms_inpaint) {
     if (ms_inpaint) *ms_inpaint = 0;
@@ -11730,30 +11935,11 @@ MORPH_API morph_status morph_render_deform(const morph_map *map, const morph_ima
     RenderDone done{hook.ws};
     AllocScope scope(&hook);
     return guarded(nullptr, [&]() {
-        int W = image->width, H = image->height, ch = image->channels;
+        const int W = image->width, H = image->height;
         double t = std::isfinite(o.t) && o.t > 0 ? std::min(1.0, o.t) : 1.0;
         /* 1. the warped layer with coverage in alpha */
         mvec<unsigned char> layer((size_t)W * H * 4, 0);
-        morph_image L = {layer.data(), W, H, W * 4, 4};
-        Frame F;
-        F.map = map;
-        F.src = view_of(image, is);
-        F.dst = F.src;
-        F.out = L.data;
-        F.ow = W;
-        F.oh = H;
-        F.ostride = W * 4;
-        F.och = 4;
-        F.t = t;
-        F.w = 0;
-        F.bg = MORPH_BG_TRANSPARENT;
-        F.hq = o.quality == MORPH_QUALITY_HIGH;
-        F.aa = !o.no_antialias;
-        simd_limits(F, o.simd);
-        F.deform = true;
-        morph_status s = frame_setup(F, 0, H, true);
-        if (s != MORPH_OK) return s;
-        s = run_rows(F, 0, H, o.threads);
+        morph_status s = deform_layer(map, view_of(image, is), W, H, t, o, layer);
         if (s != MORPH_OK) return s;
         /* 2. coverage of the source region (t = 0) and of the edited region (t) */
         mvec<float> scov, tcov;
@@ -11763,86 +11949,12 @@ MORPH_API morph_status morph_render_deform(const morph_map *map, const morph_ima
         /* 3. the base: the image, with the vacated area (more source than edited coverage) filled
          * from the pixels outside both regions; the edited region is a no-flux wall for the fill */
         double tf = now_ms();
-        View img = view_of(image, is);
-        mvec<unsigned char> state((size_t)W * H, 0);
-        size_t vacated = 0;
-        int bx0 = W, by0 = H, bx1 = -1, by1 = -1; /* box of the vacated pixels */
-        for (int y = 0; y < H; y++)
-            for (int x = 0; x < W; x++) {
-                size_t i = (size_t)y * W + x;
-                if (scov[i] > tcov[i] + 2e-3f) {
-                    state[i] = 1;
-                    vacated++;
-                    bx0 = std::min(bx0, x); bx1 = std::max(bx1, x);
-                    by0 = std::min(by0, y); by1 = std::max(by1, y);
-                } else if (tcov[i] > 0.f) {
-                    state[i] = 2;
-                }
-            }
-        /* The base differs from the image only at vacated pixels, so it is kept for their box
-         * and one pixel round it (the fill's boundary values); elsewhere it is the image: a
-         * full-size float copy costs more in page faults than all the rest. */
-        if (bx1 < 0) bx0 = by0 = 0, bx1 = by1 = -1;
-        else {
-            bx0 = std::max(0, bx0 - 1); by0 = std::max(0, by0 - 1);
-            bx1 = std::min(W - 1, bx1 + 1); by1 = std::min(H - 1, by1 + 1);
-        }
-        int bw = bx1 - bx0 + 1, bh = by1 - by0 + 1;
-        mvec<float> base((size_t)bw * bh * 4);
-        mvec<unsigned char> bstate((size_t)bw * bh);
-        for (int y = 0; y < bh; y++)
-            for (int x = 0; x < bw; x++) {
-                size_t j = (size_t)y * bw + x;
-                Px c = fetch(img, x + bx0, y + by0);
-                base[j * 4] = c.r;
-                base[j * 4 + 1] = c.g;
-                base[j * 4 + 2] = c.b;
-                base[j * 4 + 3] = c.a;
-                bstate[j] = state[(size_t)(y + by0) * W + (x + bx0)];
-            }
-        Px fillc = {(float)o.color[0] * o.color[3] / 255.f, (float)o.color[1] * o.color[3] / 255.f,
-                    (float)o.color[2] * o.color[3] / 255.f, (float)o.color[3]};
-        View bgv = fill == MORPH_FILL_BACKGROUND ? view_of(o.background_image, bs) : img;
-        if (fill == MORPH_FILL_INPAINT) {
-            if (vacated) inpaint(bw, bh, bstate, base);
-        } else {
-            for (size_t j = 0; j < bstate.size(); j++) {
-                if (bstate[j] != 1) continue;
-                Px c = fill == MORPH_FILL_COLOR ? fillc
-                     : fill == MORPH_FILL_BACKGROUND ? fetch(bgv, (int)(j % bw) + bx0, (int)(j / bw) + by0)
-                     : Px{0, 0, 0, 0};
-                base[j * 4] = c.r; base[j * 4 + 1] = c.g; base[j * 4 + 2] = c.b; base[j * 4 + 3] = c.a;
-            }
-        }
+        Vacated V;
+        vacated_area(view_of(image, is), scov, tcov, W, H, V);
+        fill_vacated(V, fill, o, fill == MORPH_FILL_BACKGROUND ? view_of(o.background_image, bs) : view_of(image, is));
         if (ms_inpaint) *ms_inpaint = now_ms() - tf;
         /* 4. the warped pixels over the base, by the edited region's coverage */
-        View lv = {layer.data(), W, H, W * 4, 4};
-        for (int y = 0; y < H; y++) {
-            unsigned char *orow = out->data + (size_t)y * os;
-            for (int x = 0; x < W; x++) {
-                size_t i = (size_t)y * W + x;
-                float a = tcov[i];
-                if (a <= 0.f && state[i] != 1) {
-                    std::memcpy(orow + (size_t)x * ch, image->data + (size_t)y * is + (size_t)x * ch, ch);
-                    continue;
-                }
-                if (a >= 1.f) {
-                    if (ch == 4) std::memcpy(orow + (size_t)x * 4, &layer[i * 4], 4);
-                    else store(orow + (size_t)x * ch, ch, fetch(lv, x, y));
-                    continue;
-                }
-                Px l = fetch(lv, x, y);
-                float u = 1.f - a;
-                Px b;
-                if (x >= bx0 && x <= bx1 && y >= by0 && y <= by1) {
-                    size_t j = (size_t)(y - by0) * bw + (x - bx0);
-                    b = {base[j * 4], base[j * 4 + 1], base[j * 4 + 2], base[j * 4 + 3]};
-                } else {
-                    b = fetch(img, x, y);
-                }
-                store(orow + (size_t)x * ch, ch, {l.r * a + b.r * u, l.g * a + b.g * u, l.b * a + b.b * u, l.a * a + b.a * u});
-            }
-        }
+        composite_deform(image, is, out, os, layer, tcov, V);
         return MORPH_OK;
     });
 }
