@@ -11,10 +11,13 @@
  *   [SECTION] SHAPES AND SAMPLING      constraints, validation, junctions, arc-length sampling
  *   [SECTION] SOLVER                   sparse matrices, two-column PCG (IC(0) / Jacobi / multigrid), BiCGSTAB
  *   [SECTION] CORRESPONDENCE           coarse mesh, fold detection and repair, dense mesh, patches
- *   [SECTION] MAPS                     harmonic disk maps, the direct mode, composition, L3, travelling points
- *   [SECTION] RENDERING                morph frames, exact outline coverage, deformation, inpainting
+ *   [SECTION] MAPS                     harmonic disk maps, the direct mode, composition, L3, travelling points,
+ *                                      and the build: build_map, a driver over the stages of one Build
+ *   [SECTION] RENDERING                morph frames (frame_setup, run_rows, render_band), exact outline
+ *                                      coverage, deformation (four steps), inpainting, mesh export
  *   [SECTION] FILE FORMAT              the .morph reader
- *   [SECTION] C API                    the functions of morph.h; exceptions stop here
+ *   [SECTION] C API                    the functions of morph.h in three parts (status, predicates and
+ *                                      triangulation; shapes and maps; rendering and export); exceptions stop here
  *
  * Invariants that hold across sections
  *   - No global mutable state. Every call's allocations go through the allocator hook that the
@@ -4824,6 +4827,12 @@ int greedy_flips(const Sampled &S, mvec<int> &tris, mvec<int> &con_seg) {
  * coarse edge, once), so neighbouring patches agree exactly; every solved triangle's
  * orientation is checked exactly in the figures; a push changes the map only inside hexagons
  * that hold no feature, by maps that fix their rims.
+ * The build itself ends the section: build_map is a driver over the stages of one Build
+ * (validate and sample, coarse mesh, repair L1 and L2, dense mesh, patch maps, L3, pushes,
+ * store, figures, guarantees), each a member function that fills its own group of Build's
+ * fields; the travelling-point retry runs the same pipeline on the shapes without those points.
+ * No map leaves the build unless check_guarantees found every dense triangle positive on both
+ * sides and every feature sample within kFeatureTolerance.
  * ========================================================================================== */
 
 namespace {
@@ -7945,6 +7954,10 @@ morph_status build_with_retry(const morph_shape *src, const morph_shape *dst, co
  * touches them, extrapolated. Work is split in bands of kBand rows aligned to the image (a
  * triangle is set up in the first band it reaches and handed on to the next), so any row range
  * or thread split computes every pixel the same way (bit-identical output).
+ * Entry: frame_setup prepares a frame in named steps (frame_positions: the intermediate mesh at
+ * t, where another vertex path slots in; frame_triangles; frame_band_lists; frame_band_parts),
+ * then run_rows hands bands to workers, render_rows walks a worker's bands and render_band
+ * shades one (a triangle's spans, then the band's colours and its outline coverage).
  * Invariants: nothing outside [row_begin, row_end) x [0, width) of the output is written; no
  * buffer is read outside its view.
  * ========================================================================================== */
@@ -11380,6 +11393,11 @@ MORPH_API morph_status morph_cdt_copy_origins(const morph_cdt *cdt, int *segment
 
 /* ============================================================================================
  * [SECTION] C API (part 2: shapes and maps)
+ * Job: shapes (constraints appended, read back), the .morph reader's entry points, map builds
+ * (options checked and defaulted by build_options_from, the build and its retry in the
+ * caller's allocator and workspace), map queries and figures.
+ * Invariant: a built map is immutable; what a query builds lazily (the location grids) is
+ * built once under the map's own lock, so a map is shared across threads as it is.
  * ========================================================================================== */
 
 namespace {
@@ -11671,6 +11689,10 @@ MORPH_API int morph_map_inverted_at(const morph_map *map, double t) {
 
 /* ============================================================================================
  * [SECTION] C API (part 3: rendering and export)
+ * Job: frames (a Frame filled from the options, frame_setup, run_rows), deformations
+ * (deform_layer, vacated_area, fill_vacated, composite_deform), mesh export.
+ * Invariant: every output pixel is written once per call, whatever the thread count, and the
+ * same on every SIMD level.
  * ========================================================================================== */
 
 extern "C" {
