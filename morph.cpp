@@ -6376,6 +6376,10 @@ struct Build {
     morph_status push_points();
     void store_meshes();
     void fill_info();
+    double dense_inversions();
+    void fill_distortion(double g);
+    double feature_error();
+    void fill_costs();
     morph_status check_guarantees();
 
     /* one patch of map_patches */
@@ -6383,6 +6387,7 @@ struct Build {
     void patch_ring(const CoarsePatch &P);
     void source_patch_mesh(int p);
     morph_status target_patch_mesh(int p, const CoarsePatch &P);
+    morph_status target_patch_cdt(int p, const CoarsePatch &P);
     void patch_correspondence(const CoarsePatch &P);
     void carry_disk_patch();
     bool repair_polygon_patch(int p);
@@ -7242,50 +7247,58 @@ morph_status Build::target_patch_mesh(int p, const CoarsePatch &P) {
             W.direct_ok = true;
         }
     }
-    if (!W.direct_ok) {
-        Cdt &T = patch_cdt;
-        CdtSettings st;
-        W.tp.assign(W.tring.begin(), W.tring.end());
-        if (!P.polygon) {
-            for (size_t i = W.nring; i < W.sverts.size(); i++) W.tp.push_back(W.Fwd.apply(W.Ls.p[i]));
-        } else {
-            st.refine = true;
-            st.freeze_segments = true;
-            st.min_angle_deg = O.min_angle;
-            st.max_area = O.max_area;
-            st.max_steiner = std::max(16, 4 * (int)W.sverts.size() + 64);
-        }
-        W.rs.resize(2 * (size_t)W.nring);
-        for (int i = 0; i < W.nring; i++) { W.rs[2 * i] = i; W.rs[2 * i + 1] = (i + 1) % W.nring; }
-        CdtResult r;
-        morph_status s = cdt_run(T, W.tp.data(), (int)W.tp.size(), W.rs.data(), W.nring, nullptr, nullptr, 0, st, r);
-        bool ok = (s == MORPH_OK || s == MORPH_PARTIAL) && T.num_duplicates == 0;
-        for (int v = 0; ok && v < W.nring; v++)
-            if (T.vseg.size() > (size_t)v && T.vseg[v] >= 0) ok = false;
-        if (ok && !P.polygon && (int)T.P.size() != (int)W.tp.size()) ok = false; /* a point fell on the W.ring */
-        if (ok) {
-            mvec<int> tt;
-            T.extract(tt, nullptr, nullptr, nullptr);
-            W.Lt.tri = tt;
-            W.Lt.p.resize(T.P.size());
-            for (size_t v = 0; v < T.P.size(); v++) W.Lt.p[v] = v < W.tp.size() ? W.tp[v] : T.out_xy((int)v);
-        } else if (!P.polygon) {
-            /* a sliver whose mapped W.ring rounds into itself: the affine image of the source
-             * patch mesh is still a valid mesh of the target triangle */
-            W.Lt.p.assign(W.tp.begin(), W.tp.end());
-            W.Lt.tri = W.Ls.tri;
-            if (count_folds(W.Lt.tri, W.Lt.p) > 0) {
-                forget_patch();
-                diag_set(diag, MORPH_ERR_FOLDOVER, "target patch %d is too flat to mesh (%s)", p, morph_status_string(s));
-                list_patch(diag, p);
-                return MORPH_ERR_FOLDOVER;
-            }
-        } else {
+    if (!W.direct_ok) return target_patch_cdt(p, P);
+    return MORPH_OK;
+}
+
+/* The target patch mesh from a CDT in the target: of the mapped ring and the affine images of a
+ * triangular patch's interior points (Delaunay in the target, the same vertex count), or refined
+ * inside the frozen ring of a polygon patch. A triangle too flat to mesh keeps the affine image
+ * of the source patch mesh where that folds nothing; anything else fails the build, reported
+ * like a fold. */
+morph_status Build::target_patch_cdt(int p, const CoarsePatch &P) {
+    Cdt &T = patch_cdt;
+    CdtSettings st;
+    W.tp.assign(W.tring.begin(), W.tring.end());
+    if (!P.polygon) {
+        for (size_t i = W.nring; i < W.sverts.size(); i++) W.tp.push_back(W.Fwd.apply(W.Ls.p[i]));
+    } else {
+        st.refine = true;
+        st.freeze_segments = true;
+        st.min_angle_deg = O.min_angle;
+        st.max_area = O.max_area;
+        st.max_steiner = std::max(16, 4 * (int)W.sverts.size() + 64);
+    }
+    W.rs.resize(2 * (size_t)W.nring);
+    for (int i = 0; i < W.nring; i++) { W.rs[2 * i] = i; W.rs[2 * i + 1] = (i + 1) % W.nring; }
+    CdtResult r;
+    morph_status s = cdt_run(T, W.tp.data(), (int)W.tp.size(), W.rs.data(), W.nring, nullptr, nullptr, 0, st, r);
+    bool ok = (s == MORPH_OK || s == MORPH_PARTIAL) && T.num_duplicates == 0;
+    for (int v = 0; ok && v < W.nring; v++)
+        if (T.vseg.size() > (size_t)v && T.vseg[v] >= 0) ok = false;
+    if (ok && !P.polygon && (int)T.P.size() != (int)W.tp.size()) ok = false; /* a point fell on the ring */
+    if (ok) {
+        mvec<int> tt;
+        T.extract(tt, nullptr, nullptr, nullptr);
+        W.Lt.tri = tt;
+        W.Lt.p.resize(T.P.size());
+        for (size_t v = 0; v < T.P.size(); v++) W.Lt.p[v] = v < W.tp.size() ? W.tp[v] : T.out_xy((int)v);
+    } else if (!P.polygon) {
+        /* a sliver whose mapped ring rounds into itself: the affine image of the source
+         * patch mesh is still a valid mesh of the target triangle */
+        W.Lt.p.assign(W.tp.begin(), W.tp.end());
+        W.Lt.tri = W.Ls.tri;
+        if (count_folds(W.Lt.tri, W.Lt.p) > 0) {
             forget_patch();
-            diag_set(diag, MORPH_ERR_FOLDOVER, "target patch %d could not be meshed (%s)", p, morph_status_string(s));
+            diag_set(diag, MORPH_ERR_FOLDOVER, "target patch %d is too flat to mesh (%s)", p, morph_status_string(s));
             list_patch(diag, p);
             return MORPH_ERR_FOLDOVER;
         }
+    } else {
+        forget_patch();
+        diag_set(diag, MORPH_ERR_FOLDOVER, "target patch %d could not be meshed (%s)", p, morph_status_string(s));
+        list_patch(diag, p);
+        return MORPH_ERR_FOLDOVER;
     }
     return MORPH_OK;
 }
@@ -7304,7 +7317,7 @@ void Build::patch_correspondence(const CoarsePatch &P) {
         for (int i = W.nring; i < W.nlt; i++) W.tsrc[i] = W.Ls.p[i];
         done = true;
     } else if (!P.polygon && !disk) {
-        for (size_t i = W.nring; i < W.sverts.size(); i++) W.sdst[i] = W.Lt.p[i]; /* = W.Fwd(source point) */
+        for (size_t i = W.nring; i < W.sverts.size(); i++) W.sdst[i] = W.Lt.p[i]; /* = Fwd(source point) */
         for (int i = W.nring; i < W.nlt; i++) W.tsrc[i] = i < (int)W.sverts.size() ? W.Ls.p[i] : W.Inv.apply(W.Lt.p[i]);
         /* a target-Delaunay sliver against the rim can flip when carried back (the rim is
          * linear along the coarse edges, the inside affine): then the target mesh is the
@@ -7694,8 +7707,8 @@ void Build::store_meshes() {
     if (npush == 0) make_render_triangles(*M);
 }
 
-/* Stage "figures": the map info, with the dense inversions and the feature error measured on the
- * stored meshes (check_guarantees refuses the map on them). */
+/* Stage "figures": the map info: counts, the dense inversions and the feature error measured on
+ * the stored meshes (check_guarantees refuses the map on them), distortion, costs. */
 void Build::fill_info() {
     morph_map_info &I = M->info;
     std::memset(&I, 0, sizeof I);
@@ -7714,6 +7727,16 @@ void Build::fill_info() {
         I.num_dense_vertices[s] = (int)M->side_xy(s).size();
         I.num_dense_triangles[s] = (int)M->side_tri(s).size() / 3;
     }
+    const double g = dense_inversions();
+    fill_distortion(g);
+    I.max_feature_error = feature_error();
+    fill_costs();
+}
+
+/* The dense triangles inverted (or flat) on either side, and the patches they are in; returns
+ * the global area ratio (target over source). */
+double Build::dense_inversions() {
+    morph_map_info &I = M->info;
     inv = 0;
     double area_s = 0, area_t = 0;
     bad_patch.assign(np, 0);
@@ -7730,7 +7753,13 @@ void Build::fill_info() {
             }
         }
     I.inverted_dense = inv;
-    double g = area_s > 0 ? area_t / area_s : 1;
+    return area_s > 0 ? area_t / area_s : 1;
+}
+
+/* The conformal distortion (mean and maximum) and the area distortion against the global ratio
+ * g, over the source dense mesh's triangles. */
+void Build::fill_distortion(double g) {
+    morph_map_info &I = M->info;
     double cw = 0, cm = 0, cmax = 1, amax = 1;
     for (int t = 0; t < nt; t++) {
         const int *v = &stri[3 * t];
@@ -7748,10 +7777,13 @@ void Build::fill_info() {
     I.conformal_mean = cw > 0 ? cm / cw : 1;
     I.conformal_max = cmax;
     I.area_distortion_max = amax;
-    /* feature error: each sample (pushed points too) through the dense maps, both ways. A sample
-     * that is the dense vertex of its number (every sample but a pushed point) maps to that
-     * vertex's image: what a point query gives there, since its barycentrics in a triangle
-     * of the vertex are exactly 1, 0, 0. Any other sample is located like a query. */
+}
+
+/* The feature error: each sample (pushed points too) through the dense maps, both ways. A sample
+ * that is the dense vertex of its number (every sample but a pushed point) maps to that vertex's
+ * image: what a point query gives there, since its barycentrics in a triangle of the vertex are
+ * exactly 1, 0, 0. Any other sample is located like a query. */
+double Build::feature_error() {
     double fe = 0;
     mvec<char> in_triangle(M->cs.size(), 0);
     for (int s = 0; s < 2; s++)
@@ -7774,7 +7806,12 @@ void Build::fill_info() {
             fe = std::max(fe, norm(got - want));
         }
     }
-    I.max_feature_error = fe;
+    return fe;
+}
+
+/* The solver's figures, the stages' times and the map's bytes. */
+void Build::fill_costs() {
+    morph_map_info &I = M->info;
     I.cg_iterations = ctx.solve.iterations;
     I.cg_max_residual = ctx.solve.residual;
     I.ms_assembly = ctx.solve.ms_assembly;
