@@ -70,7 +70,7 @@ EXAMPLE_BIN := $(if $(EXAMPLE_SRC),$(BUILD)/example)
 
 .SUFFIXES:
 .DELETE_ON_ERROR:
-.PHONY: all lib deps test test-sanitize test-tsan fuzz fuzz-deps bench bench-peers demo install clean
+.PHONY: all lib deps check-symbols test test-sanitize test-tsan fuzz fuzz-deps bench bench-peers demo install clean
 
 all: lib $(CLI_BIN) $(EXAMPLE_BIN)
 
@@ -93,16 +93,37 @@ deps:
 # ---------------------------------------------------------------------------------------------
 # Library
 
+# The library's own symbols stay inside it: compiled with hidden visibility (morph.cpp marks the
+# morph_ functions for export), the shared library exports morph_* alone (a version script also
+# hides the standard library's weak instances) under the SONAME libmorph.so.MAJOR. In the static
+# library every internal of morph.cpp has internal linkage; the only other global symbols are
+# the weak instances of standard templates (std::mutex, std::thread), which a C++ link merges
+# with the application's identical ones by design (`make check-symbols` checks both).
+VERSION_OF = $(shell sed -n 's/^\#define MORPH_VERSION_$(1) \([0-9]*\).*/\1/p' morph.h)
+MORPH_MAJOR := $(call VERSION_OF,MAJOR)
+MORPH_VERSION := $(MORPH_MAJOR).$(call VERSION_OF,MINOR).$(call VERSION_OF,PATCH)
+LIB_VISIBILITY := -fvisibility=hidden -fvisibility-inlines-hidden
+
 $(BUILD)/obj/morph.o: morph.cpp morph.h
 	@mkdir -p $(@D)
-	$(CXX) $(CXXFLAGS) $(XFLAGS) -c morph.cpp -o $@
+	$(CXX) $(CXXFLAGS) $(LIB_VISIBILITY) $(XFLAGS) -c morph.cpp -o $@
 
 $(BUILD)/libmorph.a: $(BUILD)/obj/morph.o
 	@rm -f $@
 	$(AR) rcs $@ $^
 
-$(BUILD)/libmorph.so: $(BUILD)/obj/morph.o
-	$(CXX) $(CXXFLAGS) $(XFLAGS) -shared -o $@ $^ $(LDFLAGS) -lpthread
+$(BUILD)/morph.ver:
+	@mkdir -p $(@D)
+	printf '{\n  global: morph_*;\n  local: *;\n};\n' > $@
+
+$(BUILD)/libmorph.so: $(BUILD)/obj/morph.o $(BUILD)/morph.ver
+	$(CXX) $(CXXFLAGS) $(XFLAGS) -shared -Wl,-soname,libmorph.so.$(MORPH_MAJOR) -Wl,--version-script=$(BUILD)/morph.ver \
+	  -o $@ $(BUILD)/obj/morph.o $(LDFLAGS) -lpthread
+
+$(BUILD)/morph.pc: morph.h
+	@mkdir -p $(@D)
+	printf 'prefix=%s\nlibdir=$${prefix}/lib\nincludedir=$${prefix}/include\n\nName: morph\nDescription: %s\nVersion: %s\nLibs: -L$${libdir} -lmorph\nLibs.private: -lstdc++ -lm -lpthread\nCflags: -I$${includedir}\n' \
+	  '$(PREFIX)' 'Sketch-based image morphing and deformation with guaranteed feature correspondence' '$(MORPH_VERSION)' > $@
 
 # ---------------------------------------------------------------------------------------------
 # Samples
@@ -118,6 +139,16 @@ $(BUILD)/obj/samples/example.o: samples/example.c morph.h
 
 $(BUILD)/example: $(BUILD)/obj/samples/example.o $(BUILD)/libmorph.a
 	$(EXAMPLE_LD) $(CFLAGS) $(XFLAGS) $< -o $@ $(BUILD)/libmorph.a $(LDFLAGS) -lstdc++ -lm -lpthread
+
+# The shared library exports morph_* alone and has its SONAME; the static library's global
+# symbols are morph_* and weak standard-library instances (W/V), nothing of morph's own.
+check-symbols: $(BUILD)/libmorph.so $(BUILD)/libmorph.a
+	@bad=$$(nm -D --defined-only $(BUILD)/libmorph.so | awk '$$3 !~ /^morph_/' ); \
+	if [ -n "$$bad" ]; then echo "morph: libmorph.so exports more than morph_*:"; echo "$$bad"; exit 1; fi; \
+	readelf -d $(BUILD)/libmorph.so | grep -q 'SONAME.*libmorph.so.$(MORPH_MAJOR)]' || { echo "morph: libmorph.so has no SONAME libmorph.so.$(MORPH_MAJOR)"; exit 1; }; \
+	bad=$$(nm -g --defined-only $(BUILD)/libmorph.a | awk 'NF == 3 && $$2 !~ /^[WVwv]$$/ && $$3 !~ /^morph_/'); \
+	if [ -n "$$bad" ]; then echo "morph: libmorph.a has global symbols of its own besides morph_*:"; echo "$$bad"; exit 1; fi; \
+	echo "check-symbols: libmorph.so exports $$(nm -D --defined-only $(BUILD)/libmorph.so | grep -c ' morph_') morph_* symbols and nothing else, SONAME libmorph.so.$(MORPH_MAJOR)"
 
 # ---------------------------------------------------------------------------------------------
 # Tests
@@ -135,7 +166,7 @@ $(BUILD)/tests: $(TEST_OBJS) $(BUILD)/libmorph.a
 
 -include $(wildcard $(BUILD)/obj/tests/*.d)
 
-test: deps all $(BUILD)/tests
+test: deps all $(BUILD)/tests check-symbols
 	$(BUILD)/tests
 ifneq ($(EXAMPLE_BIN),)
 	$(EXAMPLE_BIN)
@@ -239,11 +270,14 @@ demo: all
 	@[ -f samples/demo.sh ] || { echo "morph: samples/demo.sh not found" >&2; exit 1; }
 	BUILD=$(BUILD) sh samples/demo.sh
 
-install: lib
-	install -d $(DESTDIR)$(PREFIX)/include $(DESTDIR)$(PREFIX)/lib
+install: lib $(BUILD)/morph.pc
+	install -d $(DESTDIR)$(PREFIX)/include $(DESTDIR)$(PREFIX)/lib $(DESTDIR)$(PREFIX)/lib/pkgconfig
 	install -m 644 morph.h $(DESTDIR)$(PREFIX)/include/morph.h
 	install -m 644 $(BUILD)/libmorph.a $(DESTDIR)$(PREFIX)/lib/libmorph.a
-	install -m 755 $(BUILD)/libmorph.so $(DESTDIR)$(PREFIX)/lib/libmorph.so
+	install -m 755 $(BUILD)/libmorph.so $(DESTDIR)$(PREFIX)/lib/libmorph.so.$(MORPH_VERSION)
+	ln -sf libmorph.so.$(MORPH_VERSION) $(DESTDIR)$(PREFIX)/lib/libmorph.so.$(MORPH_MAJOR)
+	ln -sf libmorph.so.$(MORPH_MAJOR) $(DESTDIR)$(PREFIX)/lib/libmorph.so
+	install -m 644 $(BUILD)/morph.pc $(DESTDIR)$(PREFIX)/lib/pkgconfig/morph.pc
 
 clean:
 	rm -rf $(BUILD)

@@ -29,6 +29,11 @@
  *   - Every geometric decision is taken by an exact predicate. Constructed points (segment
  *     splits, circumcentres, crossings) are checked by exact predicates before they are used.
  */
+/* The morph_ functions are the library's only exported symbols, also where it is compiled with
+ * -fvisibility=hidden (the Makefile does). */
+#if !defined(MORPH_API) && (defined(__GNUC__) || defined(__clang__))
+#define MORPH_API __attribute__((visibility("default")))
+#endif
 #include "morph.h"
 
 /* No floating-point contraction (a * b + c into one fused multiply-add), whatever the flags:
@@ -2514,14 +2519,14 @@ bool sample_shapes(const morph_shape *src, const morph_shape *dst, double spacin
                  kind_name(a.kind), kind_name(b.kind));
             return false;
         }
-        if (a.opt.samples != b.opt.samples || (a.opt.exact != 0) != (b.opt.exact != 0)) {
-            fail(E, MORPH_ERR_MISMATCH, i, -1, "%s %d: samples/exact attributes differ between source and target",
+        if (a.opt.samples != b.opt.samples || (a.opt.exact != 0) != (b.opt.exact != 0) || (a.opt.corners != 0) != (b.opt.corners != 0)) {
+            fail(E, MORPH_ERR_MISMATCH, i, -1, "%s %d: samples/exact/corners attributes differ between source and target",
                  kind_name(a.kind), i);
             return false;
         }
-        if (a.opt.exact && a.kind != MORPH_CIRCLE && a.pts.size() != b.pts.size()) {
-            fail(E, MORPH_ERR_MISMATCH, i, -1, "%s %d is exact but has %d source and %d target points", kind_name(a.kind),
-                 i, (int)a.pts.size(), (int)b.pts.size());
+        if ((a.opt.exact || a.opt.corners) && a.kind != MORPH_CIRCLE && a.pts.size() != b.pts.size()) {
+            fail(E, MORPH_ERR_MISMATCH, i, -1, "%s %d is %s but has %d source and %d target points", kind_name(a.kind),
+                 i, a.opt.exact ? "exact" : "sampled through its corners", (int)a.pts.size(), (int)b.pts.size());
             return false;
         }
         if (a.kind == MORPH_POINT && (a.pts.size() != 1 || b.pts.size() != 1)) {
@@ -2780,7 +2785,7 @@ bool sample_shapes(const morph_shape *src, const morph_shape *dst, double spacin
                 return false;
             }
             if (host[0] < 0) continue;
-            if (hseg[0] != hseg[1] && !(src->items[host[0]].opt.exact == 0)) {
+            if (hseg[0] != hseg[1] && (src->items[host[0]].opt.exact != 0 || src->items[host[0]].opt.corners != 0)) {
                 /* with exact samples the junction must sit on the same segment */
                 fail(E, MORPH_ERR_TOPOLOGY, i, 1, "%s %d touches constraint %d on segment %d in the source but %d in the target",
                      kind_name(k), i, host[0], hseg[0], hseg[1]);
@@ -2883,7 +2888,7 @@ bool sample_shapes(const morph_shape *src, const morph_shape *dst, double spacin
         };
         mvec<Brk> brk;
         brk.push_back({{0, 0}, {q[0][0], q[1][0]}, -1});
-        if (cs.opt.exact)
+        if (cs.opt.exact || cs.opt.corners)
             for (size_t v = 1; v + 1 < q[0].size(); v++)
                 brk.push_back({{cum[0][v], cum[1][v]}, {q[0][v], q[1][v]}, -1});
         for (size_t jn = 0; jn < junc.size(); jn++) {
@@ -8805,10 +8810,18 @@ void fill_unpainted(mvec<uint32_t> &col, size_t n) {
     for (; k < n; k++) c[k] = kUnpainted;
 }
 
+/* A packed colour (r | g << 8 | b << 16 | a << 24) as four bytes, in that order on any CPU. */
+inline void store_word_rgba(unsigned char *p, uint32_t v) {
+    p[0] = (unsigned char)(v & 255);
+    p[1] = (unsigned char)((v >> 8) & 255);
+    p[2] = (unsigned char)((v >> 16) & 255);
+    p[3] = (unsigned char)(v >> 24);
+}
+
 inline void store_colour_rgba(unsigned char *p, uint32_t v, uint32_t bg) {
     if (v == kUnpainted) v = bg;
     else if ((v >> 24) != 255) { store_packed(p, 4, v); return; }
-    std::memcpy(p, &v, 4);
+    store_word_rgba(p, v);
 }
 
 /* A row of the colour buffer to RGBA pixels: unpainted ones take the colour bg, opaque ones
@@ -9841,8 +9854,7 @@ void render_band(const Frame &F, int r0, int r1, BandScratch &S) {
         unsigned char *orow = F.out + (size_t)j * F.ostride;
         const uint32_t *crow = col + (size_t)(j - r0) * W;
         if (F.och == 4 && flat_bg) {
-            uint32_t bg;
-            std::memcpy(&bg, flat, 4);
+            const uint32_t bg = (uint32_t)flat[0] | (uint32_t)flat[1] << 8 | (uint32_t)flat[2] << 16 | (uint32_t)flat[3] << 24;
 #if MORPH_AVX2
             if (F.avx2) {
                 store_row_rgba_avx2(orow, crow, W, bg);
@@ -10349,6 +10361,7 @@ void inpaint(int W, int H, const mvec<unsigned char> &mask, mvec<float> &val, in
  * It is built on the public shape functions only, so every binding gets the same reader.
  * ========================================================================================== */
 
+namespace {
 namespace morph_parse_detail {
 
 enum { MAX_SAMPLES_ATTR = 4000000, MAX_SIZE = 1 << 30, NAME_SHOW = 24 };
@@ -10600,6 +10613,7 @@ struct Parser {
         const double rect[8] = {0.0, 0.0, (double)w, 0.0, (double)w, (double)h, 0.0, (double)h};
         morph_constraint_options o{};
         o.tag = 0;
+        o.corners = 1; /* a whole-picture morph covers every pixel, corners included */
         for (int s = 0; s < 2; ++s) {
             morph_status st = morph_shape_add(shape[s], MORPH_BOUNDARY, rect, 4, &o, nullptr);
             if (st == MORPH_ERR_OUT_OF_MEMORY) return st;
@@ -10942,6 +10956,7 @@ static void fail_simple(morph_diagnostic *diag, morph_status st, const char *msg
 }
 
 } /* namespace morph_parse_detail */
+} /* namespace */
 
 morph_status morph_parse(const char *text, size_t len, int frame_w, int frame_h, const morph_allocator *allocator,
                          morph_shape **src, morph_shape **dst, morph_file_info *info, morph_diagnostic *diag) {
@@ -11000,6 +11015,7 @@ morph_status morph_parse(const char *text, size_t len, int frame_w, int frame_h,
     return MORPH_OK;
 }
 
+namespace {
 namespace morph_parse_detail {
 static const char *io_reason(int err) {
     switch (err) {
@@ -11012,6 +11028,7 @@ static const char *io_reason(int err) {
     }
 }
 } /* namespace morph_parse_detail */
+} /* namespace */
 
 morph_status morph_parse_file(const char *path, int frame_w, int frame_h, const morph_allocator *allocator,
                               morph_shape **src, morph_shape **dst, morph_file_info *info, morph_diagnostic *diag) {

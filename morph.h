@@ -255,6 +255,9 @@ typedef struct morph_constraint_options {
     int samples;   /* exact number of samples on both sides (>= 2 stroke, >= 3 closed); 0 = from spacing */
     int exact;     /* non-zero: the given points are the samples (both sides need equal counts) */
     int tag;       /* the caller's label, e.g. the line of a .morph block; copied into diagnostics as `line` */
+    int corners;   /* non-zero: every given point is also a sample (corners stay sharp on any spacing), with
+                      samples by the spacing (or `samples`) between them; both sides alike. The `frame`
+                      rectangle of a .morph file is added so, so its four corners are always samples */
 } morph_constraint_options;
 
 typedef struct morph_shape morph_shape;

@@ -101,7 +101,7 @@ class CdtInfo(Structure):
 
 
 class ConstraintOptions(Structure):
-    _fields_ = [("samples", c_int), ("exact", c_int), ("tag", c_int)]
+    _fields_ = [("samples", c_int), ("exact", c_int), ("tag", c_int), ("corners", c_int)]
 
 
 class MapOptions(Structure):
