@@ -546,7 +546,21 @@ MORPH_API morph_status morph_mesh_export_size(const morph_map *map, int *num_ver
  * uv_src and uv_dst (2 floats per vertex, normalized by the source image size src_w x src_h and
  * the target size dst_w x dst_h; u right, v down), and indices (3 per triangle). Any pointer may
  * be NULL; capacities are in vertices and triangles. Draw it with one two-texture shader mixing
- * the two samples at w. */
+ * the two samples at w.
+ * Conventions:
+ *   - Winding: every triangle is counter-clockwise with y up, so clockwise on screen (pixel
+ *     coordinates, y down); after the y flip below it is counter-clockwise in clip space, which
+ *     is OpenGL's default front face.
+ *   - Positions are in output pixels of the library's convention (pixel (i, j) covers
+ *     [i, i+1] x [j, j+1]). For an output of W x H pixels: x_clip = 2 x / W - 1 and
+ *     y_clip = 1 - 2 y / H (the y flip), so the rectangle (0,0)-(W,H) fills the viewport.
+ *   - UVs are the source (target) pixel position divided by the image size, exactly: they span
+ *     [0, 1] over the image with no half-pixel offset, which is what a GPU's texture lookup
+ *     expects (texel i's centre is at u = (i + 0.5) / width); sample with linear filtering and
+ *     clamp-to-edge to match morph_render_frame.
+ *   - The outline is not anti-aliased here: the GPU rasterises the triangles as they are, where
+ *     morph_render_frame computes each outline pixel's exact coverage. Inside the shape the two
+ *     agree to within rounding of the texture filtering. */
 MORPH_API morph_status morph_mesh_export(const morph_map *map, double t, int src_w, int src_h, int dst_w, int dst_h,
                                          float *positions, float *uv_src, float *uv_dst, int vertex_capacity,
                                          uint32_t *indices, int triangle_capacity);
