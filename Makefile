@@ -102,7 +102,7 @@ deps:
 VERSION_OF = $(shell sed -n 's/^\#define MORPH_VERSION_$(1) \([0-9]*\).*/\1/p' morph.h)
 MORPH_MAJOR := $(call VERSION_OF,MAJOR)
 MORPH_VERSION := $(MORPH_MAJOR).$(call VERSION_OF,MINOR).$(call VERSION_OF,PATCH)
-LIB_VISIBILITY := -fvisibility=hidden -fvisibility-inlines-hidden
+LIB_VISIBILITY := -fvisibility=hidden -fvisibility-inlines-hidden -Wshadow
 
 $(BUILD)/obj/morph.o: morph.cpp morph.h
 	@mkdir -p $(@D)

@@ -601,9 +601,9 @@ int incircle_exact(Vec2 a, Vec2 b, Vec2 c, Vec2 d) {
     /* lift_i = dx_i^2 + dy_i^2; cross_jk = dx_j dy_k - dx_k dy_j; det = sum lift_i cross_jk */
     auto lift = [](int nx, const double *dx, int ny, const double *dy, double *out) {
         double xx[8], yy[8];
-        int a = exp_mul(nx, dx, nx, dx, xx);
-        int b = exp_mul(ny, dy, ny, dy, yy);
-        return exp_sum(a, xx, b, yy, out);
+        int na = exp_mul(nx, dx, nx, dx, xx);
+        int nb = exp_mul(ny, dy, ny, dy, yy);
+        return exp_sum(na, xx, nb, yy, out);
     };
     auto crs = [](int n1, const double *xj, int n2, const double *yk, int n3, const double *xk, int n4, const double *yj,
                   double *out) {
@@ -1779,17 +1779,17 @@ struct Cdt {
             if (!std::isfinite(p.x) || !std::isfinite(p.y)) continue;
             int t = locate(p, last);
             if (t < 0 || is_ghost(t) || !inside[t]) continue;
-            mvec<int> st;
-            st.push_back(t);
+            mvec<int> flood;
+            flood.push_back(t);
             inside[t] = 0;
-            while (!st.empty()) {
-                int x = st.back();
-                st.pop_back();
+            while (!flood.empty()) {
+                int x = flood.back();
+                flood.pop_back();
                 for (int k = 0; k < 3; k++) {
                     int u = T[x].n[k];
                     if (cons[3 * x + k] >= 0 || !inside[u] || is_ghost(u)) continue;
                     inside[u] = 0;
-                    st.push_back(u);
+                    flood.push_back(u);
                 }
             }
         }
@@ -3617,8 +3617,8 @@ bool coarsen(const LocalMesh &m, const mvec<int> &border, const mvec<char> &fixe
     }
     mvec<int> segs;
     segs.reserve(2 * border.size());
-    for (int h : border) {
-        int a = m.tri[(size_t)h], b = m.tri[next_half_edge((size_t)h)];
+    for (int he : border) {
+        int a = m.tri[(size_t)he], b = m.tri[next_half_edge((size_t)he)];
         if (local[a] < 0 || local[b] < 0) return false;
         segs.push_back(local[a]);
         segs.push_back(local[b]);
@@ -8542,9 +8542,9 @@ MORPH_TARGET_AVX2 inline bool bilinear8(const FixedImage &im, const Lanes8 &k, _
     _mm256_store_si256((__m256i *)(void *)o, off);
     const unsigned char *d0 = im.data, *d1 = im.data + im.stride;
     auto q = [](const unsigned char *p) {
-        long long v;
-        std::memcpy(&v, p, 8);
-        return v;
+        long long word;
+        std::memcpy(&word, p, 8);
+        return word;
     };
     __m256i ta = _mm256_setr_epi64x(q(d0 + o[0]), q(d0 + o[1]), q(d0 + o[4]), q(d0 + o[5]));
     __m256i tb = _mm256_setr_epi64x(q(d0 + o[2]), q(d0 + o[3]), q(d0 + o[6]), q(d0 + o[7]));
