@@ -11,6 +11,7 @@
  *   [SECTION] SHAPES AND SAMPLING      constraints, validation, junctions, arc-length sampling
  *   [SECTION] SOLVER                   sparse matrices, two-column PCG (IC(0) / Jacobi / multigrid), BiCGSTAB
  *   [SECTION] CORRESPONDENCE           coarse mesh, fold detection and repair, dense mesh, patches
+ *   [SECTION] SMOOTHING                the last stage: symmetric Dirichlet over the dense mesh, features pinned, never folding
  *   [SECTION] MAPS                     harmonic disk maps, the direct mode, composition, L3, travelling points
  *   [SECTION] RENDERING                morph frames, exact outline coverage, deformation, inpainting
  *   [SECTION] FILE FORMAT              the .morph reader
@@ -4251,6 +4252,9 @@ struct BuildOptions {
     bool no_repair;
     bool mean_value = false; /* every patch with mean-value weights */
     int max_vertices;
+    bool smooth = true;       /* the SMOOTHING stage at the end */
+    int smooth_iterations = 30;
+    double smooth_ms = 0;     /* 0 = no time budget */
 };
 
 /* A coarse patch: a triangle, or a polygon (loop interior, repaired region) mapped as one. */
@@ -4804,6 +4808,467 @@ int greedy_flips(const Sampled &S, mvec<int> &tris, mvec<int> &con_seg) {
         if (!any) break;
     }
     return flips;
+}
+
+} /* namespace */
+
+/* ============================================================================================
+ * [SECTION] SMOOTHING
+ * Job: the build's last stage. The patches' map is fold-free and exact on the features, but
+ * it is one map per coarse triangle, creased along the coarse edges. This stage lowers a
+ * distortion energy over the whole source dense mesh, the target positions of every vertex
+ * that is not locked (locked: the samples and the dense vertices on features) being the
+ * unknowns, and never inverts a triangle; and it gives the map's crease and distortion figures.
+ * How: the energy is symmetric Dirichlet, sum A_t (|J|^2 + |J^-1|^2) with J scaled by the
+ * global area ratio (area weighted, so an affine map is its minimum), plus a guard that makes
+ * a triangle count for the mean area, not its own, where its distortion passes twice the
+ * start's mean. Each step is a SLIM-like Newton proxy (Rabinovich et al. 2017, its weights made
+ * isotropic): the source mesh's stiffness matrix weighted per triangle by the energy's local
+ * stiffness, and by the mean area over the triangle's own where it is smaller (so a small
+ * triangle is as stiff in the step as a big one: area weighting alone lets a step squeeze a
+ * tiny triangle hard), solved by PCG warm-started from the last step, with an IC(0) factor
+ * renewed every few iterations. The step is cut at 0.9 of the largest t before any
+ * triangle's det J(t), a quadratic in t, reaches zero (Smith and Schaefer 2015), then
+ * backtracked to an Armijo decrease; a trial point is accepted only when every moving
+ * triangle is positive by the exact orientation predicate.
+ * Invariants: locked vertices never move (features stay exact and linear); every iterate is
+ * exactly fold-free, so with the rim locked the map stays a bijection; an affine map (one
+ * Jacobian at every free vertex) is the energy's minimum and is left untouched.
+ * ========================================================================================== */
+
+namespace {
+
+/* The stage's input: the source dense mesh and the target positions it works on in place. */
+struct SmoothInput {
+    const mvec<int> &tri;     /* source dense triangles, counter-clockwise (y up) */
+    const mvec<Vec2> &src;    /* source positions */
+    mvec<Vec2> &dst;          /* target positions of the source vertices: moved in place */
+    const mvec<char> &locked; /* per vertex: must not move */
+    int max_iterations;
+    double max_ms;            /* 0 = no time budget */
+};
+
+struct SmoothStats {
+    int iterations = 0;
+    double ms = 0;
+    bool applied = false; /* the target positions were moved */
+    int cg_iterations = 0;
+};
+
+/* The Jacobian of triangle (p0, p1, p2) -> (q0, q1, q2) as [[a, b], [c, d]], and the source
+ * gradients of its barycentric coordinates (g[2k], g[2k+1] for corner k): J = sum q_k g_k^T.
+ * With e_k = p_{k+2} - p_{k+1} (the edge opposite corner k), g_k = rot90(e_k) / (2 A). */
+struct TriJacobian {
+    double g[6];
+    double area; /* source area */
+    double a, b, c, d;
+    void source(Vec2 p0, Vec2 p1, Vec2 p2) {
+        double d2 = cross(p1 - p0, p2 - p0);
+        area = 0.5 * d2;
+        Vec2 e[3] = {p2 - p1, p0 - p2, p1 - p0};
+        for (int k = 0; k < 3; k++) {
+            g[2 * k] = -e[k].y / d2;
+            g[2 * k + 1] = e[k].x / d2;
+        }
+    }
+    void target(Vec2 q0, Vec2 q1, Vec2 q2) {
+        a = q0.x * g[0] + q1.x * g[2] + q2.x * g[4];
+        b = q0.x * g[1] + q1.x * g[3] + q2.x * g[5];
+        c = q0.y * g[0] + q1.y * g[2] + q2.y * g[4];
+        d = q0.y * g[1] + q1.y * g[3] + q2.y * g[5];
+    }
+};
+
+/* Symmetric Dirichlet of a 2x2 Jacobian already scaled by the global area ratio:
+ * f = |J|^2 + |J^-1|^2 = F (1 + 1 / D^2), F = |J|_F^2, D = det J; +infinity when D <= 0.
+ * With df, its derivative by (a, b, c, d): 2 J (1 + 1/D^2) - 2 F / D^3 cof(J). */
+double sym_dirichlet(double a, double b, double c, double d, double *df) {
+    double D = a * d - b * c;
+    if (!(D > 0)) return std::numeric_limits<double>::infinity();
+    double F = a * a + b * b + c * c + d * d;
+    double iD2 = 1.0 / (D * D);
+    if (df) {
+        double s = 2 * (1 + iD2), r = 2 * F * iD2 / D;
+        df[0] = s * a - r * d;
+        df[1] = s * b + r * c;
+        df[2] = s * c + r * b;
+        df[3] = s * d - r * a;
+    }
+    return F * (1 + iD2);
+}
+
+/* SLIM's proxy weight for symmetric Dirichlet (Rabinovich et al. 2017), made isotropic: per
+ * singular value s of J, w^2 = f'(s) / (2 (s - 1)) = (s + 1)(s^2 + 1) / s^3 (4 at a rotation,
+ * large where a triangle is squeezed), averaged over the two. The stage's step solves the
+ * Laplacian weighted by it, a Newton-like step that stiffens where the energy is stiff. */
+double slim_weight(double a, double b, double c, double d) {
+    double E = 0.5 * (a + d), F = 0.5 * (a - d), G = 0.5 * (c + b), H = 0.5 * (c - b);
+    double Q = std::sqrt(E * E + H * H), R = std::sqrt(F * F + G * G);
+    double s[2] = {Q + R, std::fabs(Q - R)}, w = 0;
+    for (double x : s) {
+        x = std::max(x, 1e-8);
+        w += 0.5 * (x + 1) * (x * x + 1) / (x * x * x);
+    }
+    return w;
+}
+
+/* The optimisation: free vertices numbered 0..n-1 (unknowns 2i, 2i+1 interleaved), the
+ * triangles with a free corner (the only ones whose energy varies), the energy's constants. */
+struct SmoothProblem {
+    const SmoothInput &in;
+    mvec<int> free_of;   /* vertex -> unknown, or -1 when locked */
+    mvec<int> free_vertex;
+    mvec<int> active;    /* triangles with a free corner */
+    double inv_scale = 1; /* 1 / sqrt(target area / source area) */
+    double mean_area = 0; /* of the active triangles */
+    double tau = 1e300;   /* the guard's threshold on a triangle's energy density */
+    static constexpr double kGuard = 1.0;
+
+    explicit SmoothProblem(const SmoothInput &s) : in(s) {
+        int nv = (int)s.src.size(), nt = (int)s.tri.size() / 3;
+        free_of.assign(nv, -1);
+        for (int v = 0; v < nv; v++)
+            if (!s.locked[v]) { free_of[v] = (int)free_vertex.size(); free_vertex.push_back(v); }
+        double as = 0, at = 0, aa = 0;
+        for (int t = 0; t < nt; t++) {
+            const int *q = &s.tri[3 * (size_t)t];
+            double a = 0.5 * cross(s.src[q[1]] - s.src[q[0]], s.src[q[2]] - s.src[q[0]]);
+            as += a;
+            at += 0.5 * cross(s.dst[q[1]] - s.dst[q[0]], s.dst[q[2]] - s.dst[q[0]]);
+            if (free_of[q[0]] >= 0 || free_of[q[1]] >= 0 || free_of[q[2]] >= 0) {
+                active.push_back(t);
+                aa += a;
+            }
+        }
+        inv_scale = as > 0 && at > 0 ? std::sqrt(as / at) : 1.0;
+        mean_area = active.empty() ? 0 : aa / (double)active.size();
+    }
+    int n() const { return (int)free_vertex.size(); }
+
+    /* The energy at positions pos (+infinity when a moving triangle is not positive, exactly),
+     * and its gradient on the unknowns when grad is given (2 n doubles). The guard adds
+     * kGuard * mean_area * (f - tau)^2 / tau where a triangle's density f passes tau: zero,
+     * with a zero gradient, wherever the map is no worse than tau. */
+    double energy(const mvec<Vec2> &pos, double *grad, double *weight = nullptr) const {
+        if (grad) std::fill(grad, grad + 2 * (size_t)n(), 0.0);
+        double E = 0;
+        const double guard_w = kGuard * mean_area;
+        for (int t : active) {
+            const int *q = &in.tri[3 * (size_t)t];
+            Vec2 p0 = pos[q[0]], p1 = pos[q[1]], p2 = pos[q[2]];
+            if (orient(p0, p1, p2) <= 0) return std::numeric_limits<double>::infinity();
+            TriJacobian T;
+            T.source(in.src[q[0]], in.src[q[1]], in.src[q[2]]);
+            T.target(p0, p1, p2);
+            double df[4];
+            double f = sym_dirichlet(T.a * inv_scale, T.b * inv_scale, T.c * inv_scale, T.d * inv_scale, grad ? df : nullptr);
+            if (!(f < 1e300)) return std::numeric_limits<double>::infinity();
+            double w = T.area;
+            E += T.area * f;
+            if (f > tau) {
+                double over = f - tau;
+                E += guard_w * over * over / tau;
+                w += guard_w * 2 * over / tau;
+            }
+            if (weight) weight[t] = w * std::max(1.0, mean_area / T.area) * slim_weight(T.a * inv_scale, T.b * inv_scale, T.c * inv_scale, T.d * inv_scale);
+            if (!grad) continue;
+            double G[4];
+            for (int k = 0; k < 4; k++) G[k] = w * inv_scale * df[k];
+            for (int k = 0; k < 3; k++) {
+                int i = free_of[q[k]];
+                if (i < 0) continue;
+                grad[2 * (size_t)i] += G[0] * T.g[2 * k] + G[1] * T.g[2 * k + 1];
+                grad[2 * (size_t)i + 1] += G[2] * T.g[2 * k] + G[3] * T.g[2 * k + 1];
+            }
+        }
+        return E;
+    }
+
+    /* The largest step t along direction dir (on the unknowns) before a moving triangle's
+     * signed area, a quadratic in t, first reaches zero (Smith and Schaefer 2015); +infinity
+     * when none ever does. */
+    double max_step(const mvec<Vec2> &pos, const mvec<double> &dir) const {
+        double tmax = std::numeric_limits<double>::infinity();
+        for (int t : active) {
+            const int *q = &in.tri[3 * (size_t)t];
+            Vec2 d[3];
+            for (int k = 0; k < 3; k++) {
+                int i = free_of[q[k]];
+                d[k] = i < 0 ? Vec2{0, 0} : Vec2{dir[2 * (size_t)i], dir[2 * (size_t)i + 1]};
+            }
+            Vec2 e1 = pos[q[1]] - pos[q[0]], e2 = pos[q[2]] - pos[q[0]];
+            Vec2 f1 = d[1] - d[0], f2 = d[2] - d[0];
+            double a = cross(f1, f2), b = cross(e1, f2) + cross(f1, e2), c = cross(e1, e2);
+            tmax = std::min(tmax, first_root(a, b, c));
+        }
+        return tmax;
+    }
+
+    /* The smallest positive root of a t^2 + b t + c with c > 0 (+infinity when none), by the
+     * cancellation-free pair q / a, c / q. */
+    static double first_root(double a, double b, double c) {
+        const double inf = std::numeric_limits<double>::infinity();
+        double r = inf;
+        if (a == 0) return b < 0 ? -c / b : inf;
+        double disc = b * b - 4 * a * c;
+        if (disc < 0) return inf;
+        double qq = -0.5 * (b + (b >= 0 ? std::sqrt(disc) : -std::sqrt(disc)));
+        double r1 = qq / a, r2 = qq != 0 ? c / qq : inf;
+        if (r1 > 0) r = std::min(r, r1);
+        if (r2 > 0) r = std::min(r, r2);
+        return r;
+    }
+
+    /* Whether the map is affine around every free vertex (one Jacobian on all its triangles,
+     * to 1e-12 relative): then every free vertex is at the energy's minimum already. */
+    bool already_affine() const {
+        mvec<double> J0(4 * (size_t)n(), 0.0);
+        mvec<char> seen(n(), 0);
+        for (int t : active) {
+            const int *q = &in.tri[3 * (size_t)t];
+            TriJacobian T;
+            T.source(in.src[q[0]], in.src[q[1]], in.src[q[2]]);
+            T.target(in.dst[q[0]], in.dst[q[1]], in.dst[q[2]]);
+            double J[4] = {T.a, T.b, T.c, T.d};
+            double scale = std::fabs(T.a) + std::fabs(T.b) + std::fabs(T.c) + std::fabs(T.d);
+            for (int k = 0; k < 3; k++) {
+                int i = free_of[q[k]];
+                if (i < 0) continue;
+                double *R = &J0[4 * (size_t)i];
+                if (!seen[i]) { seen[i] = 1; std::copy(J, J + 4, R); continue; }
+                for (int m = 0; m < 4; m++)
+                    if (!(std::fabs(J[m] - R[m]) <= 1e-12 * scale)) return false;
+            }
+        }
+        return true;
+    }
+};
+
+/* The stiffness matrix of the source mesh on the free vertices (rows and columns of the
+ * unknowns; locked neighbours are fixed, so they only add to the diagonal), weighted per
+ * triangle: entry (i, j) is sum over the triangles holding both of w_t A_t g_i . g_j =
+ * w_t e_i . e_j / (4 A_t), the Hessian of sum w_t A_t |J|^2 / 2 in each coordinate. Positive
+ * definite: every free vertex is joined to the locked rim. The pattern is built once
+ * (smooth_pattern, with each active triangle's nine slots: -1 for a locked corner, -2 for a
+ * diagonal); smooth_fill refills the values for new weights in one pass over the triangles. */
+void smooth_pattern(const SmoothProblem &P, Csr &K, mvec<int> &slot) {
+    const SmoothInput &in = P.in;
+    int n = P.n();
+    mvec<int> vs, vl;
+    vertex_triangles(in.tri, (int)in.src.size(), vs, vl);
+    K.n = n;
+    K.row.assign((size_t)n + 1, 0);
+    K.col.clear();
+    mvec<int> cols;
+    for (int i = 0; i < n; i++) {
+        int v = P.free_vertex[i];
+        cols.clear();
+        for (int h = vs[v]; h < vs[v + 1]; h++)
+            for (int k = 0; k < 3; k++) {
+                int j = P.free_of[in.tri[3 * (size_t)vl[h] + k]];
+                if (j >= 0 && j != i) cols.push_back(j);
+            }
+        std::sort(cols.begin(), cols.end());
+        cols.erase(std::unique(cols.begin(), cols.end()), cols.end());
+        K.col.insert(K.col.end(), cols.begin(), cols.end());
+        K.row[(size_t)i + 1] = (int)K.col.size();
+    }
+    K.val.assign(K.col.size(), 0.0);
+    K.diag.assign(n, 0.0);
+    slot.assign(9 * P.active.size(), -1);
+    for (size_t a = 0; a < P.active.size(); a++) {
+        const int *q = &in.tri[3 * (size_t)P.active[a]];
+        for (int k = 0; k < 3; k++) {
+            int i = P.free_of[q[k]];
+            if (i < 0) continue;
+            for (int l = 0; l < 3; l++) {
+                int j = P.free_of[q[l]];
+                if (j < 0) continue;
+                if (l == k) { slot[9 * a + 3 * k + l] = -2; continue; }
+                const int *b = K.col.data() + K.row[i], *e = K.col.data() + K.row[(size_t)i + 1];
+                slot[9 * a + 3 * k + l] = (int)(std::lower_bound(b, e, j) - K.col.data());
+            }
+        }
+    }
+}
+
+void smooth_fill(const SmoothProblem &P, const mvec<int> &slot, const mvec<double> &weight, Csr &K) {
+    const SmoothInput &in = P.in;
+    std::fill(K.val.begin(), K.val.end(), 0.0);
+    std::fill(K.diag.begin(), K.diag.end(), 0.0);
+    for (size_t a = 0; a < P.active.size(); a++) {
+        int t = P.active[a];
+        const int *q = &in.tri[3 * (size_t)t];
+        Vec2 p[3] = {in.src[q[0]], in.src[q[1]], in.src[q[2]]};
+        double c = weight[(size_t)t] / (2 * cross(p[1] - p[0], p[2] - p[0]));
+        Vec2 e[3] = {p[2] - p[1], p[0] - p[2], p[1] - p[0]};
+        for (int k = 0; k < 3; k++)
+            for (int l = 0; l < 3; l++) {
+                int s = slot[9 * a + 3 * k + l];
+                if (s == -2) K.diag[P.free_of[q[k]]] += c * dot(e[k], e[k]);
+                else if (s >= 0) K.val[s] += c * dot(e[k], e[l]);
+            }
+    }
+}
+
+/* z = M^-1 r by the stiffness matrix's IC(0) factor, or by its diagonal (Jacobi) when the
+ * factorisation meets a pivot that is not positive. */
+struct SmoothPreconditioner : Preconditioner {
+    Ic0 L;
+    mvec<double> diag;
+    bool ic = false;
+    void factor(const Csr &K) {
+        ic = ic0_factor(K, L);
+        diag = K.diag;
+    }
+    void apply(const mvec<double> &r, mvec<double> &z) const override {
+        if (ic) { ic0_apply(L, r, z); return; }
+        for (size_t i = 0; i < diag.size(); i++) {
+            z[2 * i] = r[2 * i] / diag[i];
+            z[2 * i + 1] = r[2 * i + 1] / diag[i];
+        }
+    }
+};
+
+double dotv(const mvec<double> &a, const mvec<double> &b) {
+    double s = 0;
+    for (size_t i = 0; i < a.size(); i++) s += a[i] * b[i];
+    return s;
+}
+
+/* pos = base + t dir on the free vertices. */
+void smooth_move(const SmoothProblem &P, const mvec<Vec2> &base, const mvec<double> &dir, double t, mvec<Vec2> &pos) {
+    for (int i = 0; i < P.n(); i++) {
+        int v = P.free_vertex[i];
+        pos[v] = Vec2{base[v].x + t * dir[2 * (size_t)i], base[v].y + t * dir[2 * (size_t)i + 1]};
+    }
+}
+
+/* The smoothing itself (see the section's head): in.dst is moved in place when the map is
+ * not affine already and has a free vertex; it stays exactly fold-free throughout. Each
+ * iteration solves K_w d = -g / (2 / scale^2), K_w the stiffness matrix weighted per triangle by
+ * the energy's local stiffness (slim_weight, times the guard's slope), by PCG warm-started from
+ * the last direction; cuts the step at 0.9 of the first inversion and backtracks to a
+ * decrease (Armijo). Stops at the iteration or time budget, or when an iteration lowers the
+ * energy by less than 1e-6 of it. MORPH_OK always (allocation failure is a bad_alloc). */
+morph_status smooth_dense_map(const SmoothInput &in, SmoothStats &out) {
+    double t0 = now_ms();
+    out = SmoothStats();
+    SmoothProblem P(in);
+    int n = P.n();
+    if (n == 0 || count_folds(in.tri, in.dst) > 0 || P.already_affine()) {
+        out.ms = now_ms() - t0;
+        return MORPH_OK;
+    }
+    size_t nt = in.tri.size() / 3;
+    mvec<double> g(2 * (size_t)n), g_new(2 * (size_t)n), dir(2 * (size_t)n, 0.0), rhs(2 * (size_t)n);
+    mvec<double> weight(nt, 1.0), weight_new(nt, 1.0);
+    mvec<Vec2> trial(in.dst);
+    /* the guard's threshold: twice the mean energy density of the start (4 for a similarity) */
+    double area = 0;
+    for (int t : P.active) {
+        const int *q = &in.tri[3 * (size_t)t];
+        area += 0.5 * cross(in.src[q[1]] - in.src[q[0]], in.src[q[2]] - in.src[q[0]]);
+    }
+    P.tau = std::max(8.0, 2 * P.energy(in.dst, nullptr) / area);
+    double E = P.energy(in.dst, g.data(), weight.data());
+    const double hess_scale = 0.5 / (P.inv_scale * P.inv_scale);
+    Csr K;
+    mvec<int> slot;
+    smooth_pattern(P, K, slot);
+    SmoothPreconditioner pre;
+    const int kRefactor = 8; /* the IC(0) factor of an earlier iteration's matrix preconditions the next ones */
+    SolveStats st;
+    int it = 0;
+    for (; it < in.max_iterations; it++) {
+        if (in.max_ms > 0 && now_ms() - t0 >= in.max_ms) break;
+        smooth_fill(P, slot, weight, K);
+        if (it % kRefactor == 0) pre.factor(K);
+        for (size_t i = 0; i < rhs.size(); i++) rhs[i] = -hess_scale * g[i];
+        cg2(K, rhs, dir, 1e-2, 50, st, &pre);
+        double slope = dotv(g, dir);
+        if (!(slope < 0)) break;
+        double t = std::min(1.0, 0.9 * P.max_step(in.dst, dir));
+        double E_new = std::numeric_limits<double>::infinity();
+        bool accepted = false;
+        for (int k = 0; k < 40 && !accepted; k++) {
+            if (k > 0) t *= 0.5;
+            smooth_move(P, in.dst, dir, t, trial);
+            E_new = P.energy(trial, g_new.data(), weight_new.data());
+            accepted = E_new <= E + 1e-4 * t * slope;
+        }
+        if (!accepted) break;
+        for (int i = 0; i < n; i++) in.dst[P.free_vertex[i]] = trial[P.free_vertex[i]];
+        g.swap(g_new);
+        weight.swap(weight_new);
+        out.applied = true;
+        bool flat = E - E_new <= 1e-6 * E;
+        E = E_new;
+        if (flat) { it++; break; }
+    }
+    out.iterations = it;
+    out.cg_iterations = st.iterations;
+    out.ms = now_ms() - t0;
+    return MORPH_OK;
+}
+
+/* The crease figures of a map (see morph_map_info): over the interior edges of the source mesh
+ * that are not on a feature (feature(a, b)), |J1 - J2|_F / ((|J1|_F + |J2|_F) / 2); the 95th
+ * percentile (nearest rank) and the largest. Both 0 when there is no such edge. */
+template <class IsFeature>
+void crease_figures(const mvec<int> &tri, const mvec<Vec2> &src, const mvec<Vec2> &dst, const IsFeature &feature,
+                    double &p95, double &max) {
+    p95 = max = 0;
+    int nt = (int)tri.size() / 3;
+    mvec<int> nbr = edge_neighbours(tri);
+    auto jacobian = [&](int t, double J[4]) {
+        const int *q = &tri[3 * (size_t)t];
+        TriJacobian T;
+        T.source(src[q[0]], src[q[1]], src[q[2]]);
+        T.target(dst[q[0]], dst[q[1]], dst[q[2]]);
+        J[0] = T.a, J[1] = T.b, J[2] = T.c, J[3] = T.d;
+    };
+    mvec<double> value;
+    for (int t = 0; t < nt; t++)
+        for (int k = 0; k < 3; k++) {
+            int u = nbr[3 * (size_t)t + k];
+            if (u <= t || feature(tri[3 * (size_t)t + k], tri[3 * (size_t)t + nx3(k)])) continue;
+            double A[4], B[4], dd = 0, na = 0, nb = 0;
+            jacobian(t, A);
+            jacobian(u, B);
+            for (int m = 0; m < 4; m++) {
+                dd += (A[m] - B[m]) * (A[m] - B[m]);
+                na += A[m] * A[m];
+                nb += B[m] * B[m];
+            }
+            double mean = 0.5 * (std::sqrt(na) + std::sqrt(nb));
+            value.push_back(mean > 0 ? std::sqrt(dd) / mean : 0.0);
+        }
+    if (value.empty()) return;
+    size_t rank = (size_t)std::ceil(0.95 * (double)value.size()) - 1;
+    std::nth_element(value.begin(), value.begin() + (std::ptrdiff_t)rank, value.end());
+    p95 = value[rank];
+    max = *std::max_element(value.begin(), value.end());
+}
+
+/* The area-weighted mean of |J|^2 + |J^-1|^2 over the source mesh, J scaled by the global area
+ * ratio (4 for a similarity); a triangle that is not positive counts as 1e300. */
+double symmetric_dirichlet_mean(const mvec<int> &tri, const mvec<Vec2> &src, const mvec<Vec2> &dst) {
+    double as = 0, at = 0;
+    for (size_t k = 0; k + 2 < tri.size(); k += 3) {
+        as += 0.5 * cross(src[tri[k + 1]] - src[tri[k]], src[tri[k + 2]] - src[tri[k]]);
+        at += 0.5 * cross(dst[tri[k + 1]] - dst[tri[k]], dst[tri[k + 2]] - dst[tri[k]]);
+    }
+    if (!(as > 0) || !(at > 0)) return 1e300;
+    double is = std::sqrt(as / at), sum = 0;
+    for (size_t k = 0; k + 2 < tri.size(); k += 3) {
+        TriJacobian T;
+        T.source(src[tri[k]], src[tri[k + 1]], src[tri[k + 2]]);
+        T.target(dst[tri[k]], dst[tri[k + 1]], dst[tri[k + 2]]);
+        double f = sym_dirichlet(T.a * is, T.b * is, T.c * is, T.d * is, nullptr);
+        sum += T.area * std::min(f, 1e300);
+    }
+    return sum / as;
 }
 
 } /* namespace */
@@ -7349,6 +7814,15 @@ morph_status build_map(const morph_shape *src, const morph_shape *dst, const Bui
         nv = (int)sxy.size();
         image = true;
     }
+    /* [SECTION] SMOOTHING, the last stage: the target mesh is then the source mesh's image */
+    SmoothStats smooth;
+    if (O.smooth) {
+        SmoothInput si{stri, sxy, smap, locked, O.smooth_iterations, O.smooth_ms};
+        morph_status s = smooth_dense_map(si, smooth);
+        if (s != MORPH_OK) return s;
+        if (smooth.applied) image = true;
+        t3 += smooth.ms; /* not part of ms_compose */
+    }
     ctx.t_compose = now_ms() - t3 - ctx.t_solve;
     M->target_is_image = image;
     if (image) {
@@ -7433,6 +7907,11 @@ morph_status build_map(const morph_shape *src, const morph_shape *dst, const Bui
     I.conformal_mean = cw > 0 ? cm / cw : 1;
     I.conformal_max = cmax;
     I.area_distortion_max = amax;
+    crease_figures(stri, sxy, smap, [&](int a, int b) { return feature_edge(a, b, ns, C, vedge, edge_of); }, I.crease_p95,
+                   I.crease_max);
+    I.symmetric_dirichlet = symmetric_dirichlet_mean(stri, sxy, smap);
+    I.smooth_iterations = smooth.iterations;
+    I.smooth_ms = smooth.ms;
     /* feature error: each sample (pushed points too) through the dense maps, both ways. A sample
      * that is the dense vertex of its number (every sample but a pushed point) maps to that
      * vertex's image: what a point query gives there, since its barycentrics in a triangle
@@ -11113,7 +11592,8 @@ MORPH_API morph_status morph_map_build(const morph_shape *src, const morph_shape
         return MORPH_ERR_INVALID_ARGUMENT;
     }
     if (o.spacing < 0 || o.max_area < 0 || o.min_angle_deg < 0 || o.tolerance < 0 || o.max_vertices < 0 ||
-        !std::isfinite(o.spacing) || !std::isfinite(o.max_area) || !std::isfinite(o.min_angle_deg) || !std::isfinite(o.tolerance)) {
+        !std::isfinite(o.spacing) || !std::isfinite(o.max_area) || !std::isfinite(o.min_angle_deg) || !std::isfinite(o.tolerance) ||
+        o.smooth_iterations < 0 || o.smooth_ms < 0 || !std::isfinite(o.smooth_ms)) {
         diag_set(diag, MORPH_ERR_INVALID_ARGUMENT, "morph_map_build: negative or non-finite option");
         return MORPH_ERR_INVALID_ARGUMENT;
     }
@@ -11126,6 +11606,9 @@ MORPH_API morph_status morph_map_build(const morph_shape *src, const morph_shape
     B.no_repair = o.no_repair != 0;
     B.mean_value = o.weights == MORPH_WEIGHTS_MEAN_VALUE;
     B.max_vertices = o.max_vertices > 0 ? std::min(o.max_vertices, 1 << 26) : 4000000;
+    B.smooth = o.no_smooth == 0;
+    B.smooth_iterations = o.smooth_iterations > 0 ? o.smooth_iterations : 30;
+    B.smooth_ms = o.smooth_ms;
     HookState hook = make_hook(o.allocator);
     if (o.workspace && !same_allocator(o.workspace->base, hook)) {
         diag_set(diag, MORPH_ERR_INVALID_ARGUMENT, "morph_map_build: the workspace was created with another allocator");

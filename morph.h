@@ -336,6 +336,17 @@ typedef struct morph_map_options {
     const morph_allocator *allocator;
     morph_weights weights;
     morph_workspace *workspace; /* optional: big blocks are taken from it and freed into it (see above) */
+    /* Smoothing, the build's last stage (on unless no_smooth): the map the patches make is
+     * creased along the coarse triangles' edges; the stage lowers the symmetric Dirichlet
+     * distortion over the whole source dense mesh with every feature vertex pinned (samples
+     * exact, features linear between samples) and never inverts a triangle. The smoothed map
+     * is one piecewise-linear map both ways (the target mesh is the source mesh carried by
+     * it), and its frames draw the dense mesh. */
+    int no_smooth;            /* non-zero: the unsmoothed map (the paper's) */
+    int smooth_iterations;    /* iteration budget of the smoothing; 0 = 30 */
+    double smooth_ms;         /* time budget in ms for interactive callers; 0 = none. Unlike the
+                                 iteration budget, a time budget makes the map depend on the
+                                 machine's speed (not bit-identical from run to run) */
 } morph_map_options;
 
 typedef struct morph_map morph_map;
@@ -373,6 +384,14 @@ typedef struct morph_map_info {
     int num_frame_triangles;     /* triangles a frame rasterises: a triangular patch that is one affine
                                     map (every one in the direct mode, unless reshaped by repair) is drawn
                                     as its coarse triangle, the rest by their dense triangles */
+    double crease_p95;           /* crease of the source dense mesh: for each interior dense edge not on a
+                                    feature, |J1 - J2|_F / ((|J1|_F + |J2|_F) / 2), J1 and J2 the Jacobians of
+                                    its two triangles' affine maps (source to target); the 95th percentile */
+    double crease_max;           /* and the largest */
+    double symmetric_dirichlet;  /* area-weighted mean over the source dense triangles of |J|^2 + |J^-1|^2,
+                                    J scaled by the global area ratio (4 for a similarity) */
+    int smooth_iterations;       /* smoothing iterations taken (0: off, or nothing to smooth) */
+    double smooth_ms;            /* time the smoothing took (part of ms_total) */
 } morph_map_info;
 
 /* Builds the map from a source and a target shape whose constraints match one to one in kind,

@@ -113,6 +113,7 @@ struct Args {
 const OptSpec kMapSpecs[] = {
     {"--spacing", nullptr, true}, {"--max-area", nullptr, true}, {"--min-angle", nullptr, true},
     {"--mode", nullptr, true},    {"--no-repair", nullptr, false}, {"--quiet", "-q", false},
+    {"--no-smooth", nullptr, false}, {"--smooth-iterations", nullptr, true}, {"--smooth-ms", nullptr, true},
 };
 
 Args parse_args(int argc, char **argv, int first, std::vector<OptSpec> spec) {
@@ -240,6 +241,10 @@ morph_map_options map_options(const Args &a) {
         else bad_usage("--mode: `%s`, expected direct or disk", m.c_str());
     }
     if (a.has("--no-repair")) o.no_repair = 1;
+    if (a.has("--no-smooth")) o.no_smooth = 1;
+    if (a.has("--smooth-iterations"))
+        o.smooth_iterations = (int)parse_double("--smooth-iterations", a.get("--smooth-iterations"), 1, 1e6);
+    if (a.has("--smooth-ms")) o.smooth_ms = parse_double("--smooth-ms", a.get("--smooth-ms"), 1e-3, 1e9);
     return o;
 }
 
@@ -249,6 +254,9 @@ const char *kMapHelp = "Map options (every command):\n"
                        "  --min-angle DEG     smallest dense triangle angle (default 25)\n"
                        "  --mode direct|disk  how each patch is mapped (default direct)\n"
                        "  --no-repair         fail on fold-overs instead of repairing them\n"
+                       "  --no-smooth         the unsmoothed map (creased along the coarse edges)\n"
+                       "  --smooth-iterations N  smoothing iteration budget (default 30)\n"
+                       "  --smooth-ms MS      smoothing time budget (default none)\n"
                        "  -q, --quiet         no progress or summary on stderr\n"
                        "  -h, --help          this text\n";
 
@@ -898,6 +906,9 @@ int cmd_inspect(int argc, char **argv) {
         o += "\"conformal_distortion_mean\": " + json_num(mi.conformal_mean) + ", ";
         o += "\"conformal_distortion_max\": " + json_num(mi.conformal_max) + ", ";
         o += "\"area_distortion_max\": " + json_num(mi.area_distortion_max) + ", ";
+        o += "\"crease_p95\": " + json_num(mi.crease_p95) + ", \"crease_max\": " + json_num(mi.crease_max) + ", ";
+        o += "\"symmetric_dirichlet\": " + json_num(mi.symmetric_dirichlet) + ", ";
+        o += format("\"smooth_iterations\": %d, \"smooth_ms\": %s, ", mi.smooth_iterations, json_num(mi.smooth_ms).c_str());
         o += format("\"inverted_intermediate_max\": %d, \"inverted_intermediate_t\": %s, ", inter_max,
                     json_num(inter_t).c_str());
         o += format("\"cg_iterations\": %d, \"cg_max_residual\": %s, ", mi.cg_iterations,
@@ -931,6 +942,10 @@ int cmd_inspect(int argc, char **argv) {
     std::printf("  feature error          %.3g px\n", mi.max_feature_error);
     std::printf("  conformal distortion   mean %.4g, max %.4g\n", mi.conformal_mean, mi.conformal_max);
     std::printf("  area distortion        max %.4g\n", mi.area_distortion_max);
+    std::printf("  crease                 p95 %.4g, max %.4g\n", mi.crease_p95, mi.crease_max);
+    std::printf("  symmetric Dirichlet    %.6g (4 = a similarity)\n", mi.symmetric_dirichlet);
+    if (mi.smooth_iterations > 0) std::printf("  smoothing              %d iterations, %.2f ms\n", mi.smooth_iterations, mi.smooth_ms);
+    else std::printf("  smoothing              none\n");
     std::printf("  solver                 %d CG iterations, residual %.2g\n", mi.cg_iterations, mi.cg_max_residual);
     std::printf("  build                  %.1f ms, %.1f MB\n", b.ms, mi.bytes / 1048576.0);
     return 0;
