@@ -4826,8 +4826,8 @@ int greedy_flips(const Sampled &S, mvec<int> &tris, mvec<int> &con_seg) {
  * isotropic): the source mesh's stiffness matrix weighted per triangle by the energy's local
  * stiffness, and by the mean area over the triangle's own where it is smaller (so a small
  * triangle is as stiff in the step as a big one: area weighting alone lets a step squeeze a
- * tiny triangle hard), solved by PCG warm-started from the last step, with an IC(0) factor
- * renewed every few iterations. The step is cut at 0.9 of the largest t before any
+ * tiny triangle hard), solved by PCG warm-started from the last step and preconditioned by
+ * the matrix's IC(0) factor. The step is cut at 0.9 of the largest t before any
  * triangle's det J(t), a quadratic in t, reaches zero (Smith and Schaefer 2015), then
  * backtracked to an Armijo decrease; a trial point is accepted only when every moving
  * triangle is positive by the exact orientation predicate.
@@ -5136,6 +5136,43 @@ double dotv(const mvec<double> &a, const mvec<double> &b) {
     return s;
 }
 
+/* Preconditioned CG on K X = B for two interleaved columns, as cg2 but with its vectors kept
+ * from call to call (a build's workspace hands a block freed during the build only to the
+ * next build, so arrays allocated per iteration would all be fresh memory); X holds the start. */
+struct SmoothPcg {
+    mvec<double> r, z, p, q;
+    int solve(const Csr &K, const Preconditioner &M, const mvec<double> &B, mvec<double> &X, double tol, int max_it) {
+        size_t m = 2 * (size_t)K.n;
+        r.resize(m), z.resize(m), p.resize(m), q.resize(m);
+        csr_mul2(K, X.data(), r.data(), B.data());
+        double bn[2] = {0, 0}, rz[2] = {0, 0}, rr[2];
+        for (size_t i = 0; i < m; i++) bn[i & 1] += B[i] * B[i];
+        for (double &b : bn) b = b > 0 ? std::sqrt(b) : 1.0;
+        M.apply(r, z);
+        p = z;
+        for (size_t i = 0; i < m; i++) rz[i & 1] += r[i] * z[i];
+        int it = 0;
+        for (; it < max_it; it++) {
+            rr[0] = rr[1] = 0;
+            for (size_t i = 0; i < m; i++) rr[i & 1] += r[i] * r[i];
+            if (std::sqrt(rr[0]) <= tol * bn[0] && std::sqrt(rr[1]) <= tol * bn[1]) break;
+            csr_mul2(K, p.data(), q.data());
+            double pq[2] = {0, 0}, alpha[2], rz2[2] = {0, 0};
+            for (size_t i = 0; i < m; i++) pq[i & 1] += p[i] * q[i];
+            for (int c = 0; c < 2; c++) alpha[c] = pq[c] > 0 ? rz[c] / pq[c] : 0.0;
+            for (size_t i = 0; i < m; i++) {
+                X[i] += alpha[i & 1] * p[i];
+                r[i] -= alpha[i & 1] * q[i];
+            }
+            M.apply(r, z);
+            for (size_t i = 0; i < m; i++) rz2[i & 1] += r[i] * z[i];
+            for (size_t i = 0; i < m; i++) p[i] = z[i] + (rz[i & 1] != 0 ? rz2[i & 1] / rz[i & 1] : 0.0) * p[i];
+            rz[0] = rz2[0], rz[1] = rz2[1];
+        }
+        return it;
+    }
+};
+
 /* pos = base + t dir on the free vertices. */
 void smooth_move(const SmoothProblem &P, const mvec<Vec2> &base, const mvec<double> &dir, double t, mvec<Vec2> &pos) {
     for (int i = 0; i < P.n(); i++) {
@@ -5177,15 +5214,15 @@ morph_status smooth_dense_map(const SmoothInput &in, SmoothStats &out) {
     mvec<int> slot;
     smooth_pattern(P, K, slot);
     SmoothPreconditioner pre;
-    const int kRefactor = 8; /* the IC(0) factor of an earlier iteration's matrix preconditions the next ones */
+    SmoothPcg pcg;
     SolveStats st;
     int it = 0;
     for (; it < in.max_iterations; it++) {
         if (in.max_ms > 0 && now_ms() - t0 >= in.max_ms) break;
         smooth_fill(P, slot, weight, K);
-        if (it % kRefactor == 0) pre.factor(K);
+        pre.factor(K);
         for (size_t i = 0; i < rhs.size(); i++) rhs[i] = -hess_scale * g[i];
-        cg2(K, rhs, dir, 1e-2, 50, st, &pre);
+        st.iterations += pcg.solve(K, pre, rhs, dir, 1e-2, 50);
         double slope = dotv(g, dir);
         if (!(slope < 0)) break;
         double t = std::min(1.0, 0.9 * P.max_step(in.dst, dir));

@@ -147,6 +147,26 @@ void corpus(const char *name, int kind, int pairs) {
     std::fflush(stdout);
 }
 
+// Peak live bytes of a build, through the allocator hook.
+struct Peak {
+    size_t live = 0, peak = 0;
+    static void *alloc_fn(void *u, size_t n) {
+        Peak *p = static_cast<Peak *>(u);
+        size_t *b = static_cast<size_t *>(std::malloc(n + 16));
+        if (!b) return nullptr;
+        b[0] = n;
+        p->live += n;
+        p->peak = std::max(p->peak, p->live);
+        return b + 2;
+    }
+    static void free_fn(void *u, void *q) {
+        if (!q) return;
+        size_t *b = static_cast<size_t *>(q) - 2;
+        static_cast<Peak *>(u)->live -= b[0];
+        std::free(b);
+    }
+};
+
 // Build times off and on for one strong pair at a spacing that gives about `target` dense vertices.
 void timing(double spacing, int reps) {
     Pair p = make_pair(3, 0);
@@ -172,8 +192,24 @@ void timing(double spacing, int reps) {
             nv = I.num_dense_vertices[0];
             if (s) its = I.smooth_iterations, sm = I.smooth_ms;
         }
-    std::printf("bench name=smooth_time size=%d off_median_ms=%.4g on_median_ms=%.4g ratio=%.3g smooth_ms=%.4g iterations=%d reps=%d\n", nv,
-                median(off), median(on), median(on) / median(off), sm, its, reps);
+    size_t peak[2];
+    for (int s = 0; s < 2; ++s) {
+        Peak pk;
+        morph_allocator al{&Peak::alloc_fn, &Peak::free_fn, &pk};
+        morph_map_options o{};
+        o.spacing = spacing;
+        o.no_smooth = !s;
+        o.smooth_iterations = g_iterations;
+        o.allocator = &al;
+        MapH m;
+        morph_diagnostic d;
+        build(p, &o, m, &d);
+        peak[s] = pk.peak;
+    }
+    std::printf("bench name=smooth_time size=%d off_median_ms=%.4g on_median_ms=%.4g ratio=%.3g smooth_ms=%.4g iterations=%d reps=%d "
+                "peak_mb_off=%.3g peak_mb_on=%.3g peak_ratio=%.3g\n",
+                nv, median(off), median(on), median(on) / median(off), sm, its, reps, peak[0] / 1048576.0, peak[1] / 1048576.0,
+                (double)peak[1] / (double)peak[0]);
     std::fflush(stdout);
 }
 

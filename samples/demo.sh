@@ -1,5 +1,5 @@
 #!/bin/sh
-# The three sample cases of samples/data, rendered with build/morph into out/ (or $OUT).
+# The sample cases of samples/data, rendered with build/morph into out/ (or $OUT).
 # `make demo` builds everything and runs this from the repository root.
 set -e
 cd "$(dirname "$0")/.."
@@ -38,11 +38,20 @@ run "$MORPH" frames "$D/chelsea.png" "$D/astronaut_face.png" "$D/faces.morph" -o
 run "$MORPH" deform "$D/horse.png" "$D/horse_edit.morph" -o "$OUT/horse_edit.png" \
     --gif "$OUT/horse_edit.gif" --quiet
 
+# 4. Smoothing: a grid under a strong edit (two strokes bent), deformed by the unsmoothed map (the
+#    paper's, creased along its coarse triangles' edges) and by the smoothed one (the default), and
+#    the two side by side (left unsmoothed) when python3 is there.
+run "$MORPH" deform "$D/grid.png" "$D/grid_warp.morph" -o "$OUT/grid_unsmoothed.png" --no-smooth --quiet
+run "$MORPH" deform "$D/grid.png" "$D/grid_warp.morph" -o "$OUT/grid_smoothed.png" --quiet
+if command -v python3 >/dev/null 2>&1; then
+    run python3 "$D/make_grid.py" --side "$OUT/grid_unsmoothed.png" "$OUT/grid_smoothed.png" "$OUT/grid_smooth.png"
+fi
+
 echo
 echo "demo: wrote, in $(( $(date +%s) - start )) s:"
 for f in "$OUT/heads.gif" "$OUT/heads_strip.png" "$OUT/heads/" \
          "$OUT/faces.gif" "$OUT/faces_strip.png" "$OUT/faces/" \
-         "$OUT/horse_edit.png" "$OUT/horse_edit.gif"; do
+         "$OUT/horse_edit.png" "$OUT/horse_edit.gif" "$OUT/grid_unsmoothed.png" "$OUT/grid_smoothed.png"; do
     if [ -e "$f" ]; then
         echo "  $f"
     else

@@ -853,7 +853,9 @@ void check_all(const morph_map *m, const Pair &p, Checked *keep = nullptr, doubl
     check_conformity(D[1], C, true, "target dense mesh");
     check_area(D[0], C, false, "source dense mesh");
     check_area(D[1], C, true, "target dense mesh");
-    if (coarse_kept) {
+    /* seams linear along the coarse edges and target patch meshes made per patch: the map as
+     * the patches made it, before the untangler or the smoothing moved seam vertices */
+    if (coarse_kept && C.info.smooth_iterations == 0) {
         check_seams(C, D);
         check_patches(C, D);
     }
@@ -1121,6 +1123,45 @@ TEST_CASE("map guarantees on the test shapes under random smooth warps, both mod
             return st == MORPH_ERR_INTERSECTING_CONSTRAINTS || st == MORPH_ERR_SELF_INTERSECTION || st == MORPH_ERR_TOPOLOGY;
         });
     CHECK(built >= 150);
+}
+
+// The same random smooth warps, each shape built unsmoothed (no_smooth) and smoothed (the
+// default): the smoothed map's crease p95 is below the unsmoothed one's on every pair that
+// builds and was smoothed, and the smoothed map keeps every guarantee (check_all).
+TEST_CASE("smoothing lowers the crease on the test shapes under random smooth warps") {
+    std::mt19937 g(8);
+    std::uniform_real_distribution<double> U(-1, 1);
+    int compared = 0;
+    for (int rep = 0; rep < 3; ++rep)
+        for (const NamedShape &ns : kShapes) {
+            double k1 = 20 * U(g), k2 = 20 * U(g), w1 = 30 + 20 * U(g), w2 = 30 + 20 * U(g), rot = 0.5 * U(g), sc = 1 + 0.3 * U(g);
+            Xf f = [=](V q) {
+                double x = q.x + k1 * std::sin(q.y / w1), y = q.y + k2 * std::cos(q.x / w2);
+                return V{200 + sc * (std::cos(rot) * (x - 200) - std::sin(rot) * (y - 200)),
+                         200 + sc * (std::sin(rot) * (x - 200) + std::cos(rot) * (y - 200))};
+            };
+            std::string shape_name = ns.name;
+            CAPTURE(shape_name);
+            CAPTURE(rep);
+            Pair p = apply(ns.make(), f);
+            morph_map_options on{}, off{};
+            off.no_smooth = 1;
+            MapH a, b;
+            morph_diagnostic d;
+            morph_status st = build(p, &off, a, &d);
+            if (st == MORPH_ERR_INTERSECTING_CONSTRAINTS || st == MORPH_ERR_SELF_INTERSECTION || st == MORPH_ERR_TOPOLOGY) continue;
+            REQUIRE_MESSAGE(st == MORPH_OK, d.message);
+            REQUIRE_MESSAGE(build(p, &on, b, &d) == MORPH_OK, d.message);
+            morph_map_info ia, ib;
+            REQUIRE(morph_map_get_info(a.m, &ia) == MORPH_OK);
+            REQUIRE(morph_map_get_info(b.m, &ib) == MORPH_OK);
+            CHECK(ia.smooth_iterations == 0);
+            if (ib.smooth_iterations == 0) continue; /* nothing to smooth: an affine map */
+            compared++;
+            CHECK_MESSAGE(ib.crease_p95 < ia.crease_p95, "crease p95 " << ia.crease_p95 << " -> " << ib.crease_p95);
+            check_all(b.m, p, nullptr, 8, 1, ib.repaired_by_layer[3] == 0);
+        }
+    CHECK(compared >= 20);
 }
 
 TEST_CASE("map guarantees at a fine spacing and a coarse one") {

@@ -78,6 +78,9 @@ class SquareToRotatedSquare(unittest.TestCase):
         self.assertGreater(info["num_dense_vertices"][0], info["num_samples"] - 1)
         # a rigid motion is conformal: no triangle is stretched
         self.assertLess(info["conformal_max"], 1.0 + 1e-6)
+        # and affine: nothing to smooth, no crease
+        self.assertEqual(info["smooth_iterations"], 0)
+        self.assertLess(info["crease_max"], 1e-9)
         self.assertEqual(self.map.inverted_at(0.5), 0)
 
     def test_dense_mesh_maps_onto_the_target(self):
@@ -102,6 +105,45 @@ class SquareToRotatedSquare(unittest.TestCase):
         with self.assertRaises(morph.MorphError) as cm:
             self.map.map_point(150.0, 50.0)
         self.assertEqual(cm.exception.status, morph.ERR_OUTSIDE_SHAPE)
+
+
+class Smoothing(unittest.TestCase):
+    """A warped square with a stroke: smoothing (the default) lowers the crease of the unsmoothed map."""
+
+    @staticmethod
+    def warp(p):
+        return (p[0] + 12 * math.sin(p[1] / 30.0), p[1] + 10 * math.cos(p[0] / 25.0))
+
+    def build(self, **opts):
+        src, dst = morph.Shape(), morph.Shape()
+        src.add(morph.BOUNDARY, SQUARE)
+        dst.add(morph.BOUNDARY, [self.warp(p) for p in SQUARE])
+        stroke = [(30.0, 40.0), (50.0, 55.0), (70.0, 45.0)]
+        src.add(morph.STROKE, stroke, exact=True)
+        dst.add(morph.STROKE, [self.warp(p) for p in stroke], exact=True)
+        src.add(morph.POINT, [(50.0, 80.0)])
+        dst.add(morph.POINT, [self.warp((50.0, 80.0))])
+        return morph.Map(src, dst, spacing=6, **opts)
+
+    def test_smoothing_lowers_the_crease(self):
+        off, on = self.build(smooth=False).info, self.build().info
+        self.assertEqual(off["smooth_iterations"], 0)
+        self.assertGreater(on["smooth_iterations"], 0)
+        self.assertLessEqual(on["smooth_iterations"], 30)
+        self.assertLess(on["crease_p95"], off["crease_p95"])
+        self.assertLessEqual(on["crease_p95"], on["crease_max"])
+        self.assertLess(on["symmetric_dirichlet"], off["symmetric_dirichlet"])
+        self.assertGreaterEqual(on["symmetric_dirichlet"], 4.0 - 1e-9)
+        self.assertGreaterEqual(on["smooth_ms"], 0.0)
+        self.assertEqual(on["inverted_dense"], 0)
+        self.assertLess(on["max_feature_error"], 1e-4)
+
+    def test_budget(self):
+        info = self.build(smooth_iterations=2).info
+        self.assertGreater(info["smooth_iterations"], 0)
+        self.assertLessEqual(info["smooth_iterations"], 2)
+        with self.assertRaises(morph.MorphError):
+            self.build(smooth_iterations=-1)
 
 
 class BadInput(unittest.TestCase):
