@@ -4863,12 +4863,12 @@ struct TriJacobian {
     double area; /* source area */
     double a, b, c, d;
     void source(Vec2 p0, Vec2 p1, Vec2 p2) {
-        double d2 = cross(p1 - p0, p2 - p0);
+        double d2 = cross(p1 - p0, p2 - p0), inv = 1.0 / d2;
         area = 0.5 * d2;
         Vec2 e[3] = {p2 - p1, p0 - p2, p1 - p0};
         for (int k = 0; k < 3; k++) {
-            g[2 * k] = -e[k].y / d2;
-            g[2 * k + 1] = e[k].x / d2;
+            g[2 * k] = -e[k].y * inv;
+            g[2 * k + 1] = e[k].x * inv;
         }
     }
     void target(Vec2 q0, Vec2 q1, Vec2 q2) {
@@ -5049,8 +5049,10 @@ struct SmoothProblem {
  * triangle: entry (i, j) is sum over the triangles holding both of w_t A_t g_i . g_j =
  * w_t e_i . e_j / (4 A_t), the Hessian of sum w_t A_t |J|^2 / 2 in each coordinate. Positive
  * definite: every free vertex is joined to the locked rim. The pattern is built once
- * (smooth_pattern, with each active triangle's nine slots: -1 for a locked corner, -2 for a
- * diagonal); smooth_fill refills the values for new weights in one pass over the triangles. */
+ * (smooth_pattern, with each active triangle's six off-diagonal slots, -1 where a corner is
+ * locked); smooth_fill refills the values for new weights in one pass over the triangles. */
+inline int pair_slot(int k, int l) { return 2 * k + (l > k ? l - 1 : l); } /* (k, l), k != l: 0..5 */
+
 void smooth_pattern(const SmoothProblem &P, Csr &K, mvec<int> &slot) {
     const SmoothInput &in = P.in;
     int n = P.n();
@@ -5075,7 +5077,7 @@ void smooth_pattern(const SmoothProblem &P, Csr &K, mvec<int> &slot) {
     }
     K.val.assign(K.col.size(), 0.0);
     K.diag.assign(n, 0.0);
-    slot.assign(9 * P.active.size(), -1);
+    slot.assign(6 * P.active.size(), -1);
     for (size_t a = 0; a < P.active.size(); a++) {
         const int *q = &in.tri[3 * (size_t)P.active[a]];
         for (int k = 0; k < 3; k++) {
@@ -5083,10 +5085,9 @@ void smooth_pattern(const SmoothProblem &P, Csr &K, mvec<int> &slot) {
             if (i < 0) continue;
             for (int l = 0; l < 3; l++) {
                 int j = P.free_of[q[l]];
-                if (j < 0) continue;
-                if (l == k) { slot[9 * a + 3 * k + l] = -2; continue; }
+                if (j < 0 || l == k) continue;
                 const int *b = K.col.data() + K.row[i], *e = K.col.data() + K.row[(size_t)i + 1];
-                slot[9 * a + 3 * k + l] = (int)(std::lower_bound(b, e, j) - K.col.data());
+                slot[6 * a + pair_slot(k, l)] = (int)(std::lower_bound(b, e, j) - K.col.data());
             }
         }
     }
@@ -5102,12 +5103,15 @@ void smooth_fill(const SmoothProblem &P, const mvec<int> &slot, const mvec<doubl
         Vec2 p[3] = {in.src[q[0]], in.src[q[1]], in.src[q[2]]};
         double c = weight[(size_t)t] / (2 * cross(p[1] - p[0], p[2] - p[0]));
         Vec2 e[3] = {p[2] - p[1], p[0] - p[2], p[1] - p[0]};
-        for (int k = 0; k < 3; k++)
+        for (int k = 0; k < 3; k++) {
+            int i = P.free_of[q[k]];
+            if (i < 0) continue;
+            K.diag[i] += c * dot(e[k], e[k]);
             for (int l = 0; l < 3; l++) {
-                int s = slot[9 * a + 3 * k + l];
-                if (s == -2) K.diag[P.free_of[q[k]]] += c * dot(e[k], e[k]);
-                else if (s >= 0) K.val[s] += c * dot(e[k], e[l]);
+                int s = l == k ? -1 : slot[6 * a + pair_slot(k, l)];
+                if (s >= 0) K.val[s] += c * dot(e[k], e[l]);
             }
+        }
     }
 }
 
@@ -5191,6 +5195,7 @@ void smooth_move(const SmoothProblem &P, const mvec<Vec2> &base, const mvec<doub
 morph_status smooth_dense_map(const SmoothInput &in, SmoothStats &out) {
     double t0 = now_ms();
     out = SmoothStats();
+    if (in.locked.size() != in.src.size() || in.dst.size() != in.src.size()) return MORPH_OK; /* not a mesh to smooth */
     SmoothProblem P(in);
     int n = P.n();
     if (n == 0 || count_folds(in.tri, in.dst) > 0 || P.already_affine()) {

@@ -3,7 +3,7 @@
 // over a generated corpus (seeded, the same every run) of valid pairs: blobs with strokes and
 // points under strong warps (a similarity plus a smooth displacement whose largest move is
 // 35-70 px, rotations up to 40 degrees), gentle warps (largest move 4-15 px, up to 10 degrees),
-// exact similarities and affine targets. Each pair is built with smoothing off (the paper's
+// and exact similarities and affine targets (every given point a sample). Each pair is built with smoothing off (the paper's
 // map) and on (the default); the figures are medians over the pairs, plus the worst inverted
 // count and feature error. Then build times off/on (medians of repeated builds) at about 500
 // and about 10k dense vertices: name=smooth_time.
@@ -84,7 +84,11 @@ Pair make_pair(uint64_t seed, int kind) {
             if (a * d - b * cc < 0.3) continue;
             p = blob_pair(g, [&](V x) { return V{256 + a * (x.x - 256) + b * (x.y - 256), 256 + cc * (x.x - 256) + d * (x.y - 256)}; });
         }
-        if (!p.c.empty()) return p;
+        if (p.c.empty()) continue;
+        // exact targets: the given points are the samples, so the patches' map is the target's
+        if (kind >= 2)
+            for (Con &k : p.c) k.opt.exact = 1;
+        return p;
     }
     return Pair();
 }

@@ -1135,7 +1135,7 @@ TEST_CASE("smoothing lowers the crease on the test shapes under random smooth wa
     for (int rep = 0; rep < 3; ++rep)
         for (const NamedShape &ns : kShapes) {
             double k1 = 20 * U(g), k2 = 20 * U(g), w1 = 30 + 20 * U(g), w2 = 30 + 20 * U(g), rot = 0.5 * U(g), sc = 1 + 0.3 * U(g);
-            Xf f = [=](V q) {
+            const Xf f = [=](V q) {
                 double x = q.x + k1 * std::sin(q.y / w1), y = q.y + k2 * std::cos(q.x / w2);
                 return V{200 + sc * (std::cos(rot) * (x - 200) - std::sin(rot) * (y - 200)),
                          200 + sc * (std::sin(rot) * (x - 200) + std::cos(rot) * (y - 200))};
@@ -1149,7 +1149,11 @@ TEST_CASE("smoothing lowers the crease on the test shapes under random smooth wa
             MapH a, b;
             morph_diagnostic d;
             morph_status st = build(p, &off, a, &d);
-            if (st == MORPH_ERR_INTERSECTING_CONSTRAINTS || st == MORPH_ERR_SELF_INTERSECTION || st == MORPH_ERR_TOPOLOGY) continue;
+            /* the warp may make the pair invalid (a point 0.75 px inside the outline pushed out of
+             * it: a fold no repair can undo); such pairs are not compared */
+            if (st == MORPH_ERR_INTERSECTING_CONSTRAINTS || st == MORPH_ERR_SELF_INTERSECTION || st == MORPH_ERR_TOPOLOGY ||
+                st == MORPH_ERR_FOLDOVER)
+                continue;
             REQUIRE_MESSAGE(st == MORPH_OK, d.message);
             REQUIRE_MESSAGE(build(p, &on, b, &d) == MORPH_OK, d.message);
             morph_map_info ia, ib;
