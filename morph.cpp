@@ -11648,7 +11648,7 @@ MORPH_API morph_status morph_map_build(const morph_shape *src, const morph_shape
     B.no_repair = o.no_repair != 0;
     B.mean_value = o.weights == MORPH_WEIGHTS_MEAN_VALUE;
     B.max_vertices = o.max_vertices > 0 ? std::min(o.max_vertices, 1 << 26) : 4000000;
-    B.smooth = o.no_smooth == 0;
+    B.smooth = o.smooth != 0;
     B.smooth_iterations = o.smooth_iterations > 0 ? o.smooth_iterations : 30;
     B.smooth_ms = o.smooth_ms;
     HookState hook = make_hook(o.allocator);

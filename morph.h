@@ -336,13 +336,15 @@ typedef struct morph_map_options {
     const morph_allocator *allocator;
     morph_weights weights;
     morph_workspace *workspace; /* optional: big blocks are taken from it and freed into it (see above) */
-    /* Smoothing, the build's last stage (on unless no_smooth): the map the patches make is
+    /* Smoothing, the build's last stage (with smooth set): the map the patches make is
      * creased along the coarse triangles' edges; the stage lowers the symmetric Dirichlet
      * distortion over the whole source dense mesh with every feature vertex pinned (samples
      * exact, features linear between samples) and never inverts a triangle. The smoothed map
      * is one piecewise-linear map both ways (the target mesh is the source mesh carried by
      * it), and its frames draw the dense mesh. */
-    int no_smooth;            /* non-zero: the unsmoothed map (the paper's) */
+    int smooth;               /* non-zero: smooth the map; zero (the default for now): the unsmoothed
+                                 map, the paper's. Smoothing costs 4-7x the build's time (see
+                                 docs/PERFORMANCE.md), so it is the caller's choice */
     int smooth_iterations;    /* iteration budget of the smoothing; 0 = 30 */
     double smooth_ms;         /* time budget in ms for interactive callers; 0 = none. Unlike the
                                  iteration budget, a time budget makes the map depend on the

@@ -103,7 +103,7 @@ bool run_pair(const Pair &p, double spacing, Row &r) {
     for (int on = 0; on < 2; ++on) {
         morph_map_options o{};
         o.spacing = spacing;
-        o.no_smooth = !on;
+        o.smooth = on;
         o.smooth_iterations = g_iterations;
         MapH m;
         morph_diagnostic d;
@@ -181,7 +181,7 @@ void timing(double spacing, int reps) {
         for (int s = 0; s < 2; ++s) {
             morph_map_options o{};
             o.spacing = spacing;
-            o.no_smooth = !s;
+            o.smooth = s;
             o.smooth_iterations = g_iterations;
             MapH m;
             morph_diagnostic d;
@@ -202,7 +202,7 @@ void timing(double spacing, int reps) {
         morph_allocator al{&Peak::alloc_fn, &Peak::free_fn, &pk};
         morph_map_options o{};
         o.spacing = spacing;
-        o.no_smooth = !s;
+        o.smooth = s;
         o.smooth_iterations = g_iterations;
         o.allocator = &al;
         MapH m;

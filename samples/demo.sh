@@ -39,10 +39,10 @@ run "$MORPH" deform "$D/horse.png" "$D/horse_edit.morph" -o "$OUT/horse_edit.png
     --gif "$OUT/horse_edit.gif" --quiet
 
 # 4. Smoothing: a grid under a strong edit (two strokes bent), deformed by the unsmoothed map (the
-#    paper's, creased along its coarse triangles' edges) and by the smoothed one (the default), and
+#    paper's, creased along its coarse triangles' edges) and by the smoothed one (--smooth), and
 #    the two side by side (left unsmoothed) when python3 is there.
-run "$MORPH" deform "$D/grid.png" "$D/grid_warp.morph" -o "$OUT/grid_unsmoothed.png" --no-smooth --quiet
-run "$MORPH" deform "$D/grid.png" "$D/grid_warp.morph" -o "$OUT/grid_smoothed.png" --quiet
+run "$MORPH" deform "$D/grid.png" "$D/grid_warp.morph" -o "$OUT/grid_unsmoothed.png" --quiet
+run "$MORPH" deform "$D/grid.png" "$D/grid_warp.morph" -o "$OUT/grid_smoothed.png" --smooth --quiet
 if command -v python3 >/dev/null 2>&1; then
     run python3 "$D/make_grid.py" --side "$OUT/grid_unsmoothed.png" "$OUT/grid_smoothed.png" "$OUT/grid_smooth.png"
 fi

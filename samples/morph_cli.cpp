@@ -113,7 +113,7 @@ struct Args {
 const OptSpec kMapSpecs[] = {
     {"--spacing", nullptr, true}, {"--max-area", nullptr, true}, {"--min-angle", nullptr, true},
     {"--mode", nullptr, true},    {"--no-repair", nullptr, false}, {"--quiet", "-q", false},
-    {"--no-smooth", nullptr, false}, {"--smooth-iterations", nullptr, true}, {"--smooth-ms", nullptr, true},
+    {"--smooth", nullptr, false}, {"--smooth-iterations", nullptr, true}, {"--smooth-ms", nullptr, true},
 };
 
 Args parse_args(int argc, char **argv, int first, std::vector<OptSpec> spec) {
@@ -241,7 +241,7 @@ morph_map_options map_options(const Args &a) {
         else bad_usage("--mode: `%s`, expected direct or disk", m.c_str());
     }
     if (a.has("--no-repair")) o.no_repair = 1;
-    if (a.has("--no-smooth")) o.no_smooth = 1;
+    if (a.has("--smooth")) o.smooth = 1;
     if (a.has("--smooth-iterations"))
         o.smooth_iterations = (int)parse_double("--smooth-iterations", a.get("--smooth-iterations"), 1, 1e6);
     if (a.has("--smooth-ms")) o.smooth_ms = parse_double("--smooth-ms", a.get("--smooth-ms"), 1e-3, 1e9);
@@ -254,7 +254,7 @@ const char *kMapHelp = "Map options (every command):\n"
                        "  --min-angle DEG     smallest dense triangle angle (default 25)\n"
                        "  --mode direct|disk  how each patch is mapped (default direct)\n"
                        "  --no-repair         fail on fold-overs instead of repairing them\n"
-                       "  --no-smooth         the unsmoothed map (creased along the coarse edges)\n"
+                       "  --smooth            smooth the map (no creases along the coarse edges; 4-7x the build time)\n"
                        "  --smooth-iterations N  smoothing iteration budget (default 30)\n"
                        "  --smooth-ms MS      smoothing time budget (default none)\n"
                        "  -q, --quiet         no progress or summary on stderr\n"

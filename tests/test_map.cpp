@@ -1125,7 +1125,7 @@ TEST_CASE("map guarantees on the test shapes under random smooth warps, both mod
     CHECK(built >= 150);
 }
 
-// The same random smooth warps, each shape built unsmoothed (no_smooth) and smoothed (the
+// The same random smooth warps, each shape built unsmoothed and smoothed (smooth) (the
 // default): the smoothed map's crease p95 is below the unsmoothed one's on every pair that
 // builds and was smoothed, and the smoothed map keeps every guarantee (check_all).
 TEST_CASE("smoothing lowers the crease on the test shapes under random smooth warps") {
@@ -1145,7 +1145,7 @@ TEST_CASE("smoothing lowers the crease on the test shapes under random smooth wa
             CAPTURE(rep);
             Pair p = apply(ns.make(), f);
             morph_map_options on{}, off{};
-            off.no_smooth = 1;
+            on.smooth = 1;
             MapH a, b;
             morph_diagnostic d;
             morph_status st = build(p, &off, a, &d);

@@ -628,7 +628,6 @@ TEST_CASE("render: affine patches drawn as coarse triangles tile the frame and s
             o.mode = mode ? MORPH_MAP_DISK : MORPH_MAP_DIRECT;
             o.spacing = 16; /* a whole number of steps along each side: the image corners are samples */
             o.max_area = 20;
-            o.no_smooth = 1; /* the unsmoothed map, whose triangular patches are affine (a smoothed map has none) */
             MapH m;
             REQUIRE(build(p, &o, m) == MORPH_OK);
             morph_map_info info{};

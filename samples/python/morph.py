@@ -108,7 +108,7 @@ class MapOptions(Structure):
     _fields_ = [("spacing", c_double), ("max_area", c_double), ("min_angle_deg", c_double), ("mode", c_int),
                 ("tolerance", c_double), ("no_repair", c_int), ("max_vertices", c_int),
                 ("allocator", POINTER(Allocator)), ("weights", c_int), ("workspace", c_void_p),
-                ("no_smooth", c_int), ("smooth_iterations", c_int), ("smooth_ms", c_double)]
+                ("smooth", c_int), ("smooth_iterations", c_int), ("smooth_ms", c_double)]
 
 
 class MapInfo(Structure):
@@ -421,16 +421,16 @@ def _struct_dict(s):
 class Map(_Handle):
     """The dense bijective map between two shapes.  Map(src, dst, spacing=8, ...) builds it; a failure
     raises MorphError whose .diagnostic says which constraint, side and segment.  .partial is True when
-    the build returned MORPH_PARTIAL.  smooth=False gives the unsmoothed map (the paper's); smooth_iterations
+    the build returned MORPH_PARTIAL.  smooth=True smooths the map (the default, False, gives the paper's); smooth_iterations
     and smooth_ms budget the smoothing (0 = the library's defaults: 30 iterations, no time limit)."""
 
     _destroy = "morph_map_destroy"
 
     def __init__(self, src, dst, spacing=0.0, max_area=0.0, min_angle_deg=0.0, mode=MAP_DIRECT, tolerance=0.0,
-                 no_repair=False, max_vertices=0, weights=WEIGHTS_AUTO, workspace=None, smooth=True,
+                 no_repair=False, max_vertices=0, weights=WEIGHTS_AUTO, workspace=None, smooth=False,
                  smooth_iterations=0, smooth_ms=0.0):
         opts = MapOptions(spacing, max_area, min_angle_deg, mode, tolerance, 1 if no_repair else 0, max_vertices,
-                          None, weights, workspace._h if workspace is not None else None, 0 if smooth else 1,
+                          None, weights, workspace._h if workspace is not None else None, 1 if smooth else 0,
                           smooth_iterations, smooth_ms)
         h = c_void_p()
         self.diagnostic = Diagnostic()

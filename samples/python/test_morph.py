@@ -54,7 +54,7 @@ class Status(unittest.TestCase):
 class SquareToRotatedSquare(unittest.TestCase):
     @classmethod
     def setUpClass(cls):
-        cls.map = square_map(spacing=10)
+        cls.map = square_map(spacing=10, smooth=True)  # smoothed: an affine map stays exact
 
     def test_corners(self):
         for p in SQUARE:
@@ -108,7 +108,7 @@ class SquareToRotatedSquare(unittest.TestCase):
 
 
 class Smoothing(unittest.TestCase):
-    """A warped square with a stroke: smoothing (the default) lowers the crease of the unsmoothed map."""
+    """A warped square with a stroke: smoothing (smooth=True) lowers the crease of the unsmoothed map."""
 
     @staticmethod
     def warp(p):
@@ -126,7 +126,7 @@ class Smoothing(unittest.TestCase):
         return morph.Map(src, dst, spacing=6, **opts)
 
     def test_smoothing_lowers_the_crease(self):
-        off, on = self.build(smooth=False).info, self.build().info
+        off, on = self.build().info, self.build(smooth=True).info
         self.assertEqual(off["smooth_iterations"], 0)
         self.assertGreater(on["smooth_iterations"], 0)
         self.assertLessEqual(on["smooth_iterations"], 30)
@@ -139,7 +139,7 @@ class Smoothing(unittest.TestCase):
         self.assertLess(on["max_feature_error"], 1e-4)
 
     def test_budget(self):
-        info = self.build(smooth_iterations=2).info
+        info = self.build(smooth=True, smooth_iterations=2).info
         self.assertGreater(info["smooth_iterations"], 0)
         self.assertLessEqual(info["smooth_iterations"], 2)
         with self.assertRaises(morph.MorphError):
