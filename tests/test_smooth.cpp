@@ -62,7 +62,7 @@ Xf warp(std::mt19937 &g, double amp, double rot) {
 }
 
 /* Map options with the smoothing stage on. */
-morph_map_options smoothed() {
+morph_map_options smooth_options() {
     morph_map_options o{};
     o.smooth = 1;
     return o;
@@ -172,7 +172,7 @@ TEST_CASE("smooth: random smooth warps of blobs, creases fall and every guarante
         for (int mode = 0; mode < 2; ++mode) {
             CAPTURE(rep);
             CAPTURE(mode);
-            morph_map_options o = smoothed();
+            morph_map_options o = smooth_options();
             o.mode = (morph_map_mode)mode;
             morph_map_options off = o;
             off.smooth = 0;
@@ -224,7 +224,7 @@ TEST_CASE("smooth: exact similarities and affine targets stay exact") {
         CAPTURE(rep);
         MapH m;
         morph_diagnostic dg{};
-        REQUIRE_MESSAGE(build(p, smoothed(), m, &dg) == MORPH_OK, dg.message);
+        REQUIRE_MESSAGE(build(p, smooth_options(), m, &dg) == MORPH_OK, dg.message);
         morph_map_info I = info_of(m.m);
         CHECK(I.smooth_iterations == 0);
         CHECK(I.crease_p95 <= 1e-9);
@@ -244,7 +244,7 @@ TEST_CASE("smooth: budgets, the unsmoothed option and bad options") {
     std::mt19937 g(11);
     MapPair p{blob(g), nullptr};
     p.f = warp(g, 25, 0.5);
-    morph_map_options o = smoothed();
+    morph_map_options o = smooth_options();
     o.smooth_iterations = 3;
     MapH m3, mt;
     morph_diagnostic d{};
@@ -260,7 +260,7 @@ TEST_CASE("smooth: budgets, the unsmoothed option and bad options") {
     check_guarantees(mt.m, p);
     CHECK(info_of(mt.m).smooth_iterations <= 1);
     for (int k = 0; k < 3; ++k) {
-        morph_map_options b = smoothed();
+        morph_map_options b = smooth_options();
         if (k == 0) b.smooth_iterations = -1;
         if (k == 1) b.smooth_ms = -1;
         if (k == 2) b.smooth_ms = std::nan("");
@@ -278,8 +278,8 @@ TEST_CASE("smooth: builds are bit-identical and frames identical across thread c
     p.f = warp(g, 25, 0.5);
     MapH a, b;
     morph_diagnostic d{};
-    REQUIRE_MESSAGE(build(p, smoothed(), a, &d) == MORPH_OK, d.message);
-    REQUIRE_MESSAGE(build(p, smoothed(), b, &d) == MORPH_OK, d.message);
+    REQUIRE_MESSAGE(build(p, smooth_options(), a, &d) == MORPH_OK, d.message);
+    REQUIRE_MESSAGE(build(p, smooth_options(), b, &d) == MORPH_OK, d.message);
     REQUIRE(info_of(a.m).smooth_iterations > 0);
     for (int side = 0; side < 2; ++side) {
         Dense x = copy_dense(a.m, (morph_side)side), y = copy_dense(b.m, (morph_side)side);
@@ -336,7 +336,7 @@ TEST_CASE("smooth: each allocation of a smoothed build failed in turn fails clea
     p.f = warp(g, 20, 0.4);
     Counter c;
     morph_allocator al{&Counter::alloc_fn, &Counter::free_fn, &c};
-    morph_map_options o = smoothed();
+    morph_map_options o = smooth_options();
     o.spacing = 16;
     o.allocator = &al;
     MapH ref;
