@@ -12,6 +12,7 @@
  *   [SECTION] SOLVER                   sparse matrices, two-column PCG (IC(0) / Jacobi / multigrid), BiCGSTAB
  *   [SECTION] CORRESPONDENCE           coarse mesh, fold detection and repair, dense mesh, patches
  *   [SECTION] MAPS                     harmonic disk maps, the direct mode, composition, L3, travelling points
+ *   [SECTION] PATHS                    intermediate positions at t: linear, as-rigid-as-possible, fold correction
  *   [SECTION] RENDERING                morph frames, exact outline coverage, deformation, inpainting
  *   [SECTION] FILE FORMAT              the .morph reader
  *   [SECTION] C API                    the functions of morph.h; exceptions stop here
@@ -4117,6 +4118,10 @@ struct TriGrid {
     mvec<int> start, items;
 };
 
+namespace {
+struct RigidSetup; /* [SECTION] PATHS */
+}
+
 struct morph_map {
     HookState hook;
     morph_map_info info;
@@ -4146,6 +4151,11 @@ struct morph_map {
     mutable std::atomic<bool> grid_built[2] = {{false}, {false}};
     mutable std::mutex grid_lock; /* one grid built at a time, through the map's allocator */
     double spacing;
+    /* the rigid path's set-up ([SECTION] PATHS), built by the first rigid query (rigid_setup) */
+    mutable RigidSetup *rigid = nullptr;
+    mutable std::atomic<bool> rigid_built{false};
+    mutable std::mutex rigid_lock;
+    ~morph_map();
 };
 
 namespace {
@@ -7546,6 +7556,554 @@ morph_status build_with_pushed_points(const morph_shape *src, const morph_shape 
 } /* namespace */
 
 /* ============================================================================================
+ * [SECTION] PATHS
+ * Job: the intermediate mesh's vertex positions at t, on the linear path (each dense vertex on
+ * its straight line) or the rigid one, with every rigid frame checked for folds and corrected.
+ * How: the rigid path is as-rigid-as-possible shape interpolation (Alexa, Cohen-Or, Levin 2000)
+ * in the normal-equations form of Baxter, Barla, Anjyo 2008. Per dense triangle of the source
+ * mesh, the source-to-target Jacobian is split as J = R(theta) S (polar decomposition), with
+ * theta chosen continuously over the dual graph; at t the triangle's wanted Jacobian is
+ * R(t theta) ((1 - t) I + t S), and the vertices are the least-squares fit of those Jacobians,
+ * H x = b(t) with H the (cotangent) Laplacian of the source mesh, the same for both coordinates
+ * and every t. One vertex per connected part is pinned (the energy ignores translation), H is
+ * ordered by nested dissection and factorised once per map (sparse Cholesky, up-looking), so a
+ * frame costs its right-hand side and two triangular solves; each part is then moved so that
+ * its area-weighted centroid travels on a straight line. A frame whose fit inverts a triangle
+ * (exact test) has the vertices round the folds moved by the foldover-free untangler (the one
+ * L3 uses) from the fitted positions, in growing rings until no triangle folds.
+ * Invariants: t <= 0 gives the source positions and t >= 1 the target positions, bit for bit,
+ * on both paths. The set-up is built at most once per map (under the map's lock, through the
+ * map's allocator) and is immutable afterwards; a frame's positions depend only on (map, t,
+ * path), never on threads or on earlier calls.
+ * ========================================================================================== */
+
+namespace {
+
+const double kPathPi = 3.14159265358979323846;
+
+/* A sparse Cholesky factor L of a symmetric positive definite matrix (A = L L^T), by columns,
+ * each column's diagonal first. */
+struct Cholesky {
+    int n = 0;
+    mvec<size_t> p; /* column starts, n + 1 */
+    mvec<int> i;    /* row indices */
+    mvec<double> x;
+};
+
+/* The rigid path's per-map set-up: per dense triangle its area-weighted barycentric gradients
+ * on the source, its continuous rotation angle and its stretch; per vertex its unknown in the
+ * factor's order (-1: pinned, or in no triangle), its part and its centroid weight; per part
+ * its centroid at both ends; and the factor. `factored` is false when the factorisation met a
+ * pivot that was not positive (a mesh of flat triangles): the path then starts from the linear
+ * positions, still corrected for folds. */
+struct RigidSetup {
+    mvec<double> agrad;   /* 6 per triangle: area * gradient of each corner's barycentric function */
+    mvec<double> theta;   /* per triangle */
+    mvec<double> stretch; /* 3 per triangle: S00, S01, S11 */
+    mvec<int> slot, part;
+    mvec<double> weight;  /* a third of the source area of the vertex's triangles */
+    mvec<Vec2> c0, c1;    /* per part: weighted centroid of the source and of the target positions */
+    mvec<double> part_weight;
+    Cholesky L;
+    bool factored = false;
+};
+
+/* The connected parts of a triangle list over nv vertices (union-find over the triangles'
+ * edges), numbered in the order of their lowest vertex; -1 for a vertex in no triangle.
+ * Returns the number of parts. */
+int mesh_parts(const mvec<int> &tri, int nv, mvec<int> &part) {
+    mvec<int> up((size_t)nv);
+    for (int v = 0; v < nv; v++) up[(size_t)v] = v;
+    auto find = [&](int v) {
+        while (up[(size_t)v] != v) v = up[(size_t)v] = up[(size_t)up[(size_t)v]];
+        return v;
+    };
+    mvec<char> used((size_t)nv, 0);
+    for (size_t k = 0; k + 2 < tri.size(); k += 3)
+        for (int e = 0; e < 3; e++) {
+            int a = find(tri[k + e]), b = find(tri[k + (e + 1) % 3]);
+            used[(size_t)tri[k + e]] = 1;
+            if (a != b) up[(size_t)std::max(a, b)] = std::min(a, b);
+        }
+    part.assign((size_t)nv, -1);
+    mvec<int> id_of_root((size_t)nv, -1);
+    int n = 0;
+    for (int v = 0; v < nv; v++) {
+        if (!used[(size_t)v]) continue;
+        int r = find(v);
+        if (id_of_root[(size_t)r] < 0) id_of_root[(size_t)r] = n++;
+        part[(size_t)v] = id_of_root[(size_t)r];
+    }
+    return n;
+}
+
+/* The polar decomposition of a 2x2 matrix [a b; c d] of positive determinant: R(theta) S with
+ * theta = atan2(c - b, a + d), the rotation nearest to it, and S = R(-theta) J symmetric
+ * (its off-diagonal taken as the mean of the two, equal but for rounding). */
+void polar2(double a, double b, double c, double d, double &theta, double s[3]) {
+    theta = std::atan2(c - b, a + d);
+    double cs = std::cos(theta), sn = std::sin(theta);
+    s[0] = cs * a + sn * c;
+    s[1] = 0.5 * ((cs * b + sn * d) + (cs * c - sn * a));
+    s[2] = -sn * b + cs * d;
+}
+
+/* Makes the triangles' angles continuous: over each connected piece of the dual graph (edge
+ * neighbours), breadth first from its lowest triangle, each angle is moved by a multiple of
+ * 2 pi to within pi of the neighbour it was reached from; then the whole piece by one multiple
+ * of 2 pi so that its area-weighted mean angle lies in (-pi, pi]. Neighbours then never differ
+ * by a turn, and a piece does not spin the long way round. */
+void unwrap_angles(const mvec<int> &tri, const mvec<double> &area, mvec<double> &theta) {
+    int nt = (int)theta.size();
+    mvec<int> nbr = edge_neighbours(tri);
+    mvec<char> seen((size_t)nt, 0);
+    mvec<int> queue;
+    for (int s = 0; s < nt; s++) {
+        if (seen[(size_t)s]) continue;
+        queue.clear();
+        queue.push_back(s);
+        seen[(size_t)s] = 1;
+        for (size_t h = 0; h < queue.size(); h++) {
+            int t = queue[h];
+            for (int k = 0; k < 3; k++) {
+                int u = nbr[3 * (size_t)t + k];
+                if (u < 0 || seen[(size_t)u]) continue;
+                seen[(size_t)u] = 1;
+                double d = theta[(size_t)u] - theta[(size_t)t];
+                theta[(size_t)u] -= 2 * kPathPi * std::floor(d / (2 * kPathPi) + 0.5);
+                queue.push_back(u);
+            }
+        }
+        double sw = 0, sa = 0;
+        for (int t : queue) { sw += area[(size_t)t]; sa += area[(size_t)t] * theta[(size_t)t]; }
+        double mean = sw > 0 ? sa / sw : 0.0;
+        double shift = 2 * kPathPi * std::ceil((mean - kPathPi) / (2 * kPathPi));
+        if (shift != 0)
+            for (int t : queue) theta[(size_t)t] -= shift;
+    }
+}
+
+/* Nested dissection of the vertex set `vs` (positions p, adjacency adj_start/adj): split at
+ * the median of the wider coordinate, take as separator the vertices of the lower half with a
+ * neighbour in the upper half, order each half the same way, then the separator last. Sets of
+ * 16 or fewer keep their order (smaller leaves than that save little fill). On a planar mesh the separators are about the square root of
+ * the set, and the factor's fill about n log n instead of the n^1.5 of a banded order. */
+void dissect(mvec<int> &vs, const mvec<Vec2> &p, const mvec<int> &adj_start, const mvec<int> &adj, mvec<int> &stamp,
+             mvec<char> &side, int &next_stamp, mvec<int> &order) {
+    if (vs.size() <= 16) {
+        order.insert(order.end(), vs.begin(), vs.end());
+        return;
+    }
+    double x0 = 1e300, x1 = -1e300, y0 = 1e300, y1 = -1e300;
+    for (int v : vs) {
+        x0 = std::min(x0, p[(size_t)v].x); x1 = std::max(x1, p[(size_t)v].x);
+        y0 = std::min(y0, p[(size_t)v].y); y1 = std::max(y1, p[(size_t)v].y);
+    }
+    const bool by_x = x1 - x0 >= y1 - y0;
+    auto less = [&](int a, int b) {
+        double ka = by_x ? p[(size_t)a].x : p[(size_t)a].y, kb = by_x ? p[(size_t)b].x : p[(size_t)b].y;
+        return ka < kb || (ka == kb && a < b);
+    };
+    size_t mid = vs.size() / 2;
+    std::nth_element(vs.begin(), vs.begin() + (long)mid, vs.end(), less);
+    const int id = next_stamp++;
+    for (size_t k = 0; k < vs.size(); k++) {
+        stamp[(size_t)vs[k]] = id;
+        side[(size_t)vs[k]] = k < mid ? 0 : 1;
+    }
+    mvec<int> lower, upper, sep;
+    for (size_t k = 0; k < mid; k++) {
+        int v = vs[k];
+        bool cut = false;
+        for (int q = adj_start[(size_t)v]; q < adj_start[(size_t)v + 1] && !cut; q++) {
+            int u = adj[(size_t)q];
+            cut = stamp[(size_t)u] == id && side[(size_t)u] == 1;
+        }
+        (cut ? sep : lower).push_back(v);
+    }
+    upper.assign(vs.begin() + (long)mid, vs.end());
+    release(vs);
+    dissect(lower, p, adj_start, adj, stamp, side, next_stamp, order);
+    dissect(upper, p, adj_start, adj, stamp, side, next_stamp, order);
+    order.insert(order.end(), sep.begin(), sep.end());
+}
+
+/* The elimination tree of C (upper triangle by columns, Cp/Ci) and, per column of L, its entry
+ * count: the row patterns come from the tree (ereach of Davis, "Direct Methods for Sparse
+ * Linear Systems", 2006). */
+int chol_reach(int k, const mvec<size_t> &Cp, const mvec<int> &Ci, const mvec<int> &parent, mvec<int> &mark,
+               mvec<int> &stack) {
+    int n = (int)parent.size(), top = n, len;
+    mark[(size_t)k] = k;
+    for (size_t q = Cp[(size_t)k]; q < Cp[(size_t)k + 1]; q++) {
+        int i = Ci[q];
+        if (i > k) continue;
+        for (len = 0; mark[(size_t)i] != k; i = parent[(size_t)i]) {
+            stack[(size_t)len++] = i;
+            mark[(size_t)i] = k;
+        }
+        while (len > 0) stack[(size_t)--top] = stack[(size_t)--len];
+    }
+    return top;
+}
+
+/* Factorises the symmetric matrix whose upper triangle C holds by columns (Cp, Ci, Cx), row by
+ * row (the up-looking Cholesky of Davis 2006): row k of L solves a triangular system on the
+ * rows its elimination-tree reach names. False on a pivot that is not positive. */
+bool chol_factor(int n, const mvec<size_t> &Cp, const mvec<int> &Ci, const mvec<double> &Cx, Cholesky &L) {
+    mvec<int> parent((size_t)n, -1), ancestor((size_t)n, -1);
+    for (int k = 0; k < n; k++)
+        for (size_t q = Cp[(size_t)k]; q < Cp[(size_t)k + 1]; q++)
+            for (int i = Ci[q], next; i != -1 && i < k; i = next) {
+                next = ancestor[(size_t)i];
+                ancestor[(size_t)i] = k;
+                if (next == -1) parent[(size_t)i] = k;
+            }
+    release(ancestor);
+    mvec<int> mark((size_t)n, -1), stack((size_t)n);
+    mvec<size_t> count((size_t)n, 1);
+    for (int k = 0; k < n; k++) {
+        int top = chol_reach(k, Cp, Ci, parent, mark, stack);
+        for (int q = top; q < n; q++) count[(size_t)stack[(size_t)q]]++;
+    }
+    L.n = n;
+    L.p.assign((size_t)n + 1, 0);
+    for (int k = 0; k < n; k++) L.p[(size_t)k + 1] = L.p[(size_t)k] + count[(size_t)k];
+    L.i.assign(L.p[(size_t)n], 0);
+    L.x.assign(L.p[(size_t)n], 0.0);
+    mvec<size_t> &fill = count;
+    for (int k = 0; k < n; k++) fill[(size_t)k] = L.p[(size_t)k];
+    std::fill(mark.begin(), mark.end(), -1);
+    mvec<double> x((size_t)n, 0.0);
+    for (int k = 0; k < n; k++) {
+        int top = chol_reach(k, Cp, Ci, parent, mark, stack);
+        x[(size_t)k] = 0;
+        for (size_t q = Cp[(size_t)k]; q < Cp[(size_t)k + 1]; q++)
+            if (Ci[q] <= k) x[(size_t)Ci[q]] = Cx[q];
+        double d = x[(size_t)k];
+        x[(size_t)k] = 0;
+        for (; top < n; top++) {
+            int i = stack[(size_t)top];
+            double lki = x[(size_t)i] / L.x[L.p[(size_t)i]];
+            x[(size_t)i] = 0;
+            for (size_t q = L.p[(size_t)i] + 1; q < fill[(size_t)i]; q++) x[(size_t)L.i[q]] -= L.x[q] * lki;
+            d -= lki * lki;
+            size_t q = fill[(size_t)i]++;
+            L.i[q] = k;
+            L.x[q] = lki;
+        }
+        if (!(d > 0) || !std::isfinite(d)) return false;
+        size_t q = fill[(size_t)k]++;
+        L.i[q] = k;
+        L.x[q] = std::sqrt(d);
+    }
+    return true;
+}
+
+/* Solves L L^T x = b in place for two interleaved columns (x and y). */
+void chol_solve2(const Cholesky &L, double *b) {
+    const size_t *P = L.p.data();
+    const int *I = L.i.data();
+    const double *X = L.x.data();
+    for (int j = 0; j < L.n; j++) {
+        D2 v = d2_load(b + 2 * (size_t)j) * d2_set(1.0 / X[P[j]]);
+        d2_store(b + 2 * (size_t)j, v);
+        for (size_t q = P[j] + 1; q < P[j + 1]; q++) {
+            double *r = b + 2 * (size_t)I[q];
+            d2_store(r, d2_load(r) - d2_set(X[q]) * v);
+        }
+    }
+    for (int j = L.n - 1; j >= 0; j--) {
+        D2 s = d2_load(b + 2 * (size_t)j);
+        for (size_t q = P[j] + 1; q < P[j + 1]; q++) s = s - d2_set(X[q]) * d2_load(b + 2 * (size_t)I[q]);
+        d2_store(b + 2 * (size_t)j, s * d2_set(1.0 / X[P[j]]));
+    }
+}
+
+/* The vertex graph of a triangle list (each vertex's neighbours, sorted), as adjacency lists. */
+void vertex_graph(const mvec<int> &tri, int nv, mvec<int> &start, mvec<int> &adj) {
+    mvec<uint64_t> e;
+    e.reserve(2 * tri.size());
+    for (size_t k = 0; k + 2 < tri.size(); k += 3)
+        for (int j = 0; j < 3; j++) {
+            uint32_t a = (uint32_t)tri[k + j], b = (uint32_t)tri[k + (j + 1) % 3];
+            e.push_back((uint64_t)a << 32 | b);
+            e.push_back((uint64_t)b << 32 | a);
+        }
+    std::sort(e.begin(), e.end());
+    e.erase(std::unique(e.begin(), e.end()), e.end());
+    start.assign((size_t)nv + 1, 0);
+    adj.resize(e.size());
+    for (size_t q = 0; q < e.size(); q++) {
+        start[(size_t)(e[q] >> 32) + 1]++;
+        adj[q] = (int)(uint32_t)e[q];
+    }
+    for (int v = 0; v < nv; v++) start[(size_t)v + 1] += start[(size_t)v];
+}
+
+/* Per triangle: the area-weighted barycentric gradients on the source, and the rotation and
+ * stretch of its source-to-target Jacobian (angles made continuous). */
+void rigid_triangles(const morph_map *M, RigidSetup &R) {
+    const mvec<int> &tri = M->tri[0];
+    const mvec<Vec2> &xs = M->xy[0], &xd = M->mapped[0];
+    size_t nt = tri.size() / 3;
+    R.agrad.resize(6 * nt);
+    R.theta.resize(nt);
+    R.stretch.resize(3 * nt);
+    mvec<double> area(nt);
+    for (size_t t = 0; t < nt; t++) {
+        const int *c = &tri[3 * t];
+        Vec2 p[3] = {xs[(size_t)c[0]], xs[(size_t)c[1]], xs[(size_t)c[2]]};
+        Vec2 q[3] = {xd[(size_t)c[0]], xd[(size_t)c[1]], xd[(size_t)c[2]]};
+        double a = 0.5 * cross(p[1] - p[0], p[2] - p[0]);
+        area[t] = a > 0 ? a : 0.0;
+        double g[6] = {0, 0, 0, 0, 0, 0};
+        if (a > 0)
+            for (int i = 0; i < 3; i++) {
+                Vec2 e = p[(i + 2) % 3] - p[(i + 1) % 3];
+                g[2 * i] = -e.y / (2 * a);
+                g[2 * i + 1] = e.x / (2 * a);
+            }
+        /* J = sum_i q_i grad_i^T */
+        double j00 = 0, j01 = 0, j10 = 0, j11 = 0;
+        for (int i = 0; i < 3; i++) {
+            j00 += q[i].x * g[2 * i]; j01 += q[i].x * g[2 * i + 1];
+            j10 += q[i].y * g[2 * i]; j11 += q[i].y * g[2 * i + 1];
+        }
+        double th = 0, s[3] = {1, 0, 1};
+        if (a > 0 && j00 * j11 - j01 * j10 > 0) polar2(j00, j01, j10, j11, th, s);
+        R.theta[t] = th;
+        for (int k = 0; k < 3; k++) R.stretch[3 * t + (size_t)k] = s[k];
+        for (int k = 0; k < 6; k++) R.agrad[6 * t + (size_t)k] = area[t] * g[k];
+    }
+    unwrap_angles(tri, area, R.theta);
+    /* the centroid weights */
+    R.weight.assign(xs.size(), 0.0);
+    for (size_t t = 0; t < nt; t++)
+        for (int k = 0; k < 3; k++) R.weight[(size_t)tri[3 * t + (size_t)k]] += area[t] / 3;
+}
+
+/* The system's unknowns (every vertex in a triangle but one pinned per part, in nested
+ * dissection order), the parts' end centroids, and H = sum_t area_t G_t^T G_t assembled in that
+ * order (upper triangle, by columns) and factorised. */
+void rigid_system(const morph_map *M, RigidSetup &R) {
+    const mvec<int> &tri = M->tri[0];
+    const mvec<Vec2> &xs = M->xy[0], &xd = M->mapped[0];
+    int nv = (int)xs.size();
+    int np = mesh_parts(tri, nv, R.part);
+    R.c0.assign((size_t)np, {0, 0});
+    R.c1.assign((size_t)np, {0, 0});
+    R.part_weight.assign((size_t)np, 0.0);
+    mvec<char> pinned((size_t)np, 0);
+    mvec<int> free_vs;
+    for (int v = 0; v < nv; v++) {
+        int c = R.part[(size_t)v];
+        if (c < 0) continue;
+        double w = R.weight[(size_t)v];
+        R.c0[(size_t)c] = R.c0[(size_t)c] + w * xs[(size_t)v];
+        R.c1[(size_t)c] = R.c1[(size_t)c] + w * xd[(size_t)v];
+        R.part_weight[(size_t)c] += w;
+        if (!pinned[(size_t)c]) pinned[(size_t)c] = 1; /* its lowest vertex */
+        else free_vs.push_back(v);
+    }
+    for (int c = 0; c < np; c++) {
+        double w = R.part_weight[(size_t)c] > 0 ? 1.0 / R.part_weight[(size_t)c] : 0.0;
+        R.c0[(size_t)c] = w * R.c0[(size_t)c];
+        R.c1[(size_t)c] = w * R.c1[(size_t)c];
+    }
+    mvec<int> order;
+    {
+        mvec<int> start, adj, stamp((size_t)nv, -1);
+        mvec<char> side((size_t)nv, 0);
+        vertex_graph(tri, nv, start, adj);
+        order.reserve(free_vs.size());
+        int next_stamp = 0;
+        dissect(free_vs, xs, start, adj, stamp, side, next_stamp, order);
+    }
+    R.slot.assign((size_t)nv, -1);
+    for (size_t k = 0; k < order.size(); k++) R.slot[(size_t)order[k]] = (int)k;
+    int n = (int)order.size();
+    release(order);
+    /* entries (column, row) with row <= column, summed in the order of their triangles */
+    struct Entry {
+        uint64_t key;
+        uint32_t seq;
+        double v;
+    };
+    mvec<Entry> e;
+    size_t nt = tri.size() / 3;
+    e.reserve(6 * nt);
+    for (size_t t = 0; t < nt; t++) {
+        const double *g = &R.agrad[6 * t];
+        /* area g_i . g_j = (area g_i) . (area g_j) / area */
+        double ar = 0.5 * cross(xs[(size_t)tri[3 * t + 1]] - xs[(size_t)tri[3 * t]], xs[(size_t)tri[3 * t + 2]] - xs[(size_t)tri[3 * t]]);
+        if (!(ar > 0)) continue;
+        for (int i = 0; i < 3; i++)
+            for (int j = i; j < 3; j++) {
+                int a = R.slot[(size_t)tri[3 * t + (size_t)i]], b = R.slot[(size_t)tri[3 * t + (size_t)j]];
+                if (a < 0 || b < 0) continue;
+                double v = (g[2 * i] * g[2 * j] + g[2 * i + 1] * g[2 * j + 1]) / ar;
+                uint32_t lo = (uint32_t)std::min(a, b), hi = (uint32_t)std::max(a, b);
+                e.push_back({(uint64_t)hi << 32 | lo, (uint32_t)e.size(), v});
+            }
+    }
+    std::sort(e.begin(), e.end(), [](const Entry &x, const Entry &y) { return x.key < y.key || (x.key == y.key && x.seq < y.seq); });
+    mvec<size_t> Cp((size_t)n + 1, 0);
+    mvec<int> Ci;
+    mvec<double> Cx;
+    Ci.reserve(e.size());
+    Cx.reserve(e.size());
+    for (size_t q = 0; q < e.size(); q++) {
+        if (q > 0 && e[q].key == e[q - 1].key) { Cx.back() += e[q].v; continue; }
+        Ci.push_back((int)(uint32_t)e[q].key);
+        Cx.push_back(e[q].v);
+        Cp[(size_t)(e[q].key >> 32) + 1]++;
+    }
+    release(e);
+    for (int k = 0; k < n; k++) Cp[(size_t)k + 1] += Cp[(size_t)k];
+    R.factored = chol_factor(n, Cp, Ci, Cx, R.L);
+    if (!R.factored) R.L = Cholesky();
+}
+
+/* The rigid set-up of a map, built once (whatever the number of threads asking) under the
+ * map's allocator, as the point-location grid is; null when that ran out of memory (a later
+ * call tries again). Built on first use rather than by the build: it costs about a build's
+ * solve and several times the map's memory, which a map only rendered linearly or only
+ * queried never needs. */
+const RigidSetup *rigid_setup(const morph_map *M) {
+    if (M->rigid_built.load(std::memory_order_acquire)) return M->rigid;
+    std::lock_guard<std::mutex> guard(M->rigid_lock);
+    if (!M->rigid_built.load(std::memory_order_relaxed)) {
+        AllocScope scope(&M->hook);
+        RigidSetup *R = nullptr;
+        try {
+            R = hook_new<RigidSetup>();
+            rigid_triangles(M, *R);
+            rigid_system(M, *R);
+        } catch (const std::bad_alloc &) {
+            hook_delete(R); /* nothing half-built stays */
+            return nullptr;
+        }
+        M->rigid = R;
+        M->rigid_built.store(true, std::memory_order_release);
+    }
+    return M->rigid;
+}
+
+/* The least-squares fit at t of the triangles' interpolated Jacobians R(t theta)((1-t)I + tS):
+ * the right-hand side b(t) = sum_t area_t G_t^T A_t(t), two triangular solves, and each part
+ * moved so that its weighted centroid is (1 - t) c0 + t c1. Vertices in no triangle move
+ * linearly. */
+void rigid_fit(const morph_map *M, const RigidSetup &R, double t, mvec<Vec2> &pos) {
+    const mvec<int> &tri = M->tri[0];
+    size_t nv = M->xy[0].size(), nt = tri.size() / 3;
+    mvec<double> b(2 * (size_t)R.L.n, 0.0);
+    for (size_t k = 0; k < nt; k++) {
+        double th = t * R.theta[k], cs = std::cos(th), sn = std::sin(th);
+        const double *s = &R.stretch[3 * k];
+        double m00 = (1 - t) + t * s[0], m01 = t * s[1], m11 = (1 - t) + t * s[2];
+        double a00 = cs * m00 - sn * m01, a01 = cs * m01 - sn * m11;
+        double a10 = sn * m00 + cs * m01, a11 = sn * m01 + cs * m11;
+        const double *g = &R.agrad[6 * k];
+        for (int i = 0; i < 3; i++) {
+            int q = R.slot[(size_t)tri[3 * k + (size_t)i]];
+            if (q < 0) continue;
+            b[2 * (size_t)q] += a00 * g[2 * i] + a01 * g[2 * i + 1];
+            b[2 * (size_t)q + 1] += a10 * g[2 * i] + a11 * g[2 * i + 1];
+        }
+    }
+    chol_solve2(R.L, b.data());
+    pos.resize(nv);
+    size_t np = R.c0.size();
+    mvec<Vec2> sum(np, {0, 0});
+    for (size_t v = 0; v < nv; v++) {
+        int q = R.slot[v], c = R.part[v];
+        if (c < 0) { pos[v] = lerp(M->xy[0][v], M->mapped[0][v], t); continue; }
+        pos[v] = q >= 0 ? Vec2{b[2 * (size_t)q], b[2 * (size_t)q + 1]} : Vec2{0, 0};
+        sum[(size_t)c] = sum[(size_t)c] + R.weight[v] * pos[v];
+    }
+    for (size_t c = 0; c < np; c++) {
+        double w = R.part_weight[c] > 0 ? 1.0 / R.part_weight[c] : 0.0;
+        sum[c] = lerp(R.c0[c], R.c1[c], t) - w * sum[c];
+    }
+    for (size_t v = 0; v < nv; v++)
+        if (R.part[v] >= 0) pos[v] = pos[v] + sum[(size_t)R.part[v]];
+}
+
+/* Unfolds a frame: the vertices within `rings` rings of the folded triangles move under the
+ * foldover-free untangler (reference: the source mesh), starting from the fitted positions;
+ * the rings double until nothing folds or they hold the whole mesh. Returns the folds left;
+ * *moved counts the vertices that moved. */
+int unfold_frame(const morph_map *M, mvec<Vec2> &pos, int *moved) {
+    const mvec<int> &tri = M->tri[0];
+    size_t nv = pos.size(), nt = tri.size() / 3;
+    mvec<Vec2> fitted(pos.begin(), pos.end());
+    mvec<int> vs, vl;
+    vertex_triangles(tri, (int)nv, vs, vl);
+    int folds = count_folds(tri, pos);
+    for (int rings = 4; folds > 0; rings *= 2) {
+        mvec<int> depth(nv, -1), queue;
+        for (size_t t = 0; t < nt; t++)
+            if (orient(pos[(size_t)tri[3 * t]], pos[(size_t)tri[3 * t + 1]], pos[(size_t)tri[3 * t + 2]]) <= 0)
+                for (int k = 0; k < 3; k++)
+                    if (depth[(size_t)tri[3 * t + (size_t)k]] < 0) {
+                        depth[(size_t)tri[3 * t + (size_t)k]] = 0;
+                        queue.push_back(tri[3 * t + (size_t)k]);
+                    }
+        for (size_t h = 0; h < queue.size(); h++) {
+            int v = queue[h];
+            if (depth[(size_t)v] >= rings) continue;
+            for (int q = vs[(size_t)v]; q < vs[(size_t)v + 1]; q++)
+                for (int k = 0; k < 3; k++) {
+                    int w = tri[3 * (size_t)vl[(size_t)q] + (size_t)k];
+                    if (depth[(size_t)w] < 0) { depth[(size_t)w] = depth[(size_t)v] + 1; queue.push_back(w); }
+                }
+        }
+        mvec<char> locked(nv, 0);
+        for (size_t v = 0; v < nv; v++) locked[v] = depth[v] < 0;
+        Untangler U(tri, M->xy[0], pos, locked);
+        U.budget = std::max(2e6, 4000.0 * (double)U.active.size());
+        U.run(80, 300);
+        folds = count_folds(tri, pos);
+        if (queue.size() >= nv) break; /* the whole mesh moved */
+    }
+    int n = 0;
+    for (size_t v = 0; v < nv; v++) n += !same(pos[v], fitted[v]);
+    *moved = n;
+    return folds;
+}
+
+/* The intermediate positions at t (in [0, 1]) on `path`, into pos, and what the path needed
+ * into *info when given. The linear path is (1 - t) source + t target, exactly the target at
+ * t = 1; the rigid one is rigid_fit, unfolded where it folds. MORPH_ERR_OUT_OF_MEMORY when the
+ * rigid set-up could not be built; other allocation failures throw. */
+morph_status path_positions(const morph_map *M, double t, morph_path path, mvec<Vec2> &pos, morph_path_info *info) {
+    const mvec<Vec2> &xs = M->xy[0], &xd = M->mapped[0];
+    size_t nv = xs.size();
+    morph_path_info I = {0, 0, 0};
+    pos.resize(nv);
+    if (path != MORPH_PATH_RIGID || t <= 0 || t >= 1) {
+        for (size_t i = 0; i < nv; i++) pos[i] = t >= 1 ? xd[i] : lerp(xs[i], xd[i], t);
+        if (info) I.inverted_before = I.inverted = count_folds(M->tri[0], pos);
+    } else {
+        const RigidSetup *R = rigid_setup(M);
+        if (!R) return MORPH_ERR_OUT_OF_MEMORY;
+        if (R->factored) rigid_fit(M, *R, t, pos);
+        else
+            for (size_t i = 0; i < nv; i++) pos[i] = lerp(xs[i], xd[i], t);
+        I.inverted_before = count_folds(M->tri[0], pos);
+        I.inverted = I.inverted_before > 0 ? unfold_frame(M, pos, &I.corrected_vertices) : 0;
+    }
+    if (info) *info = I;
+    return MORPH_OK;
+}
+
+} /* namespace */
+
+/* The map's rigid set-up goes with it (under the hook the map is destroyed with). */
+morph_map::~morph_map() { hook_delete(rigid); }
+
+/* ============================================================================================
  * [SECTION] RENDERING
  * Job: morph frames, deformations and mesh export from a built map.
  * How: the intermediate mesh (linear vertex paths at t) is rasterised triangle by triangle with
@@ -7713,6 +8271,8 @@ struct Frame {
     bool avx512 = false;       /* likewise AVX-512 (F, BW and VL) */
     bool allow_avx2 = true, allow_avx512 = true; /* what the caller's limit allows */
     bool sse2 = true;          /* the caller allows SSE2 (where the build has it) */
+    morph_path path = MORPH_PATH_LINEAR;  /* how the vertices travel ([SECTION] PATHS) */
+    morph_path_info *path_info = nullptr; /* what the path needed, when the caller asks */
 };
 
 MORPH_HOT_INLINE TriMap tri_map(const Frame &F, int t) {
@@ -9442,12 +10002,12 @@ void render_rows(const Frame &F, int r0, int r1, BandScratch &S) {
 morph_status frame_setup(Frame &F, int r0 = 0, int r1 = 0, bool shade = false) {
     const morph_map *M = F.map;
     size_t nv = M->xy[0].size();
-    F.pos.resize(nv);
     F.fx.resize(2 * nv);
+    /* the intermediate positions at t come from the path ([SECTION] PATHS) */
+    morph_status ps = path_positions(M, F.t, F.path, F.pos, F.path_info);
+    if (ps != MORPH_OK) return ps;
     for (size_t i = 0; i < nv; i++) {
-        Vec2 p = lerp(M->xy[0][i], M->mapped[0][i], F.t);
-        if (F.t >= 1) p = M->mapped[0][i];
-        F.pos[i] = p;
+        Vec2 p = F.pos[i];
         /* 2^21 px keeps the 1/256-px edge functions' products within 64 bits (and the snapped
          * coordinates within 32) */
         if (!(std::fabs(p.x) < (1 << 21)) || !(std::fabs(p.y) < (1 << 21))) return MORPH_ERR_LIMIT;
@@ -9455,7 +10015,8 @@ morph_status frame_setup(Frame &F, int r0 = 0, int r1 = 0, bool shade = false) {
         F.fx[2 * i + 1] = round_nearest_away(p.y * 256.0);
     }
     F.nbands = (F.oh + kBand - 1) / kBand;
-    const bool own = !M->render_tri.empty();
+    /* the fanned patches are affine at every t only on the linear path */
+    const bool own = !M->render_tri.empty() && F.path == MORPH_PATH_LINEAR;
     F.rtri = own ? M->render_tri.data() : M->tri[0].data();
     F.nrt = (int)((own ? M->render_tri.size() : M->tri[0].size()) / 3);
     F.rowner = own ? M->render_owner.data() : nullptr;
@@ -9644,10 +10205,12 @@ morph_status run_rows(const Frame &F, int r0, int r1, int threads) {
 }
 
 /* Exact coverage of every pixel by the intermediate shape at t (the outline's signed area). */
-morph_status coverage_map(const morph_map *map, double t, int W, int H, mvec<float> &cov) {
+morph_status coverage_map(const morph_map *map, double t, int W, int H, mvec<float> &cov,
+                          morph_path path = MORPH_PATH_LINEAR) {
     Frame G;
     G.map = map;
     G.t = t;
+    G.path = path;
     G.oh = H;
     G.ow = W;
     morph_status s = frame_setup(G);
@@ -11301,6 +11864,33 @@ MORPH_API int morph_map_inverted_at(const morph_map *map, double t) {
     return n;
 }
 
+MORPH_API morph_status morph_map_positions_at(const morph_map *map, double t, morph_path path, double *xy, int capacity,
+                                              morph_path_info *info) {
+    if (info) std::memset(info, 0, sizeof *info);
+    if (!map || enum_int(path) < MORPH_PATH_LINEAR || enum_int(path) > MORPH_PATH_RIGID) return MORPH_ERR_INVALID_ARGUMENT;
+    size_t nv = map->xy[0].size();
+    if (xy && (capacity < 0 || (size_t)capacity < nv)) return MORPH_ERR_BUFFER_TOO_SMALL;
+    t = t >= 1 ? 1.0 : (t > 0 ? t : 0.0);
+    HookState hook = map->hook;
+    AllocScope scope(&hook);
+    return guarded(nullptr, [&]() {
+        mvec<Vec2> pos;
+        morph_path_info I;
+        morph_status s = path_positions(map, t, path, pos, &I);
+        if (s != MORPH_OK) return s;
+        if (xy)
+            for (size_t i = 0; i < nv; i++) { xy[2 * i] = pos[i].x; xy[2 * i + 1] = pos[i].y; }
+        if (info) *info = I;
+        return MORPH_OK;
+    });
+}
+
+MORPH_API int morph_map_inverted_on_path(const morph_map *map, double t, morph_path path) {
+    morph_path_info I;
+    if (morph_map_positions_at(map, t, path, nullptr, 0, &I) != MORPH_OK) return -1;
+    return I.inverted;
+}
+
 } /* extern "C" */
 
 /* ============================================================================================
@@ -11334,7 +11924,8 @@ struct RenderDone {
 static bool render_options_bad(const morph_render_options &o) {
     return enum_int(o.background) < MORPH_BG_TRANSPARENT || enum_int(o.background) > MORPH_BG_KEEP ||
            enum_int(o.quality) < MORPH_QUALITY_FAST || enum_int(o.quality) > MORPH_QUALITY_HIGH || o.threads < 0 ||
-           enum_int(o.simd) < MORPH_SIMD_BEST || enum_int(o.simd) > MORPH_SIMD_AVX2;
+           enum_int(o.simd) < MORPH_SIMD_BEST || enum_int(o.simd) > MORPH_SIMD_AVX2 ||
+           enum_int(o.path) < MORPH_PATH_LINEAR || enum_int(o.path) > MORPH_PATH_RIGID;
 }
 
 /* The caller's limit on the instruction sets (checked by render_options_bad). */
@@ -11384,6 +11975,8 @@ MORPH_API morph_status morph_render_frame(const morph_map *map, const morph_imag
         F.hq = o.quality == MORPH_QUALITY_HIGH;
         F.aa = !o.no_antialias;
         simd_limits(F, o.simd);
+        F.path = o.path;
+        F.path_info = o.path_info;
         morph_status s = frame_setup(F, rb, re, true);
         if (s != MORPH_OK) return s;
         return run_rows(F, rb, re, o.threads);
@@ -11439,6 +12032,8 @@ MORPH_API morph_status morph_render_deform(const morph_map *map, const morph_ima
         F.aa = !o.no_antialias;
         simd_limits(F, o.simd);
         F.deform = true;
+        F.path = o.path;
+        F.path_info = o.path_info;
         morph_status s = frame_setup(F, 0, H, true);
         if (s != MORPH_OK) return s;
         s = run_rows(F, 0, H, o.threads);
@@ -11446,7 +12041,7 @@ MORPH_API morph_status morph_render_deform(const morph_map *map, const morph_ima
         /* 2. coverage of the source region (t = 0) and of the edited region (t) */
         mvec<float> scov, tcov;
         s = coverage_map(map, 0.0, W, H, scov);
-        if (s == MORPH_OK) s = coverage_map(map, t, W, H, tcov);
+        if (s == MORPH_OK) s = coverage_map(map, t, W, H, tcov, o.path);
         if (s != MORPH_OK) return s;
         /* 3. the base: the image, with the vacated area (more source than edited coverage) filled
          * from the pixels outside both regions; the edited region is a no-flux wall for the fill */
@@ -11561,6 +12156,31 @@ MORPH_API morph_status morph_mesh_export(const morph_map *map, double t, int src
     if (indices)
         for (int k = 0; k < 3 * nt; k++) indices[k] = (uint32_t)map->tri[0][k];
     return MORPH_OK;
+}
+
+MORPH_API morph_status morph_mesh_export_path(const morph_map *map, double t, morph_path path, int src_w, int src_h,
+                                              int dst_w, int dst_h, float *positions, float *uv_src, float *uv_dst,
+                                              int vertex_capacity, uint32_t *indices, int triangle_capacity,
+                                              morph_path_info *info) {
+    if (info) std::memset(info, 0, sizeof *info);
+    if (!map || enum_int(path) < MORPH_PATH_LINEAR || enum_int(path) > MORPH_PATH_RIGID) return MORPH_ERR_INVALID_ARGUMENT;
+    /* the uv coordinates and indices as the linear export gives them, then the path's positions */
+    morph_status s = morph_mesh_export(map, t, src_w, src_h, dst_w, dst_h, path == MORPH_PATH_LINEAR ? positions : nullptr,
+                                       uv_src, uv_dst, vertex_capacity, indices, triangle_capacity);
+    if (s != MORPH_OK || (path == MORPH_PATH_LINEAR && !info)) return s;
+    t = t >= 1 ? 1.0 : (t > 0 ? t : 0.0);
+    HookState hook = map->hook;
+    AllocScope scope(&hook);
+    return guarded(nullptr, [&]() {
+        mvec<Vec2> pos;
+        morph_path_info I;
+        morph_status ps = path_positions(map, t, path, pos, &I);
+        if (ps != MORPH_OK) return ps;
+        if (positions)
+            for (size_t i = 0; i < pos.size(); i++) { positions[2 * i] = (float)pos[i].x; positions[2 * i + 1] = (float)pos[i].y; }
+        if (info) *info = I;
+        return MORPH_OK;
+    });
 }
 
 } /* extern "C" */

@@ -480,8 +480,46 @@ typedef enum morph_simd {
     MORPH_SIMD_FORCE_32 = 0x7FFFFFFF
 } morph_simd;
 
+/* How the vertices travel between the two ends of a morph (the shape at t strictly between 0
+ * and 1); both paths give exactly the source mesh at t = 0 and the target mesh at t = 1. */
+typedef enum morph_path {
+    MORPH_PATH_LINEAR = 0,     /* each dense vertex on the straight line from its source to its target
+                                  position (the default): cheap, and a part that turns shrinks and can
+                                  fold part way */
+    MORPH_PATH_RIGID = 1,      /* as-rigid-as-possible: each dense triangle's rotation and stretch are
+                                  interpolated and the vertices fitted to them by least squares, the
+                                  area-weighted centroid moving on a straight line; a part turns
+                                  instead of collapsing. Every intermediate mesh is checked with the
+                                  exact orientation test and corrected where it folds (see
+                                  morph_path_info). The first rigid call on a map builds its set-up
+                                  (a factorised system, once per map, thread-safe) */
+    MORPH_PATH_FORCE_32 = 0x7FFFFFFF
+} morph_path;
+
+/* What a path needed at one t. */
+typedef struct morph_path_info {
+    int inverted_before;       /* dense triangles inverted or flat (exact test) in the path's own positions */
+    int corrected_vertices;    /* vertices the fold correction moved (0 when nothing folded) */
+    int inverted;              /* dense triangles still inverted or flat in the positions used: 0 unless
+                                  the correction failed (the frame is then drawn with its overlaps) */
+} morph_path_info;
+
+/* The intermediate mesh's vertex positions at shape parameter t (clamped to [0, 1]) on `path`:
+ * the source side's dense vertices (morph_map_copy_dense with MORPH_SRC gives the triangles), 2 *
+ * num_dense_vertices[MORPH_SRC] doubles into xy (capacity in vertices; xy may be NULL to learn
+ * only the info). info may be NULL. Errors: MORPH_ERR_INVALID_ARGUMENT (NULL map, bad path),
+ * MORPH_ERR_BUFFER_TOO_SMALL, MORPH_ERR_OUT_OF_MEMORY (the rigid set-up or the call's scratch;
+ * a later call tries again). */
+MORPH_API morph_status morph_map_positions_at(const morph_map *map, double t, morph_path path, double *xy, int capacity,
+                                              morph_path_info *info);
+
+/* Number of dense triangles inverted (or degenerate) in the intermediate mesh at t on `path`, as
+ * a frame draws it (after the rigid path's correction; morph_map_positions_at tells what it
+ * needed); t is clamped. Returns -1 for a NULL map, a bad path or an allocation failure. */
+MORPH_API int morph_map_inverted_on_path(const morph_map *map, double t, morph_path path);
+
 /* Options of the render calls; all zero means: t = w = 0, transparent background, fast, all rows,
- * anti-aliased outline, calling thread only. */
+ * anti-aliased outline, calling thread only, linear path. */
 typedef struct morph_render_options {
     double t;                  /* shape parameter, 0 = source shape, 1 = target shape; clamped to [0, 1] */
     double w;                  /* colour parameter, 0 = source colours, 1 = target colours; clamped to [0, 1] */
@@ -494,6 +532,9 @@ typedef struct morph_render_options {
     int threads;               /* 0 or 1 = calling thread only; N > 1 = up to N std::threads */
     morph_simd simd;           /* the widest instruction set to use (0 = the best there is) */
     morph_workspace *workspace; /* optional: the call's scratch (see below) */
+    morph_path path;           /* how vertices travel (0 = MORPH_PATH_LINEAR); with MORPH_PATH_RIGID a
+                                  frame draws the dense mesh, each triangle its own affine map */
+    morph_path_info *path_info; /* optional: receives what the path needed at t */
 } morph_render_options;
 
 /* A call renders with scratch of its own: the intermediate mesh, the band buffers, and for a
@@ -547,6 +588,13 @@ MORPH_API morph_status morph_mesh_export_size(const morph_map *map, int *num_ver
 MORPH_API morph_status morph_mesh_export(const morph_map *map, double t, int src_w, int src_h, int dst_w, int dst_h,
                                          float *positions, float *uv_src, float *uv_dst, int vertex_capacity,
                                          uint32_t *indices, int triangle_capacity);
+
+/* morph_mesh_export with the positions on `path` (morph_mesh_export is MORPH_PATH_LINEAR); info
+ * (may be NULL) receives what the path needed. MORPH_ERR_OUT_OF_MEMORY as morph_map_positions_at. */
+MORPH_API morph_status morph_mesh_export_path(const morph_map *map, double t, morph_path path, int src_w, int src_h,
+                                              int dst_w, int dst_h, float *positions, float *uv_src, float *uv_dst,
+                                              int vertex_capacity, uint32_t *indices, int triangle_capacity,
+                                              morph_path_info *info);
 
 /* ============================================================================================
  * The .morph constraint file (format version 1)
