@@ -8032,8 +8032,9 @@ void rigid_fit(const morph_map *M, const RigidSetup &R, double t, mvec<Vec2> &po
 
 /* Unfolds a frame: the vertices within `rings` rings of the folded triangles move under the
  * foldover-free untangler (reference: the source mesh), starting from the fitted positions;
- * the rings double until nothing folds or they hold the whole mesh. Returns the folds left;
- * *moved counts the vertices that moved. */
+ * four rings, then eight, then sixteen, until nothing folds. Each try has an effort bound in
+ * proportion to the triangles that move (a frame's correction stays a bounded multiple of a
+ * local solve). Returns the folds left; *moved counts the vertices that moved. */
 int unfold_frame(const morph_map *M, mvec<Vec2> &pos, int *moved) {
     const mvec<int> &tri = M->tri[0];
     size_t nv = pos.size(), nt = tri.size() / 3;
@@ -8041,7 +8042,7 @@ int unfold_frame(const morph_map *M, mvec<Vec2> &pos, int *moved) {
     mvec<int> vs, vl;
     vertex_triangles(tri, (int)nv, vs, vl);
     int folds = count_folds(tri, pos);
-    for (int rings = 4; folds > 0; rings *= 2) {
+    for (int rings = 4; folds > 0 && rings <= 16; rings *= 2) {
         mvec<int> depth(nv, -1), queue;
         for (size_t t = 0; t < nt; t++)
             if (orient(pos[(size_t)tri[3 * t]], pos[(size_t)tri[3 * t + 1]], pos[(size_t)tri[3 * t + 2]]) <= 0)
@@ -8062,8 +8063,8 @@ int unfold_frame(const morph_map *M, mvec<Vec2> &pos, int *moved) {
         mvec<char> locked(nv, 0);
         for (size_t v = 0; v < nv; v++) locked[v] = depth[v] < 0;
         Untangler U(tri, M->xy[0], pos, locked);
-        U.budget = std::max(2e6, 4000.0 * (double)U.active.size());
-        U.run(80, 300);
+        U.budget = std::max(2e5, 1000.0 * (double)U.active.size());
+        U.run(40, 200);
         folds = count_folds(tri, pos);
         if (queue.size() >= nv) break; /* the whole mesh moved */
     }
@@ -12164,6 +12165,7 @@ MORPH_API morph_status morph_mesh_export_path(const morph_map *map, double t, mo
                                               morph_path_info *info) {
     if (info) std::memset(info, 0, sizeof *info);
     if (!map || enum_int(path) < MORPH_PATH_LINEAR || enum_int(path) > MORPH_PATH_RIGID) return MORPH_ERR_INVALID_ARGUMENT;
+    if (positions && vertex_capacity < (int)map->xy[0].size()) return MORPH_ERR_BUFFER_TOO_SMALL;
     /* the uv coordinates and indices as the linear export gives them, then the path's positions */
     morph_status s = morph_mesh_export(map, t, src_w, src_h, dst_w, dst_h, path == MORPH_PATH_LINEAR ? positions : nullptr,
                                        uv_src, uv_dst, vertex_capacity, indices, triangle_capacity);
