@@ -544,7 +544,19 @@ const char *kFramesHelp =
     "                          outside the shape: nothing, a colour (#rrggbb or r,g,b), or both\n"
     "                          whole images cross-dissolved (default transparent)\n"
     "  --quality fast|high     high averages subsamples where the map shrinks (default high)\n"
-    "  --threads N             render threads (default 1)\n";
+    "  --threads N             render threads (default 1)\n"
+    "  --path rigid|linear     how the shape travels: rigid turns parts as-rigid-as-possible (no\n"
+    "                          triangle folds at any frame), linear moves every point on a straight\n"
+    "                          line, which squashes a part that turns (default rigid)\n";
+
+// --path rigid|linear (default rigid).
+morph_path parse_path(const Args &a) {
+    std::string p = a.get("--path", "rigid");
+    if (p == "rigid") return MORPH_PATH_RIGID;
+    if (p == "linear") return MORPH_PATH_LINEAR;
+    bad_usage("--path: `%s`, expected rigid or linear", p.c_str());
+    return MORPH_PATH_RIGID;
+}
 
 struct RenderSetup {
     morph_render_options ro;
@@ -575,7 +587,7 @@ int cmd_frames(int argc, char **argv) {
     std::vector<OptSpec> spec = {{"-o", "--out", true},        {"-n", "--count", true},    {"--strip", nullptr, true},
                                  {"--ease", nullptr, true},    {"--dissolve", nullptr, true},
                                  {"--background", nullptr, true}, {"--quality", nullptr, true},
-                                 {"--threads", nullptr, true}};
+                                 {"--threads", nullptr, true}, {"--path", nullptr, true}};
     for (const OptSpec &o : gif_specs()) spec.push_back(o);
     Args a = parse_args(argc, argv, 2, spec);
     if (a.help) {
@@ -589,6 +601,10 @@ int cmd_frames(int argc, char **argv) {
     int n = a.has("-n") ? parse_int("-n", a.get("-n"), 2, 100000) : 30;
     RenderSetup rs;
     render_common(a, rs);
+    rs.ro.path = parse_path(a);
+    morph_path_info path_info;
+    rs.ro.path_info = &path_info;
+    int corrected = 0, still_folded = 0; /* frames the rigid path had to unfold, and any it could not */
     if (a.has("--dissolve")) {
         const char *d = a.get("--dissolve");
         double x, y;
@@ -632,6 +648,13 @@ int cmd_frames(int argc, char **argv) {
         rs.at(s, eased);
         morph_status st = morph_render_frame(map.get(), &sv, &dv, &ov, &rs.ro);
         if (st < 0) bad_input("%s: rendering failed: %s", mp.c_str(), morph_status_string(st));
+        if (path_info.inverted_before > 0) {
+            ++corrected;
+            note(quiet, "t = %.3f: %d triangle%s folded, %d vertices moved to unfold them%s", rs.ro.t,
+                 path_info.inverted_before, path_info.inverted_before == 1 ? "" : "s", path_info.corrected_vertices,
+                 path_info.inverted ? format(", %d still folded", path_info.inverted).c_str() : "");
+        }
+        still_folded += path_info.inverted > 0;
     };
 
     std::string dir = a.get("-o", "");
@@ -682,6 +705,8 @@ int cmd_frames(int argc, char **argv) {
         write_png(a.get("--strip"), strip.data(), sw, fh);
         note(quiet, "wrote %s", a.get("--strip"));
     }
+    if (corrected) note(quiet, "%d frame%s unfolded by the rigid path's correction%s", corrected, corrected == 1 ? "" : "s",
+                        still_folded ? format(", %d still folded", still_folded).c_str() : "");
     return 0;
 }
 
@@ -787,7 +812,9 @@ const char *kInspectHelp =
     "Reads the file, builds the map and prints its figures; exit status 1 when either fails.\n"
     "\n"
     "  --json                  one JSON object on stdout (status, code and message on an error)\n"
-    "  --size W,H              the image size for a `frame` file without a size line\n";
+    "  --size W,H              the image size for a `frame` file without a size line\n"
+    "  --path rigid|linear     the in-between path whose folds are counted over 64 steps (default\n"
+    "                          rigid, as morph frames draws)\n";
 
 std::string json_str(const char *s) {
     std::string o = "\"";
@@ -819,7 +846,7 @@ const char *side_name(int s) { return s == MORPH_SRC ? "src" : s == MORPH_DST ? 
 
 int cmd_inspect(int argc, char **argv) {
     g_cmd = "morph inspect";
-    Args a = parse_args(argc, argv, 2, {{"--json", nullptr, false}, {"--size", nullptr, true}});
+    Args a = parse_args(argc, argv, 2, {{"--json", nullptr, false}, {"--size", nullptr, true}, {"--path", nullptr, true}});
     if (a.help) {
         std::fputs(kInspectHelp, stdout);
         std::fputs(kMapHelp, stdout);
@@ -827,6 +854,7 @@ int cmd_inspect(int argc, char **argv) {
     }
     if (a.pos.size() != 1) bad_usage("expected one C.morph file, got %zu", a.pos.size());
     bool json = a.has("--json");
+    morph_path path = parse_path(a);
     int fw, fh;
     parse_size_opt(a, &fw, &fh);
     morph_map_options mo = map_options(a);
@@ -871,15 +899,22 @@ int cmd_inspect(int argc, char **argv) {
 
     morph_map_info mi;
     morph_map_get_info(b.map.get(), &mi);
-    int inter_max = 0;
+    // the path's folds over 64 steps: what a frame draws (inverted), what the rigid fit folded
+    // before its correction (before), and the steps that needed the correction
+    int inter_max = 0, before_max = 0, corrected_steps = 0;
     double inter_t = 0;
-    for (int k = 0; k <= 32; ++k) {
-        int c = morph_map_inverted_at(b.map.get(), k / 32.0);
-        if (c > inter_max) {
-            inter_max = c;
-            inter_t = k / 32.0;
+    for (int k = 0; k <= 64; ++k) {
+        morph_path_info pi;
+        morph_status ps = morph_map_positions_at(b.map.get(), k / 64.0, path, nullptr, 0, &pi);
+        if (ps != MORPH_OK) return report_error(ps, mp + ": the in-between path failed: " + morph_status_string(ps), nullptr);
+        if (pi.inverted > inter_max) {
+            inter_max = pi.inverted;
+            inter_t = k / 64.0;
         }
+        before_max = std::max(before_max, pi.inverted_before);
+        corrected_steps += path == MORPH_PATH_RIGID && pi.inverted_before > 0;
     }
+    const char *path_name = path == MORPH_PATH_RIGID ? "rigid" : "linear";
     if (json) {
         std::string o = "{";
         o += format("\"status\": \"ok\", \"partial\": %s, ", b.status == MORPH_PARTIAL ? "true" : "false");
@@ -898,8 +933,9 @@ int cmd_inspect(int argc, char **argv) {
         o += "\"conformal_distortion_mean\": " + json_num(mi.conformal_mean) + ", ";
         o += "\"conformal_distortion_max\": " + json_num(mi.conformal_max) + ", ";
         o += "\"area_distortion_max\": " + json_num(mi.area_distortion_max) + ", ";
-        o += format("\"inverted_intermediate_max\": %d, \"inverted_intermediate_t\": %s, ", inter_max,
-                    json_num(inter_t).c_str());
+        o += format("\"path\": \"%s\", \"inverted_intermediate_max\": %d, \"inverted_intermediate_t\": %s, "
+                    "\"inverted_intermediate_before_correction_max\": %d, \"corrected_steps\": %d, ",
+                    path_name, inter_max, json_num(inter_t).c_str(), before_max, corrected_steps);
         o += format("\"cg_iterations\": %d, \"cg_max_residual\": %s, ", mi.cg_iterations,
                     json_num(mi.cg_max_residual).c_str());
         o += "\"build_ms\": " + json_num(b.ms) + ", ";
@@ -926,8 +962,11 @@ int cmd_inspect(int argc, char **argv) {
                 mi.num_dense_triangles[0], mi.num_dense_vertices[1], mi.num_dense_triangles[1]);
     std::printf("  frame triangles        %d (each affine patch drawn as one)\n", mi.num_frame_triangles);
     std::printf("  inverted (dense)       %d\n", mi.inverted_dense);
-    std::printf("  inverted in between    %d at most (t = k/32%s)\n", inter_max,
+    std::printf("  inverted in between    %d at most on the %s path (t = k/64%s)", inter_max, path_name,
                 inter_max ? format(", worst at %.3g", inter_t).c_str() : "");
+    if (corrected_steps)
+        std::printf("; %d steps unfolded by the correction (up to %d folds before it)", corrected_steps, before_max);
+    std::printf("\n");
     std::printf("  feature error          %.3g px\n", mi.max_feature_error);
     std::printf("  conformal distortion   mean %.4g, max %.4g\n", mi.conformal_mean, mi.conformal_max);
     std::printf("  area distortion        max %.4g\n", mi.area_distortion_max);
