@@ -217,7 +217,7 @@ $(BUILD)/obj/bench/morph.o: morph.cpp morph.h
 	@mkdir -p $(@D)
 	$(CXX) $(BENCH_FLAGS) -fPIC -c morph.cpp -o $@
 
-$(BUILD)/bench/%: bench/%.cpp $(BUILD)/obj/bench/morph.o morph.h tests/fold_pairs.h
+$(BUILD)/bench/%: bench/%.cpp $(BUILD)/obj/bench/morph.o morph.h tests/fold_pairs.h tests/path_pairs.h
 	@mkdir -p $(@D)
 	$(CXX) $(BENCH_FLAGS) -I. -isystem /usr/include/stb $< $(BUILD)/obj/bench/morph.o -o $@ -lpthread -lm
 

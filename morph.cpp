@@ -7820,25 +7820,24 @@ void chol_solve2(const Cholesky &L, double *b) {
     }
 }
 
-/* The vertex graph of a triangle list (each vertex's neighbours, sorted), as adjacency lists. */
+/* The vertex graph of a triangle list as adjacency lists: each vertex's neighbours in the order
+ * its triangles (vertex_triangles) first name them, each once. */
 void vertex_graph(const mvec<int> &tri, int nv, mvec<int> &start, mvec<int> &adj) {
-    mvec<uint64_t> e;
-    e.reserve(2 * tri.size());
-    for (size_t k = 0; k + 2 < tri.size(); k += 3)
-        for (int j = 0; j < 3; j++) {
-            uint32_t a = (uint32_t)tri[k + j], b = (uint32_t)tri[k + (j + 1) % 3];
-            e.push_back((uint64_t)a << 32 | b);
-            e.push_back((uint64_t)b << 32 | a);
-        }
-    std::sort(e.begin(), e.end());
-    e.erase(std::unique(e.begin(), e.end()), e.end());
+    mvec<int> vs, vl, seen((size_t)nv, -1);
+    vertex_triangles(tri, nv, vs, vl);
     start.assign((size_t)nv + 1, 0);
-    adj.resize(e.size());
-    for (size_t q = 0; q < e.size(); q++) {
-        start[(size_t)(e[q] >> 32) + 1]++;
-        adj[q] = (int)(uint32_t)e[q];
+    adj.clear();
+    adj.reserve(2 * vl.size());
+    for (int v = 0; v < nv; v++) {
+        for (int q = vs[(size_t)v]; q < vs[(size_t)v + 1]; q++)
+            for (int k = 0; k < 3; k++) {
+                int u = tri[3 * (size_t)vl[(size_t)q] + (size_t)k];
+                if (u == v || seen[(size_t)u] == v) continue;
+                seen[(size_t)u] = v;
+                adj.push_back(u);
+            }
+        start[(size_t)v + 1] = (int)adj.size();
     }
-    for (int v = 0; v < nv; v++) start[(size_t)v + 1] += start[(size_t)v];
 }
 
 /* Per triangle: the area-weighted barycentric gradients on the source, and the rotation and
@@ -7911,11 +7910,11 @@ void rigid_system(const morph_map *M, RigidSetup &R) {
         R.c0[(size_t)c] = w * R.c0[(size_t)c];
         R.c1[(size_t)c] = w * R.c1[(size_t)c];
     }
-    mvec<int> order;
+    mvec<int> order, start, adj;
+    vertex_graph(tri, nv, start, adj);
     {
-        mvec<int> start, adj, stamp((size_t)nv, -1);
+        mvec<int> stamp((size_t)nv, -1);
         mvec<char> side((size_t)nv, 0);
-        vertex_graph(tri, nv, start, adj);
         order.reserve(free_vs.size());
         int next_stamp = 0;
         dissect(free_vs, xs, start, adj, stamp, side, next_stamp, order);
@@ -7923,44 +7922,46 @@ void rigid_system(const morph_map *M, RigidSetup &R) {
     R.slot.assign((size_t)nv, -1);
     for (size_t k = 0; k < order.size(); k++) R.slot[(size_t)order[k]] = (int)k;
     int n = (int)order.size();
-    release(order);
-    /* entries (column, row) with row <= column, summed in the order of their triangles */
-    struct Entry {
-        uint64_t key;
-        uint32_t seq;
-        double v;
-    };
-    mvec<Entry> e;
+    /* H on the vertex graph (an entry per adjacency, the diagonal apart), summed in the order
+     * of the triangles: area g_i . g_j = (area g_i) . (area g_j) / area */
+    mvec<double> off(adj.size(), 0.0), diag((size_t)nv, 0.0);
     size_t nt = tri.size() / 3;
-    e.reserve(6 * nt);
     for (size_t t = 0; t < nt; t++) {
+        const int *c = &tri[3 * t];
         const double *g = &R.agrad[6 * t];
-        /* area g_i . g_j = (area g_i) . (area g_j) / area */
-        double ar = 0.5 * cross(xs[(size_t)tri[3 * t + 1]] - xs[(size_t)tri[3 * t]], xs[(size_t)tri[3 * t + 2]] - xs[(size_t)tri[3 * t]]);
+        double ar = 0.5 * cross(xs[(size_t)c[1]] - xs[(size_t)c[0]], xs[(size_t)c[2]] - xs[(size_t)c[0]]);
         if (!(ar > 0)) continue;
         for (int i = 0; i < 3; i++)
-            for (int j = i; j < 3; j++) {
-                int a = R.slot[(size_t)tri[3 * t + (size_t)i]], b = R.slot[(size_t)tri[3 * t + (size_t)j]];
-                if (a < 0 || b < 0) continue;
+            for (int j = 0; j < 3; j++) {
                 double v = (g[2 * i] * g[2 * j] + g[2 * i + 1] * g[2 * j + 1]) / ar;
-                uint32_t lo = (uint32_t)std::min(a, b), hi = (uint32_t)std::max(a, b);
-                e.push_back({(uint64_t)hi << 32 | lo, (uint32_t)e.size(), v});
+                if (i == j) { diag[(size_t)c[i]] += v; continue; }
+                int q = start[(size_t)c[i]];
+                while (adj[(size_t)q] != c[j]) q++;
+                off[(size_t)q] += v;
             }
     }
-    std::sort(e.begin(), e.end(), [](const Entry &x, const Entry &y) { return x.key < y.key || (x.key == y.key && x.seq < y.seq); });
+    /* the upper triangle in the unknowns' order, by columns: column k holds the rows of the
+     * neighbours ordered before it, then the diagonal */
     mvec<size_t> Cp((size_t)n + 1, 0);
     mvec<int> Ci;
     mvec<double> Cx;
-    Ci.reserve(e.size());
-    Cx.reserve(e.size());
-    for (size_t q = 0; q < e.size(); q++) {
-        if (q > 0 && e[q].key == e[q - 1].key) { Cx.back() += e[q].v; continue; }
-        Ci.push_back((int)(uint32_t)e[q].key);
-        Cx.push_back(e[q].v);
-        Cp[(size_t)(e[q].key >> 32) + 1]++;
+    Ci.reserve((adj.size() + 2 * (size_t)n) / 2);
+    Cx.reserve(Ci.capacity());
+    for (int k = 0; k < n; k++) {
+        int v = order[(size_t)k];
+        for (int q = start[(size_t)v]; q < start[(size_t)v + 1]; q++) {
+            int r = R.slot[(size_t)adj[(size_t)q]];
+            if (r < 0 || r > k) continue;
+            Ci.push_back(r);
+            Cx.push_back(off[(size_t)q]);
+        }
+        Ci.push_back(k);
+        Cx.push_back(diag[(size_t)v]);
+        Cp[(size_t)k + 1] = Ci.size();
     }
-    release(e);
-    for (int k = 0; k < n; k++) Cp[(size_t)k + 1] += Cp[(size_t)k];
+    release(order);
+    release(off);
+    release(adj);
     R.factored = chol_factor(n, Cp, Ci, Cx, R.L);
     if (!R.factored) R.L = Cholesky();
 }
@@ -8034,14 +8035,16 @@ void rigid_fit(const morph_map *M, const RigidSetup &R, double t, mvec<Vec2> &po
  * foldover-free untangler (reference: the source mesh), starting from the fitted positions;
  * four rings, then eight, then sixteen, until nothing folds. Each try has an effort bound in
  * proportion to the triangles that move (a frame's correction stays a bounded multiple of a
- * local solve). Returns the folds left; *moved counts the vertices that moved. */
+ * local solve); the state with the fewest folds is kept. Returns the folds left; *moved counts
+ * the vertices that moved. */
 int unfold_frame(const morph_map *M, mvec<Vec2> &pos, int *moved) {
     const mvec<int> &tri = M->tri[0];
     size_t nv = pos.size(), nt = tri.size() / 3;
     mvec<Vec2> fitted(pos.begin(), pos.end());
     mvec<int> vs, vl;
     vertex_triangles(tri, (int)nv, vs, vl);
-    int folds = count_folds(tri, pos);
+    int folds = count_folds(tri, pos), fewest = folds;
+    mvec<Vec2> best(pos.begin(), pos.end()); /* a failed try may leave more folds than it found */
     for (int rings = 4; folds > 0 && rings <= 16; rings *= 2) {
         mvec<int> depth(nv, -1), queue;
         for (size_t t = 0; t < nt; t++)
@@ -8066,8 +8069,14 @@ int unfold_frame(const morph_map *M, mvec<Vec2> &pos, int *moved) {
         U.budget = std::max(2e5, 1000.0 * (double)U.active.size());
         U.run(40, 200);
         folds = count_folds(tri, pos);
+        if (folds < fewest) {
+            fewest = folds;
+            best.assign(pos.begin(), pos.end());
+        }
         if (queue.size() >= nv) break; /* the whole mesh moved */
     }
+    if (folds > fewest) pos.swap(best);
+    folds = fewest;
     int n = 0;
     for (size_t v = 0; v < nv; v++) n += !same(pos[v], fitted[v]);
     *moved = n;
