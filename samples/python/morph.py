@@ -49,6 +49,7 @@ WEIGHTS_AUTO, WEIGHTS_MEAN_VALUE = 0, 1
 BG_TRANSPARENT, BG_COLOR, BG_IMAGE, BG_DISSOLVE, BG_KEEP = range(5)
 QUALITY_FAST, QUALITY_HIGH = 0, 1
 FILL_INPAINT, FILL_TRANSPARENT, FILL_COLOR, FILL_BACKGROUND = range(4)
+PATH_LINEAR, PATH_RIGID = 0, 1
 DIAG_MAX_TRIANGLES = 16
 FILE_MAX_BYTES = 64 * 1024 * 1024
 
@@ -127,11 +128,15 @@ class ImageView(Structure):
                 ("channels", c_int)]
 
 
+class PathInfo(Structure):
+    _fields_ = [("inverted_before", c_int), ("corrected_vertices", c_int), ("inverted", c_int)]
+
+
 class RenderOptions(Structure):
     _fields_ = [("t", c_double), ("w", c_double), ("background", c_int), ("color", c_ubyte * 4),
                 ("background_image", POINTER(ImageView)), ("quality", c_int), ("row_begin", c_int),
                 ("row_end", c_int), ("no_antialias", c_int), ("threads", c_int), ("simd", c_int),
-                ("workspace", c_void_p)]
+                ("workspace", c_void_p), ("path", c_int), ("path_info", POINTER(PathInfo))]
 
 
 class FileInfo(Structure):
@@ -178,12 +183,17 @@ _SIGNATURES = {
     "morph_map_copy_dense": (c_int, [_P, c_int, _PD, _PI, _PD, _PI]),
     "morph_map_point": (c_int, [_P, c_int, c_double, c_double, _PD, _PD]),
     "morph_map_inverted_at": (c_int, [_P, c_double]),
+    "morph_map_positions_at": (c_int, [_P, c_double, c_int, _PD, c_int, POINTER(PathInfo)]),
+    "morph_map_inverted_on_path": (c_int, [_P, c_double, c_int]),
     "morph_render_frame": (c_int, [_P, POINTER(ImageView), POINTER(ImageView), POINTER(ImageView),
                                    POINTER(RenderOptions)]),
     "morph_render_deform": (c_int, [_P, POINTER(ImageView), POINTER(ImageView), c_int, POINTER(RenderOptions), _PD]),
     "morph_mesh_export_size": (c_int, [_P, _PI, _PI]),
     "morph_mesh_export": (c_int, [_P, c_double, c_int, c_int, c_int, c_int, POINTER(c_float), POINTER(c_float),
                                   POINTER(c_float), c_int, POINTER(c_uint32), c_int]),
+    "morph_mesh_export_path": (c_int, [_P, c_double, c_int, c_int, c_int, c_int, c_int, POINTER(c_float),
+                                       POINTER(c_float), POINTER(c_float), c_int, POINTER(c_uint32), c_int,
+                                       POINTER(PathInfo)]),
     "morph_parse": (c_int, [c_char_p, c_size_t, c_int, c_int, POINTER(Allocator), POINTER(_P), POINTER(_P),
                             POINTER(FileInfo), POINTER(Diagnostic)]),
     "morph_parse_file": (c_int, [c_char_p, c_int, c_int, POINTER(Allocator), POINTER(_P), POINTER(_P),
@@ -448,9 +458,21 @@ class Map(_Handle):
         _check(_lib.morph_map_point(self._h, side, x, y, byref(ox), byref(oy)), what="morph_map_point")
         return ox.value, oy.value
 
-    def inverted_at(self, t):
-        """Inverted dense triangles of the intermediate mesh at shape parameter t."""
-        return _lib.morph_map_inverted_at(self._h, t)
+    def inverted_at(self, t, path=PATH_LINEAR):
+        """Inverted dense triangles of the intermediate mesh at shape parameter t on path (PATH_LINEAR or
+        PATH_RIGID, after its fold correction)."""
+        if path == PATH_LINEAR:
+            return _lib.morph_map_inverted_at(self._h, t)
+        return _lib.morph_map_inverted_on_path(self._h, t, path)
+
+    def positions_at(self, t, path=PATH_RIGID):
+        """The intermediate positions of the source side's dense vertices at t on path: (list of (x, y),
+        dict of what the path needed: inverted_before, corrected_vertices, inverted)."""
+        n = self.info["num_dense_vertices"][SRC]
+        xy = (c_double * max(2 * n, 1))()
+        info = PathInfo()
+        _check(_lib.morph_map_positions_at(self._h, t, path, xy, n, byref(info)), what="morph_map_positions_at")
+        return [(xy[2 * i], xy[2 * i + 1]) for i in range(n)], _struct_dict(info)
 
     def coarse(self):
         """The coarse mesh: dict of src [(x, y)], dst [(x, y)], triangles [(a, b, c)], patch [int]."""
@@ -475,8 +497,10 @@ class Map(_Handle):
                 "mapped": [(mapped[2 * i], mapped[2 * i + 1]) for i in range(n)], "patch": list(patch[:m])}
 
     @staticmethod
-    def _render_options(t, w, background, color, background_image, quality, rows, antialias, threads):
+    def _render_options(t, w, background, color, background_image, quality, rows, antialias, threads,
+                        path=PATH_LINEAR):
         opts = RenderOptions()
+        opts.path = path
         opts.t, opts.w = t, w
         opts.background = background
         c = list(color) + [255] * (4 - len(color))
@@ -493,10 +517,10 @@ class Map(_Handle):
 
     def render_frame(self, src, dst, t=0.0, w=None, out=None, size=None, channels=None,
                      background=BG_TRANSPARENT, color=(0, 0, 0, 0), background_image=None, quality=QUALITY_FAST,
-                     rows=None, antialias=True, threads=0):
-        """The morph frame at shape parameter t and colour parameter w (default w = t).  out (optional) is
-        written in place; otherwise a new image of size (width, height) (default: the source's) with
-        channels (default 4) is returned."""
+                     rows=None, antialias=True, threads=0, path=PATH_LINEAR):
+        """The morph frame at shape parameter t and colour parameter w (default w = t) with the vertices
+        travelling on path (PATH_LINEAR or PATH_RIGID).  out (optional) is written in place; otherwise a new
+        image of size (width, height) (default: the source's) with channels (default 4) is returned."""
         if out is None:
             sw, sh, _ = _size(src)
             width, height = size if size else (sw, sh)
@@ -505,7 +529,7 @@ class Map(_Handle):
         dv, k2 = _view(dst)
         ov, k3 = _view(out)
         opts, k4 = self._render_options(t, t if w is None else w, background, color, background_image, quality,
-                                        rows, antialias, threads)
+                                        rows, antialias, threads, path)
         _check(_lib.morph_render_frame(self._h, byref(sv), byref(dv), byref(ov), byref(opts)),
                what="morph_render_frame")
         return out
@@ -525,14 +549,15 @@ class Map(_Handle):
                what="morph_render_deform")
         return out, ms.value
 
-    def export_mesh(self, t, src_w, src_h, dst_w, dst_h):
-        """The intermediate mesh at t for a GPU: dict of positions, uv_src, uv_dst (lists of (u, v)) and indices."""
+    def export_mesh(self, t, src_w, src_h, dst_w, dst_h, path=PATH_LINEAR):
+        """The intermediate mesh at t on path for a GPU: dict of positions, uv_src, uv_dst (lists of (u, v))
+        and indices."""
         nv, nt = c_int(), c_int()
         _check(_lib.morph_mesh_export_size(self._h, byref(nv), byref(nt)), what="morph_mesh_export_size")
         pos, us, ud = ((c_float * max(2 * nv.value, 1))() for _ in range(3))
         idx = (c_uint32 * max(3 * nt.value, 1))()
-        _check(_lib.morph_mesh_export(self._h, t, src_w, src_h, dst_w, dst_h, pos, us, ud, nv.value, idx, nt.value),
-               what="morph_mesh_export")
+        _check(_lib.morph_mesh_export_path(self._h, t, path, src_w, src_h, dst_w, dst_h, pos, us, ud, nv.value, idx,
+                                           nt.value, None), what="morph_mesh_export_path")
         pairs = lambda a: [(a[2 * i], a[2 * i + 1]) for i in range(nv.value)]
         return {"positions": pairs(pos), "uv_src": pairs(us), "uv_dst": pairs(ud),
                 "indices": [tuple(idx[3 * i:3 * i + 3]) for i in range(nt.value)]}

@@ -292,6 +292,56 @@ class Triangulation(unittest.TestCase):
         self.assertEqual(morph.incircle((0, 0), (1, 0), (0, 1), (1, 1)), 0)
 
 
+class Paths(unittest.TestCase):
+    """The rigid in-between path: a bar turning 150 degrees about one end keeps its area."""
+
+    def bar_map(self):
+        def turn(p):
+            a = -math.radians(150.0)
+            dx, dy = p[0] - 150.0, p[1] - 150.0
+            return (150.0 + math.cos(a) * dx - math.sin(a) * dy, 150.0 + math.sin(a) * dx + math.cos(a) * dy)
+        corners = [(150.0, 135.0), (290.0, 135.0), (290.0, 165.0), (150.0, 165.0)]
+        outline = []
+        for i in range(4):
+            a, b = corners[i], corners[(i + 1) % 4]
+            n = max(1, int(math.ceil(math.hypot(b[0] - a[0], b[1] - a[1]) / 10)))
+            outline += [(a[0] + (b[0] - a[0]) * k / n, a[1] + (b[1] - a[1]) * k / n) for k in range(n)]
+        src, dst = morph.Shape(), morph.Shape()
+        src.add(morph.BOUNDARY, outline)
+        dst.add(morph.BOUNDARY, [turn(p) for p in outline])
+        return morph.Map(src, dst)
+
+    @staticmethod
+    def area(img):
+        return sum(img.data[3::4]) / 255.0
+
+    def test_rigid_keeps_the_area_linear_collapses(self):
+        m = self.bar_map()
+        img = morph.Image(300, 300, 4, bytes([90, 160, 40, 255]) * (300 * 300))
+        a0 = self.area(m.render_frame(img, img, t=0.0, path=morph.PATH_RIGID))
+        self.assertGreater(a0, 3000)
+        rigid = self.area(m.render_frame(img, img, t=0.5, path=morph.PATH_RIGID))
+        linear = self.area(m.render_frame(img, img, t=0.5, path=morph.PATH_LINEAR))
+        self.assertLess(abs(rigid / a0 - 1), 0.02)
+        self.assertLess(linear / a0, 0.2)
+
+    def test_positions_ends_and_folds(self):
+        m = self.bar_map()
+        dense = m.dense(morph.SRC)
+        p0, info0 = m.positions_at(0.0)
+        p1, _ = m.positions_at(1.0)
+        self.assertEqual(p0, dense["xy"])
+        self.assertEqual(p1, dense["mapped"])
+        mid, info = m.positions_at(0.5)
+        self.assertEqual(info["inverted"], 0)
+        self.assertEqual(m.inverted_at(0.5, morph.PATH_RIGID), 0)
+        mesh = m.export_mesh(0.5, 300, 300, 300, 300, path=morph.PATH_RIGID)
+        self.assertEqual(len(mesh["positions"]), len(mid))
+        self.assertLess(max(abs(a[0] - b[0]) + abs(a[1] - b[1]) for a, b in zip(mesh["positions"], mid)), 1e-3)
+        with self.assertRaises(morph.MorphError):
+            m.positions_at(0.5, path=7)
+
+
 if __name__ == "__main__":
     result = unittest.main(exit=False, verbosity=1).result
     failed = len(result.failures) + len(result.errors)
