@@ -1,5 +1,5 @@
 #!/bin/sh
-# The three sample cases of samples/data, rendered with build/morph into out/ (or $OUT).
+# The four sample cases of samples/data, rendered with build/morph into out/ (or $OUT).
 # `make demo` builds everything and runs this from the repository root.
 set -e
 cd "$(dirname "$0")/.."
@@ -38,11 +38,19 @@ run "$MORPH" frames "$D/chelsea.png" "$D/astronaut_face.png" "$D/faces.morph" -o
 run "$MORPH" deform "$D/horse.png" "$D/horse_edit.morph" -o "$OUT/horse_edit.png" \
     --gif "$OUT/horse_edit.gif" --quiet
 
+# 4. The in-between path: a figure raises its arm by 130 degrees. Each frame shows the rigid path
+#    (the arm swings round at its full length) beside the linear one (the arm shrinks as it turns);
+#    the strip has the rigid frames above the linear ones.
+run "$MORPH" frames "$D/arm_down.png" "$D/arm_up.png" "$D/arm.morph" --path both -n 24 \
+    --gif "$OUT/arm_paths.gif" --strip "$OUT/arm_paths_strip.png" --ease linear --background 244,238,228 \
+    --quality high --threads "$THREADS" --quiet
+
 echo
 echo "demo: wrote, in $(( $(date +%s) - start )) s:"
 for f in "$OUT/heads.gif" "$OUT/heads_strip.png" "$OUT/heads/" \
          "$OUT/faces.gif" "$OUT/faces_strip.png" "$OUT/faces/" \
-         "$OUT/horse_edit.png" "$OUT/horse_edit.gif"; do
+         "$OUT/horse_edit.png" "$OUT/horse_edit.gif" \
+         "$OUT/arm_paths.gif" "$OUT/arm_paths_strip.png"; do
     if [ -e "$f" ]; then
         echo "  $f"
     else

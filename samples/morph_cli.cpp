@@ -545,17 +545,18 @@ const char *kFramesHelp =
     "                          whole images cross-dissolved (default transparent)\n"
     "  --quality fast|high     high averages subsamples where the map shrinks (default high)\n"
     "  --threads N             render threads (default 1)\n"
-    "  --path rigid|linear     how the shape travels: rigid turns parts as-rigid-as-possible (no\n"
+    "  --path rigid|linear|both\n"
+    "                          how the shape travels: rigid turns parts as-rigid-as-possible (no\n"
     "                          triangle folds at any frame), linear moves every point on a straight\n"
-    "                          line, which squashes a part that turns (default rigid)\n";
+    "                          line, which squashes a part that turns; both draws each frame twice,\n"
+    "                          rigid on the left and linear on the right (default rigid)\n";
 
-// --path rigid|linear (default rigid).
-morph_path parse_path(const Args &a) {
+// --path rigid|linear (default rigid); `both` is frames' own and is checked there.
+morph_path parse_path(const Args &a, bool both_allowed = false) {
     std::string p = a.get("--path", "rigid");
     if (p == "rigid") return MORPH_PATH_RIGID;
     if (p == "linear") return MORPH_PATH_LINEAR;
-    bad_usage("--path: `%s`, expected rigid or linear", p.c_str());
-    return MORPH_PATH_RIGID;
+    bad_usage("--path: `%s`, expected rigid%s linear", p.c_str(), both_allowed ? ", both or" : " or");
 }
 
 struct RenderSetup {
@@ -601,7 +602,8 @@ int cmd_frames(int argc, char **argv) {
     int n = a.has("-n") ? parse_int("-n", a.get("-n"), 2, 100000) : 30;
     RenderSetup rs;
     render_common(a, rs);
-    rs.ro.path = parse_path(a);
+    const bool both = std::string(a.get("--path", "")) == "both";
+    rs.ro.path = both ? MORPH_PATH_RIGID : parse_path(a, true);
     morph_path_info path_info;
     rs.ro.path_info = &path_info;
     int corrected = 0, still_folded = 0; /* frames the rigid path had to unfold, and any it could not */
@@ -635,12 +637,19 @@ int cmd_frames(int argc, char **argv) {
     check_size(mp, l.info, sp, src, quiet);
     MapPtr map = build_map(mp, l, mo, quiet);
 
-    const int W = std::max(src.w, dst.w), H = std::max(src.h, dst.h);
+    // with --path both, each frame is the rigid one and the linear one side by side
+    const int IW = std::max(src.w, dst.w), H = std::max(src.h, dst.h), gap = both ? 8 : 0; /* the strip copies at IW + 8 */
+    const int W = both ? 2 * IW + gap : IW;
     Image out;
     out.w = W;
     out.h = H;
     out.px.assign((size_t)W * (size_t)H * 4, 0);
     morph_image sv = src.view(), dv = dst.view(), ov = out.view();
+    morph_image right = ov;
+    if (both) {
+        ov.width = right.width = IW;
+        right.data += (size_t)(IW + gap) * 4;
+    }
     WorkspacePtr ws = make_workspace();
     rs.ro.workspace = ws.get();
 
@@ -648,6 +657,13 @@ int cmd_frames(int argc, char **argv) {
         rs.at(s, eased);
         morph_status st = morph_render_frame(map.get(), &sv, &dv, &ov, &rs.ro);
         if (st < 0) bad_input("%s: rendering failed: %s", mp.c_str(), morph_status_string(st));
+        if (both) {
+            morph_render_options lin = rs.ro;
+            lin.path = MORPH_PATH_LINEAR;
+            lin.path_info = nullptr;
+            st = morph_render_frame(map.get(), &sv, &dv, &right, &lin);
+            if (st < 0) bad_input("%s: rendering failed: %s", mp.c_str(), morph_status_string(st));
+        }
         if (path_info.inverted_before > 0) {
             ++corrected;
             note(quiet, "t = %.3f: %d triangle%s folded, %d vertices moved to unfold them%s", rs.ro.t,
@@ -684,25 +700,32 @@ int cmd_frames(int argc, char **argv) {
         if (a.has("--gif")) note(quiet, "wrote %s", a.get("--gif"));
     }
     if (a.has("--strip")) {
-        const int count = 5, gap = 6, max_w = 1600;
-        int fw = W, fh = H;
-        if (count * W + (count - 1) * gap > max_w) {
+        // with --path both, two rows: the rigid frames above the linear ones
+        const int count = 5, gap = 6, max_w = 1600, rows = both ? 2 : 1;
+        int fw = IW, fh = H;
+        if (count * IW + (count - 1) * gap > max_w) {
             fw = std::max(1, (max_w - (count - 1) * gap) / count);
-            fh = std::max(1, (int)std::lround((double)H * fw / W));
+            fh = std::max(1, (int)std::lround((double)H * fw / IW));
         }
-        int sw = count * fw + (count - 1) * gap;
-        std::vector<unsigned char> strip((size_t)sw * (size_t)fh * 4, 0), small((size_t)fw * (size_t)fh * 4);
+        int sw = count * fw + (count - 1) * gap, sh = rows * fh + (rows - 1) * gap;
+        std::vector<unsigned char> strip((size_t)sw * (size_t)sh * 4, 0), small((size_t)fw * (size_t)fh * 4),
+            half((size_t)IW * (size_t)H * 4);
         for (int k = 0; k < count; ++k) {
             render((double)k / (count - 1), false); // evenly spaced shape parameters, whatever the easing
-            const unsigned char *px = out.px.data();
-            if (fw != W) {
-                downscale(out.px.data(), W, H, small.data(), fw, fh);
-                px = small.data();
+            for (int r = 0; r < rows; ++r) {
+                for (int y = 0; y < H; ++y) // this row's frame, on its own
+                    std::memcpy(&half[(size_t)y * IW * 4], &out.px[((size_t)y * W + (size_t)r * (IW + 8)) * 4], (size_t)IW * 4);
+                const unsigned char *px = half.data();
+                if (fw != IW) {
+                    downscale(half.data(), IW, H, small.data(), fw, fh);
+                    px = small.data();
+                }
+                for (int y = 0; y < fh; ++y)
+                    std::memcpy(&strip[((size_t)(y + r * (fh + gap)) * sw + (size_t)k * (fw + gap)) * 4], px + (size_t)y * fw * 4,
+                                (size_t)fw * 4);
             }
-            for (int y = 0; y < fh; ++y)
-                std::memcpy(&strip[((size_t)y * sw + (size_t)k * (fw + gap)) * 4], px + (size_t)y * fw * 4, (size_t)fw * 4);
         }
-        write_png(a.get("--strip"), strip.data(), sw, fh);
+        write_png(a.get("--strip"), strip.data(), sw, sh);
         note(quiet, "wrote %s", a.get("--strip"));
     }
     if (corrected) note(quiet, "%d frame%s unfolded by the rigid path's correction%s", corrected, corrected == 1 ? "" : "s",
