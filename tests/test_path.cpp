@@ -403,3 +403,54 @@ TEST_CASE("path: the rigid path fails cleanly at every allocation") {
     }
     fa.arm(0);
 }
+
+TEST_CASE("path: where the fit folds, the correction reports what it did and never adds folds") {
+    // an L3-untangled map of the corpus (near-flat dense triangles): the rigid fit folds there,
+    // and the correction is held to its report
+    MapH m;
+    REQUIRE(build(generate(0), &m.m) == MORPH_OK);
+    morph_map_info mi;
+    morph_map_get_info(m.m, &mi);
+    REQUIRE(mi.repaired_by_layer[3] > 0);
+    std::vector<int> tri = dense_triangles(m.m);
+    int corrected = 0;
+    for (double t : {0.25, 0.5}) {
+        morph_path_info info;
+        std::vector<double> xy = positions(m.m, t, MORPH_PATH_RIGID, &info);
+        CHECK(info.inverted == inverted(tri, xy));
+        CHECK(info.inverted <= info.inverted_before);
+        CHECK(morph_map_inverted_on_path(m.m, t, MORPH_PATH_RIGID) == info.inverted);
+        if (info.inverted_before > 0) {
+            ++corrected;
+            CHECK(info.corrected_vertices > 0);
+        }
+        // the frame draws what the positions say, the same on any thread count
+        CHECK(render(m.m, t, MORPH_PATH_RIGID, 512, 512, 1) == render(m.m, t, MORPH_PATH_RIGID, 512, 512, 2));
+    }
+    CHECK(corrected > 0);
+}
+
+TEST_CASE("path: a deformation renders on the rigid path") {
+    MapH m;
+    REQUIRE(build(turning_bar(150), &m.m) == MORPH_OK);
+    const int W = 512, H = 512;
+    std::vector<unsigned char> img = gradient(W, H), a((size_t)W * H * 4), b(a.size());
+    morph_image ii{img.data(), W, H, 0, 4}, ia{a.data(), W, H, 0, 4}, ib{b.data(), W, H, 0, 4};
+    morph_render_options o{};
+    o.t = 0.5;
+    o.path = MORPH_PATH_RIGID;
+    REQUIRE(morph_render_deform(m.m, &ii, &ia, MORPH_FILL_TRANSPARENT, &o, nullptr) == MORPH_OK);
+    o.path = MORPH_PATH_LINEAR;
+    REQUIRE(morph_render_deform(m.m, &ii, &ib, MORPH_FILL_TRANSPARENT, &o, nullptr) == MORPH_OK);
+    CHECK(a != b);
+    // an image opaque only on the bar: the edited frame's alpha is the bar at t (the vacated
+    // area and the rest are transparent), its area kept on the rigid path, not on the linear one
+    for (int y = 0; y < H; ++y)
+        for (int x = 0; x < W; ++x) img[((size_t)y * W + x) * 4 + 3] = x >= 256 && x < 456 && y >= 241 && y < 271 ? 255 : 0;
+    o.path = MORPH_PATH_RIGID;
+    REQUIRE(morph_render_deform(m.m, &ii, &ia, MORPH_FILL_TRANSPARENT, &o, nullptr) == MORPH_OK);
+    o.path = MORPH_PATH_LINEAR;
+    REQUIRE(morph_render_deform(m.m, &ii, &ib, MORPH_FILL_TRANSPARENT, &o, nullptr) == MORPH_OK);
+    CHECK(std::fabs(alpha_area(a) / 6000 - 1) < 0.05);
+    CHECK(alpha_area(b) / 6000 < 0.2);
+}
