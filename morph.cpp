@@ -7570,7 +7570,8 @@ morph_status build_with_pushed_points(const morph_shape *src, const morph_shape 
  * frame costs its right-hand side and two triangular solves; each part is then moved so that
  * its area-weighted centroid travels on a straight line. A frame whose fit inverts a triangle
  * (exact test) has the vertices round the folds moved by the foldover-free untangler (the one
- * L3 uses) from the fitted positions, in growing rings until no triangle folds.
+ * L3 uses) from the fitted positions, in rings of 4, 8, then 16 around the folds, each with a
+ * bounded effort, until no triangle folds; what it could not unfold is reported, never hidden.
  * Invariants: t <= 0 gives the source positions and t >= 1 the target positions, bit for bit,
  * on both paths. The set-up is built at most once per map (under the map's lock, through the
  * map's allocator) and is immutable afterwards; a frame's positions depend only on (map, t,

@@ -365,7 +365,8 @@ typedef struct morph_map_info {
     double ms_sampling, ms_coarse, ms_dense, ms_solve, ms_compose, ms_total;
     size_t bytes;                /* memory held by the map after the build (a side's first
                                   * morph_map_point adds its point-location grid, about 25
-                                  * bytes per dense vertex of the side) */
+                                  * bytes per dense vertex of the side, and the first rigid-path
+                                  * call its set-up, see MORPH_PATH_RIGID) */
     double ms_assembly;          /* the part of ms_solve spent building the linear systems (edge
                                   * weights, matrices, right-hand sides); the rest solves them */
     int num_affine_patches;      /* MORPH_MAP_DISK: triangular patches whose disk composite folded their
@@ -492,7 +493,9 @@ typedef enum morph_path {
                                   instead of collapsing. Every intermediate mesh is checked with the
                                   exact orientation test and corrected where it folds (see
                                   morph_path_info). The first rigid call on a map builds its set-up
-                                  (a factorised system, once per map, thread-safe) */
+                                  (a factorised system, once per map, thread-safe, through the map's
+                                  allocator; about 600 bytes per dense vertex at 10k vertices, the
+                                  factor growing as n log n), which later calls reuse */
     MORPH_PATH_FORCE_32 = 0x7FFFFFFF
 } morph_path;
 

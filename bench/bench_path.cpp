@@ -159,6 +159,24 @@ void line(const char *name, int size, const std::vector<double> &v, const char *
     std::fflush(stdout);
 }
 
+// Live bytes through the library's hook (the bench is single-threaded).
+struct Bytes {
+    long long live = 0;
+    static void *alloc(void *u, size_t n) {
+        size_t *p = static_cast<size_t *>(std::malloc(n + 16));
+        if (!p) return nullptr;
+        *p = n;
+        static_cast<Bytes *>(u)->live += (long long)n;
+        return p + 2;
+    }
+    static void release(void *u, void *q) {
+        if (!q) return;
+        size_t *p = static_cast<size_t *>(q) - 2;
+        static_cast<Bytes *>(u)->live -= (long long)*p;
+        std::free(p);
+    }
+};
+
 void timing(bool quick) {
     // a swirled blob, sampled finely enough for about 10,000 dense vertices
     Rng g(2);
@@ -191,8 +209,22 @@ void timing(bool quick) {
         }
     // the set-up is the first rigid query less an ordinary one
     for (double &s : setup_ms) s -= median(rig);
+    // what the set-up holds, against what the map holds
+    Bytes bytes;
+    morph_allocator hook = {&Bytes::alloc, &Bytes::release, &bytes};
+    morph_map *counted = nullptr;
+    long long map_bytes = 0, setup_bytes = 0;
+    if (build(p, &counted, spacing, &hook) >= 0) {
+        map_bytes = bytes.live;
+        morph_map_positions_at(counted, 0.5, MORPH_PATH_RIGID, nullptr, 0, nullptr);
+        setup_bytes = bytes.live - map_bytes;
+        morph_map_destroy(counted);
+    }
     line("path_map_build", nv, build_ms);
-    line("path_rigid_setup", nv, setup_ms);
+    char mem[128];
+    std::snprintf(mem, sizeof mem, "setup_bytes=%lld map_bytes=%lld bytes_per_vertex=%.0f", setup_bytes, map_bytes,
+                  nv ? (double)setup_bytes / nv : 0.0);
+    line("path_rigid_setup", nv, setup_ms, mem);
     line("path_positions_linear", nv, lin);
     char extra[96];
     std::snprintf(extra, sizeof extra, "more_than_linear_ms=%.4g", median(rig) - median(lin));
