@@ -47,11 +47,19 @@ if command -v python3 >/dev/null 2>&1; then
     run python3 "$D/make_grid.py" --side "$OUT/grid_unsmoothed.png" "$OUT/grid_smoothed.png" "$OUT/grid_smooth.png"
 fi
 
+# 5. The in-between path: a figure raises its arm by 130 degrees. Each frame shows the rigid path
+#    (the arm swings round at its full length) beside the linear one (the arm shrinks as it turns);
+#    the strip has the rigid frames above the linear ones.
+run "$MORPH" frames "$D/arm_down.png" "$D/arm_up.png" "$D/arm.morph" --path both -n 24 \
+    --gif "$OUT/arm_paths.gif" --strip "$OUT/arm_paths_strip.png" --ease linear --background 244,238,228 \
+    --quality high --threads "$THREADS" --quiet
+
 echo
 echo "demo: wrote, in $(( $(date +%s) - start )) s:"
 for f in "$OUT/heads.gif" "$OUT/heads_strip.png" "$OUT/heads/" \
          "$OUT/faces.gif" "$OUT/faces_strip.png" "$OUT/faces/" \
-         "$OUT/horse_edit.png" "$OUT/horse_edit.gif" "$OUT/grid_unsmoothed.png" "$OUT/grid_smoothed.png"; do
+         "$OUT/horse_edit.png" "$OUT/horse_edit.gif" "$OUT/grid_unsmoothed.png" "$OUT/grid_smoothed.png" \
+         "$OUT/arm_paths.gif" "$OUT/arm_paths_strip.png"; do
     if [ -e "$f" ]; then
         echo "  $f"
     else
