@@ -13,6 +13,7 @@
  *   [SECTION] CORRESPONDENCE           coarse mesh, fold detection and repair, dense mesh, patches
  *   [SECTION] MAPS                     harmonic disk maps, the direct mode, composition, L3, travelling points
  *   [SECTION] RENDERING                morph frames, exact outline coverage, deformation, inpainting
+ *   [SECTION] TRACING                  marching squares, topology-keeping simplification, outline pairing
  *   [SECTION] FILE FORMAT              the .morph reader
  *   [SECTION] C API                    the functions of morph.h; exceptions stop here
  *
@@ -9879,6 +9880,768 @@ void inpaint(int W, int H, const mvec<unsigned char> &mask, mvec<float> &val, in
 
 } /* namespace */
 /* ============================================================================================
+ * [SECTION] TRACING
+ * Job: turn an image channel into outlines (the iso-contour of a threshold, by marching
+ * squares), simplify them without changing how they nest, and pair and align the outlines of
+ * two images so that their arc-length correspondence twists least.
+ * Invariants: traced outlines are simple and pairwise disjoint, before and after
+ * simplification (every shortcut is checked exactly against the outlines as they are at that
+ * moment); an outer outline has positive signed area, a hole negative; everything runs in one
+ * fixed order, so the same image gives the same outlines.
+ * ========================================================================================== */
+
+namespace {
+
+/* The channel as (w + 2) x (h + 2) samples with a border of zeros, which is always outside,
+ * so every contour closes: sample (i, j) is the centre of pixel (i - 1, j - 1), at
+ * (i - 0.5, j - 0.5). inside[] is 1 where a sample reaches the threshold. */
+struct TraceGrid {
+    int w = 0, h = 0;
+    mvec<unsigned char> v, inside;
+};
+
+void trace_grid(const morph_image &im, int stride, int channel, int threshold, bool invert, TraceGrid &g) {
+    g.w = im.width + 2;
+    g.h = im.height + 2;
+    g.v.assign((size_t)g.w * g.h, 0);
+    g.inside.assign((size_t)g.w * g.h, 0);
+    const int ch = im.channels;
+    const unsigned char flip = invert ? 255 : 0;
+    for (int y = 0; y < im.height; y++) {
+        const unsigned char *row = im.data + (size_t)y * stride + channel;
+        unsigned char *vv = &g.v[(size_t)(y + 1) * g.w + 1];
+        unsigned char *in = &g.inside[(size_t)(y + 1) * g.w + 1];
+        for (int x = 0; x < im.width; x++) {
+            unsigned char c = (unsigned char)(row[(size_t)x * ch] ^ flip);
+            vv[x] = c;
+            in[x] = c >= threshold;
+        }
+    }
+}
+
+/* One cell's contour pieces: up to two segments, each from one cell edge to another (edges 0
+ * top, 1 right, 2 bottom, 3 left; corners 0 top-left, 1 top-right, 2 bottom-right, 3
+ * bottom-left), oriented so that the inside lies on the left (cross(direction, inside) > 0 in
+ * pixel coordinates), which makes outer outlines come out with positive signed area and holes
+ * with negative. Saddles (cases 5 and 10) join their two inside corners when the cell's mean
+ * reaches the threshold (index [1]), else keep them apart (index [0]). Made per call from the
+ * cell's geometry, 32 entries. */
+struct MsCase {
+    int n;
+    int from[2], to[2];
+};
+
+void ms_table(MsCase table[16][2]) {
+    static const double cx[4] = {0, 1, 1, 0}, cy[4] = {0, 0, 1, 1};     /* corners */
+    static const double ex[4] = {0.5, 1, 0.5, 0}, ey[4] = {0, 0.5, 1, 0.5}; /* edge midpoints */
+    static const int ea[4] = {0, 1, 2, 3}, eb[4] = {1, 2, 3, 0};         /* corners of each edge */
+    /* orients edge pair (e1, e2) with corner c on the left when c is inside, on the right if not */
+    auto put = [&](MsCase &m, int e1, int e2, int c, bool c_inside) {
+        double d = (ex[e2] - ex[e1]) * (cy[c] - ey[e1]) - (ey[e2] - ey[e1]) * (cx[c] - ex[e1]);
+        if ((d > 0) != c_inside) std::swap(e1, e2);
+        m.from[m.n] = e1;
+        m.to[m.n] = e2;
+        m.n++;
+    };
+    for (int cs = 0; cs < 16; cs++)
+        for (int joined = 0; joined < 2; joined++) {
+            MsCase &m = table[cs][joined];
+            m.n = 0;
+            auto in = [cs](int c) { return ((cs >> c) & 1) != 0; };
+            if (cs == 5 || cs == 10) {
+                /* cut off each corner of the kind that stays apart */
+                bool cut_inside = !joined;
+                for (int c = 0; c < 4; c++)
+                    if (in(c) == cut_inside) put(m, (c + 3) % 4, c, c, in(c)); /* edges (c-1) and c meet at corner c */
+                continue;
+            }
+            int e[2], k = 0;
+            for (int q = 0; q < 4; q++)
+                if (in(ea[q]) != in(eb[q])) e[k++] = q;
+            if (k != 2) continue;
+            int c = 0;
+            while (!in(c)) c++;
+            put(m, e[0], e[1], c, true);
+        }
+}
+
+/* Marching squares over the grid: every edge between two samples of which exactly one is
+ * inside has one crossing, where the linear interpolation of the two values meets the level
+ * threshold - 0.5 (never at a sample: the values are integers); next[] links each crossing to
+ * the one its contour goes to. Crossing ids are given in scan order, rows top to bottom, the
+ * ids of a row's horizontal edges and of a cell row's vertical edges kept in rolling arrays. */
+struct MsContours {
+    mvec<Vec2> at;
+    mvec<int> next;
+};
+
+void ms_crossings(const TraceGrid &g, int threshold, MsContours &out) {
+    MsCase table[16][2];
+    ms_table(table);
+    const double level = threshold - 0.5;
+    const int W = g.w, H = g.h;
+    mvec<int> top(W, -1), bot(W, -1), vert(W, -1);
+    auto cross_at = [&](int i0, int j0, int i1, int j1) {
+        double a = g.v[(size_t)j0 * W + i0], b = g.v[(size_t)j1 * W + i1];
+        double t = (level - a) / (b - a);
+        out.at.push_back({i0 - 0.5 + t * (i1 - i0), j0 - 0.5 + t * (j1 - j0)});
+        out.next.push_back(-1);
+        return (int)out.at.size() - 1;
+    };
+    for (int j = 0; j + 1 < H; j++) {
+        const unsigned char *r0 = &g.inside[(size_t)j * W], *r1 = &g.inside[(size_t)(j + 1) * W];
+        std::fill(bot.begin(), bot.end(), -1);
+        std::fill(vert.begin(), vert.end(), -1);
+        for (int i = 0; i + 1 < W; i++) {
+            int cs = r0[i] | r0[i + 1] << 1 | r1[i + 1] << 2 | r1[i] << 3;
+            if (cs == 0 || cs == 15) {
+                /* skip a run of equal cells eight at a time */
+                while (i + 9 < W) {
+                    uint64_t a, b, c, d;
+                    std::memcpy(&a, r0 + i + 1, 8);
+                    std::memcpy(&b, r1 + i + 1, 8);
+                    std::memcpy(&c, r0 + i + 2, 8);
+                    std::memcpy(&d, r1 + i + 2, 8);
+                    uint64_t all = cs ? 0x0101010101010101ull : 0;
+                    if (a != all || b != all || c != all || d != all) break;
+                    i += 8;
+                }
+                continue;
+            }
+            int joined = 0;
+            if (cs == 5 || cs == 10) {
+                int sum = g.v[(size_t)j * W + i] + g.v[(size_t)j * W + i + 1] + g.v[(size_t)(j + 1) * W + i] +
+                          g.v[(size_t)(j + 1) * W + i + 1];
+                joined = sum >= 4 * level;
+            }
+            const MsCase &m = table[cs][joined];
+            int id[4];
+            auto edge = [&](int e) {
+                switch (e) {
+                case 0: return top[i] >= 0 ? top[i] : (top[i] = cross_at(i, j, i + 1, j));
+                case 1: return vert[i + 1] >= 0 ? vert[i + 1] : (vert[i + 1] = cross_at(i + 1, j, i + 1, j + 1));
+                case 2: return bot[i] >= 0 ? bot[i] : (bot[i] = cross_at(i, j + 1, i + 1, j + 1));
+                default: return vert[i] >= 0 ? vert[i] : (vert[i] = cross_at(i, j, i, j + 1));
+                }
+            };
+            for (int s = 0; s < m.n; s++) {
+                id[0] = edge(m.from[s]);
+                id[1] = edge(m.to[s]);
+                out.next[id[0]] = id[1];
+            }
+        }
+        top.swap(bot);
+    }
+}
+
+/* The closed contours as polygons, each started at its lowest crossing id (the first met in
+ * scan order). */
+void ms_polygons(const MsContours &c, mvec<mvec<Vec2>> &polys) {
+    const int n = (int)c.at.size();
+    mvec<char> seen(n, 0);
+    for (int s = 0; s < n; s++) {
+        if (seen[s]) continue;
+        mvec<Vec2> p;
+        for (int k = s, steps = 0; k >= 0 && !seen[k] && steps <= n; k = c.next[k], steps++) {
+            seen[k] = 1;
+            p.push_back(c.at[k]);
+        }
+        if (p.size() >= 3) polys.push_back(std::move(p));
+    }
+}
+
+/* Topology-preserving Douglas-Peucker (after Saalfeld 1999). The outlines start simple and
+ * pairwise disjoint. A shortcut from vertex i to vertex j of one outline replaces the chain
+ * between them; it is taken only when every chain vertex lies within the tolerance of it, the
+ * chain does not properly cross it, and no other live vertex (of any outline, this one's
+ * included) lies inside or on the sliver polygon chain + shortcut (exact orientation tests).
+ * Then nothing can cross the shortcut: a segment that did would have an end inside the sliver,
+ * or cross the chain, which the arrangement before did not. Since the sliver lies within the
+ * tolerance band of the shortcut, the vertices to test come from the grid cells along that
+ * band. Outlines are simplified one after another against the current state, so the invariant
+ * holds after each step. */
+struct Simplifier {
+    double tol;
+    mvec<mvec<Vec2>> *polys;
+    mvec<int> first;            /* polys' first global vertex index */
+    mvec<char> alive;
+    double x0, y0, cell;
+    int gw, gh;
+    mvec<int> cell_start, cell_items;
+
+    Vec2 vert(int g) const {
+        int o = (int)(std::upper_bound(first.begin(), first.end(), g) - first.begin()) - 1;
+        return (*polys)[o][g - first[o]];
+    }
+
+    void build_grid() {
+        const mvec<mvec<Vec2>> &P = *polys;
+        first.resize(P.size() + 1);
+        int total = 0;
+        double minx = 1e300, miny = 1e300, maxx = -1e300, maxy = -1e300;
+        for (size_t o = 0; o < P.size(); o++) {
+            first[o] = total;
+            total += (int)P[o].size();
+            for (Vec2 q : P[o]) {
+                minx = std::min(minx, q.x); maxx = std::max(maxx, q.x);
+                miny = std::min(miny, q.y); maxy = std::max(maxy, q.y);
+            }
+        }
+        first[P.size()] = total;
+        alive.assign(total, 1);
+        double ext = std::max(maxx - minx, maxy - miny) + 1;
+        cell = std::max(std::max(2 * tol, 1.0), ext / std::max(1.0, std::sqrt((double)total)));
+        x0 = minx - cell;
+        y0 = miny - cell;
+        gw = (int)((maxx - x0) / cell) + 2;
+        gh = (int)((maxy - y0) / cell) + 2;
+        cell_start.assign((size_t)gw * gh + 1, 0);
+        auto cell_of = [&](Vec2 q) { return (size_t)((int)((q.y - y0) / cell) * gw + (int)((q.x - x0) / cell)); };
+        for (size_t o = 0; o < P.size(); o++)
+            for (Vec2 q : P[o]) cell_start[cell_of(q) + 1]++;
+        for (size_t c = 0; c + 1 < cell_start.size(); c++) cell_start[c + 1] += cell_start[c];
+        cell_items.resize(total);
+        mvec<int> fill(cell_start.begin(), cell_start.end() - 1);
+        for (size_t o = 0; o < P.size(); o++)
+            for (size_t k = 0; k < P[o].size(); k++) cell_items[fill[cell_of(P[o][k])]++] = first[o] + (int)k;
+    }
+
+    /* vertex q inside or on the polygon p[i..j] (cyclic indices of outline p) closed by the
+     * shortcut: exact even-odd test */
+    static bool in_sliver(const mvec<Vec2> &p, int i, int j, Vec2 q) {
+        const int n = (int)p.size();
+        bool in = false;
+        for (int k = i;; k = (k + 1) % n) {
+            Vec2 a = p[k], b = p[k == j ? i : (k + 1) % n];
+            int o = orient(a, b, q);
+            if (o == 0 && std::min(a.x, b.x) <= q.x && q.x <= std::max(a.x, b.x) && std::min(a.y, b.y) <= q.y &&
+                q.y <= std::max(a.y, b.y))
+                return true;
+            if ((a.y > q.y) != (b.y > q.y)) {
+                if (b.y > a.y ? o > 0 : o < 0) in = !in;
+            }
+            if (k == j) break;
+        }
+        return in;
+    }
+
+    bool shortcut_ok(int o, int i, int j) const {
+        const mvec<Vec2> &p = (*polys)[o];
+        const int n = (int)p.size();
+        Vec2 a = p[i], b = p[j];
+        for (int k = i; k != j; k = (k + 1) % n)
+            if (seg_intersect(a, b, p[k], p[(k + 1) % n]) == 1) return false;
+        /* live vertices within the band: cell rows over the band, per row the x range of the
+         * segment within the row's y range widened by the tolerance */
+        const double t = tol * (1 + 1e-9) + 1e-12 * (std::fabs(a.x) + std::fabs(a.y) + 1);
+        int r0 = std::max(0, (int)((std::min(a.y, b.y) - t - y0) / cell));
+        int r1 = std::min(gh - 1, (int)((std::max(a.y, b.y) + t - y0) / cell));
+        const int gi = first[o] + i, gj = first[o] + j, n0 = first[o];
+        auto in_chain = [&](int g) {
+            if (g < n0 || g >= n0 + n) return false;
+            int k = g - n0;
+            return i < j ? (k >= i && k <= j) : (k >= i || k <= j);
+        };
+        for (int r = r0; r <= r1; r++) {
+            double ya = y0 + r * cell - t, yb = y0 + (r + 1) * cell + t;
+            double xa, xb;
+            if (a.y == b.y) {
+                xa = std::min(a.x, b.x);
+                xb = std::max(a.x, b.x);
+            } else {
+                double ta = (ya - a.y) / (b.y - a.y), tb = (yb - a.y) / (b.y - a.y);
+                if (ta > tb) std::swap(ta, tb);
+                ta = std::max(0.0, ta);
+                tb = std::min(1.0, tb);
+                if (ta > tb) continue;
+                xa = a.x + ta * (b.x - a.x);
+                xb = a.x + tb * (b.x - a.x);
+                if (xa > xb) std::swap(xa, xb);
+            }
+            int c0 = std::max(0, (int)((xa - t - x0) / cell)), c1 = std::min(gw - 1, (int)((xb + t - x0) / cell));
+            for (int c = c0; c <= c1; c++) {
+                size_t cc = (size_t)r * gw + c;
+                for (int s = cell_start[cc]; s < cell_start[cc + 1]; s++) {
+                    int g = cell_items[s];
+                    if (!alive[g] || g == gi || g == gj || in_chain(g)) continue;
+                    if (in_sliver(p, i, j, vert(g))) return false;
+                }
+            }
+        }
+        return true;
+    }
+
+    /* Distance from q to segment ab (for the tolerance; decisions on topology are exact). */
+    static double seg_dist(Vec2 q, Vec2 a, Vec2 b) {
+        Vec2 d = b - a;
+        double l2 = dot(d, d), u = l2 > 0 ? dot(q - a, d) / l2 : 0;
+        u = std::max(0.0, std::min(1.0, u));
+        return norm(q - lerp(a, b, u));
+    }
+
+    /* Simplifies the chain i..j (cyclic, j != i) of outline o; `force` splits it once whatever
+     * the tolerance (so a closed outline keeps at least three vertices). Explicit stack. */
+    void chain(int o, int i, int j, bool force) {
+        const mvec<Vec2> &p = (*polys)[o];
+        const int n = (int)p.size();
+        struct Job {
+            int i, j;
+            bool force;
+        };
+        mvec<Job> stack;
+        stack.push_back({i, j, force});
+        while (!stack.empty()) {
+            Job jb = stack.back();
+            stack.pop_back();
+            int len = (jb.j - jb.i + n) % n;
+            if (len < 2) continue;
+            double far = -1;
+            int kf = -1;
+            for (int k = (jb.i + 1) % n; k != jb.j; k = (k + 1) % n) {
+                double d = seg_dist(p[k], p[jb.i], p[jb.j]);
+                if (d > far) { far = d; kf = k; }
+            }
+            if (!jb.force && far <= tol && shortcut_ok(o, jb.i, jb.j)) {
+                for (int k = (jb.i + 1) % n; k != jb.j; k = (k + 1) % n) alive[first[o] + k] = 0;
+                continue;
+            }
+            stack.push_back({kf, jb.j, false});
+            stack.push_back({jb.i, kf, false});
+        }
+    }
+
+    void run() {
+        build_grid();
+        mvec<mvec<Vec2>> &P = *polys;
+        for (size_t o = 0; o < P.size(); o++) {
+            const mvec<Vec2> &p = P[o];
+            const int n = (int)p.size();
+            int far = 1;
+            double best = -1;
+            for (int k = 1; k < n; k++) {
+                Vec2 d = p[k] - p[0];
+                double d2 = dot(d, d);
+                if (d2 > best) { best = d2; far = k; }
+            }
+            chain((int)o, 0, far, true);
+            chain((int)o, far, 0, true);
+        }
+        for (size_t o = 0; o < P.size(); o++) {
+            mvec<Vec2> q;
+            for (size_t k = 0; k < P[o].size(); k++)
+                if (alive[first[o] + (int)k]) q.push_back(P[o][k]);
+            P[o].swap(q);
+        }
+    }
+};
+
+/* What morph_trace computes before it touches the shape. */
+struct TraceResult {
+    mvec<mvec<Vec2>> polys;
+    mvec<morph_kind> kind;
+    int dropped = 0, traced_points = 0;
+};
+
+void trace_outlines(const morph_image &im, int stride, int channel, int threshold, bool invert, double tol,
+                    double min_area, TraceResult &R) {
+    mvec<mvec<Vec2>> all;
+    {
+        TraceGrid g;
+        trace_grid(im, stride, channel, threshold, invert, g);
+        MsContours c;
+        ms_crossings(g, threshold, c);
+        ms_polygons(c, all);
+    }
+    for (mvec<Vec2> &p : all) {
+        double a = signed_area(p);
+        if (std::fabs(a) < min_area) {
+            R.dropped++;
+            continue;
+        }
+        R.traced_points += (int)p.size();
+        R.kind.push_back(a > 0 ? MORPH_BOUNDARY : MORPH_HOLE);
+        R.polys.push_back(std::move(p));
+    }
+    if (tol >= 0 && !R.polys.empty()) {
+        Simplifier s;
+        s.tol = tol;
+        s.polys = &R.polys;
+        s.run();
+    }
+}
+
+/* ---- pairing and alignment ---------------------------------------------------------------- */
+
+/* One side's outline as the pairing sees it: the points in positive orientation (first point
+ * kept), arc lengths, area, area centroid, and where it sits in the nesting. */
+struct PairOutline {
+    int index;        /* in the caller's shape */
+    morph_kind kind;
+    mvec<Vec2> p;
+    mvec<double> cum; /* cum[k] = arc length from p[0] to p[k]; cum[n] = perimeter */
+    double area = 0;
+    Vec2 centroid = {0, 0};
+    int parent = -1, depth = 0;
+    mvec<int> children;
+};
+
+void pair_outline_setup(PairOutline &o) {
+    if (signed_area(o.p) < 0) std::reverse(o.p.begin() + 1, o.p.end());
+    const size_t n = o.p.size();
+    o.cum.assign(n + 1, 0);
+    double a = 0, cx = 0, cy = 0;
+    Vec2 base = o.p[0];
+    for (size_t k = 0; k < n; k++) {
+        Vec2 u = o.p[k] - base, v = o.p[(k + 1) % n] - base;
+        double c = cross(u, v);
+        a += c;
+        cx += (u.x + v.x) * c;
+        cy += (u.y + v.y) * c;
+        o.cum[k + 1] = o.cum[k] + norm(o.p[(k + 1) % n] - o.p[k]);
+    }
+    o.area = 0.5 * a;
+    o.centroid = a != 0 ? Vec2{base.x + cx / (3 * a), base.y + cy / (3 * a)} : base;
+}
+
+/* M points at arc-length fractions (offset + i) / M of the perimeter, i = 0..M-1, minus
+ * `centre`; offset in sample units, any real. */
+void sample_closed(const PairOutline &o, double offset, int M, Vec2 centre, mvec<Vec2> &out) {
+    out.resize(M);
+    const double L = o.cum.back();
+    const int n = (int)o.p.size();
+    double f0 = offset / M;
+    f0 -= std::floor(f0);
+    size_t seg = std::upper_bound(o.cum.begin(), o.cum.end(), f0 * L) - o.cum.begin() - 1;
+    for (int i = 0; i < M; i++) {
+        double f = f0 + (double)i / M;
+        if (f >= 1) f -= 1;
+        double s = f * L;
+        if (i > 0 && s < o.cum[seg]) seg = 0; /* wrapped */
+        while (seg + 1 < (size_t)n && o.cum[seg + 1] <= s) seg++;
+        double len = o.cum[seg + 1] - o.cum[seg];
+        double u = len > 0 ? (s - o.cum[seg]) / len : 0;
+        out[i] = lerp(o.p[seg], o.p[(seg + 1) % n], u) - centre;
+    }
+}
+
+/* A similarity w = a z + b as a complex a (a_re, a_im) about centres cz -> cw. */
+struct Similarity {
+    double re = 1, im = 0;
+    Vec2 cz = {0, 0}, cw = {0, 0};
+    Vec2 apply(Vec2 z) const {
+        Vec2 d = z - cz;
+        return {cw.x + re * d.x - im * d.y, cw.y + im * d.x + re * d.y};
+    }
+};
+
+/* Residual of matching samples z (fixed) against the target sampled from `offset`: with
+ * `free`, after the best similarity about the two centroids (sum |w|^2 - |sum conj(z) w|^2 /
+ * sum |z|^2), else of the given similarity's prediction of z. */
+struct AlignProblem {
+    const PairOutline *src, *dst;
+    bool free;
+    Similarity sim;
+    int M;
+    mvec<Vec2> z, w;
+    double zz = 0;
+
+    double residual(double offset, double *are = nullptr, double *aim = nullptr) {
+        sample_closed(*dst, offset, M, free ? dst->centroid : Vec2{0, 0}, w);
+        if (free) {
+            double cre = 0, cim = 0, ww = 0;
+            for (int i = 0; i < M; i++) {
+                cre += z[i].x * w[i].x + z[i].y * w[i].y;
+                cim += z[i].x * w[i].y - z[i].y * w[i].x;
+                ww += dot(w[i], w[i]);
+            }
+            if (are) *are = zz > 0 ? cre / zz : 1;
+            if (aim) *aim = zz > 0 ? cim / zz : 0;
+            return ww - (zz > 0 ? (cre * cre + cim * cim) / zz : 0);
+        }
+        double r = 0;
+        for (int i = 0; i < M; i++) {
+            Vec2 d = z[i] - w[i];
+            r += dot(d, d);
+        }
+        return r;
+    }
+};
+
+/* The target's start offset (in units of 1/M of its perimeter) that twists the arc-length
+ * correspondence least: every integer shift of M samples (O(M^2), M = 256), then a golden
+ * section search over the two sample steps around the best. For a root pair the similarity is
+ * free (the cyclic shift maximising |sum conj(z_i) w_i+k| about the centroids); for an outline
+ * inside another it is the root's, so a round hole follows its sprite's rotation. Ties keep
+ * the smaller shift. */
+double align_offset(const PairOutline &s, const PairOutline &d, bool free, Similarity &sim, int M) {
+    AlignProblem P;
+    P.src = &s;
+    P.dst = &d;
+    P.free = free;
+    P.sim = sim;
+    P.M = M;
+    mvec<Vec2> zs;
+    sample_closed(s, 0, M, free ? s.centroid : Vec2{0, 0}, zs);
+    P.z = zs;
+    if (!free)
+        for (int i = 0; i < M; i++) P.z[i] = sim.apply(zs[i]);
+    for (Vec2 q : P.z) P.zz += dot(q, q);
+    /* all integer shifts from one base sampling */
+    mvec<Vec2> wb;
+    sample_closed(d, 0, M, free ? d.centroid : Vec2{0, 0}, wb);
+    double wwb = 0;
+    for (Vec2 q : wb) wwb += dot(q, q);
+    int best = 0;
+    double best_r = std::numeric_limits<double>::infinity();
+    for (int k = 0; k < M; k++) {
+        double cre = 0, cim = 0;
+        for (int i = 0, m = k; i < M; i++, m = m + 1 == M ? 0 : m + 1) {
+            cre += P.z[i].x * wb[m].x + P.z[i].y * wb[m].y;
+            cim += P.z[i].x * wb[m].y - P.z[i].y * wb[m].x;
+        }
+        double r = free ? wwb - (P.zz > 0 ? (cre * cre + cim * cim) / P.zz : 0) : wwb + P.zz - 2 * cre;
+        if (r < best_r) {
+            best_r = r;
+            best = k;
+        }
+    }
+    double lo = best - 1.0, hi = best + 1.0;
+    const double g = 0.6180339887498949;
+    double x1 = hi - g * (hi - lo), x2 = lo + g * (hi - lo);
+    double f1 = P.residual(x1), f2 = P.residual(x2);
+    for (int it = 0; it < 40; it++) {
+        if (f1 <= f2) {
+            hi = x2; x2 = x1; f2 = f1;
+            x1 = hi - g * (hi - lo);
+            f1 = P.residual(x1);
+        } else {
+            lo = x1; x1 = x2; f1 = f2;
+            x2 = lo + g * (hi - lo);
+            f2 = P.residual(x2);
+        }
+    }
+    double off = 0.5 * (lo + hi);
+    if (P.residual(best) <= P.residual(off)) off = best;
+    if (free) {
+        double are = 1, aim = 0;
+        P.residual(off, &are, &aim);
+        sim.re = are;
+        sim.im = aim;
+        sim.cz = s.centroid;
+        sim.cw = d.centroid;
+    }
+    return off;
+}
+
+/* The nesting of one side's outlines: each one's parent is the smallest outline containing its
+ * first point (exact test), found among the larger ones. Kinds must follow the depth: an
+ * outline at even depth is a boundary, at odd depth a hole; else a message naming it. */
+bool pair_nesting(mvec<PairOutline> &O, const char *side, morph_diagnostic *diag, morph_status *st) {
+    const int n = (int)O.size();
+    mvec<int> order(n);
+    for (int i = 0; i < n; i++) order[i] = i;
+    std::sort(order.begin(), order.end(), [&](int a, int b) {
+        return O[a].area > O[b].area || (O[a].area == O[b].area && a < b);
+    });
+    mvec<double> bx0(n), by0(n), bx1(n), by1(n);
+    for (int i = 0; i < n; i++) {
+        bx0[i] = by0[i] = 1e300;
+        bx1[i] = by1[i] = -1e300;
+        for (Vec2 q : O[i].p) {
+            bx0[i] = std::min(bx0[i], q.x); bx1[i] = std::max(bx1[i], q.x);
+            by0[i] = std::min(by0[i], q.y); by1[i] = std::max(by1[i], q.y);
+        }
+    }
+    for (int r = 0; r < n; r++) {
+        int i = order[r];
+        Vec2 q = O[i].p[0];
+        for (int s = r - 1; s >= 0; s--) {
+            int j = order[s];
+            if (q.x < bx0[j] || q.x > bx1[j] || q.y < by0[j] || q.y > by1[j]) continue;
+            if (point_in_poly(O[j].p, q) == 1) {
+                O[i].parent = j;
+                O[i].depth = O[j].depth + 1;
+                break;
+            }
+        }
+        if (O[i].parent >= 0) O[O[i].parent].children.push_back(i);
+    }
+    for (int i = 0; i < n; i++) std::sort(O[i].children.begin(), O[i].children.end());
+    for (int i = 0; i < n; i++) {
+        bool hole = O[i].depth % 2 != 0;
+        if ((O[i].kind == MORPH_HOLE) == hole) continue;
+        if (diag) {
+            diag->constraint = O[i].index;
+            diag->side = side[0] == 's' ? MORPH_SRC : MORPH_DST;
+            diag->x = O[i].p[0].x;
+            diag->y = O[i].p[0].y;
+        }
+        if (O[i].kind == MORPH_HOLE) {
+            *st = MORPH_ERR_HOLE_OUTSIDE;
+            diag_set(diag, *st, "morph_pair_outlines: %s outline %d is a hole but lies in no boundary (depth %d)", side,
+                     O[i].index, O[i].depth);
+        } else {
+            *st = MORPH_ERR_INVALID_ARGUMENT;
+            diag_set(diag, *st, "morph_pair_outlines: %s outline %d is a boundary directly inside boundary %d", side,
+                     O[i].index, O[O[i].parent].index);
+        }
+        return false;
+    }
+    return true;
+}
+
+/* Greedy matching of two lists of outlines by a cost (smallest first, ties by indices): the
+ * pairs, and the first outline of the longer list left without a partner (-1 when none). */
+template <class Cost>
+void pair_match(const mvec<int> &a, const mvec<int> &b, Cost cost, mvec<std::pair<int, int>> &pairs, int *left_a,
+                int *left_b) {
+    struct C {
+        double c;
+        int i, j;
+    };
+    mvec<C> all;
+    for (size_t i = 0; i < a.size(); i++)
+        for (size_t j = 0; j < b.size(); j++) all.push_back({cost(a[i], b[j]), (int)i, (int)j});
+    mvec<char> ua(a.size(), 0), ub(b.size(), 0);
+    for (C &c : all)
+        if (!(c.c == c.c)) c.c = std::numeric_limits<double>::infinity();
+    std::sort(all.begin(), all.end(), [](const C &x, const C &y) {
+        return x.c < y.c || (x.c == y.c && (x.i < y.i || (x.i == y.i && x.j < y.j)));
+    });
+    for (const C &c : all) {
+        if (ua[c.i] || ub[c.j]) continue;
+        ua[c.i] = ub[c.j] = 1;
+        pairs.push_back({a[c.i], b[c.j]});
+    }
+    std::sort(pairs.begin(), pairs.end());
+    *left_a = *left_b = -1;
+    for (size_t i = 0; i < a.size(); i++)
+        if (!ua[i]) { *left_a = a[i]; break; }
+    for (size_t j = 0; j < b.size(); j++)
+        if (!ub[j]) { *left_b = b[j]; break; }
+}
+
+/* A matched pair of outlines, resampled: N points from each one's aligned start. */
+struct PairedOutline {
+    morph_kind kind;
+    mvec<Vec2> src, dst;
+};
+
+struct PairJob {
+    int s, d;        /* outlines (-1, -1: the virtual root of all) */
+    Similarity sim;  /* the component root's, once aligned */
+};
+
+const char *depth_word(int depth) { return depth % 2 ? "hole" : depth ? "island" : "outline"; }
+
+/* Names an unpaired outline in the diagnostic: its side, index, kind, area and centroid. */
+morph_status pair_unpaired(const mvec<PairOutline> &O, int k, int side, const mvec<PairOutline> &other_side,
+                           int parent_other, morph_diagnostic *diag) {
+    const PairOutline &o = O[k];
+    const char *sn = side == MORPH_SRC ? "src" : "dst", *on = side == MORPH_SRC ? "dst" : "src";
+    int count_other = 0, count_here = 0;
+    if (parent_other >= 0) count_other = (int)other_side[parent_other].children.size();
+    else for (const PairOutline &q : other_side) count_other += q.parent < 0;
+    if (o.parent >= 0) count_here = (int)O[o.parent].children.size();
+    else for (const PairOutline &q : O) count_here += q.parent < 0;
+    if (diag) {
+        diag->constraint = o.index;
+        diag->side = side;
+        diag->x = o.centroid.x;
+        diag->y = o.centroid.y;
+    }
+    if (o.parent >= 0)
+        diag_set(diag, MORPH_ERR_TOPOLOGY,
+                 "%s outline %d (a %s inside %s outline %d, area %.1f px^2 at (%.1f, %.1f)) has no partner in %s: "
+                 "there it has %d %s%s where %s has %d",
+                 sn, o.index, depth_word(o.depth), sn, O[o.parent].index, o.area, o.centroid.x, o.centroid.y, on,
+                 count_other, depth_word(o.depth), count_other == 1 ? "" : "s", sn, count_here);
+    else
+        diag_set(diag, MORPH_ERR_TOPOLOGY,
+                 "%s outline %d (area %.1f px^2 at (%.1f, %.1f)) has no partner in %s: %s has %d outer outline%s, "
+                 "%s %d",
+                 sn, o.index, o.area, o.centroid.x, o.centroid.y, on, on, count_other, count_other == 1 ? "" : "s", sn,
+                 count_here);
+    return MORPH_ERR_TOPOLOGY;
+}
+
+/* Pairs the outlines of two shapes top-down through their nesting and aligns each pair. Roots
+ * are matched by position in the box of all roots and by their share of the roots' area;
+ * outlines inside a matched pair by where the component's similarity puts them and by their
+ * area against the scaled one. Each pair is then resampled with the same count (spacing along
+ * the longer one) from the source's first point and the target's aligned start. */
+morph_status pair_all(mvec<PairOutline> &S, mvec<PairOutline> &D, double spacing, mvec<PairedOutline> &out,
+                      morph_diagnostic *diag) {
+    const int M = 256;
+    mvec<int> roots_s, roots_d;
+    for (int i = 0; i < (int)S.size(); i++)
+        if (S[i].parent < 0) roots_s.push_back(i);
+    for (int i = 0; i < (int)D.size(); i++)
+        if (D[i].parent < 0) roots_d.push_back(i);
+    auto frame = [](const mvec<PairOutline> &O, const mvec<int> &r, Vec2 &lo, double &ext, double &area) {
+        double x0 = 1e300, y0 = 1e300, x1 = -1e300, y1 = -1e300;
+        area = 0;
+        for (int i : r) {
+            for (Vec2 q : O[i].p) {
+                x0 = std::min(x0, q.x); x1 = std::max(x1, q.x);
+                y0 = std::min(y0, q.y); y1 = std::max(y1, q.y);
+            }
+            area += O[i].area;
+        }
+        lo = {x0, y0};
+        ext = std::max(std::max(x1 - x0, y1 - y0), 1e-300);
+    };
+    Vec2 ls, ld;
+    double es, ed, as, ad;
+    frame(S, roots_s, ls, es, as);
+    frame(D, roots_d, ld, ed, ad);
+    auto root_cost = [&](int i, int j) {
+        Vec2 u = (1 / es) * (S[i].centroid - ls), v = (1 / ed) * (D[j].centroid - ld);
+        double r = std::log((D[j].area / ad) / (S[i].area / as));
+        return dot(u - v, u - v) + r * r;
+    };
+    mvec<PairJob> stack;
+    {
+        mvec<std::pair<int, int>> pairs;
+        int la, lb;
+        pair_match(roots_s, roots_d, root_cost, pairs, &la, &lb);
+        if (la >= 0) return pair_unpaired(S, la, MORPH_SRC, D, -1, diag);
+        if (lb >= 0) return pair_unpaired(D, lb, MORPH_DST, S, -1, diag);
+        for (size_t k = pairs.size(); k-- > 0;) stack.push_back({pairs[k].first, pairs[k].second, Similarity()});
+    }
+    while (!stack.empty()) {
+        PairJob jb = stack.back();
+        stack.pop_back();
+        const PairOutline &s = S[jb.s], &d = D[jb.d];
+        bool root = s.parent < 0;
+        Similarity sim = jb.sim;
+        double off = align_offset(s, d, root, sim, M);
+        PairedOutline po;
+        po.kind = s.depth % 2 ? MORPH_HOLE : MORPH_BOUNDARY;
+        double L = std::max(s.cum.back(), d.cum.back());
+        double nn = std::ceil(L / spacing);
+        int N = (int)std::max(8.0, std::min(nn, (double)(1 << 20)));
+        sample_closed(s, 0, N, {0, 0}, po.src);
+        sample_closed(d, off * N / M, N, {0, 0}, po.dst);
+        out.push_back(std::move(po));
+        double scale2 = sim.re * sim.re + sim.im * sim.im;
+        auto child_cost = [&](int i, int j) {
+            Vec2 p = sim.apply(S[i].centroid) - D[j].centroid;
+            double r = std::log(D[j].area / (scale2 * S[i].area));
+            return dot(p, p) / (scale2 * std::fabs(s.area)) + r * r;
+        };
+        mvec<std::pair<int, int>> pairs;
+        int la, lb;
+        pair_match(s.children, d.children, child_cost, pairs, &la, &lb);
+        if (la >= 0) return pair_unpaired(S, la, MORPH_SRC, D, jb.d, diag);
+        if (lb >= 0) return pair_unpaired(D, lb, MORPH_DST, S, jb.s, diag);
+        for (size_t k = pairs.size(); k-- > 0;) stack.push_back({pairs[k].first, pairs[k].second, sim});
+    }
+    return MORPH_OK;
+}
+
+} /* namespace */
+/* ============================================================================================
  * [SECTION] FILE FORMAT
  * Job: the .morph reader (the constraint file format, version 1)
  *
@@ -11091,6 +11854,207 @@ MORPH_API morph_status morph_shape_get(const morph_shape *shape, int i, morph_ki
         for (size_t k = 0; k < c.pts.size(); k++) { xy[2 * k] = c.pts[k].x; xy[2 * k + 1] = c.pts[k].y; }
     }
     return MORPH_OK;
+}
+
+/* Why an image view is unusable, for a diagnostic (null when image_ok accepts it). */
+static const char *image_problem(const morph_image *im, char *buf, size_t n) {
+    if (!im || !im->data) return "the image or its pixels are null";
+    if (im->width <= 0 || im->height <= 0 || im->width > kMaxImageSide || im->height > kMaxImageSide) {
+        std::snprintf(buf, n, "image size %dx%d (each side 1..%d)", im->width, im->height, kMaxImageSide);
+        return buf;
+    }
+    if (im->channels != 1 && im->channels != 3 && im->channels != 4) {
+        std::snprintf(buf, n, "%d channels (1, 3 or 4)", im->channels);
+        return buf;
+    }
+    std::snprintf(buf, n, "stride %d (at least a row, %d bytes, and below 2^31)", im->stride, im->width * im->channels);
+    return buf;
+}
+
+MORPH_API morph_status morph_trace(const morph_image *image, int channel, const morph_trace_options *options,
+                                   morph_shape *shape, morph_trace_info *info, morph_diagnostic *diag) {
+    diag_clear(diag);
+    if (info) std::memset(info, 0, sizeof *info);
+    if (!shape) {
+        diag_set(diag, MORPH_ERR_INVALID_ARGUMENT, "morph_trace: null shape");
+        return MORPH_ERR_INVALID_ARGUMENT;
+    }
+    int stride = 0;
+    if (!image_ok(image, false, &stride)) {
+        char buf[160];
+        diag_set(diag, MORPH_ERR_IMAGE, "morph_trace: unusable image: %s", image_problem(image, buf, sizeof buf));
+        return MORPH_ERR_IMAGE;
+    }
+    int ch = channel == -1 ? image->channels - 1 : channel;
+    if (ch < 0 || ch >= image->channels) {
+        diag_set(diag, MORPH_ERR_INVALID_ARGUMENT, "morph_trace: channel %d of a %d-channel image (0..%d, or -1 for the last)",
+                 channel, image->channels, image->channels - 1);
+        return MORPH_ERR_INVALID_ARGUMENT;
+    }
+    morph_trace_options o;
+    std::memset(&o, 0, sizeof o);
+    if (options) o = *options;
+    if (o.threshold < 0 || o.threshold > 255 || !std::isfinite(o.tolerance) || !std::isfinite(o.min_area) || o.min_area < 0) {
+        diag_set(diag, MORPH_ERR_INVALID_ARGUMENT,
+                 "morph_trace: threshold %d (1..255, 0 = 128), tolerance %g (finite), min_area %g (finite, >= 0)",
+                 o.threshold, o.tolerance, o.min_area);
+        return MORPH_ERR_INVALID_ARGUMENT;
+    }
+    const int threshold = o.threshold ? o.threshold : 128;
+    const double tol = o.tolerance == 0 ? 0.25 : o.tolerance;
+    const double min_area = o.min_area > 0 ? o.min_area : 16.0;
+    AllocScope scope(&shape->hook);
+    return guarded(diag, [&]() {
+        TraceResult R;
+        trace_outlines(*image, stride, ch, threshold, o.invert != 0, tol, min_area, R);
+        if (R.polys.empty()) {
+            if (R.dropped)
+                diag_set(diag, MORPH_ERR_NO_INTERIOR,
+                         "morph_trace: all %d outlines of channel %d at threshold %d enclose less than %g px^2", R.dropped,
+                         ch, threshold, min_area);
+            else
+                diag_set(diag, MORPH_ERR_NO_INTERIOR, "morph_trace: no pixel of channel %d is %s the threshold %d", ch,
+                         o.invert ? "below" : "at or above", threshold);
+            return MORPH_ERR_NO_INTERIOR;
+        }
+        const size_t before = shape->items.size();
+        if (before + R.polys.size() > (1u << 20)) {
+            diag_set(diag, MORPH_ERR_LIMIT, "morph_trace: %zu outlines would make the shape longer than 2^20 constraints",
+                     R.polys.size());
+            return MORPH_ERR_LIMIT;
+        }
+        int points = 0, holes = 0;
+        try {
+            for (size_t k = 0; k < R.polys.size(); k++) {
+                ShapeConstraint c;
+                c.kind = R.kind[k];
+                c.pts.swap(R.polys[k]);
+                std::memset(c.circle, 0, sizeof c.circle);
+                std::memset(&c.opt, 0, sizeof c.opt);
+                points += (int)c.pts.size();
+                holes += c.kind == MORPH_HOLE;
+                shape->items.push_back(std::move(c));
+            }
+        } catch (...) {
+            shape->items.erase(shape->items.begin() + (std::ptrdiff_t)before, shape->items.end());
+            throw;
+        }
+        if (info) {
+            info->num_outlines = (int)R.polys.size();
+            info->num_holes = holes;
+            info->num_dropped = R.dropped;
+            info->num_traced_points = R.traced_points;
+            info->num_points = points;
+        }
+        return MORPH_OK;
+    });
+}
+
+/* One shape's constraints as pairing outlines; a kind other than boundary or hole, or an
+ * outline without area, is refused by name. */
+static morph_status pair_read(const morph_shape *sh, const char *side, mvec<PairOutline> &O, morph_diagnostic *diag) {
+    for (size_t i = 0; i < sh->items.size(); i++) {
+        const ShapeConstraint &c = sh->items[i];
+        if (diag) {
+            diag->constraint = (int)i;
+            diag->side = side[0] == 's' ? MORPH_SRC : MORPH_DST;
+        }
+        if (c.kind != MORPH_BOUNDARY && c.kind != MORPH_HOLE) {
+            diag_set(diag, MORPH_ERR_INVALID_ARGUMENT,
+                     "morph_pair_outlines: %s constraint %zu is a %s; only boundaries and holes are paired", side, i,
+                     kind_name(c.kind));
+            return MORPH_ERR_INVALID_ARGUMENT;
+        }
+        PairOutline o;
+        o.index = (int)i;
+        o.kind = c.kind;
+        o.p = c.pts;
+        if (o.p.size() < 3 || !(std::fabs(signed_area(o.p)) > 0)) {
+            diag_set(diag, MORPH_ERR_DEGENERATE_INPUT, "morph_pair_outlines: %s outline %zu encloses no area", side, i);
+            return MORPH_ERR_DEGENERATE_INPUT;
+        }
+        pair_outline_setup(o);
+        if (!std::isfinite(o.area) || !std::isfinite(o.cum.back()) || !std::isfinite(o.centroid.x) ||
+            !std::isfinite(o.centroid.y)) {
+            diag_set(diag, MORPH_ERR_NON_FINITE, "morph_pair_outlines: %s outline %zu overflows (area or length)", side, i);
+            return MORPH_ERR_NON_FINITE;
+        }
+        O.push_back(std::move(o));
+    }
+    if (diag) diag->constraint = diag->side = -1;
+    if (O.empty()) {
+        diag_set(diag, MORPH_ERR_INVALID_ARGUMENT, "morph_pair_outlines: the %s shape has no outlines", side);
+        return MORPH_ERR_INVALID_ARGUMENT;
+    }
+    return MORPH_OK;
+}
+
+/* Appends the pairs, each side under its own shape's allocator; on failure both shapes are cut
+ * back to their length before. */
+static void pair_append(const mvec<PairedOutline> &pairs, morph_shape *so, morph_shape *dout) {
+    const size_t ns = so->items.size(), nd = dout->items.size();
+    auto make = [](morph_kind kind, const mvec<Vec2> &p) {
+        ShapeConstraint c;
+        c.kind = kind;
+        c.pts.assign(p.begin(), p.end());
+        std::memset(c.circle, 0, sizeof c.circle);
+        std::memset(&c.opt, 0, sizeof c.opt);
+        c.opt.exact = 1;
+        return c;
+    };
+    try {
+        for (const PairedOutline &po : pairs) {
+            {
+                AllocScope s(&so->hook);
+                so->items.push_back(make(po.kind, po.src));
+            }
+            AllocScope d(&dout->hook);
+            dout->items.push_back(make(po.kind, po.dst));
+        }
+    } catch (...) {
+        {
+            AllocScope s(&so->hook);
+            so->items.erase(so->items.begin() + (std::ptrdiff_t)ns, so->items.end());
+        }
+        AllocScope d(&dout->hook);
+        dout->items.erase(dout->items.begin() + (std::ptrdiff_t)nd, dout->items.end());
+        throw;
+    }
+}
+
+MORPH_API morph_status morph_pair_outlines(const morph_shape *src, const morph_shape *dst,
+                                           const morph_pair_options *options, morph_shape *src_out,
+                                           morph_shape *dst_out, morph_diagnostic *diag) {
+    diag_clear(diag);
+    if (!src || !dst || !src_out || !dst_out || src_out == dst_out) {
+        diag_set(diag, MORPH_ERR_INVALID_ARGUMENT, "morph_pair_outlines: null shape, or src_out and dst_out the same");
+        return MORPH_ERR_INVALID_ARGUMENT;
+    }
+    morph_pair_options o;
+    std::memset(&o, 0, sizeof o);
+    if (options) o = *options;
+    if (!std::isfinite(o.spacing) || o.spacing < 0) {
+        diag_set(diag, MORPH_ERR_INVALID_ARGUMENT, "morph_pair_outlines: spacing %g (finite, >= 0)", o.spacing);
+        return MORPH_ERR_INVALID_ARGUMENT;
+    }
+    const double spacing = o.spacing > 0 ? o.spacing : 4.0;
+    AllocScope scope(&src_out->hook);
+    return guarded(diag, [&]() {
+        mvec<PairOutline> S, D;
+        morph_status st = pair_read(src, "src", S, diag);
+        if (st == MORPH_OK) st = pair_read(dst, "dst", D, diag);
+        if (st != MORPH_OK) return st;
+        if (!pair_nesting(S, "src", diag, &st) || !pair_nesting(D, "dst", diag, &st)) return st;
+        mvec<PairedOutline> pairs;
+        st = pair_all(S, D, spacing, pairs, diag);
+        if (st != MORPH_OK) return st;
+        if (src_out->items.size() + pairs.size() > (1u << 20) || dst_out->items.size() + pairs.size() > (1u << 20)) {
+            diag_set(diag, MORPH_ERR_LIMIT, "morph_pair_outlines: the shapes would hold more than 2^20 constraints");
+            return MORPH_ERR_LIMIT;
+        }
+        pair_append(pairs, src_out, dst_out);
+        return MORPH_OK;
+    });
 }
 
 MORPH_API morph_status morph_map_build(const morph_shape *src, const morph_shape *dst, const morph_map_options *options,

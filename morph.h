@@ -549,6 +549,75 @@ MORPH_API morph_status morph_mesh_export(const morph_map *map, double t, int src
                                          uint32_t *indices, int triangle_capacity);
 
 /* ============================================================================================
+ * Tracing: outlines from an image, and matched outline pairs from two traced shapes
+ * ========================================================================================== */
+
+/* Options of morph_trace; all zero means: threshold 128, 0.25 px tolerance, 16 px^2 floor. */
+typedef struct morph_trace_options {
+    int threshold;      /* a pixel is inside when its value is at least this, 1..255; the outline runs where
+                           the values, interpolated linearly between pixel centres, cross threshold - 0.5;
+                           0 = 128 */
+    int invert;         /* non-zero: inside where the value is below the threshold (dark on light) */
+    double tolerance;   /* simplification tolerance in px (every dropped vertex within it of the outline
+                           kept); 0 = 0.25 (outlines then stay within
+                           0.5 px of a smooth contour); negative = no simplification */
+    double min_area;    /* outlines enclosing less than this many px^2 are dropped (with everything in
+                           them); 0 = 16 */
+} morph_trace_options;
+
+/* Figures of one morph_trace call. */
+typedef struct morph_trace_info {
+    int num_outlines;       /* constraints appended: boundaries and holes */
+    int num_holes;
+    int num_dropped;        /* outlines under the area floor */
+    int num_traced_points;  /* marching-squares vertices of the kept outlines */
+    int num_points;         /* their vertices after simplification */
+} morph_trace_info;
+
+/* Traces the outlines of one channel of an image (channel 0..channels-1, or -1 for the last:
+ * the alpha of RGBA, the grey of a one-channel image) and appends them to `shape` as
+ * MORPH_BOUNDARY (outer outlines, and islands inside holes) and MORPH_HOLE constraints, in the
+ * order their first crossing is met scanning rows top to bottom. Marching squares on the
+ * pixel centres with linear interpolation (sub-pixel outlines); a saddle cell joins its two
+ * inside corners when the cell's mean reaches the level. Beyond the image everything is
+ * outside, so an opaque image traces as its rectangle. Each outline is then simplified by
+ * Douglas-Peucker with a topology check (Saalfeld): a shortcut is taken only when no vertex of
+ * any outline moves to its other side, so the outlines stay simple and never touch or cross one
+ * another; each keeps at least three vertices. Deterministic; allocations through the shape's
+ * allocator. Nothing is appended on failure. Errors: MORPH_ERR_IMAGE (unusable view, with the
+ * reason in diag), MORPH_ERR_INVALID_ARGUMENT (channel, options), MORPH_ERR_NO_INTERIOR (no pixel
+ * reaches the threshold, or every outline is under the area floor). info may be NULL. */
+MORPH_API morph_status morph_trace(const morph_image *image, int channel, const morph_trace_options *options,
+                                   morph_shape *shape, morph_trace_info *info, morph_diagnostic *diag);
+
+/* Options of morph_pair_outlines; all zero means 4 px spacing. */
+typedef struct morph_pair_options {
+    double spacing;     /* px between consecutive samples along the longer outline of each pair; 0 = 4 */
+} morph_pair_options;
+
+/* Pairs the outlines (boundaries and holes only) of two shapes, such as two traced ones, and
+ * appends the pairs to src_out and dst_out as `exact` constraints of equal point counts, ready
+ * for morph_map_build. Outlines are paired top-down through their nesting (holes inside
+ * boundaries, islands inside holes): outer outlines by position in the box of all of them and
+ * by their share of the area, inner ones by where their component's similarity puts them and by
+ * area. For each outer pair the target's start point is the one whose arc-length
+ * correspondence twists least: the cyclic shift of 256 samples that minimises the summed
+ * squared distance after the best similarity about the centroids (maximising
+ * |sum conj(z_i) w_i+k|), refined below one sample step; an inner pair's start minimises the
+ * distance to the prediction of its component's similarity, so a sprite rotated by any angle
+ * maps onto itself rotated, holes included. Both outlines of a pair are taken in the same
+ * orientation (a map never reverses one). Each pair is resampled with the same count from the
+ * source's first point and the target's aligned start. Errors: MORPH_ERR_TOPOLOGY when an
+ * outline has no partner (diag->constraint, diag->side and the message name it),
+ * MORPH_ERR_HOLE_OUTSIDE for a hole in no boundary, MORPH_ERR_INVALID_ARGUMENT for another kind
+ * of constraint or a boundary directly inside a boundary, MORPH_ERR_DEGENERATE_INPUT for an
+ * outline without area. Allocations through src_out's allocator (dst_out's for what it keeps);
+ * nothing is appended on failure. src_out and dst_out must differ. */
+MORPH_API morph_status morph_pair_outlines(const morph_shape *src, const morph_shape *dst,
+                                           const morph_pair_options *options, morph_shape *src_out,
+                                           morph_shape *dst_out, morph_diagnostic *diag);
+
+/* ============================================================================================
  * The .morph constraint file (format version 1)
  * ========================================================================================== */
 
