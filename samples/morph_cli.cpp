@@ -4,7 +4,10 @@
 //   morph deform  IMAGE.png EDIT.morph -o OUT.png [--fill inpaint|transparent|COLOR] [--gif FILE]
 //   morph inspect C.morph [--json]
 //   morph mesh    C.morph -o mesh.svg [--dense]
+//   morph trace   IMAGE.png [B.png] [-o OUT.morph] [--threshold A] [--tolerance PX]
 //   morph bench   SRC.png DST.png C.morph [--frames N]
+// frames, deform, inspect and mesh take --auto: outlines traced from the images' alpha, paired
+// and aligned, alone or added to a .morph file's features.
 //
 // Exit status: 0 success, 1 bad input (one line on stderr, FILE:LINE:COL where it applies),
 // 2 bad usage. `morph COMMAND --help` describes each command.
@@ -429,6 +432,192 @@ void make_dir(const std::string &dir) {
 }
 
 // ---------------------------------------------------------------------------------------------
+// Tracing: outlines from the images' alpha, paired and aligned (`morph trace`, `--auto`)
+
+std::vector<OptSpec> trace_specs() {
+    return {{"--threshold", nullptr, true}, {"--tolerance", nullptr, true}, {"--min-area", nullptr, true},
+            {"--channel", nullptr, true},   {"--invert", nullptr, false},   {"--pair-spacing", nullptr, true}};
+}
+
+const char *kTraceOptsHelp = "Tracing options (trace, and --auto):\n"
+                             "  --threshold A       a pixel is inside when its channel is at least A, 1..255 (default 128)\n"
+                             "  --tolerance PX      simplification tolerance, negative = none (default 0.25)\n"
+                             "  --min-area PX2      outlines enclosing less are dropped (default 16)\n"
+                             "  --channel N         the channel traced: 0 red, 1 green, 2 blue, 3 alpha (default 3)\n"
+                             "  --invert            inside where the channel is below the threshold\n"
+                             "  --pair-spacing PX   paired outlines: px between samples (default 4)\n";
+
+struct TraceSetup {
+    morph_trace_options opt;
+    morph_pair_options pair;
+    int channel = 3;
+};
+
+TraceSetup trace_setup(const Args &a) {
+    TraceSetup t;
+    std::memset(&t.opt, 0, sizeof t.opt);
+    std::memset(&t.pair, 0, sizeof t.pair);
+    if (a.has("--threshold")) t.opt.threshold = parse_int("--threshold", a.get("--threshold"), 1, 255);
+    if (a.has("--tolerance")) {
+        t.opt.tolerance = parse_double("--tolerance", a.get("--tolerance"), -1, 1e6);
+        if (t.opt.tolerance == 0) t.opt.tolerance = 1e-300; // zero means none to simplify, not the default
+    }
+    if (a.has("--min-area")) t.opt.min_area = parse_double("--min-area", a.get("--min-area"), 1e-9, 1e18);
+    if (a.has("--channel")) t.channel = parse_int("--channel", a.get("--channel"), 0, 3);
+    if (a.has("--invert")) t.opt.invert = 1;
+    if (a.has("--pair-spacing")) t.pair.spacing = parse_double("--pair-spacing", a.get("--pair-spacing"), 0.05, 1e6);
+    return t;
+}
+
+ShapePtr new_shape() {
+    morph_shape *s = nullptr;
+    if (morph_shape_create(nullptr, &s) != MORPH_OK) throw std::bad_alloc();
+    return ShapePtr(s);
+}
+
+ShapePtr trace_image(const std::string &path, Image &im, const TraceSetup &t, morph_trace_info *info) {
+    ShapePtr s = new_shape();
+    morph_image v = im.view();
+    morph_diagnostic d;
+    morph_status st = morph_trace(&v, t.channel, &t.opt, s.get(), info, &d);
+    if (st != MORPH_OK) bad_input("%s: %s", path.c_str(), d.message[0] ? d.message : morph_status_string(st));
+    return s;
+}
+
+// Traces a (and b; without b, a on both sides), pairs and aligns the outlines, and appends them
+// to src and dst.
+void add_traced(const std::string &pa, Image &a, const std::string *pb, Image *b, const TraceSetup &t,
+                morph_shape *src, morph_shape *dst, bool quiet) {
+    double t0 = now_ms();
+    morph_trace_info ia, ib;
+    ShapePtr sa = trace_image(pa, a, t, &ia);
+    ShapePtr sb = b ? trace_image(*pb, *b, t, &ib) : nullptr;
+    if (!b) ib = ia;
+    double t1 = now_ms();
+    morph_diagnostic d;
+    morph_status st = morph_pair_outlines(sa.get(), b ? sb.get() : sa.get(), &t.pair, src, dst, &d);
+    if (st != MORPH_OK)
+        bad_input("%s -> %s: %s", pa.c_str(), b ? pb->c_str() : pa.c_str(), d.message[0] ? d.message : morph_status_string(st));
+    note(quiet, "traced %d outline%s (%d hole%s) from %s%s in %.1f ms, paired in %.1f ms", ia.num_outlines,
+         ia.num_outlines == 1 ? "" : "s", ia.num_holes, ia.num_holes == 1 ? "" : "s", pa.c_str(),
+         b ? format(" and %d from %s", ib.num_outlines, pb->c_str()).c_str() : "", t1 - t0, now_ms() - t1);
+}
+
+bool is_morph_file(const std::string &p) {
+    return p.size() > 6 && (p.compare(p.size() - 6, 6, ".morph") == 0 || p.compare(p.size() - 6, 6, ".MORPH") == 0);
+}
+
+// The constraints of a command with --auto: the .morph given (if any) plus the outlines traced
+// from the images (one image: the same outlines on both sides).
+Loaded auto_constraints(const std::string *mpath, const std::string &pa, Image &a, const std::string *pb, Image *b,
+                        const Args &args, bool quiet) {
+    Loaded l;
+    if (mpath) {
+        l = load_morph(*mpath, a.w, a.h);
+    } else {
+        l.src = new_shape();
+        l.dst = new_shape();
+        std::memset(&l.info, 0, sizeof l.info);
+        l.info.version = 1;
+    }
+    add_traced(pa, a, pb, b, trace_setup(args), l.src.get(), l.dst.get(), quiet);
+    l.info.num_constraints = morph_shape_count(l.src.get());
+    return l;
+}
+
+// A shape's outlines as .morph blocks (src from a, dst from b); `exact` when the pairs are
+// sampled point for point.
+std::string morph_text(const morph_shape *a, const morph_shape *b, bool exact) {
+    std::string o;
+    auto coord = [](double v) {
+        std::string s = format("%.5f", v);
+        while (!s.empty() && s.back() == '0') s.pop_back();
+        if (!s.empty() && s.back() == '.') s.pop_back();
+        return s == "-0" ? std::string("0") : s;
+    };
+    for (int i = 0; i < morph_shape_count(a); ++i) {
+        const morph_shape *side[2] = {a, b};
+        morph_kind k;
+        int np = 0;
+        morph_shape_get(a, i, &k, &np, nullptr, 0, nullptr, nullptr);
+        o += format("%s%s\n", k == MORPH_HOLE ? "hole" : "boundary", exact ? " exact" : "");
+        for (int s = 0; s < 2; ++s) {
+            int n = 0;
+            morph_shape_get(side[s], i, nullptr, &n, nullptr, 0, nullptr, nullptr);
+            std::vector<double> xy((size_t)2 * n);
+            morph_shape_get(side[s], i, nullptr, nullptr, xy.data(), n, nullptr, nullptr);
+            o += s ? "  dst" : "  src";
+            for (int j = 0; j < n; ++j) {
+                if (j && j % 8 == 0) o += "\n     ";
+                o += " " + coord(xy[2 * j]) + " " + coord(xy[2 * j + 1]);
+            }
+            o += "\n";
+        }
+    }
+    return o;
+}
+
+void write_text(const char *path, const std::string &text) {
+    if (!path) {
+        std::fwrite(text.data(), 1, text.size(), stdout);
+        return;
+    }
+    std::FILE *f = std::fopen(path, "wb");
+    if (!f) bad_input("%s: cannot write: %s", path, std::strerror(errno));
+    bool ok = std::fwrite(text.data(), 1, text.size(), f) == text.size();
+    ok = (std::fclose(f) == 0) && ok;
+    if (!ok) bad_input("%s: cannot write", path);
+}
+
+const char *kTraceHelp =
+    "usage: morph trace IMAGE.png [-o OUT.morph] [options]\n"
+    "       morph trace A.png B.png -o PAIR.morph [options]\n"
+    "\n"
+    "Traces the outlines of an image's alpha channel (outer outlines as boundaries, their holes as\n"
+    "holes, islands in holes as boundaries again), simplified without touching or crossing, and\n"
+    "writes them as a .morph file with both sides the same, ready to edit. With two images, the\n"
+    "outlines of A (src) and B (dst) are paired by nesting, area and position and each pair aligned\n"
+    "(the start point and direction that twist the correspondence least), written as `exact` blocks\n"
+    "with equal counts. Without -o the file goes to standard output.\n"
+    "\n"
+    "  -o, --out FILE          the .morph file\n";
+
+int cmd_trace(int argc, char **argv) {
+    g_cmd = "morph trace";
+    std::vector<OptSpec> spec = {{"-o", "--out", true}};
+    for (const OptSpec &o : trace_specs()) spec.push_back(o);
+    Args a = parse_args(argc, argv, 2, spec);
+    if (a.help) {
+        std::fputs(kTraceHelp, stdout);
+        std::fputs(kTraceOptsHelp, stdout);
+        return 0;
+    }
+    if (a.pos.size() != 1 && a.pos.size() != 2) bad_usage("expected IMAGE.png or A.png B.png, got %zu file(s)", a.pos.size());
+    bool quiet = a.has("--quiet");
+    TraceSetup t = trace_setup(a);
+    Image ia = load_image(a.pos[0]);
+    std::string text = format("morph 1\n# traced from %s", a.pos[0].c_str());
+    if (a.pos.size() == 2) text += format(" (src) and %s (dst)", a.pos[1].c_str());
+    text += format("; threshold %d, channel %d\nsize %d %d\n", t.opt.threshold ? t.opt.threshold : 128, t.channel, ia.w, ia.h);
+    if (a.pos.size() == 1) {
+        morph_trace_info info;
+        ShapePtr s = trace_image(a.pos[0], ia, t, &info);
+        text += morph_text(s.get(), s.get(), false);
+        note(quiet, "%d outline%s (%d hole%s, %d dropped under the area floor), %d points (%d traced)", info.num_outlines,
+             info.num_outlines == 1 ? "" : "s", info.num_holes, info.num_holes == 1 ? "" : "s", info.num_dropped,
+             info.num_points, info.num_traced_points);
+    } else {
+        Image ib = load_image(a.pos[1]);
+        ShapePtr s = new_shape(), d = new_shape();
+        add_traced(a.pos[0], ia, &a.pos[1], &ib, t, s.get(), d.get(), quiet);
+        text += morph_text(s.get(), d.get(), true);
+    }
+    write_text(a.get("-o"), text);
+    if (a.has("-o")) note(quiet, "wrote %s", a.get("-o"));
+    return 0;
+}
+
+// ---------------------------------------------------------------------------------------------
 // Pixels
 
 // Straight-alpha RGBA over an opaque colour, into RGB or RGBA (alpha 255).
@@ -526,9 +715,11 @@ std::vector<OptSpec> gif_specs() {
 
 const char *kFramesHelp =
     "usage: morph frames SRC.png DST.png C.morph -o DIR [options]\n"
+    "       morph frames SRC.png DST.png [C.morph] --auto -o DIR [options]\n"
     "\n"
     "Renders the morph from SRC (frame 0) to DST (the last frame) as DIR/frame_000.png ...\n"
-    "-o may be left out when --gif or --strip is given.\n"
+    "-o may be left out when --gif or --strip is given. --auto traces the outlines of both\n"
+    "images' alpha, pairs and aligns them, and adds them to C.morph's features (or uses them alone).\n"
     "\n"
     "  -o, --out DIR           directory for the frames (created if missing)\n"
     "  -n, --count N           number of frames, at least 2 (default 30)\n"
@@ -577,13 +768,19 @@ int cmd_frames(int argc, char **argv) {
                                  {"--background", nullptr, true}, {"--quality", nullptr, true},
                                  {"--threads", nullptr, true}};
     for (const OptSpec &o : gif_specs()) spec.push_back(o);
+    spec.push_back({"--auto", nullptr, false});
+    for (const OptSpec &o : trace_specs()) spec.push_back(o);
     Args a = parse_args(argc, argv, 2, spec);
     if (a.help) {
         std::fputs(kFramesHelp, stdout);
         std::fputs(kMapHelp, stdout);
+        std::fputs(kTraceOptsHelp, stdout);
         return 0;
     }
-    if (a.pos.size() != 3) bad_usage("expected SRC.png DST.png C.morph, got %zu file(s)", a.pos.size());
+    const bool autom = a.has("--auto");
+    if (autom && a.pos.size() != 2 && a.pos.size() != 3)
+        bad_usage("--auto: expected SRC.png DST.png [C.morph], got %zu file(s)", a.pos.size());
+    if (!autom && a.pos.size() != 3) bad_usage("expected SRC.png DST.png C.morph (or --auto), got %zu file(s)", a.pos.size());
     if (!a.has("-o") && !a.has("--gif") && !a.has("--strip")) bad_usage("nothing to write: give -o DIR, --gif or --strip");
     bool quiet = a.has("--quiet");
     int n = a.has("-n") ? parse_int("-n", a.get("-n"), 2, 100000) : 30;
@@ -613,9 +810,11 @@ int cmd_frames(int argc, char **argv) {
     double hold = a.has("--hold") ? parse_double("--hold", a.get("--hold"), 0, 60) : 0.6;
     morph_map_options mo = map_options(a);
 
-    const std::string &sp = a.pos[0], &dp = a.pos[1], &mp = a.pos[2];
+    const std::string &sp = a.pos[0], &dp = a.pos[1];
+    const std::string mp = a.pos.size() == 3 ? a.pos[2] : sp + " -> " + dp + " (traced)";
     Image src = load_image(sp), dst = load_image(dp);
-    Loaded l = load_morph(mp, src.w, src.h);
+    Loaded l = autom ? auto_constraints(a.pos.size() == 3 ? &a.pos[2] : nullptr, sp, src, &dp, &dst, a, quiet)
+                     : load_morph(mp, src.w, src.h);
     check_size(mp, l.info, sp, src, quiet);
     MapPtr map = build_map(mp, l, mo, quiet);
 
@@ -690,9 +889,11 @@ int cmd_frames(int argc, char **argv) {
 
 const char *kDeformHelp =
     "usage: morph deform IMAGE.png EDIT.morph -o OUT.png [options]\n"
+    "       morph deform IMAGE.png [EDIT.morph] --auto [--target B.png] -o OUT.png [options]\n"
     "\n"
     "Applies an edit to one image: each constraint's src is where a feature is, its dst where it\n"
-    "goes. The area the shape leaves is filled as --fill says.\n"
+    "goes. The area the shape leaves is filled as --fill says. --auto adds the outlines traced\n"
+    "from IMAGE's alpha: kept where they are, or moved onto B.png's outlines with --target.\n"
     "\n"
     "  -o, --out OUT.png       the edited image\n"
     "  --fill inpaint|transparent|COLOR\n"
@@ -710,13 +911,22 @@ int cmd_deform(int argc, char **argv) {
     std::vector<OptSpec> spec = {{"-o", "--out", true},     {"--fill", nullptr, true},    {"-n", "--count", true},
                                  {"--ease", nullptr, true}, {"--quality", nullptr, true}, {"--threads", nullptr, true}};
     for (const OptSpec &o : gif_specs()) spec.push_back(o);
+    spec.push_back({"--auto", nullptr, false});
+    spec.push_back({"--target", nullptr, true});
+    for (const OptSpec &o : trace_specs()) spec.push_back(o);
     Args a = parse_args(argc, argv, 2, spec);
     if (a.help) {
         std::fputs(kDeformHelp, stdout);
         std::fputs(kMapHelp, stdout);
+        std::fputs(kTraceOptsHelp, stdout);
         return 0;
     }
-    if (a.pos.size() != 2) bad_usage("expected IMAGE.png EDIT.morph, got %zu file(s)", a.pos.size());
+    const bool autom = a.has("--auto");
+    if (a.has("--target") && !autom) bad_usage("--target goes with --auto");
+    if (autom && (a.pos.size() < 1 || a.pos.size() > 2))
+        bad_usage("--auto: expected IMAGE.png [EDIT.morph], got %zu file(s)", a.pos.size());
+    if (autom && a.pos.size() == 1 && !a.has("--target")) bad_usage("--auto: nothing to edit: give EDIT.morph or --target B.png");
+    if (!autom && a.pos.size() != 2) bad_usage("expected IMAGE.png EDIT.morph, got %zu file(s)", a.pos.size());
     if (!a.has("-o") && !a.has("--gif")) bad_usage("nothing to write: give -o OUT.png (and/or --gif FILE)");
     bool quiet = a.has("--quiet");
     int n = a.has("-n") ? parse_int("-n", a.get("-n"), 2, 100000) : 30;
@@ -733,9 +943,14 @@ int cmd_deform(int argc, char **argv) {
     double hold = a.has("--hold") ? parse_double("--hold", a.get("--hold"), 0, 60) : 0.6;
     morph_map_options mo = map_options(a);
 
-    const std::string &ip = a.pos[0], &mp = a.pos[1];
-    Image img = load_image(ip);
-    Loaded l = load_morph(mp, img.w, img.h);
+    const std::string &ip = a.pos[0];
+    const std::string tp = a.get("--target", "");
+    const std::string mp = a.pos.size() == 2 ? a.pos[1] : ip + " -> " + tp + " (traced)";
+    Image img = load_image(ip), target;
+    if (!tp.empty()) target = load_image(tp);
+    Loaded l = autom ? auto_constraints(a.pos.size() == 2 ? &a.pos[1] : nullptr, ip, img, tp.empty() ? nullptr : &tp,
+                                        tp.empty() ? nullptr : &target, a, quiet)
+                     : load_morph(mp, img.w, img.h);
     check_size(mp, l.info, ip, img, quiet);
     MapPtr map = build_map(mp, l, mo, quiet);
 
@@ -783,8 +998,10 @@ int cmd_deform(int argc, char **argv) {
 
 const char *kInspectHelp =
     "usage: morph inspect C.morph [--json] [--size W,H]\n"
+    "       morph inspect [C.morph] A.png [B.png] --auto [--json]\n"
     "\n"
     "Reads the file, builds the map and prints its figures; exit status 1 when either fails.\n"
+    "--auto adds the outlines traced from A's (and B's) alpha, paired and aligned.\n"
     "\n"
     "  --json                  one JSON object on stdout (status, code and message on an error)\n"
     "  --size W,H              the image size for a `frame` file without a size line\n";
@@ -817,39 +1034,81 @@ void parse_size_opt(const Args &a, int *w, int *h) {
 
 const char *side_name(int s) { return s == MORPH_SRC ? "src" : s == MORPH_DST ? "dst" : nullptr; }
 
+// The files of inspect and mesh with --auto: one .morph (optional) and one or two images.
+struct AutoFiles {
+    const std::string *morph = nullptr;
+    std::vector<std::string> images;
+    std::string label;
+    Image a, b;
+    Loaded load(const Args &args, bool quiet) {
+        a = load_image(images[0]);
+        if (images.size() == 2) b = load_image(images[1]);
+        return auto_constraints(morph, images[0], a, images.size() == 2 ? &images[1] : nullptr,
+                                images.size() == 2 ? &b : nullptr, args, quiet);
+    }
+};
+
+AutoFiles auto_files(const Args &a) {
+    AutoFiles f;
+    for (const std::string &p : a.pos) {
+        if (is_morph_file(p)) {
+            if (f.morph) bad_usage("--auto: two .morph files");
+            f.morph = &p;
+        } else {
+            f.images.push_back(p);
+        }
+    }
+    if (f.images.empty() || f.images.size() > 2)
+        bad_usage("--auto: expected [C.morph] A.png [B.png], got %zu image(s)", f.images.size());
+    f.label = f.morph ? *f.morph : f.images[0] + (f.images.size() == 2 ? " -> " + f.images[1] : "") + " (traced)";
+    return f;
+}
+
+// Errors of inspect are reported here rather than thrown so that --json can describe them.
+int inspect_error(bool json, morph_status st, const std::string &line, const morph_diagnostic *d) {
+    if (json) {
+        std::string o = format("{\"status\": \"error\", \"code\": %d, \"error\": %s, \"message\": %s", (int)st,
+                               json_str(morph_status_string(st)).c_str(), json_str(line.c_str()).c_str());
+        if (d && d->line > 0) o += format(", \"line\": %d", d->line);
+        if (d && d->line > 0 && d->column > 0) o += format(", \"column\": %d", d->column);
+        if (d && d->constraint >= 0) o += format(", \"constraint\": %d", d->constraint);
+        if (d && side_name(d->side)) o += format(", \"side\": \"%s\"", side_name(d->side));
+        if (d && d->inverted_count > 0) o += format(", \"inverted_count\": %d", d->inverted_count);
+        if (d && d->suggest_sample >= 0)
+            o += format(", \"suggest\": {\"sample\": %d, \"x\": %.17g, \"y\": %.17g}", d->suggest_sample, d->suggest_x,
+                        d->suggest_y);
+        std::printf("%s}\n", o.c_str());
+    }
+    std::fprintf(stderr, "%s\n", line.c_str());
+    return 1;
+}
+
+int cmd_inspect_with(const Args &a, Loaded &l, const std::string &mp);
+
+int inspect_auto(const Args &a) {
+    AutoFiles f = auto_files(a);
+    Loaded l = f.load(a, a.has("--quiet") || a.has("--json"));
+    return cmd_inspect_with(a, l, f.label);
+}
+
 int cmd_inspect(int argc, char **argv) {
     g_cmd = "morph inspect";
-    Args a = parse_args(argc, argv, 2, {{"--json", nullptr, false}, {"--size", nullptr, true}});
+    std::vector<OptSpec> spec = {{"--json", nullptr, false}, {"--size", nullptr, true}, {"--auto", nullptr, false}};
+    for (const OptSpec &o : trace_specs()) spec.push_back(o);
+    Args a = parse_args(argc, argv, 2, spec);
     if (a.help) {
         std::fputs(kInspectHelp, stdout);
         std::fputs(kMapHelp, stdout);
+        std::fputs(kTraceOptsHelp, stdout);
         return 0;
     }
+    if (a.has("--auto")) return inspect_auto(a);
     if (a.pos.size() != 1) bad_usage("expected one C.morph file, got %zu", a.pos.size());
     bool json = a.has("--json");
     int fw, fh;
     parse_size_opt(a, &fw, &fh);
-    morph_map_options mo = map_options(a);
+    (void)map_options(a); // bad options are bad usage before the file is read
     const std::string &mp = a.pos[0];
-
-    // Errors are reported here rather than thrown so that --json can describe them.
-    auto report_error = [&](morph_status st, const std::string &line, const morph_diagnostic *d) {
-        if (json) {
-            std::string o = format("{\"status\": \"error\", \"code\": %d, \"error\": %s, \"message\": %s", (int)st,
-                                   json_str(morph_status_string(st)).c_str(), json_str(line.c_str()).c_str());
-            if (d && d->line > 0) o += format(", \"line\": %d", d->line);
-            if (d && d->line > 0 && d->column > 0) o += format(", \"column\": %d", d->column);
-            if (d && d->constraint >= 0) o += format(", \"constraint\": %d", d->constraint);
-            if (d && side_name(d->side)) o += format(", \"side\": \"%s\"", side_name(d->side));
-            if (d && d->inverted_count > 0) o += format(", \"inverted_count\": %d", d->inverted_count);
-            if (d && d->suggest_sample >= 0)
-                o += format(", \"suggest\": {\"sample\": %d, \"x\": %.17g, \"y\": %.17g}", d->suggest_sample, d->suggest_x,
-                            d->suggest_y);
-            std::printf("%s}\n", o.c_str());
-        }
-        std::fprintf(stderr, "%s\n", line.c_str());
-        return 1;
-    };
 
     morph_shape *s = nullptr, *d = nullptr;
     morph_file_info info;
@@ -860,14 +1119,22 @@ int cmd_inspect(int argc, char **argv) {
                            : diag.message[0]     ? std::string(diag.message)
                                                  : mp + ": " + morph_status_string(st);
         if (st == MORPH_ERR_PARSE && l_frame_size_missing(diag)) line += " (here: --size W,H)";
-        return report_error(st, line, &diag);
+        return inspect_error(json, st, line, &diag);
     }
     Loaded l;
     l.src.reset(s);
     l.dst.reset(d);
     l.info = info;
+    return cmd_inspect_with(a, l, mp);
+}
+
+// Builds the map of l and prints its figures.
+int cmd_inspect_with(const Args &a, Loaded &l, const std::string &mp) {
+    const bool json = a.has("--json");
+    const morph_file_info &info = l.info;
+    morph_map_options mo = map_options(a);
     Built b = try_build(l, mo);
-    if (b.status < 0) return report_error(b.status, diag_text(mp, b.status, b.diag), &b.diag);
+    if (b.status < 0) return inspect_error(json, b.status, diag_text(mp, b.status, b.diag), &b.diag);
 
     morph_map_info mi;
     morph_map_get_info(b.map.get(), &mi);
@@ -941,6 +1208,7 @@ int cmd_inspect(int argc, char **argv) {
 
 const char *kMeshHelp =
     "usage: morph mesh C.morph -o mesh.svg [--dense] [--size W,H]\n"
+    "       morph mesh [C.morph] A.png [B.png] --auto -o mesh.svg [--dense]\n"
     "\n"
     "Draws the source mesh (left) and the target mesh (right): constraints in colour (a dot marks\n"
     "each one's first point), inverted triangles filled red, polygon patches outlined in blue.\n"
@@ -986,20 +1254,27 @@ int orient(const double *a, const double *b, const double *c) {
 
 int cmd_mesh(int argc, char **argv) {
     g_cmd = "morph mesh";
-    Args a = parse_args(argc, argv, 2, {{"-o", "--out", true}, {"--dense", nullptr, false}, {"--size", nullptr, true}});
+    std::vector<OptSpec> spec = {{"-o", "--out", true}, {"--dense", nullptr, false}, {"--size", nullptr, true},
+                                 {"--auto", nullptr, false}};
+    for (const OptSpec &o : trace_specs()) spec.push_back(o);
+    Args a = parse_args(argc, argv, 2, spec);
     if (a.help) {
         std::fputs(kMeshHelp, stdout);
         std::fputs(kMapHelp, stdout);
+        std::fputs(kTraceOptsHelp, stdout);
         return 0;
     }
-    if (a.pos.size() != 1) bad_usage("expected one C.morph file, got %zu", a.pos.size());
+    const bool autom = a.has("--auto");
+    if (!autom && a.pos.size() != 1) bad_usage("expected one C.morph file, got %zu", a.pos.size());
     if (!a.has("-o")) bad_usage("give -o FILE.svg");
     bool dense = a.has("--dense"), quiet = a.has("--quiet");
     int fw, fh;
     parse_size_opt(a, &fw, &fh);
     morph_map_options mo = map_options(a);
-    const std::string &mp = a.pos[0];
-    Loaded l = load_morph(mp, fw, fh, true);
+    AutoFiles af;
+    if (autom) af = auto_files(a);
+    const std::string mp = !autom ? a.pos[0] : af.label;
+    Loaded l = autom ? af.load(a, quiet) : load_morph(mp, fw, fh, true);
     Built b = try_build(l, mo);
     bool folded = b.status == MORPH_ERR_FOLDOVER && b.diag.inverted_count > 0;
     if (b.status < 0 && !folded) bad_input("%s", diag_text(mp, b.status, b.diag).c_str());
@@ -1332,6 +1607,7 @@ const char *kHelp = "usage: morph COMMAND [ARGS] [OPTIONS]\n"
                     "  deform IMAGE.png EDIT.morph -o OUT.png  apply an edit (features moved on one image)\n"
                     "  inspect C.morph [--json]                check a file, build its map, print its figures\n"
                     "  mesh C.morph -o mesh.svg [--dense]      draw the source and target meshes\n"
+                    "  trace IMAGE.png [B.png] [-o OUT.morph]  outlines from alpha as a .morph (two images: paired)\n"
                     "  bench SRC.png DST.png C.morph           time the map build and one frame, as JSON\n"
                     "\n"
                     "`morph COMMAND --help` describes each one. Exit status: 0 success, 1 bad input,\n"
@@ -1369,7 +1645,8 @@ int main(int argc, char **argv) {
         if (cmd == "inspect") return cmd_inspect(argc, argv);
         if (cmd == "mesh") return cmd_mesh(argc, argv);
         if (cmd == "bench") return cmd_bench(argc, argv);
-        std::fprintf(stderr, "morph: unknown command `%s` (commands: frames, deform, inspect, mesh, bench; see morph --help)\n",
+        if (cmd == "trace") return cmd_trace(argc, argv);
+        std::fprintf(stderr, "morph: unknown command `%s` (commands: frames, deform, inspect, mesh, trace, bench; see morph --help)\n",
                      cmd.c_str());
         return 2;
     } catch (const CliError &e) {
