@@ -1,5 +1,5 @@
 #!/bin/sh
-# The three sample cases of samples/data, rendered with build/morph into out/ (or $OUT).
+# The four sample cases of samples/data, rendered with build/morph into out/ (or $OUT).
 # `make demo` builds everything and runs this from the repository root.
 set -e
 cd "$(dirname "$0")/.."
@@ -38,11 +38,19 @@ run "$MORPH" frames "$D/chelsea.png" "$D/astronaut_face.png" "$D/faces.morph" -o
 run "$MORPH" deform "$D/horse.png" "$D/horse_edit.morph" -o "$OUT/horse_edit.png" \
     --gif "$OUT/horse_edit.gif" --quiet
 
+# 4. A zero-input morph: a fish sprite into a bird sprite, both with a see-through eye. --auto
+#    traces their outlines from the alpha channels, pairs them (outline with outline, eye with
+#    eye) and aligns them; no constraint file.
+run "$MORPH" frames "$D/fish.png" "$D/bird.png" --auto -o "$OUT/sprites/" -n 24 \
+    --gif "$OUT/sprites.gif" --strip "$OUT/sprites_strip.png" --ease linear --background 244,238,228 \
+    --quality high --threads "$THREADS" --quiet
+
 echo
 echo "demo: wrote, in $(( $(date +%s) - start )) s:"
 for f in "$OUT/heads.gif" "$OUT/heads_strip.png" "$OUT/heads/" \
          "$OUT/faces.gif" "$OUT/faces_strip.png" "$OUT/faces/" \
-         "$OUT/horse_edit.png" "$OUT/horse_edit.gif"; do
+         "$OUT/horse_edit.png" "$OUT/horse_edit.gif" \
+         "$OUT/sprites.gif" "$OUT/sprites_strip.png" "$OUT/sprites/"; do
     if [ -e "$f" ]; then
         echo "  $f"
     else

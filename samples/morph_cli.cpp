@@ -484,23 +484,40 @@ ShapePtr trace_image(const std::string &path, Image &im, const TraceSetup &t, mo
     return s;
 }
 
-// Traces a (and b; without b, a on both sides), pairs and aligns the outlines, and appends them
-// to src and dst.
+// Traces a (and b; without b, a on both sides): the two traced shapes.
+struct Traced {
+    ShapePtr a, b;
+    morph_trace_info ia, ib;
+    double ms = 0;
+};
+
+Traced trace_pair_inputs(const std::string &pa, Image &a, const std::string *pb, Image *b, const TraceSetup &t) {
+    Traced r;
+    double t0 = now_ms();
+    r.a = trace_image(pa, a, t, &r.ia);
+    if (b) r.b = trace_image(*pb, *b, t, &r.ib);
+    else r.ib = r.ia;
+    r.ms = now_ms() - t0;
+    return r;
+}
+
+// Pairs and aligns the traced outlines and appends them to src and dst.
+void add_paired(const Traced &tr, const std::string &pa, const std::string *pb, const morph_pair_options &po,
+                morph_shape *src, morph_shape *dst) {
+    morph_diagnostic d;
+    morph_status st = morph_pair_outlines(tr.a.get(), tr.b ? tr.b.get() : tr.a.get(), &po, src, dst, &d);
+    if (st != MORPH_OK)
+        bad_input("%s -> %s: %s", pa.c_str(), pb ? pb->c_str() : pa.c_str(), d.message[0] ? d.message : morph_status_string(st));
+}
+
 void add_traced(const std::string &pa, Image &a, const std::string *pb, Image *b, const TraceSetup &t,
                 morph_shape *src, morph_shape *dst, bool quiet) {
-    double t0 = now_ms();
-    morph_trace_info ia, ib;
-    ShapePtr sa = trace_image(pa, a, t, &ia);
-    ShapePtr sb = b ? trace_image(*pb, *b, t, &ib) : nullptr;
-    if (!b) ib = ia;
+    Traced tr = trace_pair_inputs(pa, a, pb, b, t);
     double t1 = now_ms();
-    morph_diagnostic d;
-    morph_status st = morph_pair_outlines(sa.get(), b ? sb.get() : sa.get(), &t.pair, src, dst, &d);
-    if (st != MORPH_OK)
-        bad_input("%s -> %s: %s", pa.c_str(), b ? pb->c_str() : pa.c_str(), d.message[0] ? d.message : morph_status_string(st));
-    note(quiet, "traced %d outline%s (%d hole%s) from %s%s in %.1f ms, paired in %.1f ms", ia.num_outlines,
-         ia.num_outlines == 1 ? "" : "s", ia.num_holes, ia.num_holes == 1 ? "" : "s", pa.c_str(),
-         b ? format(" and %d from %s", ib.num_outlines, pb->c_str()).c_str() : "", t1 - t0, now_ms() - t1);
+    add_paired(tr, pa, pb, t.pair, src, dst);
+    note(quiet, "traced %d outline%s (%d hole%s) from %s%s in %.1f ms, paired in %.1f ms", tr.ia.num_outlines,
+         tr.ia.num_outlines == 1 ? "" : "s", tr.ia.num_holes, tr.ia.num_holes == 1 ? "" : "s", pa.c_str(),
+         b ? format(" and %d from %s", tr.ib.num_outlines, pb->c_str()).c_str() : "", tr.ms, now_ms() - t1);
 }
 
 bool is_morph_file(const std::string &p) {
@@ -508,21 +525,48 @@ bool is_morph_file(const std::string &p) {
 }
 
 // The constraints of a command with --auto: the .morph given (if any) plus the outlines traced
-// from the images (one image: the same outlines on both sides).
+// from the images (one image: the same outlines on both sides). Outlines of very different
+// shapes sampled densely can fold a coarse triangle the build cannot repair (an ear of three
+// samples on a convex stretch of the source against a straight or concave one in the target);
+// unless --pair-spacing is given, other sample spacings are tried until a map builds.
 Loaded auto_constraints(const std::string *mpath, const std::string &pa, Image &a, const std::string *pb, Image *b,
                         const Args &args, bool quiet) {
-    Loaded l;
-    if (mpath) {
-        l = load_morph(*mpath, a.w, a.h);
-    } else {
-        l.src = new_shape();
-        l.dst = new_shape();
-        std::memset(&l.info, 0, sizeof l.info);
-        l.info.version = 1;
+    TraceSetup t = trace_setup(args);
+    Traced tr = trace_pair_inputs(pa, a, pb, b, t);
+    morph_map_options mo = map_options(args);
+    std::vector<double> spacings = {4, 6, 8, 3, 5, 10};
+    if (args.has("--pair-spacing")) spacings.assign(1, t.pair.spacing);
+    auto attempt = [&](double spacing) {
+        Loaded l;
+        if (mpath) {
+            l = load_morph(*mpath, a.w, a.h);
+        } else {
+            l.src = new_shape();
+            l.dst = new_shape();
+            std::memset(&l.info, 0, sizeof l.info);
+            l.info.version = 1;
+        }
+        morph_pair_options po = t.pair;
+        po.spacing = spacing;
+        add_paired(tr, pa, pb, po, l.src.get(), l.dst.get());
+        l.info.num_constraints = morph_shape_count(l.src.get());
+        return l;
+    };
+    std::string from = b ? format(" and %d from %s", tr.ib.num_outlines, pb->c_str()) : std::string();
+    double t1 = now_ms();
+    for (size_t k = 0; k < spacings.size(); ++k) {
+        Loaded l = attempt(spacings[k]);
+        Built bt;
+        if (spacings.size() > 1) bt = try_build(l, mo);
+        if (spacings.size() == 1 || bt.status != MORPH_ERR_FOLDOVER || k + 1 == spacings.size()) {
+            note(quiet, "traced %d outline%s from %s%s in %.1f ms; paired at %g px spacing%s in %.1f ms",
+                 tr.ia.num_outlines, tr.ia.num_outlines == 1 ? "" : "s", pa.c_str(), from.c_str(), tr.ms, spacings[k],
+                 k ? format(" (after %zu that folded)", k).c_str() : "", now_ms() - t1);
+            if (bt.status == MORPH_ERR_FOLDOVER) return attempt(spacings[0]);
+            return l;
+        }
     }
-    add_traced(pa, a, pb, b, trace_setup(args), l.src.get(), l.dst.get(), quiet);
-    l.info.num_constraints = morph_shape_count(l.src.get());
-    return l;
+    return attempt(spacings[0]);
 }
 
 // A shape's outlines as .morph blocks (src from a, dst from b); `exact` when the pairs are
