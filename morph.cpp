@@ -10521,11 +10521,54 @@ void pair_match(const mvec<int> &a, const mvec<int> &b, Cost cost, mvec<std::pai
         if (!ub[j]) { *left_b = b[j]; break; }
 }
 
-/* A matched pair of outlines, resampled: N points from each one's aligned start. */
+/* A matched pair of outlines, resampled: n points from each one's aligned start (off, a
+ * fraction of the target's perimeter). */
 struct PairedOutline {
     morph_kind kind;
+    int s, d, n;
+    double off;
     mvec<Vec2> src, dst;
 };
+
+void pair_resample(const PairOutline &s, const PairOutline &d, PairedOutline &po) {
+    sample_closed(s, 0, po.n, {0, 0}, po.src);
+    sample_closed(d, po.off * po.n, po.n, {0, 0}, po.dst);
+}
+
+/* Even samples cut an outline's corners by up to half their spacing, so two outlines closer
+ * than that (a thin wall between a hole and its boundary, a narrow neck) may touch after
+ * resampling though their polygons did not. Each side's resampled outlines are checked for a
+ * crossing or touch (exactly, as a build checks them); the pairs of one get twice the samples,
+ * until none is left or a pair has 64 times its first count (the build then names what still
+ * crosses). */
+void pair_untangle(const mvec<PairOutline> &S, const mvec<PairOutline> &D, mvec<PairedOutline> &out) {
+    mvec<int> first_n(out.size());
+    for (size_t k = 0; k < out.size(); k++) first_n[k] = out[k].n;
+    for (int round = 0; round < 64; round++) {
+        bool changed = false;
+        for (int side = 0; side < 2 && !changed; side++) {
+            mvec<SegRef> segs;
+            mvec<char> closed_of(out.size(), 1);
+            mvec<int> count_of(out.size());
+            for (size_t c = 0; c < out.size(); c++) {
+                const mvec<Vec2> &p = side ? out[c].dst : out[c].src;
+                count_of[c] = (int)p.size();
+                for (size_t k = 0; k < p.size(); k++) segs.push_back({(int)c, (int)k, p[k], p[(k + 1) % p.size()], -1, -1});
+            }
+            int i1, i2;
+            Vec2 where;
+            if (!find_crossing(segs, closed_of, count_of, &i1, &i2, &where)) continue;
+            for (int c : {segs[i1].c, segs[i2].c}) {
+                PairedOutline &po = out[c];
+                if (po.n >= 64 * first_n[c] || po.n > (1 << 19)) continue;
+                po.n *= 2;
+                pair_resample(S[po.s], D[po.d], po);
+                changed = true;
+            }
+        }
+        if (!changed) return;
+    }
+}
 
 struct PairJob {
     int s, d;        /* outlines (-1, -1: the virtual root of all) */
@@ -10568,8 +10611,9 @@ morph_status pair_unpaired(const mvec<PairOutline> &O, int k, int side, const mv
 /* Pairs the outlines of two shapes top-down through their nesting and aligns each pair. Roots
  * are matched by position in the box of all roots and by their share of the roots' area;
  * outlines inside a matched pair by where the component's similarity puts them and by their
- * area against the scaled one. Each pair is then resampled with the same count (spacing along
- * the longer one) from the source's first point and the target's aligned start. */
+ * area against the scaled one. Each pair is then resampled with the same count from the
+ * source's first point and the target's aligned start, more densely where that would make
+ * outlines touch (pair_untangle). */
 morph_status pair_all(mvec<PairOutline> &S, mvec<PairOutline> &D, double spacing, mvec<PairedOutline> &out,
                       morph_diagnostic *diag) {
     const int M = 256;
@@ -10619,10 +10663,11 @@ morph_status pair_all(mvec<PairOutline> &S, mvec<PairOutline> &D, double spacing
         PairedOutline po;
         po.kind = s.depth % 2 ? MORPH_HOLE : MORPH_BOUNDARY;
         double L = std::max(s.cum.back(), d.cum.back());
-        double nn = std::ceil(L / spacing);
-        int N = (int)std::max(8.0, std::min(nn, (double)(1 << 20)));
-        sample_closed(s, 0, N, {0, 0}, po.src);
-        sample_closed(d, off * N / M, N, {0, 0}, po.dst);
+        po.s = jb.s;
+        po.d = jb.d;
+        po.off = off / M;
+        po.n = (int)std::max(8.0, std::min(std::ceil(L / spacing), (double)(1 << 20)));
+        pair_resample(s, d, po);
         out.push_back(std::move(po));
         double scale2 = sim.re * sim.re + sim.im * sim.im;
         auto child_cost = [&](int i, int j) {
@@ -10637,6 +10682,7 @@ morph_status pair_all(mvec<PairOutline> &S, mvec<PairOutline> &D, double spacing
         if (lb >= 0) return pair_unpaired(D, lb, MORPH_DST, S, jb.s, diag);
         for (size_t k = pairs.size(); k-- > 0;) stack.push_back({pairs[k].first, pairs[k].second, sim});
     }
+    pair_untangle(S, D, out);
     return MORPH_OK;
 }
 

@@ -607,7 +607,9 @@ typedef struct morph_pair_options {
  * distance to the prediction of its component's similarity, so a sprite rotated by any angle
  * maps onto itself rotated, holes included. Both outlines of a pair are taken in the same
  * orientation (a map never reverses one). Each pair is resampled with the same count from the
- * source's first point and the target's aligned start. Errors: MORPH_ERR_TOPOLOGY when an
+ * source's first point and the target's aligned start, evenly by arc length; where that would
+ * make outlines touch that did not (a corner cut near a thin wall), the pairs concerned get up
+ * to 64 times the samples. Errors: MORPH_ERR_TOPOLOGY when an
  * outline has no partner (diag->constraint, diag->side and the message name it),
  * MORPH_ERR_HOLE_OUTSIDE for a hole in no boundary, MORPH_ERR_INVALID_ARGUMENT for another kind
  * of constraint or a boundary directly inside a boundary, MORPH_ERR_DEGENERATE_INPUT for an

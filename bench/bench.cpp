@@ -3,12 +3,13 @@
 // Figures: Delaunay and boundary-constrained CDT of uniform random points (the inputs of
 // ../shared/peers: mt19937_64 seed 12345), Delaunay refinement of the 5-pointed star, map builds
 // from ~500 to ~1M dense vertices with per-stage times, a 1024x1024 RGBA morph frame on 1 and 2
-// threads, a 1024x1024 deformation with inpainting, and the fold-over repair on the test corpus.
+// threads, a 1024x1024 deformation with inpainting, the fold-over repair on the test corpus, and
+// tracing a 1024x1024 alpha channel and the traced zero-input pipeline against its build alone.
 // Memory figures come from a counting allocator passed through the library's hook (peak and held
 // live bytes). peer_* keys quote the
 // CGAL/OpenCV figures measured on this machine (../shared/peers/RESULTS.md, default allocator).
 //
-// Environment: MORPH_BENCH_QUICK=1 runs a fast subset; MORPH_BENCH_ONLY=dt,cdt,refine,map,harmonic,render,deform,repair
+// Environment: MORPH_BENCH_QUICK=1 runs a fast subset; MORPH_BENCH_ONLY=dt,cdt,refine,map,harmonic,render,deform,repair,trace
 // selects figures. A figure repeats while it has fewer than 5 reps (3 at 1M) or less than 0.3 s in
 // total, and stops at 6 s once it has 3 reps. cpu_ms is the median process CPU time of the timed
 // call (all threads): for single-threaded figures on a loaded machine it is the steadier number.
@@ -899,6 +900,114 @@ void bench_harmonic() {
     morph_shape_destroy(dst);
 }
 
+// ---------------------------------------------------------------------------------------------
+// Tracing: the outlines of a 1024x1024 alpha channel (a sprite-like blob with a hole, drawn with
+// a one-pixel ramp), and the zero-input pipeline (trace both images, pair and align, build)
+// against the build alone of the pair it makes: a 512x512 sprite and the same sprite turned by
+// 37 degrees. auto_over_build is the ratio (goal <= 3).
+
+// RGBA with the sprite's alpha (colour constant): centre (cx, cy), size s, turned by deg.
+std::vector<unsigned char> sprite_alpha(int W, int H, double cx, double cy, double s, double deg) {
+    std::vector<unsigned char> px((size_t)W * H * 4, 200);
+    double c = std::cos(deg * M_PI / 180), sn = std::sin(deg * M_PI / 180);
+    for (int y = 0; y < H; ++y)
+        for (int x = 0; x < W; ++x) {
+            double dx0 = x + 0.5 - cx, dy0 = y + 0.5 - cy;
+            double dx = (c * dx0 + sn * dy0) / s, dy = (-sn * dx0 + c * dy0) / s;
+            double body = std::hypot(dx / 1.25, dy) - 40, bump = std::hypot(dx - 30, dy + 30) - 16;
+            double tail = std::hypot(dx + 50, dy - 12) - 10;
+            double d = std::min(body, std::min(bump, tail));
+            d = std::max(d, 9 - std::hypot(dx - 12, dy + 6));
+            d *= s;
+            px[((size_t)y * W + x) * 4 + 3] = (unsigned char)std::lround(255 * std::min(1.0, std::max(0.0, 0.5 - d)));
+        }
+    return px;
+}
+
+void bench_trace() {
+    {
+        const int W = 1024, H = 1024;
+        std::vector<unsigned char> img = sprite_alpha(W, H, 512, 512, 6.0, 20);
+        morph_image v{img.data(), W, H, 0, 4};
+        morph_trace_info info{};
+        morph_status st = MORPH_OK;
+        morph_diagnostic d{};
+        Stats r = measure(
+            [&] {
+                morph_shape *s = nullptr;
+                morph_shape_create(nullptr, &s);
+                double t0 = now_ms(), c0 = cpu_now_ms();
+                st = morph_trace(&v, -1, nullptr, s, &info, &d);
+                double t = now_ms() - t0;
+                g_last_cpu_ms = cpu_now_ms() - c0;
+                morph_shape_destroy(s);
+                return t;
+            },
+            [] {}, 9);
+        if (st != MORPH_OK) return fail("trace", st, &d);
+        line("trace", (long long)W * H, r, r.median * 1e6 / ((double)W * H),
+             join({kvi("outlines", info.num_outlines), kvi("traced_points", info.num_traced_points),
+                   kvi("points", info.num_points), kv("goal_ms", 5)}));
+    }
+    {
+        const int W = 512, H = 512;
+        std::vector<unsigned char> a = sprite_alpha(W, H, 256, 256, 2.5, 0), b = sprite_alpha(W, H, 256, 256, 2.5, 37);
+        morph_image va{a.data(), W, H, 0, 4}, vb{b.data(), W, H, 0, 4};
+        morph_status st = MORPH_OK;
+        morph_diagnostic d{};
+        morph_shape *ps = nullptr, *pd = nullptr; // the pair of the last run, for the build alone
+        int dense = 0;
+        Stats full = measure(
+            [&] {
+                morph_shape_destroy(ps);
+                morph_shape_destroy(pd);
+                morph_shape *ts = nullptr, *td = nullptr;
+                morph_shape_create(nullptr, &ts);
+                morph_shape_create(nullptr, &td);
+                morph_shape_create(nullptr, &ps);
+                morph_shape_create(nullptr, &pd);
+                morph_map *m = nullptr;
+                double t0 = now_ms(), c0 = cpu_now_ms();
+                st = morph_trace(&va, -1, nullptr, ts, nullptr, &d);
+                if (st == MORPH_OK) st = morph_trace(&vb, -1, nullptr, td, nullptr, &d);
+                if (st == MORPH_OK) st = morph_pair_outlines(ts, td, nullptr, ps, pd, &d);
+                if (st == MORPH_OK) st = morph_map_build(ps, pd, nullptr, &m, &d);
+                double t = now_ms() - t0;
+                g_last_cpu_ms = cpu_now_ms() - c0;
+                morph_map_info mi{};
+                if (m) morph_map_get_info(m, &mi);
+                dense = mi.num_dense_vertices[0];
+                morph_map_destroy(m);
+                morph_shape_destroy(ts);
+                morph_shape_destroy(td);
+                return t;
+            },
+            [] {}, 5);
+        if (st != MORPH_OK) {
+            morph_shape_destroy(ps);
+            morph_shape_destroy(pd);
+            return fail("trace_auto", st, &d);
+        }
+        Stats build = measure(
+            [&] {
+                morph_map *m = nullptr;
+                double t0 = now_ms(), c0 = cpu_now_ms();
+                st = morph_map_build(ps, pd, nullptr, &m, &d);
+                double t = now_ms() - t0;
+                g_last_cpu_ms = cpu_now_ms() - c0;
+                morph_map_destroy(m);
+                return t;
+            },
+            [] {}, 5);
+        line("trace_auto", (long long)W * H * 2, full, full.median * 1e6 / ((double)W * H * 2),
+             join({kv("build_ms", build.median), kv("auto_over_build", full.median / build.median),
+                   kv("cpu_auto_over_build", full.cpu_median / build.cpu_median), kvi("dense_vertices", dense),
+                   kvi("outlines", morph_shape_count(ps)), kv("goal_ratio", 3)}));
+        morph_shape_destroy(ps);
+        morph_shape_destroy(pd);
+    }
+}
+
 int main() {
     const char *q = std::getenv("MORPH_BENCH_QUICK");
     g_quick = q && *q && *q != '0';
@@ -924,6 +1033,7 @@ int main() {
     if (wanted("render")) bench_render();
     if (wanted("deform")) bench_deform();
     if (wanted("repair")) bench_repair();
+    if (wanted("trace")) bench_trace();
 #if defined(__GLIBC__)
     // The peers' second allocator mode (../shared/peers/RESULTS.md, "warmheap"): freed memory
     // stays mapped and is reused, so a build's temporaries cost no first-touch page faults

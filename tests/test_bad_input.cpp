@@ -41,6 +41,7 @@ std::string failures;
 #include "fuzz/fuzz_map.cpp"
 #include "fuzz/fuzz_render.cpp"
 #include "fuzz/fuzz_triangulate.cpp"
+#include "fuzz/fuzz_trace.cpp"
 
 namespace bad_input {
 
@@ -2243,8 +2244,10 @@ TEST_CASE("bad input: stored fuzz inputs replay cleanly") {
     int a = replay_dir("fuzz_triangulate", fuzz_triangulate::run);
     int b = replay_dir("fuzz_map", fuzz_map::run);
     int c = replay_dir("fuzz_render", fuzz_render::run);
-    std::printf("fuzz replay: %d triangulate, %d map, %d render inputs\n", a, b, c);
+    int t = replay_dir("fuzz_trace", fuzz_trace::run);
+    std::printf("fuzz replay: %d triangulate, %d map, %d render, %d trace inputs\n", a, b, c, t);
     CHECK(a != 0);
     CHECK(b != 0);
     CHECK(c != 0);
+    CHECK(t != 0);
 }

@@ -634,6 +634,25 @@ TEST_CASE("trace: pairing refuses other kinds and degenerate outlines; nothing i
     for (int i = 0; i < ns; ++i) CHECK(dist(A[0].p[i], B[0].p[i]) < 1e-9);
 }
 
+TEST_CASE("trace: pairs resampled near a thin wall get more samples instead of touching") {
+    // a square with a square hole, walls 0.9 px thick; started 2 px from a corner, even 4 px
+    // samples would cut every outer corner by 1.41 px, past the hole's corner (1.27 px in)
+    Shapes in, out;
+    double outer[] = {2, 0, 40, 0, 40, 40, 0, 40, 0, 0};
+    double inner[] = {0.9, 0.9, 39.1, 0.9, 39.1, 39.1, 0.9, 39.1};
+    morph_shape_add(in.s, MORPH_BOUNDARY, outer, 5, nullptr, nullptr);
+    morph_shape_add(in.s, MORPH_HOLE, inner, 4, nullptr, nullptr);
+    morph_diagnostic d;
+    REQUIRE(morph_pair_outlines(in.s, in.s, nullptr, out.s, out.d, &d) == MORPH_OK);
+    std::vector<Outline> A = outlines(out.s), B = outlines(out.d);
+    REQUIRE(A.size() == 2);
+    CHECK(A[0].p.size() > 40);
+    CHECK(check_simple_and_disjoint(A) == "");
+    CHECK(check_simple_and_disjoint(B) == "");
+    MapH m;
+    CHECK_MESSAGE(morph_map_build(out.s, out.d, nullptr, &m.m, &d) == MORPH_OK, d.message);
+}
+
 TEST_CASE("trace: every allocation goes through the shape's hook; a failing one leaves no trace") {
     Img a = sprite(160, 160, true);
     Img b = warp_similarity(a, 30, 1.1);

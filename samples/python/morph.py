@@ -1,4 +1,4 @@
-"""ctypes binding of libmorph (morph.h): shapes, maps, rendering, triangulation, .morph files.
+"""ctypes binding of libmorph (morph.h): shapes, maps, rendering, triangulation, tracing, .morph files.
 
 The shared library is found through the MORPH_LIB environment variable, else as build/libmorph.so
 of the repository this file sits in.  Nothing is compiled: the structures below mirror morph.h
@@ -134,6 +134,19 @@ class RenderOptions(Structure):
                 ("workspace", c_void_p)]
 
 
+class TraceOptions(Structure):
+    _fields_ = [("threshold", c_int), ("invert", c_int), ("tolerance", c_double), ("min_area", c_double)]
+
+
+class TraceInfo(Structure):
+    _fields_ = [("num_outlines", c_int), ("num_holes", c_int), ("num_dropped", c_int),
+                ("num_traced_points", c_int), ("num_points", c_int)]
+
+
+class PairOptions(Structure):
+    _fields_ = [("spacing", c_double)]
+
+
 class FileInfo(Structure):
     _fields_ = [("version", c_int), ("has_size", c_int), ("width", c_int), ("height", c_int), ("frame", c_int),
                 ("num_constraints", c_int)]
@@ -184,6 +197,9 @@ _SIGNATURES = {
     "morph_mesh_export_size": (c_int, [_P, _PI, _PI]),
     "morph_mesh_export": (c_int, [_P, c_double, c_int, c_int, c_int, c_int, POINTER(c_float), POINTER(c_float),
                                   POINTER(c_float), c_int, POINTER(c_uint32), c_int]),
+    "morph_trace": (c_int, [POINTER(ImageView), c_int, POINTER(TraceOptions), _P, POINTER(TraceInfo),
+                            POINTER(Diagnostic)]),
+    "morph_pair_outlines": (c_int, [_P, _P, POINTER(PairOptions), _P, _P, POINTER(Diagnostic)]),
     "morph_parse": (c_int, [c_char_p, c_size_t, c_int, c_int, POINTER(Allocator), POINTER(_P), POINTER(_P),
                             POINTER(FileInfo), POINTER(Diagnostic)]),
     "morph_parse_file": (c_int, [c_char_p, c_int, c_int, POINTER(Allocator), POINTER(_P), POINTER(_P),
@@ -383,6 +399,34 @@ def parse_file(path, frame_w=0, frame_h=0):
     _check(_lib.morph_parse_file(os.fsencode(path), frame_w, frame_h, None, byref(s), byref(d), byref(info),
                                  byref(diag)), diag, "morph_parse_file")
     return Shape(s), Shape(d), {k: getattr(info, k) for k, _ in FileInfo._fields_}
+
+
+# ---- tracing -----------------------------------------------------------------------------------
+def trace(image, channel=-1, threshold=0, tolerance=0.0, min_area=0.0, invert=False, shape=None):
+    """Traces the outlines of one channel of image (-1: the last, alpha of RGBA) into a Shape (a new
+    one, or appended to `shape`): boundaries and holes, simplified without touching or crossing.
+    Returns (shape, info dict). Zero options mean the library's defaults (threshold 128,
+    tolerance 0.25 px, area floor 16 px^2); a negative tolerance keeps every vertex."""
+    view, keep = _view(image)
+    out = shape if shape is not None else Shape()
+    opts = TraceOptions(int(threshold), 1 if invert else 0, float(tolerance), float(min_area))
+    info, diag = TraceInfo(), Diagnostic()
+    _check(_lib.morph_trace(byref(view), int(channel), byref(opts), out._h, byref(info), byref(diag)), diag,
+           "morph_trace")
+    del keep
+    return out, {k: getattr(info, k) for k, _ in TraceInfo._fields_}
+
+
+def pair_outlines(src, dst, spacing=0.0):
+    """Pairs the outlines of two shapes (boundaries and holes, e.g. two traced ones) by nesting, area
+    and position and aligns each pair's start point; returns (src Shape, dst Shape) of exact
+    constraints with equal counts, ready for Map. A topology mismatch raises MorphError with
+    status TOPOLOGY naming the outline (diagnostic: constraint, side)."""
+    so, do = Shape(), Shape()
+    opts, diag = PairOptions(float(spacing)), Diagnostic()
+    _check(_lib.morph_pair_outlines(src._h, dst._h, byref(opts), so._h, do._h, byref(diag)), diag,
+           "morph_pair_outlines")
+    return so, do
 
 
 # ---- maps --------------------------------------------------------------------------------------

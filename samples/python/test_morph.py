@@ -292,6 +292,55 @@ class Triangulation(unittest.TestCase):
         self.assertEqual(morph.incircle((0, 0), (1, 0), (0, 1), (1, 1)), 0)
 
 
+def alpha_disc(w, h, cx, cy, r, hole=0.0):
+    """An RGBA image whose alpha is a disc (with a round hole of radius `hole`), one-pixel ramp."""
+    img = morph.Image(w, h, 4)
+    for y in range(h):
+        for x in range(w):
+            d = math.hypot(x + 0.5 - cx, y + 0.5 - cy)
+            sd = max(d - r, hole - d) if hole else d - r
+            k = (y * w + x) * 4
+            img.data[k:k + 3] = bytes(((x * 3) & 255, (y * 5) & 255, 128))
+            img.data[k + 3] = int(round(255 * min(1.0, max(0.0, 0.5 - sd))))
+    return img
+
+
+class Tracing(unittest.TestCase):
+    def test_disc_traces_within_half_a_pixel(self):
+        shape, info = morph.trace(alpha_disc(60, 50, 30.3, 24.6, 17.0))
+        self.assertEqual(len(shape), 1)
+        self.assertEqual(info["num_outlines"], 1)
+        c = shape.get(0)
+        self.assertEqual(c["kind"], morph.BOUNDARY)
+        for x, y in c["points"]:
+            self.assertLess(abs(math.hypot(x - 30.3, y - 24.6) - 17.0), 0.5)
+
+    def test_ring_pairs_with_a_moved_ring_and_builds(self):
+        a, _ = morph.trace(alpha_disc(80, 80, 40, 40, 30, hole=12))
+        b, _ = morph.trace(alpha_disc(90, 80, 48, 42, 33, hole=14))
+        self.assertEqual([a.get(i)["kind"] for i in range(len(a))], [morph.BOUNDARY, morph.HOLE])
+        s, d = morph.pair_outlines(a, b)
+        self.assertEqual(len(s), 2)
+        for i in range(2):
+            self.assertEqual(len(s.get(i)["points"]), len(d.get(i)["points"]))
+        m = morph.Map(s, d)
+        self.assertLess(m.info["max_feature_error"], 1e-4)
+
+    def test_topology_mismatch_names_the_hole(self):
+        a, _ = morph.trace(alpha_disc(80, 80, 40, 40, 30, hole=12))
+        b, _ = morph.trace(alpha_disc(80, 80, 40, 40, 30))
+        with self.assertRaises(morph.MorphError) as e:
+            morph.pair_outlines(a, b)
+        self.assertEqual(e.exception.status, morph.ERR_TOPOLOGY)
+        self.assertEqual(e.exception.diagnostic["constraint"], 1)
+        self.assertEqual(e.exception.diagnostic["side"], morph.SRC)
+
+    def test_no_opaque_pixel(self):
+        with self.assertRaises(morph.MorphError) as e:
+            morph.trace(morph.Image(10, 10, 4))
+        self.assertEqual(e.exception.status, morph.ERR_NO_INTERIOR)
+
+
 if __name__ == "__main__":
     result = unittest.main(exit=False, verbosity=1).result
     failed = len(result.failures) + len(result.errors)
