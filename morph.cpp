@@ -9894,30 +9894,27 @@ namespace {
 
 /* The channel as (w + 2) x (h + 2) samples with a border of zeros, which is always outside,
  * so every contour closes: sample (i, j) is the centre of pixel (i - 1, j - 1), at
- * (i - 0.5, j - 0.5). inside[] is 1 where a sample reaches the threshold. */
-struct TraceGrid {
-    int w = 0, h = 0;
-    mvec<unsigned char> v, inside;
-};
+ * (i - 0.5, j - 0.5). Read straight from the image, a row of inside flags (1 where a sample
+ * reaches the threshold) at a time: two rows are all the scan keeps. */
+struct TraceSource {
+    const unsigned char *data;
+    int stride, ch, w, h; /* w, h: samples per row and rows, the image's size + 2 */
+    unsigned char flip;   /* 255 to invert */
+    int threshold;
 
-void trace_grid(const morph_image &im, int stride, int channel, int threshold, bool invert, TraceGrid &g) {
-    g.w = im.width + 2;
-    g.h = im.height + 2;
-    g.v.assign((size_t)g.w * g.h, 0);
-    g.inside.assign((size_t)g.w * g.h, 0);
-    const int ch = im.channels;
-    const unsigned char flip = invert ? 255 : 0;
-    for (int y = 0; y < im.height; y++) {
-        const unsigned char *row = im.data + (size_t)y * stride + channel;
-        unsigned char *vv = &g.v[(size_t)(y + 1) * g.w + 1];
-        unsigned char *in = &g.inside[(size_t)(y + 1) * g.w + 1];
-        for (int x = 0; x < im.width; x++) {
-            unsigned char c = (unsigned char)(row[(size_t)x * ch] ^ flip);
-            vv[x] = c;
-            in[x] = c >= threshold;
-        }
+    int value(int i, int j) const {
+        if (i <= 0 || j <= 0 || i >= w - 1 || j >= h - 1) return 0;
+        return data[(size_t)(j - 1) * stride + (size_t)(i - 1) * ch] ^ flip;
     }
-}
+    void inside_row(int j, unsigned char *out) const {
+        std::memset(out, 0, (size_t)w);
+        if (j <= 0 || j >= h - 1) return;
+        const unsigned char *row = data + (size_t)(j - 1) * stride;
+        const int n = w - 2, c = ch, t = threshold;
+        const unsigned char f = flip;
+        for (int x = 0; x < n; x++) out[x + 1] = (unsigned char)((row[(size_t)x * c] ^ f) >= t);
+    }
+};
 
 /* One cell's contour pieces: up to two segments, each from one cell edge to another (edges 0
  * top, 1 right, 2 bottom, 3 left; corners 0 top-left, 1 top-right, 2 bottom-right, 3
@@ -9975,47 +9972,45 @@ struct MsContours {
     mvec<int> next;
 };
 
-void ms_crossings(const TraceGrid &g, int threshold, MsContours &out) {
+void ms_crossings(const TraceSource &g, MsContours &out) {
     MsCase table[16][2];
     ms_table(table);
-    const double level = threshold - 0.5;
+    const double level = g.threshold - 0.5;
     const int W = g.w, H = g.h;
     mvec<int> top(W, -1), bot(W, -1), vert(W, -1);
+    mvec<unsigned char> rows(2 * (size_t)W + 8, 0);
+    unsigned char *r0 = &rows[0], *r1 = &rows[(size_t)W];
     auto cross_at = [&](int i0, int j0, int i1, int j1) {
-        double a = g.v[(size_t)j0 * W + i0], b = g.v[(size_t)j1 * W + i1];
+        double a = g.value(i0, j0), b = g.value(i1, j1);
         double t = (level - a) / (b - a);
         out.at.push_back({i0 - 0.5 + t * (i1 - i0), j0 - 0.5 + t * (j1 - j0)});
         out.next.push_back(-1);
         return (int)out.at.size() - 1;
     };
+    g.inside_row(0, r1);
     for (int j = 0; j + 1 < H; j++) {
-        const unsigned char *r0 = &g.inside[(size_t)j * W], *r1 = &g.inside[(size_t)(j + 1) * W];
+        std::swap(r0, r1);
+        g.inside_row(j + 1, r1);
         std::fill(bot.begin(), bot.end(), -1);
         std::fill(vert.begin(), vert.end(), -1);
         for (int i = 0; i + 1 < W; i++) {
-            int cs = r0[i] | r0[i + 1] << 1 | r1[i + 1] << 2 | r1[i] << 3;
-            if (cs == 0 || cs == 15) {
-                /* skip a run of equal cells eight at a time */
-                while (i + 9 < W) {
-                    uint64_t a, b, c, d;
-                    std::memcpy(&a, r0 + i + 1, 8);
-                    std::memcpy(&b, r1 + i + 1, 8);
-                    std::memcpy(&c, r0 + i + 2, 8);
-                    std::memcpy(&d, r1 + i + 2, 8);
-                    uint64_t all = cs ? 0x0101010101010101ull : 0;
-                    if (a != all || b != all || c != all || d != all) break;
-                    i += 8;
-                }
-                continue;
+            /* skip eight uniform cells at a time: samples i .. i + 8 of both rows all equal */
+            while (i + 9 < W) {
+                uint64_t a, b, c;
+                std::memcpy(&a, r0 + i, 8);
+                std::memcpy(&b, r1 + i, 8);
+                std::memcpy(&c, r0 + i + 1, 8);
+                if ((a ^ b) | (a ^ c) || r1[i + 8] != r0[i + 8]) break;
+                i += 8;
             }
+            int cs = r0[i] | r0[i + 1] << 1 | r1[i + 1] << 2 | r1[i] << 3;
+            if (cs == 0 || cs == 15) continue;
             int joined = 0;
             if (cs == 5 || cs == 10) {
-                int sum = g.v[(size_t)j * W + i] + g.v[(size_t)j * W + i + 1] + g.v[(size_t)(j + 1) * W + i] +
-                          g.v[(size_t)(j + 1) * W + i + 1];
+                int sum = g.value(i, j) + g.value(i + 1, j) + g.value(i, j + 1) + g.value(i + 1, j + 1);
                 joined = sum >= 4 * level;
             }
             const MsCase &m = table[cs][joined];
-            int id[4];
             auto edge = [&](int e) {
                 switch (e) {
                 case 0: return top[i] >= 0 ? top[i] : (top[i] = cross_at(i, j, i + 1, j));
@@ -10024,10 +10019,9 @@ void ms_crossings(const TraceGrid &g, int threshold, MsContours &out) {
                 default: return vert[i] >= 0 ? vert[i] : (vert[i] = cross_at(i, j, i, j + 1));
                 }
             };
-            for (int s = 0; s < m.n; s++) {
-                id[0] = edge(m.from[s]);
-                id[1] = edge(m.to[s]);
-                out.next[id[0]] = id[1];
+            for (int k = 0; k < m.n; k++) {
+                int from = edge(m.from[k]), to = edge(m.to[k]);
+                out.next[from] = to;
             }
         }
         top.swap(bot);
@@ -10246,10 +10240,10 @@ void trace_outlines(const morph_image &im, int stride, int channel, int threshol
                     double min_area, TraceResult &R) {
     mvec<mvec<Vec2>> all;
     {
-        TraceGrid g;
-        trace_grid(im, stride, channel, threshold, invert, g);
+        TraceSource g = {im.data + channel, stride, im.channels, im.width + 2, im.height + 2,
+                         (unsigned char)(invert ? 255 : 0), threshold};
         MsContours c;
-        ms_crossings(g, threshold, c);
+        ms_crossings(g, c);
         ms_polygons(c, all);
     }
     for (mvec<Vec2> &p : all) {
