@@ -10362,7 +10362,7 @@ struct AlignProblem {
 };
 
 /* The target's start offset (in units of 1/M of its perimeter) that twists the arc-length
- * correspondence least: every integer shift of M samples (O(M^2), M = 256), then a golden
+ * correspondence least: every integer shift of M samples (O(M^2), M up to 256), then a golden
  * section search over the two sample steps around the best. For a root pair the similarity is
  * free (the cyclic shift maximising |sum conj(z_i) w_i+k| about the centroids); for an outline
  * inside another it is the root's, so a round hole follows its sprite's rotation. Ties keep
@@ -10427,8 +10427,64 @@ double align_offset(const PairOutline &s, const PairOutline &d, bool free, Simil
     return off;
 }
 
+/* A polygon's edges bucketed by rows of y, for point-in-polygon tests against a big outline:
+ * the edges a horizontal ray at y can meet are those of y's bucket. */
+struct EdgeRows {
+    double y0 = 0, h = 1;
+    mvec<int> start, items;
+
+    void build(const mvec<Vec2> &p) {
+        const int n = (int)p.size();
+        double lo = 1e300, hi = -1e300;
+        for (Vec2 q : p) { lo = std::min(lo, q.y); hi = std::max(hi, q.y); }
+        const int nb = std::max(1, n / 4);
+        y0 = lo;
+        h = hi > lo ? (hi - lo) / nb : 1;
+        start.assign(nb + 2, 0);
+        auto range = [&](int k, int &b0, int &b1) {
+            double a = p[k].y, b = p[(k + 1) % n].y;
+            b0 = std::min(nb - 1, std::max(0, (int)((std::min(a, b) - y0) / h)));
+            b1 = std::min(nb - 1, std::max(0, (int)((std::max(a, b) - y0) / h)));
+        };
+        for (int k = 0; k < n; k++) {
+            int b0, b1;
+            range(k, b0, b1);
+            for (int b = b0; b <= b1; b++) start[b + 1]++;
+        }
+        for (int b = 0; b <= nb; b++) start[b + 1] += start[b];
+        items.resize(start[nb]);
+        mvec<int> fill(start.begin(), start.end() - 1);
+        for (int k = 0; k < n; k++) {
+            int b0, b1;
+            range(k, b0, b1);
+            for (int b = b0; b <= b1; b++) items[fill[b]++] = k;
+        }
+    }
+
+    /* point_in_poly over the bucket's edges: 1 inside, 0 outside, 2 on the outline */
+    int test(const mvec<Vec2> &p, Vec2 q) const {
+        const int nb = (int)start.size() - 2, n = (int)p.size();
+        if (q.y < y0 || nb < 0) return 0;
+        int b = (int)((q.y - y0) / h);
+        if (b > nb) return 0;
+        b = std::min(b, nb - 1);
+        bool in = false;
+        for (int s = start[b]; s < start[b + 1]; s++) {
+            Vec2 a = p[items[s]], c = p[(items[s] + 1) % n];
+            int o = orient(a, c, q);
+            if (o == 0 && std::min(a.x, c.x) <= q.x && q.x <= std::max(a.x, c.x) && std::min(a.y, c.y) <= q.y &&
+                q.y <= std::max(a.y, c.y))
+                return 2;
+            if ((a.y > q.y) != (c.y > q.y)) {
+                if (c.y > a.y ? o > 0 : o < 0) in = !in;
+            }
+        }
+        return in ? 1 : 0;
+    }
+};
+
 /* The nesting of one side's outlines: each one's parent is the smallest outline containing its
- * first point (exact test), found among the larger ones. Kinds must follow the depth: an
+ * first point (exact test; big outlines through an EdgeRows index), found among the larger ones. Kinds must follow the depth: an
  * outline at even depth is a boundary, at odd depth a hole; else a message naming it. */
 bool pair_nesting(mvec<PairOutline> &O, const char *side, morph_diagnostic *diag, morph_status *st) {
     const int n = (int)O.size();
@@ -10446,13 +10502,19 @@ bool pair_nesting(mvec<PairOutline> &O, const char *side, morph_diagnostic *diag
             by0[i] = std::min(by0[i], q.y); by1[i] = std::max(by1[i], q.y);
         }
     }
+    mvec<EdgeRows> rows(n);
+    mvec<char> indexed(n, 0);
     for (int r = 0; r < n; r++) {
         int i = order[r];
         Vec2 q = O[i].p[0];
         for (int s = r - 1; s >= 0; s--) {
             int j = order[s];
             if (q.x < bx0[j] || q.x > bx1[j] || q.y < by0[j] || q.y > by1[j]) continue;
-            if (point_in_poly(O[j].p, q) == 1) {
+            if (O[j].p.size() > 64 && !indexed[j]) {
+                rows[j].build(O[j].p);
+                indexed[j] = 1;
+            }
+            if ((indexed[j] ? rows[j].test(O[j].p, q) : point_in_poly(O[j].p, q)) == 1) {
                 O[i].parent = j;
                 O[i].depth = O[j].depth + 1;
                 break;
@@ -10485,7 +10547,9 @@ bool pair_nesting(mvec<PairOutline> &O, const char *side, morph_diagnostic *diag
 }
 
 /* Greedy matching of two lists of outlines by a cost (smallest first, ties by indices): the
- * pairs, and the first outline of the longer list left without a partner (-1 when none). */
+ * pairs, and the first outline of the longer list left without a partner (-1 when none). Past
+ * 2^18 candidate pairs the lists are paired in the order of their areas instead, which
+ * cost(i, -1) and cost(-1, j) give. */
 template <class Cost>
 void pair_match(const mvec<int> &a, const mvec<int> &b, Cost cost, mvec<std::pair<int, int>> &pairs, int *left_a,
                 int *left_b) {
@@ -10494,9 +10558,24 @@ void pair_match(const mvec<int> &a, const mvec<int> &b, Cost cost, mvec<std::pai
         int i, j;
     };
     mvec<C> all;
-    for (size_t i = 0; i < a.size(); i++)
-        for (size_t j = 0; j < b.size(); j++) all.push_back({cost(a[i], b[j]), (int)i, (int)j});
     mvec<char> ua(a.size(), 0), ub(b.size(), 0);
+    if ((double)a.size() * (double)b.size() > (double)(1 << 18)) {
+        /* many outlines (speckle, not sprites): in the order of their area, largest first */
+        auto by_area = [](const mvec<int> &v, const mvec<double> &area) {
+            mvec<int> o(v.size());
+            for (size_t i = 0; i < v.size(); i++) o[i] = (int)i;
+            std::sort(o.begin(), o.end(), [&](int x, int y) { return area[x] > area[y] || (area[x] == area[y] && x < y); });
+            return o;
+        };
+        mvec<double> aa(a.size()), ab(b.size());
+        for (size_t i = 0; i < a.size(); i++) aa[i] = cost(a[i], -1);
+        for (size_t j = 0; j < b.size(); j++) ab[j] = cost(-1, b[j]);
+        mvec<int> oa = by_area(a, aa), ob = by_area(b, ab);
+        for (size_t k = 0; k < oa.size() && k < ob.size(); k++) all.push_back({0, oa[k], ob[k]});
+    } else {
+        for (size_t i = 0; i < a.size(); i++)
+            for (size_t j = 0; j < b.size(); j++) all.push_back({cost(a[i], b[j]), (int)i, (int)j});
+    }
     for (C &c : all)
         if (!(c.c == c.c)) c.c = std::numeric_limits<double>::infinity();
     std::sort(all.begin(), all.end(), [](const C &x, const C &y) {
@@ -10533,12 +10612,12 @@ void pair_resample(const PairOutline &s, const PairOutline &d, PairedOutline &po
  * than that (a thin wall between a hole and its boundary, a narrow neck) may touch after
  * resampling though their polygons did not. Each side's resampled outlines are checked for a
  * crossing or touch (exactly, as a build checks them); the pairs of one get twice the samples,
- * until none is left or a pair has 64 times its first count (the build then names what still
- * crosses). */
+ * until none is left, a pair has 16 times its first count or 16 rounds have run (the build then
+ * names what still crosses). */
 void pair_untangle(const mvec<PairOutline> &S, const mvec<PairOutline> &D, mvec<PairedOutline> &out) {
     mvec<int> first_n(out.size());
     for (size_t k = 0; k < out.size(); k++) first_n[k] = out[k].n;
-    for (int round = 0; round < 64; round++) {
+    for (int round = 0; round < 16; round++) {
         bool changed = false;
         for (int side = 0; side < 2 && !changed; side++) {
             mvec<SegRef> segs;
@@ -10554,7 +10633,7 @@ void pair_untangle(const mvec<PairOutline> &S, const mvec<PairOutline> &D, mvec<
             if (!find_crossing(segs, closed_of, count_of, &i1, &i2, &where)) continue;
             for (int c : {segs[i1].c, segs[i2].c}) {
                 PairedOutline &po = out[c];
-                if (po.n >= 64 * first_n[c] || po.n > (1 << 19)) continue;
+                if (po.n >= 16 * first_n[c] || po.n > (1 << 19)) continue;
                 po.n *= 2;
                 pair_resample(S[po.s], D[po.d], po);
                 changed = true;
@@ -10610,7 +10689,6 @@ morph_status pair_unpaired(const mvec<PairOutline> &O, int k, int side, const mv
  * outlines touch (pair_untangle). */
 morph_status pair_all(mvec<PairOutline> &S, mvec<PairOutline> &D, double spacing, mvec<PairedOutline> &out,
                       morph_diagnostic *diag) {
-    const int M = 256;
     mvec<int> roots_s, roots_d;
     for (int i = 0; i < (int)S.size(); i++)
         if (S[i].parent < 0) roots_s.push_back(i);
@@ -10634,6 +10712,7 @@ morph_status pair_all(mvec<PairOutline> &S, mvec<PairOutline> &D, double spacing
     frame(S, roots_s, ls, es, as);
     frame(D, roots_d, ld, ed, ad);
     auto root_cost = [&](int i, int j) {
+        if (i < 0 || j < 0) return i < 0 ? D[j].area : S[i].area;
         Vec2 u = (1 / es) * (S[i].centroid - ls), v = (1 / ed) * (D[j].centroid - ld);
         double r = std::log((D[j].area / ad) / (S[i].area / as));
         return dot(u - v, u - v) + r * r;
@@ -10653,6 +10732,8 @@ morph_status pair_all(mvec<PairOutline> &S, mvec<PairOutline> &D, double spacing
         const PairOutline &s = S[jb.s], &d = D[jb.d];
         bool root = s.parent < 0;
         Similarity sim = jb.sim;
+        /* as many alignment samples as the outlines have vertices, four times, 32..256 */
+        const int M = (int)std::min<size_t>(256, std::max<size_t>(32, 4 * std::max(s.p.size(), d.p.size())));
         double off = align_offset(s, d, root, sim, M);
         PairedOutline po;
         po.kind = s.depth % 2 ? MORPH_HOLE : MORPH_BOUNDARY;
@@ -10665,6 +10746,7 @@ morph_status pair_all(mvec<PairOutline> &S, mvec<PairOutline> &D, double spacing
         out.push_back(std::move(po));
         double scale2 = sim.re * sim.re + sim.im * sim.im;
         auto child_cost = [&](int i, int j) {
+            if (i < 0 || j < 0) return i < 0 ? D[j].area : S[i].area;
             Vec2 p = sim.apply(S[i].centroid) - D[j].centroid;
             double r = std::log(D[j].area / (scale2 * S[i].area));
             return dot(p, p) / (scale2 * std::fabs(s.area)) + r * r;
@@ -11990,6 +12072,9 @@ MORPH_API morph_status morph_trace(const morph_image *image, int channel, const 
     });
 }
 
+/* Pairing is quadratic in the outlines of a side (nesting, matching): this many at most. */
+static const size_t kPairMaxOutlines = 4096;
+
 /* One shape's constraints as pairing outlines; a kind other than boundary or hole, or an
  * outline without area, is refused by name. */
 static morph_status pair_read(const morph_shape *sh, const char *side, mvec<PairOutline> &O, morph_diagnostic *diag) {
@@ -12084,6 +12169,11 @@ MORPH_API morph_status morph_pair_outlines(const morph_shape *src, const morph_s
         morph_status st = pair_read(src, "src", S, diag);
         if (st == MORPH_OK) st = pair_read(dst, "dst", D, diag);
         if (st != MORPH_OK) return st;
+        if (S.size() > kPairMaxOutlines || D.size() > kPairMaxOutlines) {
+            diag_set(diag, MORPH_ERR_LIMIT, "morph_pair_outlines: %zu src and %zu dst outlines; at most %zu a side",
+                     S.size(), D.size(), kPairMaxOutlines);
+            return MORPH_ERR_LIMIT;
+        }
         if (!pair_nesting(S, "src", diag, &st) || !pair_nesting(D, "dst", diag, &st)) return st;
         mvec<PairedOutline> pairs;
         st = pair_all(S, D, spacing, pairs, diag);

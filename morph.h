@@ -601,7 +601,7 @@ typedef struct morph_pair_options {
  * boundaries, islands inside holes): outer outlines by position in the box of all of them and
  * by their share of the area, inner ones by where their component's similarity puts them and by
  * area. For each outer pair the target's start point is the one whose arc-length
- * correspondence twists least: the cyclic shift of 256 samples that minimises the summed
+ * correspondence twists least: the cyclic shift of up to 256 samples that minimises the summed
  * squared distance after the best similarity about the centroids (maximising
  * |sum conj(z_i) w_i+k|), refined below one sample step; an inner pair's start minimises the
  * distance to the prediction of its component's similarity, so a sprite rotated by any angle
@@ -609,11 +609,12 @@ typedef struct morph_pair_options {
  * orientation (a map never reverses one). Each pair is resampled with the same count from the
  * source's first point and the target's aligned start, evenly by arc length; where that would
  * make outlines touch that did not (a corner cut near a thin wall), the pairs concerned get up
- * to 64 times the samples. Errors: MORPH_ERR_TOPOLOGY when an
+ * to 16 times the samples. Errors: MORPH_ERR_TOPOLOGY when an
  * outline has no partner (diag->constraint, diag->side and the message name it),
  * MORPH_ERR_HOLE_OUTSIDE for a hole in no boundary, MORPH_ERR_INVALID_ARGUMENT for another kind
  * of constraint or a boundary directly inside a boundary, MORPH_ERR_DEGENERATE_INPUT for an
- * outline without area. Allocations through src_out's allocator (dst_out's for what it keeps);
+ * outline without area, MORPH_ERR_LIMIT for more than 4096 outlines on a side. Allocations
+ * through src_out's allocator (dst_out's for what it keeps);
  * nothing is appended on failure. src_out and dst_out must differ. */
 MORPH_API morph_status morph_pair_outlines(const morph_shape *src, const morph_shape *dst,
                                            const morph_pair_options *options, morph_shape *src_out,
