@@ -48,7 +48,8 @@ def fish_colour(x, y):
     t = (y - 100) / 130
     stripe = 0.5 + 0.5 * math.cos((x - 150) / 11.0)
     r = 250 - 20 * t
-    g = 150 + 70 * (1 - t) - 50 * stripe * max(0.0, min(1.0, (215 - x) / 30))
+    fade = 0.5 + 0.5 * math.cos(math.pi * max(0.0, min(1.0, (x - 140) / 90)))  # stripes fade out towards the head
+    g = 150 + 70 * (1 - t) - 50 * stripe * fade
     b = 40 + 40 * t
     return r, g, b
 
