@@ -10330,11 +10330,10 @@ struct Similarity {
 
 /* Residual of matching samples z (fixed) against the target sampled from `offset`: with
  * `free`, after the best similarity about the two centroids (sum |w|^2 - |sum conj(z) w|^2 /
- * sum |z|^2), else of the given similarity's prediction of z. */
+ * sum |z|^2), else of z as given (the component similarity's prediction of the source). */
 struct AlignProblem {
-    const PairOutline *src, *dst;
+    const PairOutline *dst;
     bool free;
-    Similarity sim;
     int M;
     mvec<Vec2> z, w;
     double zz = 0;
@@ -10369,10 +10368,8 @@ struct AlignProblem {
  * the smaller shift. */
 double align_offset(const PairOutline &s, const PairOutline &d, bool free, Similarity &sim, int M) {
     AlignProblem P;
-    P.src = &s;
     P.dst = &d;
     P.free = free;
-    P.sim = sim;
     P.M = M;
     mvec<Vec2> zs;
     sample_closed(s, 0, M, free ? s.centroid : Vec2{0, 0}, zs);

@@ -559,8 +559,8 @@ typedef struct morph_trace_options {
                            0 = 128 */
     int invert;         /* non-zero: inside where the value is below the threshold (dark on light) */
     double tolerance;   /* simplification tolerance in px (every dropped vertex within it of the outline
-                           kept); 0 = 0.25 (outlines then stay within
-                           0.5 px of a smooth contour); negative = no simplification */
+                           kept); 0 = 0.25 (outlines then stay within 0.5 px of a smooth contour);
+                           negative = no simplification */
     double min_area;    /* outlines enclosing less than this many px^2 are dropped (with everything in
                            them); 0 = 16 */
 } morph_trace_options;
@@ -580,7 +580,7 @@ typedef struct morph_trace_info {
  * order their first crossing is met scanning rows top to bottom. Marching squares on the
  * pixel centres with linear interpolation (sub-pixel outlines); a saddle cell joins its two
  * inside corners when the cell's mean reaches the level. Beyond the image everything is
- * outside, so an opaque image traces as its rectangle. Each outline is then simplified by
+ * outside, so an opaque image traces as its rectangle (corners cut). Each outline is then simplified by
  * Douglas-Peucker with a topology check (Saalfeld): a shortcut is taken only when no vertex of
  * any outline moves to its other side, so the outlines stay simple and never touch or cross one
  * another; each keeps at least three vertices. Deterministic; allocations through the shape's
@@ -609,13 +609,12 @@ typedef struct morph_pair_options {
  * orientation (a map never reverses one). Each pair is resampled with the same count from the
  * source's first point and the target's aligned start, evenly by arc length; where that would
  * make outlines touch that did not (a corner cut near a thin wall), the pairs concerned get up
- * to 16 times the samples. Errors: MORPH_ERR_TOPOLOGY when an
- * outline has no partner (diag->constraint, diag->side and the message name it),
- * MORPH_ERR_HOLE_OUTSIDE for a hole in no boundary, MORPH_ERR_INVALID_ARGUMENT for another kind
- * of constraint or a boundary directly inside a boundary, MORPH_ERR_DEGENERATE_INPUT for an
- * outline without area, MORPH_ERR_LIMIT for more than 4096 outlines on a side. Allocations
- * through src_out's allocator (dst_out's for what it keeps);
- * nothing is appended on failure. src_out and dst_out must differ. */
+ * to 16 times the samples. Errors: MORPH_ERR_TOPOLOGY when an outline has no partner
+ * (diag->constraint, diag->side and the message name it), MORPH_ERR_HOLE_OUTSIDE for a hole in
+ * no boundary, MORPH_ERR_INVALID_ARGUMENT for another kind of constraint or a boundary directly
+ * inside a boundary, MORPH_ERR_DEGENERATE_INPUT for an outline without area, MORPH_ERR_LIMIT for
+ * more than 4096 outlines on a side. Allocations through src_out's allocator (dst_out's for
+ * what it keeps); nothing is appended on failure. src_out and dst_out must differ. */
 MORPH_API morph_status morph_pair_outlines(const morph_shape *src, const morph_shape *dst,
                                            const morph_pair_options *options, morph_shape *src_out,
                                            morph_shape *dst_out, morph_diagnostic *diag);
