@@ -10364,8 +10364,8 @@ struct AlignProblem {
  * correspondence least: every integer shift of M samples (O(M^2), M up to 256), then a golden
  * section search over the two sample steps around the best. For a root pair the similarity is
  * free (the cyclic shift maximising |sum conj(z_i) w_i+k| about the centroids); for an outline
- * inside another it is the root's, so a round hole follows its sprite's rotation. Ties keep
- * the smaller shift. */
+ * inside another it is the root's, so a round hole follows its sprite's rotation. Ties (within
+ * 1e-9 of the residuals' scale) keep the smaller shift. */
 double align_offset(const PairOutline &s, const PairOutline &d, bool free, Similarity &sim, int M) {
     AlignProblem P;
     P.dst = &d;
@@ -10382,6 +10382,9 @@ double align_offset(const PairOutline &s, const PairOutline &d, bool free, Simil
     sample_closed(d, 0, M, free ? d.centroid : Vec2{0, 0}, wb);
     double wwb = 0;
     for (Vec2 q : wb) wwb += dot(q, q);
+    /* residuals this close are ties (a symmetric outline: a square onto itself turned a quarter
+     * fits as well as unturned), and a tie keeps the smaller shift */
+    const double tie = 1e-9 * (P.zz + wwb);
     int best = 0;
     double best_r = std::numeric_limits<double>::infinity();
     for (int k = 0; k < M; k++) {
@@ -10391,7 +10394,7 @@ double align_offset(const PairOutline &s, const PairOutline &d, bool free, Simil
             cim += P.z[i].x * wb[m].y - P.z[i].y * wb[m].x;
         }
         double r = free ? wwb - (P.zz > 0 ? (cre * cre + cim * cim) / P.zz : 0) : wwb + P.zz - 2 * cre;
-        if (r < best_r) {
+        if (r < best_r - tie) {
             best_r = r;
             best = k;
         }
@@ -10412,7 +10415,7 @@ double align_offset(const PairOutline &s, const PairOutline &d, bool free, Simil
         }
     }
     double off = 0.5 * (lo + hi);
-    if (P.residual(best) <= P.residual(off)) off = best;
+    if (P.residual(best) <= P.residual(off) + tie) off = best;
     if (free) {
         double are = 1, aim = 0;
         P.residual(off, &are, &aim);
