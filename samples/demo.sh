@@ -54,12 +54,19 @@ run "$MORPH" frames "$D/arm_down.png" "$D/arm_up.png" "$D/arm.morph" --path both
     --gif "$OUT/arm_paths.gif" --strip "$OUT/arm_paths_strip.png" --ease linear --background 244,238,228 \
     --quality high --threads "$THREADS" --quiet
 
+# 6. A zero-input morph: a fish sprite into a bird sprite, both with a see-through eye. --auto
+#    traces their outlines from the alpha channels, pairs them (outline with outline, eye with
+#    eye) and aligns them; no constraint file.
+run "$MORPH" frames "$D/fish.png" "$D/bird.png" --auto -o "$OUT/sprites/" -n 24 \
+    --gif "$OUT/sprites.gif" --strip "$OUT/sprites_strip.png" --ease linear --background 244,238,228 \
+    --quality high --threads "$THREADS" --quiet
+
 echo
 echo "demo: wrote, in $(( $(date +%s) - start )) s:"
 for f in "$OUT/heads.gif" "$OUT/heads_strip.png" "$OUT/heads/" \
          "$OUT/faces.gif" "$OUT/faces_strip.png" "$OUT/faces/" \
          "$OUT/horse_edit.png" "$OUT/horse_edit.gif" "$OUT/grid_unsmoothed.png" "$OUT/grid_smoothed.png" \
-         "$OUT/arm_paths.gif" "$OUT/arm_paths_strip.png"; do
+         "$OUT/arm_paths.gif" "$OUT/arm_paths_strip.png" "$OUT/sprites.gif" "$OUT/sprites_strip.png" "$OUT/sprites/"; do
     if [ -e "$f" ]; then
         echo "  $f"
     else
