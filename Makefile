@@ -146,7 +146,7 @@ check-symbols: $(BUILD)/libmorph.so $(BUILD)/libmorph.a
 	@bad=$$(nm -D --defined-only $(BUILD)/libmorph.so | awk '$$3 !~ /^morph_/' ); \
 	if [ -n "$$bad" ]; then echo "morph: libmorph.so exports more than morph_*:"; echo "$$bad"; exit 1; fi; \
 	readelf -d $(BUILD)/libmorph.so | grep -q 'SONAME.*libmorph.so.$(MORPH_MAJOR)]' || { echo "morph: libmorph.so has no SONAME libmorph.so.$(MORPH_MAJOR)"; exit 1; }; \
-	bad=$$(nm -g --defined-only $(BUILD)/libmorph.a | awk 'NF == 3 && $$2 !~ /^[WVwv]$$/ && $$3 !~ /^morph_/'); \
+	bad=$$(nm -g -C --defined-only $(BUILD)/libmorph.a | awk 'NF >= 3 && $$2 !~ /^[WVwv]$$/ && $$3 !~ /^morph_/'); \
 	if [ -n "$$bad" ]; then echo "morph: libmorph.a has global symbols of its own besides morph_*:"; echo "$$bad"; exit 1; fi; \
 	echo "check-symbols: libmorph.so exports $$(nm -D --defined-only $(BUILD)/libmorph.so | grep -c ' morph_') morph_* symbols and nothing else, SONAME libmorph.so.$(MORPH_MAJOR)"
 

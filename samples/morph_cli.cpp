@@ -1207,7 +1207,7 @@ int cmd_inspect(int argc, char **argv) {
     if (a.has("--auto")) return inspect_auto(a);
     if (a.pos.size() != 1) bad_usage("expected one C.morph file, got %zu", a.pos.size());
     bool json = a.has("--json");
-    morph_path path = parse_path(a);
+    (void)parse_path(a); // a bad path is bad usage before the file is read
     int fw, fh;
     parse_size_opt(a, &fw, &fh);
     (void)map_options(a); // bad options are bad usage before the file is read
@@ -1234,6 +1234,7 @@ int cmd_inspect(int argc, char **argv) {
 // Builds the map of l and prints its figures.
 int cmd_inspect_with(const Args &a, Loaded &l, const std::string &mp) {
     const bool json = a.has("--json");
+    const morph_path path = parse_path(a);
     const morph_file_info &info = l.info;
     morph_map_options mo = map_options(a);
     Built b = try_build(l, mo);
@@ -1248,7 +1249,7 @@ int cmd_inspect_with(const Args &a, Loaded &l, const std::string &mp) {
     for (int k = 0; k <= 64; ++k) {
         morph_path_info pi;
         morph_status ps = morph_map_positions_at(b.map.get(), k / 64.0, path, nullptr, 0, &pi);
-        if (ps != MORPH_OK) return report_error(ps, mp + ": the in-between path failed: " + morph_status_string(ps), nullptr);
+        if (ps != MORPH_OK) return inspect_error(json, ps, mp + ": the in-between path failed: " + morph_status_string(ps), nullptr);
         if (pi.inverted > inter_max) {
             inter_max = pi.inverted;
             inter_t = k / 64.0;
