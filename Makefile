@@ -29,7 +29,8 @@ BUILD ?= build
 PREFIX ?= /usr/local
 FUZZ_SECONDS ?= 60
 FUZZ_TIMEOUT ?= 25
-# A fixed seed makes a fuzz run repeatable (FUZZ_SEED=0 lets libFuzzer pick one).
+# A fixed seed makes a fuzz run repeatable (FUZZ_SEED=0 lets libFuzzer pick one); .ci/run draws
+# a fresh one each run and prints it.
 FUZZ_SEED ?= 1
 
 # Appended to every compile and link line; the sanitizer builds set it.
@@ -153,7 +154,9 @@ ifneq ($(EXAMPLE_BIN),)
 	$(SAN_ENV) $(BUILD)/asan/example
 endif
 
-# Only the tests about threads: test suites or test cases whose name contains "threads".
+# Only the tests that start threads: every such test case is in a test suite named "threads"
+# (a TEST_SUITE("threads") block, or `* doctest::test_suite("threads")` on the case); cases whose
+# name says "threads" outside such a suite run too.
 test-tsan: deps
 	$(MAKE) --no-print-directory BUILD=$(BUILD)/tsan CXX=$(TSAN_CXX) CC=$(TSAN_CC) \
 	  CXXFLAGS="-std=c++17 -O1 -g -Wall -Wextra -fPIC" CFLAGS="-O1 -g" XFLAGS="-fsanitize=thread" \
@@ -202,7 +205,8 @@ fuzz: fuzz-deps
 	@$(MAKE) --no-print-directory $(FUZZ_NAMES:%=$(BUILD)/fuzz/%)
 	@for n in $(FUZZ_NAMES); do \
 	  corpus=$(BUILD)/fuzz/corpus/$$n; mkdir -p $$corpus $(BUILD)/fuzz/artifacts; \
-	  if [ -d tests/fuzz/corpus/$$n ]; then cp -R tests/fuzz/corpus/$$n/. $$corpus/; fi; \
+	  if [ -d tests/fuzz/corpus/$$n ]; then cp -R tests/fuzz/corpus/$$n/. $$corpus/; \
+	  else echo "morph: $$n has no corpus (tests/fuzz/corpus/$$n): every target keeps its seeds there" >&2; exit 1; fi; \
 	  dict=; if [ -f tests/fuzz/$$n.dict ]; then dict=-dict=tests/fuzz/$$n.dict; fi; \
 	  echo "$(BUILD)/fuzz/$$n -max_total_time=$(FUZZ_SECONDS) -timeout=$(FUZZ_TIMEOUT) -seed=$(FUZZ_SEED) $$dict $$corpus"; \
 	  $(BUILD)/fuzz/$$n -max_total_time=$(FUZZ_SECONDS) -timeout=$(FUZZ_TIMEOUT) -seed=$(FUZZ_SEED) -print_final_stats=1 \

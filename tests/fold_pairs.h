@@ -59,6 +59,17 @@ morph_status add_con(morph_shape *sh, const Con &c, bool dst) {
     return morph_shape_add(sh, c.kind, xy.data(), (int)p.size(), &c.opt, nullptr);
 }
 
+// Fills two shapes with the pair's sides; a failed add is returned.
+morph_status make_shapes(const Pair &p, Shapes &sh) {
+    if (!sh.s || !sh.d) return MORPH_ERR_OUT_OF_MEMORY;
+    for (const Con &c : p.c) {
+        morph_status st = add_con(sh.s, c, false);
+        if (st == MORPH_OK) st = add_con(sh.d, c, true);
+        if (st != MORPH_OK) return st;
+    }
+    return MORPH_OK;
+}
+
 // Builds; a failed add is reported as the build's status.
 morph_status build(const Pair &p, const morph_map_options *o, MapH &out, morph_diagnostic *d) {
     std::memset(d, 0, sizeof *d);

@@ -9,6 +9,7 @@
 
 #include "morph.h"
 #include "isolate.h"
+#include "check_map.h"
 
 #include <cmath>
 #include <csignal>
@@ -270,6 +271,10 @@ TEST_CASE("alloc: morph_map_build fails cleanly at every allocation") {
     CHECK_MESSAGE(held > 0, "the map holds no memory from the hook");
     std::printf("alloc: map build (%d+%d dense vertices) makes %ld allocations, peak %zu bytes, holds %zu bytes (info.bytes %zu)\n",
                 ri.num_dense_vertices[0], ri.num_dense_vertices[1], total, c.peak_bytes, held, ri.bytes);
+    {
+        check_map::Report rep = check_map::check(ref, src, dst);
+        CHECK_MESSAGE(rep.ok(), "independent check: " << rep.failures);
+    }
     morph_map_destroy(ref);
     CHECK(c.live_count() == 0);
     int oom = 0, ok = 0;
@@ -293,6 +298,9 @@ TEST_CASE("alloc: morph_map_build fails cleanly at every allocation") {
             CHECK(morph_map_get_info(out, &i) == MORPH_OK);
             CHECK(i.num_dense_vertices[0] == ri.num_dense_vertices[0]);
             CHECK(i.num_dense_vertices[1] == ri.num_dense_vertices[1]);
+            c.arm(0);  // the checker's point queries allocate through the hook too
+            check_map::Report rep = check_map::check(out, src, dst);
+            CHECK_MESSAGE(rep.ok(), "independent check: " << rep.failures);
             CHECK(i.inverted_dense == 0);
             morph_map_destroy(out);
         }
@@ -390,7 +398,7 @@ TEST_CASE("alloc: a map's first point query on each side fails cleanly at every 
     CHECK(c.foreign_frees == 0);
 }
 
-TEST_CASE("alloc: rendering, deformation, queries and export fail cleanly at every allocation") {
+TEST_CASE("alloc: rendering, deformation, queries and export fail cleanly at every allocation" * doctest::test_suite("threads")) {
     SmallPair pair;
     morph_shape *src = pair.src, *dst = pair.dst;
     Counter &c = pair.c;

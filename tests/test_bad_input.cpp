@@ -8,6 +8,7 @@
 
 #include "morph.h"
 #include "isolate.h"
+#include "check_map.h"
 
 #include <algorithm>
 #include <climits>
@@ -39,6 +40,7 @@ std::string failures;
 #define FUZZ_NO_ENTRY 1
 #define FUZZ_FAIL(msg) (fuzz_replay::failures += std::string(msg) + "; ")
 #include "fuzz/fuzz_map.cpp"
+#include "fuzz/fuzz_parse.cpp"
 #include "fuzz/fuzz_render.cpp"
 #include "fuzz/fuzz_triangulate.cpp"
 
@@ -1042,8 +1044,8 @@ morph_status run_map(const MapCase &c, morph_diagnostic *d,
             CHECK(morph_map_get_info(out, &info) == OK);
             CHECK(info.inverted_dense == 0);
             CHECK(info.max_feature_error <= 1e-4);
-            CHECK(info.num_dense_vertices[0] > 0);
-            CHECK(info.num_dense_vertices[1] > 0);
+            check_map::Report rep = check_map::check(out, s, t);
+            CHECK_MESSAGE(rep.ok(), "independent check: " << rep.failures);
             morph_map_destroy(out);
         }
     }
@@ -2161,7 +2163,7 @@ void add_parse_rows() {
 
 }  // namespace bad_input
 
-TEST_CASE("bad input: the matrix") {
+TEST_CASE("bad input: the matrix" * doctest::test_suite("threads")) {
     using namespace bad_input;
     g_rows.clear();
     Fixture fx;
@@ -2212,8 +2214,8 @@ int replay_dir(const std::string &name, F run) {
     std::string dir = (slash == std::string::npos ? std::string("tests/") : here.substr(0, slash + 1)) + "fuzz/corpus/" + name;
     std::error_code ec;
     if (!std::filesystem::is_directory(dir, ec)) {
-        MESSAGE("no corpus at " << dir << "; replay skipped");
-        return -1;
+        FAIL_CHECK("no corpus at " << dir << ": every fuzz target's corpus must be replayed");
+        return 0;
     }
     std::vector<std::string> files;
     for (const auto &e : std::filesystem::directory_iterator(dir, ec))
@@ -2240,11 +2242,31 @@ int replay_dir(const std::string &name, F run) {
 
 TEST_CASE("bad input: stored fuzz inputs replay cleanly") {
     using namespace bad_input;
-    int a = replay_dir("fuzz_triangulate", fuzz_triangulate::run);
-    int b = replay_dir("fuzz_map", fuzz_map::run);
-    int c = replay_dir("fuzz_render", fuzz_render::run);
-    std::printf("fuzz replay: %d triangulate, %d map, %d render inputs\n", a, b, c);
-    CHECK(a != 0);
-    CHECK(b != 0);
-    CHECK(c != 0);
+    // every target in tests/fuzz/ has its corpus folder, and each one holds inputs
+    struct Target {
+        const char *name;
+        int (*run)(const uint8_t *, size_t);
+    } targets[] = {{"fuzz_map", fuzz_map::run},
+                   {"fuzz_parse", fuzz_parse::run},
+                   {"fuzz_render", fuzz_render::run},
+                   {"fuzz_triangulate", fuzz_triangulate::run}};
+    std::string here = __FILE__;
+    size_t slash = here.find_last_of('/');
+    std::string fuzz_dir = (slash == std::string::npos ? std::string("tests/") : here.substr(0, slash + 1)) + "fuzz";
+    std::error_code ec;
+    int sources = 0;
+    for (const auto &e : std::filesystem::directory_iterator(fuzz_dir, ec)) {
+        if (e.path().extension() != ".cpp") continue;
+        ++sources;
+        std::string stem = e.path().stem().string();
+        bool known = false;
+        for (const Target &t : targets) known = known || stem == t.name;
+        CHECK_MESSAGE(known, "fuzz target " << stem << " has no replay here");
+    }
+    CHECK(sources == (int)(sizeof targets / sizeof targets[0]));
+    for (const Target &t : targets) {
+        int n = replay_dir(t.name, t.run);
+        std::printf("fuzz replay: %s, %d inputs\n", t.name, n);
+        CHECK_MESSAGE(n > 0, "no stored inputs replayed for " << t.name);
+    }
 }

@@ -2174,7 +2174,7 @@ TEST_CASE("cdt row 29: determinism") {
     CHECK(rep.failures == 0);
 }
 
-TEST_CASE("cdt row 30: re-entrancy, threads triangulating at once") {
+TEST_CASE("cdt row 30: re-entrancy, threads triangulating at once" * doctest::test_suite("threads")) {
     // Each thread triangulates its own inputs and one shared input; all must match the
     // single-threaded results bit for bit.
     std::vector<Input> inputs;
@@ -2561,47 +2561,86 @@ TEST_CASE("cdt random: crossing segments split at their crossings") {
     CHECK(rep.failures == 0);
 }
 
+// One input of the quality test: a star polygon with points round its centre (the outside ones
+// are cut away), a bound and maybe an area bound, drawn from the generator in order.
+struct QualityCase {
+    Input in;
+    double bound = 0, area = 0, min_in = 360;
+    long double sa = 0;
+    bool proper = false, must_finish = false;
+};
+
+QualityCase quality_case(Rng &g, int it) {
+    static const double bounds[] = {20, 25, 28, 28.6, 30, 33, 34};
+    QualityCase q;
+    Input &in = q.in;
+    in.name = "quality #" + std::to_string(it);
+    int n = g.range(3, 40);
+    double cx = g.sym() * 50, cy = g.sym() * 50;
+    std::vector<double> poly = star(g, cx, cy, 3 + 5 * g.uni(), 10, n, g.uni());
+    in.loop(poly);
+    // smallest interior angle of the outline (reflex corners are never small)
+    long double sa = 0;
+    for (int i = 1; i + 1 < n; ++i) sa += tri_area(&poly[0], &poly[2 * i], &poly[2 * i + 2]);
+    for (int i = 0; i < n; ++i) {
+        const double *pv = &poly[2 * ((i + n - 1) % n)], *v = &poly[2 * i], *nx = &poly[2 * ((i + 1) % n)];
+        double ax = pv[0] - v[0], ay = pv[1] - v[1], bx = nx[0] - v[0], by = nx[1] - v[1];
+        double ang = std::atan2(std::fabs(ax * by - ay * bx), ax * bx + ay * by) * 57.29577951308232;
+        double turn = (v[0] - pv[0]) * (nx[1] - v[1]) - (v[1] - pv[1]) * (nx[0] - v[0]);
+        if ((turn > 0) == (sa > 0)) q.min_in = std::min(q.min_in, ang);
+    }
+    int extra = g.range(0, 40);
+    for (int k = 0; k < extra; ++k) in.add(cx + g.sym() * 2, cy + g.sym() * 2); // outside ones are cut away
+    q.bound = bounds[g.below(7)];
+    q.area = g.below(3) == 0 ? (double)fabsl(sa) / g.range(10, 400) : 0;
+    q.sa = sa;
+    q.proper = analyse(in).proper != 0;
+    // Input angles of at least 60 degrees and a bound of at most 28 degrees: refinement must
+    // finish without exceptions (points close to each other only grade the mesh).
+    q.must_finish = q.min_in >= 60 && q.bound <= 28;
+    return q;
+}
+
+// Runs one quality case (above about 30 degrees refinement need not end: a budget keeps the
+// test quick).
+void quality_run(Report &rep, const QualityCase &q) {
+    refined_run(rep, q.in, q.bound, q.area, fabsl(q.sa), MORPH_REGION_ENCLOSED, 0, q.must_finish, 20000);
+}
+
 // #219 needs the split beside an outside sliver (three points of one boundary segment, one
-// rounded a hair inward). At MORPH_TEST_SCALE=8, 1 of 2000 runs still fails (a triangle counted
-// as beside a small input angle where there is none).
+// rounded a hair inward).
 TEST_CASE("cdt random: quality refinement of polygons up to 34 degrees") {
     Report rep;
     Rng g(110);
-    const double bounds[] = {20, 25, 28, 28.6, 30, 33, 34};
     int complete_required = 0;
     for (int it = 0; it < scaled(250); ++it) {
-        Input in;
-        in.name = "quality #" + std::to_string(it);
-        int n = g.range(3, 40);
-        double cx = g.sym() * 50, cy = g.sym() * 50;
-        std::vector<double> poly = star(g, cx, cy, 3 + 5 * g.uni(), 10, n, g.uni());
-        in.loop(poly);
-        // smallest interior angle of the outline (reflex corners are never small)
-        long double sa = 0;
-        for (int i = 1; i + 1 < n; ++i) sa += tri_area(&poly[0], &poly[2 * i], &poly[2 * i + 2]);
-        double min_in = 360;
-        for (int i = 0; i < n; ++i) {
-            const double *pv = &poly[2 * ((i + n - 1) % n)], *v = &poly[2 * i], *nx = &poly[2 * ((i + 1) % n)];
-            double ax = pv[0] - v[0], ay = pv[1] - v[1], bx = nx[0] - v[0], by = nx[1] - v[1];
-            double ang = std::atan2(std::fabs(ax * by - ay * bx), ax * bx + ay * by) * 57.29577951308232;
-            double turn = (v[0] - pv[0]) * (nx[1] - v[1]) - (v[1] - pv[1]) * (nx[0] - v[0]);
-            if ((turn > 0) == (sa > 0)) min_in = std::min(min_in, ang);
-        }
-        int extra = g.range(0, 40);
-        for (int k = 0; k < extra; ++k) in.add(cx + g.sym() * 2, cy + g.sym() * 2); // outside ones are cut away
-        double bound = bounds[g.below(7)];
-        double area = g.below(3) == 0 ? (double)fabsl(sa) / g.range(10, 400) : 0;
-        SegStats st = analyse(in);
-        if (st.proper) continue;
-        // Input angles of at least 60 degrees and a bound of at most 28 degrees: refinement must
-        // finish without exceptions (points close to each other only grade the mesh).
-        bool must_finish = min_in >= 60 && bound <= 28;
-        complete_required += must_finish;
-        // (above about 30 degrees refinement need not end: a budget keeps the test quick)
-        refined_run(rep, in, bound, area, fabsl(sa), MORPH_REGION_ENCLOSED, 0, must_finish, 20000);
+        QualityCase q = quality_case(g, it);
+        if (q.proper) continue;
+        complete_required += q.must_finish;
+        quality_run(rep, q);
     }
     MESSAGE(rep.runs << " runs, " << complete_required << " had to finish completely");
     CHECK(complete_required > scaled(250) / 12);
+    CHECK(rep.failures == 0);
+}
+
+// Found at MORPH_TEST_SCALE=8 (1 of 2000 runs): input #1180 of the quality test, bound 28
+// degrees, all input angles above 60. Two points equally far from a corner where two boundary
+// segments meet at a wide angle were taken for the concentric shells of a small input angle, and
+// the triangle with its shortest edge between them was left unrefined as beside a small angle
+// ("refinement incomplete": small 1). The shells exemption now holds only where the segments
+// meet below 60 degrees (the refinement's small-angle test). Regenerated from the same stream.
+TEST_CASE("cdt regression: the quality test's input #1180 refines completely at 28 degrees") {
+    Rng g(110);
+    QualityCase q;
+    for (int it = 0; it <= 1180; ++it) q = quality_case(g, it);
+    REQUIRE(q.in.name == "quality #1180");
+    REQUIRE_FALSE(q.proper);
+    CHECK(q.must_finish);  // angles of at least 60 degrees, a bound of at most 28
+    CHECK(q.bound == 28);
+    Report rep;
+    quality_run(rep, q);
+    CHECK(rep.runs == 1);
     CHECK(rep.failures == 0);
 }
 
@@ -2684,6 +2723,12 @@ TEST_CASE("cdt large inputs: every index survives the spatial renumbering") {
 TEST_CASE("cdt peer cases: every input of ../shared/peer-cases/cdt") {
     std::filesystem::path dir = peer_dir();
     if (dir.empty()) {
+        // CI has ../shared beside the clone and sets MORPH_REQUIRE_PEER_CASES: there, not finding
+        // the cases is a failure, not a skip
+        const char *req = getenv("MORPH_REQUIRE_PEER_CASES");
+        if (req && *req && std::strcmp(req, "0") != 0)
+            FAIL("peer cases not found ($MORPH_PEER_CASES, ../shared/peer-cases/cdt, /work/shared/peer-cases/cdt) "
+                 "and MORPH_REQUIRE_PEER_CASES is set");
         MESSAGE("peer cases not found ($MORPH_PEER_CASES, ../shared/peer-cases/cdt, /work/shared/peer-cases/cdt): skipped");
         return;
     }

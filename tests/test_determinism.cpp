@@ -323,7 +323,7 @@ TEST_CASE("determinism: maps are bit-identical across runs, allocators and heap 
     }
 }
 
-TEST_CASE("determinism: frames are identical across runs, threads=1/2/4 and row splits") {
+TEST_CASE("determinism: frames are identical across runs, threads=1/2/4 and row splits" * doctest::test_suite("threads")) {
     Shapes s(110, 90, 75);
     morph_map *m = build(s, 7);
     Scene sc(220, 180);
@@ -359,7 +359,7 @@ TEST_CASE("determinism: frames are identical across runs, threads=1/2/4 and row 
     morph_map_destroy(m);
 }
 
-TEST_CASE("determinism: deformations and exports are identical across runs and threads=1/2/4") {
+TEST_CASE("determinism: deformations and exports are identical across runs and threads=1/2/4" * doctest::test_suite("threads")) {
     Shapes s(110, 90, 70);
     morph_map *m = build(s, 7);
     Scene sc(220, 180);
@@ -502,10 +502,20 @@ TEST_CASE("determinism: a workspace gives the same maps and reuses its blocks") 
     morph_workspace_destroy(nullptr);
 }
 
+// The committed reference hashes (tests/reference_hashes.txt): one line as the test prints it.
+std::string reference_hash_path() {
+    std::string here = __FILE__;
+    size_t slash = here.find_last_of('/');
+    return (slash == std::string::npos ? std::string("tests/") : here.substr(0, slash + 1)) + "reference_hashes.txt";
+}
+
 TEST_CASE("determinism: reference hash") {
-    // Not compared against a stored value (that would only restate the implementation): printed
-    // so that tests/compare_compilers.sh can compare builds by two compilers at the same flags,
-    // and builds without AVX2 or without SIMD (every path must compute the same integers).
+    // Compared against the committed line of tests/reference_hashes.txt, which every build checks:
+    // `make test` (g++ -O2), `make test-sanitize` (-O1 with the sanitizers), and .ci/run with the
+    // ThreadSanitizer build (clang -O1), so two compilers at two -O levels must agree with it.
+    // Also printed, so that tests/compare_compilers.sh can compare builds by more compilers and
+    // builds without AVX2 or without SIMD (every path must compute the same integers). A change
+    // that alters the output on purpose rewrites the file with MORPH_UPDATE_HASHES=1.
     std::vector<double> pts;
     std::vector<int> segs;
     cdt_input(2000, pts, segs);
@@ -582,10 +592,33 @@ TEST_CASE("determinism: reference hash") {
         morph_shape_destroy(bs);
         morph_shape_destroy(bd);
     }
-    std::printf("determinism-hash cdt=%016llx map=%016llx render=%016llx deform=%016llx fast=%016llx big=%016llx\n",
-                (unsigned long long)hash(c), (unsigned long long)hash(d), (unsigned long long)hr, (unsigned long long)hd,
-                (unsigned long long)hf, (unsigned long long)hb);
+    char line[256];
+    std::snprintf(line, sizeof line, "determinism-hash cdt=%016llx map=%016llx render=%016llx deform=%016llx fast=%016llx big=%016llx",
+                  (unsigned long long)hash(c), (unsigned long long)hash(d), (unsigned long long)hr, (unsigned long long)hd,
+                  (unsigned long long)hf, (unsigned long long)hb);
+    std::printf("%s\n", line);
     std::fflush(stdout);
+    const std::string path = reference_hash_path();
+    const char *update = std::getenv("MORPH_UPDATE_HASHES");
+    if (update && *update && std::strcmp(update, "0") != 0) {
+        FILE *f = std::fopen(path.c_str(), "w");
+        REQUIRE_MESSAGE(f != nullptr, "cannot write " << path);
+        std::fprintf(f, "%s\n", line);
+        std::fclose(f);
+        MESSAGE("wrote " << path);
+    } else {
+        std::string committed;
+        if (FILE *f = std::fopen(path.c_str(), "r")) {
+            char buf[512];
+            if (std::fgets(buf, sizeof buf, f)) committed = buf;
+            std::fclose(f);
+        }
+        while (!committed.empty() && (committed.back() == '\n' || committed.back() == '\r')) committed.pop_back();
+        REQUIRE_MESSAGE(!committed.empty(), "no committed reference hashes in " << path);
+        CHECK_MESSAGE(committed == std::string(line), "the output differs from the committed reference hashes\n  committed: "
+                                                          << committed << "\n  this build: " << line
+                                                          << "\n(MORPH_UPDATE_HASHES=1 rewrites " << path << " for a change on purpose)");
+    }
     morph_map_destroy(m);
 }
 

@@ -4,6 +4,8 @@
 
 #include "morph.h"
 #include "test_geometry.h"
+#include "check_map.h"
+#include "pair_oracle.h"
 
 #include <algorithm>
 #include <atomic>
@@ -858,6 +860,10 @@ void check_all(const morph_map *m, const Pair &p, Checked *keep = nullptr, doubl
         check_patches(C, D);
     }
     check_roundtrip(m, D, stride);
+    Shapes sh;
+    fill(p, sh);
+    check_map::Report rep = check_map::check(m, sh.s, sh.d);
+    CHECK_MESSAGE(rep.ok(), "independent check: " << rep.failures);
     if (keep) {
         keep->C = C;
         keep->D[0] = D[0];
@@ -1011,15 +1017,46 @@ const NamedShape kShapes[] = {
 
 // ==========================================================================================
 
-// Builds each test shape against its target f(shape, rep) in both modes and checks every
-// guarantee (where L3 untangled, the coarse mesh is only where it started). A status that
-// `refusable` accepts for the shape (the target made the pair invalid) skips the pair; any other
-// failure fails. Returns the number of maps built; `affine` (if given) counts the patches that
-// took the affine map, per mode, and `untangled` (if given) the maps L3 untangled.
-using Refusable = std::function<bool(const Pair &, morph_status)>;
-int check_shapes_under(int reps, const std::function<Xf(const NamedShape &, int)> &target, const Refusable &refusable = nullptr,
-                       int affine[2] = nullptr, int *untangled = nullptr) {
-    int built = 0;
+// The oracle's view of a pair: circles as fine polygons.
+pair_oracle::Verdict judge_pair(const Pair &p) {
+    std::vector<pair_oracle::Feature> f;
+    double sc[2] = {0, 0};
+    for (const Con &c : p.c) {
+        pair_oracle::Feature x;
+        x.kind = c.kind;
+        if (c.kind == MORPH_CIRCLE) {
+            double e0, e1;
+            x.src = pair_oracle::circle_polygon({c.csrc[0], c.csrc[1]}, c.csrc[2], c.csrc[3], 720, &e0);
+            x.dst = pair_oracle::circle_polygon({c.cdst[0], c.cdst[1]}, c.cdst[2], c.cdst[3], 720, &e1);
+            x.circle = true;
+            x.circle_error = std::max(e0, e1);
+        } else {
+            x.src = c.src;
+            x.dst = c.dst;
+        }
+        for (int side = 0; side < 2; ++side)
+            for (V v : side ? x.dst : x.src) sc[side] = std::max(sc[side], std::max(std::fabs(v.x), std::fabs(v.y)));
+        f.push_back(x);
+    }
+    return pair_oracle::judge(f, sc[0], sc[1]);
+}
+
+// What the runs of check_shapes_under found.
+struct Tally {
+    int built = 0;       // maps built (each passed every check)
+    int valid = 0;       // pairs the oracle calls valid: every one must build
+    int invalid = 0;     // pairs the oracle calls invalid: every one refused with a status it names
+    int unsure = 0;      // too close to call: a success passing every check, or a status the oracle names
+    int affine[2] = {0, 0};  // patches that took the affine map, per mode
+    int untangled = 0;   // maps L3 untangled
+};
+
+// Builds each test shape against its target f(shape, rep) in both modes. The exact oracle of
+// pair_oracle.h judges each pair first: a valid pair must build, and then every guarantee is
+// checked (where L3 untangled, the coarse mesh is only where it started); an invalid one must be
+// refused with a status the oracle found a reason for, leaving no map.
+Tally check_shapes_under(int reps, const std::function<Xf(const NamedShape &, int)> &target) {
+    Tally n;
     for (int rep = 0; rep < reps; ++rep)
         for (const NamedShape &ns : kShapes) {
             const Xf f = target(ns, rep);
@@ -1030,30 +1067,46 @@ int check_shapes_under(int reps, const std::function<Xf(const NamedShape &, int)
                 CAPTURE(mode);
                 CAPTURE(rep);
                 Pair p = apply(ns.make(), f);
+                pair_oracle::Verdict v = judge_pair(p);
+                std::string oracle = v.outcome == pair_oracle::VALID ? "valid" : (v.outcome == pair_oracle::INVALID ? "invalid: " : "unsure: ") + v.why;
+                CAPTURE(oracle);
                 morph_map_options o{};
                 o.mode = (morph_map_mode)mode;
                 MapH m;
                 morph_diagnostic d;
                 morph_status st = build(p, &o, m, &d);
-                INFO("diag: " << d.message);
-                if (refusable && refusable(p, st)) continue;
-                REQUIRE(st == MORPH_OK);
-                built++;
+                INFO("status " << morph_status_string(st) << ", diag: " << d.message);
+                if (v.outcome == pair_oracle::VALID) {
+                    ++n.valid;
+                    REQUIRE(st == MORPH_OK);
+                } else if (v.outcome == pair_oracle::INVALID) {
+                    ++n.invalid;
+                    CHECK_MESSAGE(st < 0, "an invalid pair was built");
+                    if (st < 0) CHECK_MESSAGE(v.allows(st), "refused with a status the oracle has no reason for");
+                    continue;
+                } else {
+                    ++n.unsure;
+                    if (st != MORPH_OK) {
+                        CHECK_MESSAGE(v.allows(st), "refused with a status the oracle has no reason for");
+                        continue;
+                    }
+                }
+                n.built++;
                 morph_map_info info;
                 REQUIRE(morph_map_get_info(m.m, &info) == MORPH_OK);
-                if (affine) affine[mode] += info.num_affine_patches;
-                if (untangled) *untangled += info.repaired_by_layer[3] > 0;
+                n.affine[mode] += info.num_affine_patches;
+                n.untangled += info.repaired_by_layer[3] > 0;
                 check_all(m.m, p, nullptr, 8, 1, info.repaired_by_layer[3] == 0);
             }
         }
-    return built;
+    MESSAGE("oracle: " << n.valid << " valid, " << n.invalid << " invalid, " << n.unsure << " too close to call; " << n.built << " built");
+    return n;
 }
 
 TEST_CASE("map guarantees on the test shapes, gentle target, both modes") {
-    int untangled = 0;
-    int built = check_shapes_under(1, [](const NamedShape &, int) -> Xf { return gentle; }, nullptr, nullptr, &untangled);
-    CHECK(built == 2 * (int)(sizeof kShapes / sizeof kShapes[0]));
-    CHECK(untangled == 0); /* so every check of check_all ran, the coarse mesh's included */
+    Tally n = check_shapes_under(1, [](const NamedShape &, int) -> Xf { return gentle; });
+    CHECK(n.valid == 2 * (int)(sizeof kShapes / sizeof kShapes[0]));  // the oracle agrees the pairs are valid
+    CHECK(n.untangled == 0); /* so every check of check_all ran, the coarse mesh's included */
 }
 
 // A strong shear changes every angle: the disk maps bend sharply at the patch corners, and with
@@ -1063,10 +1116,10 @@ TEST_CASE("map guarantees on the test shapes, gentle target, both modes") {
 // are repaired; a flip to a sliver of three samples of a straight stroke (area 4e-14 in the
 // source, 11 px^2 in the target) once passed as valid in the source.
 TEST_CASE("map guarantees on the test shapes, sheared target, both modes") {
-    int built = check_shapes_under(1, [](const NamedShape &, int) -> Xf {
+    Tally n = check_shapes_under(1, [](const NamedShape &, int) -> Xf {
         return [](V q) { return V{q.x + 0.5 * q.y - 60, 0.95 * q.y + 0.1 * q.x}; };
     });
-    CHECK(built == 2 * (int)(sizeof kShapes / sizeof kShapes[0]));
+    CHECK(n.valid == 2 * (int)(sizeof kShapes / sizeof kShapes[0]));
 }
 
 // Random affine targets (determinant 0.2 and up, shears to 0.8). Arc-length sampling moves the
@@ -1077,50 +1130,38 @@ TEST_CASE("map guarantees on the test shapes, sheared target, both modes") {
 // so it passed the exact orientation test); and disk-mode builds of valid pairs failed with
 // folded dense triangles where a patch's composite folded its mesh (the affine map now takes
 // over there). A circle's target is a circle through the image of its first point, not an
-// affine image, so it may cross the outline: that is refused, and allowed here.
+// affine image, so it may cross the outline: the oracle says when.
 TEST_CASE("map guarantees on the test shapes under random affine targets, both modes") {
     std::mt19937 g(42);
     std::uniform_real_distribution<double> U(-1, 1);
-    int affine[2] = {0, 0};
-    int built = check_shapes_under(
-        5,
-        [&](const NamedShape &, int) -> Xf {
-            double a = 1 + 0.6 * U(g), b = 0.8 * U(g), c = 0.8 * U(g), d = 1 + 0.6 * U(g);
-            if (a * d - b * c < 0.2) return nullptr;
-            return [=](V q) { return V{a * q.x + b * q.y, c * q.x + d * q.y}; };
-        },
-        [](const Pair &p, morph_status st) {
-            bool circles = false;
-            for (const Con &k : p.c) circles = circles || k.kind == MORPH_CIRCLE;
-            return circles && st == MORPH_ERR_INTERSECTING_CONSTRAINTS;
-        },
-        affine);
-    CHECK(built >= 80);
-    MESSAGE("patches that took the affine map: direct " << affine[0] << ", disk " << affine[1]);
-    CHECK(affine[0] == 0); /* the direct mode's triangular patches are affine anyway: not counted */
-    CHECK(affine[1] > 0);  /* the fallback was needed here */
+    Tally n = check_shapes_under(5, [&](const NamedShape &, int) -> Xf {
+        double a = 1 + 0.6 * U(g), b = 0.8 * U(g), c = 0.8 * U(g), d = 1 + 0.6 * U(g);
+        if (a * d - b * c < 0.2) return nullptr;
+        return [=](V q) { return V{a * q.x + b * q.y, c * q.x + d * q.y}; };
+    });
+    MESSAGE("patches that took the affine map: direct " << n.affine[0] << ", disk " << n.affine[1]);
+    CHECK(n.valid >= 80);  // the generator's pairs are mostly valid: the test exercises builds
+    CHECK(n.affine[0] == 0); /* the direct mode's triangular patches are affine anyway: not counted */
+    CHECK(n.affine[1] > 0);  /* the fallback was needed here */
 }
 
 // Random smooth warps (sine displacements up to 20 px, a rotation up to 29 degrees, a scale of
-// 0.7-1.3): every pair that validates must build with every guarantee, in both modes (the warp
-// may make features cross or leave their region: refused, as it must be).
+// 0.7-1.3): every pair the oracle calls valid must build with every guarantee, in both modes,
+// and every pair it calls invalid (features crossing or leaving their region under the warp)
+// must be refused with a status it found a reason for.
 TEST_CASE("map guarantees on the test shapes under random smooth warps, both modes") {
     std::mt19937 g(7);
     std::uniform_real_distribution<double> U(-1, 1);
-    int built = check_shapes_under(
-        8,
-        [&](const NamedShape &, int) -> Xf {
-            double k1 = 20 * U(g), k2 = 20 * U(g), w1 = 30 + 20 * U(g), w2 = 30 + 20 * U(g), rot = 0.5 * U(g), sc = 1 + 0.3 * U(g);
-            return [=](V q) {
-                double x = q.x + k1 * std::sin(q.y / w1), y = q.y + k2 * std::cos(q.x / w2);
-                return V{200 + sc * (std::cos(rot) * (x - 200) - std::sin(rot) * (y - 200)),
-                         200 + sc * (std::sin(rot) * (x - 200) + std::cos(rot) * (y - 200))};
-            };
-        },
-        [](const Pair &, morph_status st) {
-            return st == MORPH_ERR_INTERSECTING_CONSTRAINTS || st == MORPH_ERR_SELF_INTERSECTION || st == MORPH_ERR_TOPOLOGY;
-        });
-    CHECK(built >= 150);
+    Tally n = check_shapes_under(8, [&](const NamedShape &, int) -> Xf {
+        double k1 = 20 * U(g), k2 = 20 * U(g), w1 = 30 + 20 * U(g), w2 = 30 + 20 * U(g), rot = 0.5 * U(g), sc = 1 + 0.3 * U(g);
+        return [=](V q) {
+            double x = q.x + k1 * std::sin(q.y / w1), y = q.y + k2 * std::cos(q.x / w2);
+            return V{200 + sc * (std::cos(rot) * (x - 200) - std::sin(rot) * (y - 200)),
+                     200 + sc * (std::sin(rot) * (x - 200) + std::cos(rot) * (y - 200))};
+        };
+    });
+    CHECK(n.valid >= 100);  // the test exercises builds ...
+    CHECK(n.invalid > 0);   // ... and refusals
 }
 
 TEST_CASE("map guarantees at a fine spacing and a coarse one") {

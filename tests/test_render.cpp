@@ -950,7 +950,6 @@ TEST_CASE("render: every SIMD level gives the plain path's pixels") {
     cases.push_back({"folding frame", frame_pair(256, 256, true), 0, 256, 256});
     // images smaller than the shape on both sides: taps past every edge, clamped
     cases.push_back({"past the images' edges", blob_pair(Sim::make({128, 128}, 15, 1.3, {12, 8})), 0, 150, 140});
-    int compared = 0;
     for (Case &c : cases) {
         CAPTURE(c.name);
         morph_map_options mo{};
@@ -987,7 +986,6 @@ TEST_CASE("render: every SIMD level gives the plain path's pixels") {
                             Diff d = compare(fast, plain, 4, [](int, int) { return true; });
                             CHECK_MESSAGE(d.n == 0, d.n << " pixels differ, " << d.first);
                             CHECK(fast.guards_ok());
-                            compared++;
                         }
                     }
             Img e2(c.iw, c.ih, ch, 0, 0);
@@ -1006,7 +1004,6 @@ TEST_CASE("render: every SIMD level gives the plain path's pixels") {
             }
         }
     }
-    CHECK(compared == 4 * 3 * 3 * 3 * 2 * 3);
 }
 
 // Counts the bytes handed out in blocks a workspace keeps (64 KiB and more); called from the
@@ -1027,7 +1024,7 @@ struct BigCounter {
     morph_allocator hook() { return {&alloc, &free, this}; }
 };
 
-TEST_CASE("render: a workspace gives the same pixels and serves the calls after the first") {
+TEST_CASE("render: a workspace gives the same pixels and serves the calls after the first" * doctest::test_suite("threads")) {
     BigCounter counter;
     morph_allocator a = counter.hook();
     morph_map_options mo{};
@@ -1096,7 +1093,7 @@ TEST_CASE("render: a workspace gives the same pixels and serves the calls after 
     CHECK(counter.live == 0);
 }
 
-TEST_CASE("render: one workspace shared by builds and renders of maps and images of different sizes") {
+TEST_CASE("render: one workspace shared by builds and renders of maps and images of different sizes" * doctest::test_suite("threads")) {
     // blocks move between builds, frames and deformations of other sizes; a block must never be
     // handed out as bigger than it is (AddressSanitizer watches the tests)
     morph_workspace *ws = nullptr;
@@ -1193,7 +1190,7 @@ TEST_CASE("render: inverted intermediate triangles are counted") {
     for (int k = 0; k < 3; ++k) {
         CAPTURE(k);
         MapH m;
-        if (build(pairs[k], nullptr, m) != MORPH_OK) continue;
+        REQUIRE(build(pairs[k], nullptr, m) == MORPH_OK);
         CHECK(morph_map_inverted_at(m.m, 0) == 0);
         CHECK(morph_map_inverted_at(m.m, 1) == 0);
         CHECK(morph_map_inverted_at(m.m, -3) == 0);

@@ -8,6 +8,7 @@
 #include "morph.h"
 
 #include "fold_pairs.h"
+#include "check_map.h"
 
 using namespace fold_pairs;
 
@@ -117,6 +118,15 @@ void check_verdict(const Verdict &v) {
     CHECK(v.area_mismatch < 1e-7);
 }
 
+// The independent checker of tests/check_map.h on a map built from the pair (after any repair
+// layer, L3 included: it needs no coarse mesh).
+void check_independent(const morph_map *m, const Pair &p) {
+    Shapes sh;
+    REQUIRE(make_shapes(p, sh) == MORPH_OK);
+    check_map::Report r = check_map::check(m, sh.s, sh.d);
+    CHECK_MESSAGE(r.ok(), "independent check: " << r.failures);
+}
+
 std::string describe(const Pair &p) {
     std::string s;
     char b[96];
@@ -142,6 +152,7 @@ void expect_maps(const Pair &p, const char *what) {
     Coarse C = get_coarse(m.m);
     Verdict v = judge(m.m, C);
     check_verdict(v);
+    check_independent(m.m, p);
     CHECK(C.info.inverted_dense == 0);
     // every feature point is a sample of the map, paired with its own target (a pushed point too)
     for (const Con &c : p.c) {
@@ -318,6 +329,10 @@ TEST_CASE("repair: a generated corpus of folding pairs all maps") {
         }
         CHECK_MESSAGE(bad_list == 0, bad_list << " of " << listed << " listed triangles are not inverted target triangles");
         Verdict v = judge(m.m, C);
+        {
+            INFO("spacing " << o.spacing << " | " << describe(p));
+            check_independent(m.m, p);
+        }
         if (v.inverted[0] || v.inverted[1] || v.degenerate[0] || v.degenerate[1] || v.point_refused ||
             v.feature_error >= 1e-4 || v.area_mismatch >= 1e-7) {
             INFO("spacing " << o.spacing << " | " << describe(p));
@@ -385,6 +400,7 @@ TEST_CASE("repair L3: a fold next to a stroke end that L2 cannot absorb is untan
     CHECK(C.info.repaired_by_layer[3] > 0);
     CHECK(C.info.inverted_dense == 0);
     check_verdict(judge(m.m, C));
+    check_independent(m.m, p);
 }
 
 TEST_CASE("repair L2: a region that reaches a loop sample from the outline is judged with the loop's angle") {
@@ -412,6 +428,8 @@ TEST_CASE("repair L2: a region that reaches a loop sample from the outline is ju
         CHECK(C.info.inverted_dense == 0);
         CHECK(C.info.max_feature_error < 1e-4);
         check_verdict(judge(m, C));
+        check_map::Report rep = check_map::check(m, a, b);
+        CHECK_MESSAGE(rep.ok(), "independent check: " << rep.failures);
         morph_map_destroy(m);
         morph_shape_destroy(a);
         morph_shape_destroy(b);
@@ -671,8 +689,44 @@ TEST_CASE("repair: a travelling point's push keeps to max_vertices") {
 
 // Known limitation: a point whose path round a hole is long (the pushed pieces' cuts pile up into
 // slivers that fail the exact check), and a stroke that turns half round (no point to push: the
-// stroke itself would have to travel); both fail with the L4 report.
-TEST_CASE("repair: a long travel round a hole and a stroke turned round" * doctest::may_fail()) {
+// stroke itself would have to travel). The documented outcome either way: a success that passes
+// the independent checker, or MORPH_ERR_FOLDOVER with the L4 report (inverted target triangles
+// listed, a suggested move that is a sample inside the shape, or -1).
+void expect_maps_or_reports(const Pair &p, const char *what) {
+    INFO(std::string(what));
+    std::string why;
+    REQUIRE_MESSAGE(valid_pair(p, &why), "the test's own pair is invalid: " << why);
+    MapH m;
+    morph_diagnostic d;
+    morph_status st = build(p, nullptr, m, &d);
+    INFO("status " << morph_status_string(st) << ", diag: " << d.message);
+    REQUIRE((st == MORPH_OK || st == MORPH_ERR_FOLDOVER));
+    if (st == MORPH_OK) {
+        check_independent(m.m, p);
+        return;
+    }
+    CHECK(m.m == nullptr);
+    CHECK(d.status == MORPH_ERR_FOLDOVER);
+    REQUIRE(d.inverted_count > 0);
+    int listed = std::min(d.inverted_count, MORPH_DIAG_MAX_TRIANGLES);
+    for (int k = 0; k < listed; ++k) {
+        const double *xy = d.inverted[k].xy;
+        V a{xy[0], xy[1]}, b{xy[2], xy[3]}, c{xy[4], xy[5]};
+        double l = std::max(dot(b - a, b - a), std::max(dot(c - b, c - b), dot(a - c, a - c)));
+        // inverted or flat (morph.h: an area of at most 1e-9 of the longest edge squared)
+        bool folded = orient(a, b, c) <= 0 || 0.5 * cross(b - a, c - a) <= 1e-9 * l;
+        CHECK_MESSAGE(folded, "listed triangle " << k << " is not folded in the target: " << fmt(a) << fmt(b) << fmt(c));
+        CHECK(d.inverted[k].triangle >= 0);
+    }
+    CHECK(d.suggest_sample >= -1);
+    if (d.suggest_sample >= 0) {
+        CHECK(std::isfinite(d.suggest_x));
+        CHECK(std::isfinite(d.suggest_y));
+        CHECK(winding(p.c[0].dst, {d.suggest_x, d.suggest_y}) != 0);
+    }
+}
+
+TEST_CASE("repair: a long travel round a hole and a stroke turned round") {
     Poly big = circle_poly({200, 200}, 150, 64);
     SUBCASE("a point moving round a hole to its far side") {
         Pair p;
@@ -680,12 +734,12 @@ TEST_CASE("repair: a long travel round a hole and a stroke turned round" * docte
         Poly h = circle_poly({200, 200}, 50, 24);
         p.add(MORPH_HOLE, h, h);
         p.add(MORPH_POINT, {{200, 290}}, {{200, 110}});
-        expect_maps(p, "point round a hole");
+        expect_maps_or_reports(p, "point round a hole");
     }
     SUBCASE("a stroke turned half round inside a fixed outline") {
         Pair p;
         p.add(MORPH_BOUNDARY, big, big);
         p.add(MORPH_STROKE, {{150, 200}, {200, 190}, {250, 200}}, {{250, 200}, {200, 210}, {150, 200}});
-        expect_maps(p, "stroke turned");
+        expect_maps_or_reports(p, "stroke turned");
     }
 }

@@ -38,6 +38,73 @@ def pattern(w, h, ch):
     return img
 
 
+def _orient(a, b, c):
+    """Exact orientation sign of a, b, c (the doubles as exact fractions)."""
+    from fractions import Fraction as F
+    ax, ay, bx, by, cx, cy = (F(v) for v in (a[0], a[1], b[0], b[1], c[0], c[1]))
+    d = (bx - ax) * (cy - ay) - (by - ay) * (cx - ax)
+    return (d > 0) - (d < 0)
+
+
+def _param_on(poly, p, tol):
+    """Arc-length parameter of p on the closed polygon, or None when p is not on it."""
+    acc = 0.0
+    for i in range(len(poly)):
+        a, b = poly[i], poly[(i + 1) % len(poly)]
+        dx, dy = b[0] - a[0], b[1] - a[1]
+        L = math.hypot(dx, dy)
+        t = max(0.0, min(1.0, ((p[0] - a[0]) * dx + (p[1] - a[1]) * dy) / (L * L)))
+        if math.hypot(a[0] + t * dx - p[0], a[1] + t * dy - p[1]) <= tol:
+            total = sum(math.hypot(poly[(j + 1) % len(poly)][0] - poly[j][0], poly[(j + 1) % len(poly)][1] - poly[j][1])
+                        for j in range(len(poly)))
+            s = acc + t * L
+            return 0.0 if s > total - tol else s
+        acc += L
+    return None
+
+
+def check_map(test, m, src_outline, dst_outline):
+    """An independent check of a built map with one boundary: samples on the drawn outlines in the
+    same order on both sides, starting at the first point; both dense meshes exactly oriented both
+    ways (flat and sliver images counted as folds); features within 1e-4 px through map_point;
+    round trips at points inside triangles within 0.5 px; the info's inverted_dense agrees."""
+    c = m.coarse()
+    on = []
+    for i, (ps, pd) in enumerate(zip(c["src"], c["dst"])):
+        a, b = _param_on(src_outline, ps, 1e-7), _param_on(dst_outline, pd, 1e-7)
+        test.assertIsNotNone(a, "sample %r is not on the source outline" % (ps,))
+        test.assertIsNotNone(b, "sample %r is not on the target outline" % (pd,))
+        on.append((a, b))
+    on.sort()
+    test.assertEqual(on[0], (0.0, 0.0), "no sample at the outline's first point on both sides")
+    test.assertTrue(all(on[k][1] < on[k + 1][1] for k in range(len(on) - 1)), "samples in another order on the target")
+    folds = 0
+    for side in (morph.SRC, morph.DST):
+        d = m.dense(side)
+        signs = set(_orient(d["xy"][a], d["xy"][b], d["xy"][c_]) for a, b, c_ in d["triangles"])
+        test.assertEqual(len(signs), 1, "dense triangles flat or wound both ways")
+        sign = signs.pop()
+        test.assertNotEqual(sign, 0)
+        for a, b, c_ in d["triangles"]:
+            p, q, r = d["mapped"][a], d["mapped"][b], d["mapped"][c_]
+            area = 0.5 * abs((q[0] - p[0]) * (r[1] - p[1]) - (q[1] - p[1]) * (r[0] - p[0]))
+            longest = max((q[0] - p[0]) ** 2 + (q[1] - p[1]) ** 2, (r[0] - q[0]) ** 2 + (r[1] - q[1]) ** 2,
+                          (p[0] - r[0]) ** 2 + (p[1] - r[1]) ** 2)
+            folds += _orient(p, q, r) != sign or area <= 1e-9 * longest
+        for a, b, c_ in d["triangles"][::max(1, len(d["triangles"]) // 200)]:
+            p = tuple((d["xy"][a][k] + d["xy"][b][k] * 2 + d["xy"][c_][k] * 3) / 6 for k in range(2))
+            q = m.map_point(p[0], p[1], side)
+            back = m.map_point(q[0], q[1], 1 - side)
+            test.assertLess(math.hypot(back[0] - p[0], back[1] - p[1]), 0.5, "round trip from %r" % (p,))
+    test.assertEqual(folds, 0, "dense triangles fold when carried over")
+    test.assertEqual(m.info["inverted_dense"], folds)
+    for ps, pd in zip(c["src"], c["dst"]):
+        q = m.map_point(ps[0], ps[1], morph.SRC)
+        test.assertLess(math.hypot(q[0] - pd[0], q[1] - pd[1]), 1e-4)
+        q = m.map_point(pd[0], pd[1], morph.DST)
+        test.assertLess(math.hypot(q[0] - ps[0], q[1] - ps[1]), 1e-4)
+
+
 class Status(unittest.TestCase):
     def test_strings(self):
         texts = {code: morph.status_string(code) for code in morph.STATUS_NAMES}
@@ -69,6 +136,9 @@ class SquareToRotatedSquare(unittest.TestCase):
             q = self.map.map_point(p[0], p[1])
             e = rigid(p)
             self.assertLess(math.hypot(q[0] - e[0], q[1] - e[1]), 1e-4, "%r went to %r, not %r" % (p, q, e))
+
+    def test_independent_check(self):
+        check_map(self, self.map, SQUARE, [rigid(p) for p in SQUARE])
 
     def test_info(self):
         info = self.map.info

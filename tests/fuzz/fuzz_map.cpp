@@ -3,17 +3,27 @@
 // coordinates on a pixel grid with the target a perturbation of the source or independent of it,
 // sample counts and `exact` attributes, spacing, area and mode options, occasionally raw doubles.
 // The dense mesh is capped (max_vertices) so each run stays fast.
-// A success must keep the promises of morph.h: no inverted dense triangle either way (checked
-// here with the exact predicate), features within 1e-4 px, indices in range; the accessors,
-// point queries and the export are exercised on the result. A failure must leave no handle and
-// give a message. Set FUZZ_CRASH_ONLY=1 to check only for crashes.
+// A success must keep the promises of morph.h, judged by the independent checker of
+// tests/check_map.h (samples on the drawn features in order, exact orientation of both dense
+// meshes both ways with slivers as folds, seams linear, features within 1e-4 px, round trips,
+// the info's figures cross-checked) and indices in range; the accessors, point queries and the
+// export are exercised on the result. A failure must leave no handle and
+// give a message. Where the decoded pair is in the domain of the exact validity oracle of
+// tests/pair_oracle.h (the same kinds on both sides, no attributes, finite coordinates, every
+// constraint accepted by morph_shape_add), a valid pair must build (or fail with a fold-over
+// report, or at max_vertices: what morph.h allows a valid pair) and an invalid one must be
+// refused with a status the oracle found a reason for. Set FUZZ_CRASH_ONLY=1 to check only for
+// crashes.
 #include "morph.h"
+#include "../check_map.h"
+#include "../pair_oracle.h"
 
 #include <cmath>
 #include <cstdint>
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
+#include <string>
 #include <vector>
 
 #ifndef FUZZ_FAIL
@@ -101,6 +111,43 @@ void check_side(const morph_map *m, const morph_map_info &info, int side) {
     }
     for (size_t k = 0; k < 2 * nv; ++k)
         if (!std::isfinite(xy[k]) || !std::isfinite(mapped[k])) FUZZ_FAIL("non-finite dense position");
+}
+
+// The pair as the oracle sees it, or false when it is outside the oracle's domain.
+using test_geometry::Poly;
+using test_geometry::V;
+
+bool oracle_pair(const std::vector<Side> &src, const std::vector<Side> &dst, bool same_handle,
+                 std::vector<pair_oracle::Feature> &out, double scale[2]) {
+    scale[0] = scale[1] = 0;
+    for (size_t k = 0; k < src.size(); ++k) {
+        const Side &a = src[k], &b = same_handle ? src[k] : dst[k];
+        if (a.kind != b.kind || a.opt.samples || a.opt.exact || b.opt.samples || b.opt.exact) return false;
+        pair_oracle::Feature f;
+        f.kind = a.kind;
+        for (int side = 0; side < 2; ++side) {
+            const Side &c = side ? b : a;
+            Poly p;
+            if (c.kind == MORPH_CIRCLE) {
+                if (!(c.circle[2] >= 1)) return false;
+                double e;
+                p = pair_oracle::circle_polygon({c.circle[0], c.circle[1]}, c.circle[2], c.circle[3], 720, &e);
+                f.circle = true;
+                f.circle_error = std::max(f.circle_error, e);
+            } else {
+                for (size_t i = 0; i + 1 < c.xy.size(); i += 2) {
+                    if (!(std::fabs(c.xy[i]) < 1e7 && std::fabs(c.xy[i + 1]) < 1e7)) return false;
+                    p.push_back({c.xy[i], c.xy[i + 1]});
+                }
+                // a closed kind's repeated first point is dropped (morph.h)
+                if (pair_oracle::closed_kind(c.kind) && p.size() > 1 && p.back() == p.front()) p.pop_back();
+            }
+            for (V v : p) scale[side] = std::max(scale[side], std::max(std::fabs(v.x), std::fabs(v.y)));
+            (side ? f.dst : f.src) = p;
+        }
+        out.push_back(f);
+    }
+    return true;
 }
 
 int run(const uint8_t *data, size_t size) {
@@ -217,6 +264,24 @@ int run(const uint8_t *data, size_t size) {
     morph_map *m = nullptr;
     morph_status st = morph_map_build(a, same_handle ? a : b, &opt, &m, &diag);
     if (!morph_status_string(st)) FUZZ_FAIL("no status text");
+    std::vector<pair_oracle::Feature> feats;
+    double scale[2];
+    bool accepted = morph_shape_count(a) == (int)src.size() && morph_shape_count(b) == (int)dst.size();
+    if (!crash_only() && accepted && oracle_pair(src, dst, same_handle, feats, scale)) {
+        pair_oracle::Verdict v = pair_oracle::judge(feats, scale[0], scale[1]);
+        // what morph.h allows a valid pair: a fold-over the repair could not resolve (with its
+        // report), or the dense mesh over max_vertices
+        bool allowed_fail = (st == MORPH_ERR_FOLDOVER && diag.inverted_count > 0) || st == MORPH_ERR_LIMIT;
+        if (std::getenv("FUZZ_DUMP"))
+            std::fprintf(stderr, "oracle: %s (%s), status %s: %s\n",
+                         v.outcome == pair_oracle::VALID ? "valid" : v.outcome == pair_oracle::INVALID ? "invalid" : "unsure",
+                         v.why.c_str(), morph_status_string(st), diag.message);
+        if (v.outcome == pair_oracle::VALID && st < 0 && !allowed_fail) FUZZ_FAIL("a valid pair was refused");
+        if (v.outcome == pair_oracle::INVALID && st >= 0) FUZZ_FAIL("an invalid pair was built");
+        if (v.outcome == pair_oracle::INVALID && st < 0 && !v.allows(st)) FUZZ_FAIL("an invalid pair refused with a status the oracle has no reason for");
+        if (v.outcome == pair_oracle::UNSURE && st < 0 && !v.allows(st) && !allowed_fail)
+            FUZZ_FAIL("a pair refused with a status the oracle has no reason for");
+    }
     if (st < 0) {
         if (m) FUZZ_FAIL("failed build left a handle");
         if (!std::memchr(diag.message, 0, sizeof diag.message) || diag.message[0] == 0) FUZZ_FAIL("failure without a message");
@@ -232,6 +297,10 @@ int run(const uint8_t *data, size_t size) {
                 FUZZ_FAIL("max_vertices not respected");
             check_side(m, info, 0);
             check_side(m, info, 1);
+            check_map::Options co;
+            co.max_points = 400;
+            check_map::Report rep = check_map::check(m, a, same_handle ? a : b, co);
+            if (!rep.ok()) FUZZ_FAIL((std::string("independent map check failed: ") + rep.failures).c_str());
         }
         size_t ns = (size_t)info.num_samples, nt = (size_t)info.num_coarse_triangles;
         std::vector<double> cs(2 * ns), cd(2 * ns);

@@ -5,7 +5,9 @@
 // small (at most 64 points, a small refinement budget) so the fuzzer explores fast.
 // Beyond "never crash", a success is checked: indices in range, every triangle strictly
 // counter-clockwise by the library's exact predicate, neighbours symmetric, non-finite input
-// refused. Built with FUZZ_NO_ENTRY, the file is a library whose run() the tests replay.
+// refused, every unconstrained interior edge locally Delaunay by the exact in-circle test (the
+// constrained Delaunay property), and, without crossing splits, every input segment covered by
+// constrained output edges along its whole length and every constrained edge on a segment. Built with FUZZ_NO_ENTRY, the file is a library whose run() the tests replay.
 #include "morph.h"
 
 #include <cmath>
@@ -13,6 +15,7 @@
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
+#include <algorithm>
 #include <limits>
 #include <vector>
 
@@ -109,6 +112,95 @@ int common_scale(const std::vector<double> &xy) {
     int k = -std::ilogb(hi);
     if (std::ldexp(lo, k) < 1e-100) return -100000;
     return k;
+}
+
+// The in-circle test is exact while its products of four coordinate differences neither
+// overflow nor underflow: in the library's own coordinates (where it decided which edges to flip)
+// and after the common scaling (where the check runs), every non-zero magnitude stays within
+// [1e-50, 1e50].
+bool incircle_safe(const std::vector<double> &xy, const std::vector<double> &sxy) {
+    for (const std::vector<double> *v : {&xy, &sxy})
+        for (double c : *v)
+            if (c != 0 && !(std::fabs(c) >= 1e-50 && std::fabs(c) <= 1e50)) return false;
+    return true;
+}
+
+// The constrained Delaunay property: across every interior edge that is not constrained, the
+// opposite vertex is not strictly inside the triangle's circumcircle.
+bool locally_delaunay(const std::vector<double> &sxy, const std::vector<int> &tri, const std::vector<int> &nb,
+                      const std::vector<unsigned char> &con) {
+    size_t nt = tri.size() / 3;
+    for (size_t t = 0; t < nt; ++t)
+        for (int k = 0; k < 3; ++k) {
+            int n = nb[3 * t + k];
+            if (n < 0 || con[3 * t + k]) continue;
+            int a = tri[3 * t + k], b = tri[3 * t + (k + 1) % 3], c = tri[3 * t + (k + 2) % 3], d = -1;
+            for (int j = 0; j < 3; ++j) {
+                int w = tri[3 * (size_t)n + j];
+                if (w != a && w != b) d = w;
+            }
+            if (d < 0) return false;
+            if (morph_incircle(&sxy[2 * (size_t)a], &sxy[2 * (size_t)b], &sxy[2 * (size_t)c], &sxy[2 * (size_t)d]) > 0) return false;
+        }
+    return true;
+}
+
+// Without crossing splits, an output vertex lies on input segment s when it is one of its ends'
+// representatives, an added vertex of s or of a segment exactly collinear with it, or an input
+// point exactly on it (between its ends).
+bool on_segment(const std::vector<double> &sxy, const std::vector<int> &segs, const std::vector<int> &vop,
+                const std::vector<int> &seg, int np, int s, int v) {
+    int a = vop[(size_t)segs[2 * (size_t)s]], b = vop[(size_t)segs[2 * (size_t)s + 1]];
+    if (v == a || v == b) return true;
+    const double *pa = &sxy[2 * (size_t)a], *pb = &sxy[2 * (size_t)b], *pv = &sxy[2 * (size_t)v];
+    auto within = [&](const double *q) {
+        return std::min(pa[0], pb[0]) <= q[0] && q[0] <= std::max(pa[0], pb[0]) && std::min(pa[1], pb[1]) <= q[1] &&
+               q[1] <= std::max(pa[1], pb[1]);
+    };
+    if (v >= np) {
+        int o = seg[(size_t)v];
+        if (o < 0) return false;
+        if (o == s) return true;
+        const double *qa = &sxy[2 * (size_t)vop[(size_t)segs[2 * (size_t)o]]], *qb = &sxy[2 * (size_t)vop[(size_t)segs[2 * (size_t)o + 1]]];
+        return morph_orient2d(pa, pb, qa) == 0 && morph_orient2d(pa, pb, qb) == 0 && within(pv);
+    }
+    return morph_orient2d(pa, pb, pv) == 0 && within(pv);
+}
+
+// Each constrained edge lies on an input segment; with whole_length (the whole hull kept, no hole
+// seeds: no segment removed with its region) each input segment is covered by constrained output
+// edges along its whole length (their lengths add up to its own).
+const char *coverage(const std::vector<double> &sxy, const std::vector<int> &segs, const std::vector<int> &vop,
+                     const std::vector<int> &seg, int np, const std::vector<int> &tri, const std::vector<unsigned char> &con,
+                     bool whole_length) {
+    size_t nt = tri.size() / 3, ns = segs.size() / 2;
+    std::vector<std::pair<int, int>> edges;
+    for (size_t t = 0; t < nt; ++t)
+        for (int k = 0; k < 3; ++k)
+            if (con[3 * t + k]) {
+                int a = tri[3 * t + k], b = tri[3 * t + (k + 1) % 3];
+                edges.push_back({std::min(a, b), std::max(a, b)});
+            }
+    std::sort(edges.begin(), edges.end());
+    edges.erase(std::unique(edges.begin(), edges.end()), edges.end());
+    auto len = [&](int a, int b) { return std::hypot(sxy[2 * (size_t)a] - sxy[2 * (size_t)b], sxy[2 * (size_t)a + 1] - sxy[2 * (size_t)b + 1]); };
+    for (auto &e : edges) {
+        bool on = false;
+        for (size_t s = 0; s < ns && !on; ++s)
+            on = on_segment(sxy, segs, vop, seg, np, (int)s, e.first) && on_segment(sxy, segs, vop, seg, np, (int)s, e.second);
+        if (!on) return "a constrained edge lies on no input segment";
+    }
+    for (size_t s = 0; s < ns && whole_length; ++s) {
+        int a = vop[(size_t)segs[2 * s]], b = vop[(size_t)segs[2 * s + 1]];
+        if (a == b) continue;
+        double L = len(a, b), sum = 0;
+        if (!std::isfinite(L) || L == 0) continue;
+        for (auto &e : edges)
+            if (on_segment(sxy, segs, vop, seg, np, (int)s, e.first) && on_segment(sxy, segs, vop, seg, np, (int)s, e.second))
+                sum += len(e.first, e.second);
+        if (!(std::fabs(sum - L) <= 1e-9 * L)) return "an input segment not covered by constrained edges";
+    }
+    return nullptr;
 }
 
 int run(const uint8_t *data, size_t size) {
@@ -284,6 +376,11 @@ int run(const uint8_t *data, size_t size) {
                     back = true;
             if (!back) FUZZ_FAIL("neighbour relation not symmetric");
         }
+    }
+    if (k2 != -100000 && incircle_safe(xy, sxy) && !locally_delaunay(sxy, tri, nb, con)) FUZZ_FAIL("an unconstrained edge is not locally Delaunay");
+    if (k2 != -100000 && !opt.split_crossings) {
+        const char *why = coverage(sxy, segs, vop, seg, np, tri, con, opt.region == MORPH_REGION_HULL && in.num_holes == 0);
+        if (why) FUZZ_FAIL(why);
     }
     if (opt.refine && st == MORPH_OK && opt.max_area > 0 && std::isfinite(opt.max_area) && info.num_unrefined_budget == 0) {
         for (size_t t = 0; t < nt; ++t) {
