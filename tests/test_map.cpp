@@ -1164,6 +1164,30 @@ TEST_CASE("map guarantees on the test shapes under random smooth warps, both mod
     CHECK(n.invalid > 0);   // ... and refusals
 }
 
+// The independent checker can fail: a map checked against features it was not built from (a
+// stroke moved half a pixel on the target side, or the two sides swapped) is refused.
+TEST_CASE("check_map: the independent checker refuses a map checked against other features") {
+    Pair p = apply(shape_blob(), gentle);
+    MapH m;
+    REQUIRE(build(p, nullptr, m) == MORPH_OK);
+    Shapes right;
+    fill(p, right);
+    check_map::Report ok = check_map::check(m.m, right.s, right.d);
+    CHECK_MESSAGE(ok.ok(), ok.failures);
+    CHECK(ok.num_samples > 0);
+    CHECK(ok.shared_patches > 0);
+    Pair moved = p;
+    for (V &v : moved.c[1].dst) v.y += 0.5;
+    Shapes off;
+    fill(moved, off);
+    check_map::Report a = check_map::check(m.m, off.s, off.d);
+    CHECK_FALSE(a.ok());
+    CHECK(a.failures.find("one side only") != std::string::npos);
+    check_map::Report b = check_map::check(m.m, right.d, right.s);
+    CHECK_FALSE(b.ok());
+    CHECK(b.failures.find("no drawn feature") != std::string::npos);
+}
+
 TEST_CASE("map guarantees at a fine spacing and a coarse one") {
     const double spacings[] = {3, 14};
     for (double sp : spacings) {
