@@ -223,7 +223,7 @@ $(BUILD)/obj/fuzz/morph.o: morph.cpp morph.h
 	@mkdir -p $(@D)
 	$(FUZZ_CXX) $(FUZZ_FLAGS) -fsanitize=fuzzer-no-link,address,undefined -c morph.cpp -o $@
 
-$(BUILD)/fuzz/%: tests/fuzz/%.cpp $(BUILD)/obj/fuzz/morph.o morph.h
+$(BUILD)/fuzz/%: tests/fuzz/%.cpp $(BUILD)/obj/fuzz/morph.o morph.h $(wildcard tests/*.h)
 	@mkdir -p $(@D)
 	$(FUZZ_CXX) $(FUZZ_FLAGS) -fsanitize=fuzzer,address,undefined -I. -isystem /usr/include/stb $< \
 	  $(BUILD)/obj/fuzz/morph.o -o $@ -lpthread

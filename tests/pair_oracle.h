@@ -135,6 +135,9 @@ inline void judge_side(const Side &S, Verdict &v) {
         morph_kind kind = (*S.f)[k].kind;
         for (size_t i = 0; i + 1 < p.size(); ++i)
             if (dist(p[i], p[i + 1]) <= S.tol) v.bad(MORPH_ERR_DEGENERATE_INPUT, side + ": zero-length segment");
+        // a closed curve's closing segment, last point back to the first, counts too
+        if (closed_kind(kind) && !(*S.f)[k].circle && p.size() >= 2 && dist(p.back(), p[0]) <= S.tol)
+            v.bad(MORPH_ERR_DEGENERATE_INPUT, side + ": zero-length closing segment");
         if (closed_kind(kind) && std::fabs(area_of(p)) <= S.tol * S.tol) v.bad(MORPH_ERR_DEGENERATE_INPUT, side + ": no area");
         if ((*S.f)[k].circle) continue;  // a circle of positive radius is simple
         auto sg = S.segs(k);
