@@ -29,8 +29,8 @@ BUILD ?= build
 PREFIX ?= /usr/local
 FUZZ_SECONDS ?= 60
 FUZZ_TIMEOUT ?= 25
-# A fixed seed makes a fuzz run repeatable (FUZZ_SEED=0 lets libFuzzer pick one); .ci/run draws
-# a fresh one each run and prints it.
+# A fixed seed makes a fuzz run repeatable (FUZZ_SEED=0 lets libFuzzer pick one); .ci/run prints
+# the one it uses (FUZZ_SEED=random there draws a fresh one).
 FUZZ_SEED ?= 1
 
 # Appended to every compile and link line; the sanitizer builds set it.
