@@ -2500,11 +2500,62 @@ int on_polyline(const Poly &poly, Vec2 q, double *t) {
     return -1;
 }
 
+/* The validation and sampling of a pair of shapes, step by step over one Sampler (sample_shapes
+ * runs the steps in order; each returns false with E filled on the first thing wrong): the pair's
+ * attributes, each side's polylines, the topology both sides must share, the junctions, the
+ * order of sampling, each constraint's samples, and the chains. */
+struct Sampler {
+    Sampler(const morph_shape *src_, const morph_shape *dst_, double spacing, long long max_samples_, Sampled &S_, BuildError &E_)
+        : src(src_), dst(dst_), sh{src_, dst_}, h(spacing), max_samples(max_samples_), S(S_), E(E_) {}
+    const morph_shape *src, *dst;
+    const morph_shape *sh[2];
+    double h;               /* the spacing */
+    long long max_samples;  /* the vertex limit the samples must stay within */
+    Sampled &S;
+    BuildError &E;
+    int nc = 0;             /* constraints (the same on both sides) */
+    mvec<Poly> poly[2];     /* each constraint's polyline per side (circles as fine polygons) */
+    mvec<Junction> junc;    /* stroke ends and points lying on another constraint */
+    mvec<int> order;        /* the order the constraints are sampled in: hosts first */
+    mvec<mvec<int>> chains; /* each constraint's sample ids */
+
+    bool check_pair();
+    bool validate_side(int side);
+    bool same_orientation();
+    bool same_regions();
+    bool find_junctions();
+    void sampling_order();
+    bool sample_constraint(int i);
+    void sample_point(int i);
+    bool sample_circle(int i);
+    bool sample_polyline(int i);
+    void join_chains();
+    int emit(Vec2 a, Vec2 b) {
+        S.s.push_back(a);
+        S.d.push_back(b);
+        return (int)S.s.size() - 1;
+    }
+};
+
 /* Validates both shapes and samples them. spacing in pixels. */
 bool sample_shapes(const morph_shape *src, const morph_shape *dst, double spacing, Sampled &S, BuildError &E,
                    long long max_samples = 1 << 26) {
-    const morph_shape *sh[2] = {src, dst};
-    int nc = (int)src->items.size();
+    Sampler Z(src, dst, spacing, max_samples, S, E);
+    if (!Z.check_pair()) return false;
+    for (int side = 0; side < 2; side++)
+        if (!Z.validate_side(side)) return false;
+    if (!Z.same_orientation() || !Z.same_regions() || !Z.find_junctions()) return false;
+    Z.sampling_order();
+    for (int i : Z.order)
+        if (!Z.sample_constraint(i)) return false;
+    Z.join_chains();
+    return true;
+}
+
+/* Both sides have the same constraints, kind for kind, with the same attributes, and at least one
+ * boundary; a point has one position. */
+bool Sampler::check_pair() {
+    nc = (int)src->items.size();
     if ((int)dst->items.size() != nc) {
         fail(E, MORPH_ERR_MISMATCH, -1, -1, "source has %d constraints, target has %d", nc, (int)dst->items.size());
         return false;
@@ -2544,188 +2595,194 @@ bool sample_shapes(const morph_shape *src, const morph_shape *dst, double spacin
         fail(E, MORPH_ERR_NO_INTERIOR, -1, -1, "no boundary: the shape needs at least one closed outer outline");
         return false;
     }
-    /* per side: polylines, zero length/area, self-intersections, crossings, containment */
-    mvec<Poly> poly[2];
-    for (int side = 0; side < 2; side++) {
-        poly[side].resize(nc);
-        /* the smallest feature a map resolves: samples and dense vertices are constructed in
-         * doubles, rounded to about 1e-16 of the coordinates' magnitude, so two points much
-         * closer than that magnitude (or a closed outline much thinner) stop being what the
-         * input says once sampled */
-        double magnitude = 0;
-        for (int i = 0; i < nc; i++) {
-            constraint_poly(sh[side]->items[i], poly[side][i]);
-            for (Vec2 q : poly[side][i].p) magnitude = std::max(magnitude, std::max(std::fabs(q.x), std::fabs(q.y)));
+    return true;
+}
+
+/* One side's checks: its polylines, zero length or area, self-intersections, crossings,
+ * containment. */
+bool Sampler::validate_side(int side) {
+    poly[side].resize(nc);
+    /* the smallest feature a map resolves: samples and dense vertices are constructed in
+     * doubles, rounded to about 1e-16 of the coordinates' magnitude, so two points much
+     * closer than that magnitude (or a closed outline much thinner) stop being what the
+     * input says once sampled */
+    double magnitude = 0;
+    for (int i = 0; i < nc; i++) {
+        constraint_poly(sh[side]->items[i], poly[side][i]);
+        for (Vec2 q : poly[side][i].p) magnitude = std::max(magnitude, std::max(std::fabs(q.x), std::fabs(q.y)));
+    }
+    const double resolution = 1e-10 * magnitude;
+    for (int i = 0; i < nc; i++) {
+        const ShapeConstraint &c = sh[side]->items[i];
+        Poly &p = poly[side][i];
+        if (c.kind == MORPH_POINT) continue;
+        if (c.kind == MORPH_CIRCLE) {
+            if (!(c.circle[2] > 0)) {
+                fail(E, MORPH_ERR_DEGENERATE_INPUT, i, side, "circle %d (%s) has radius %g", i, side_name(side), c.circle[2]);
+                return false;
+            }
+            continue;
         }
-        const double resolution = 1e-10 * magnitude;
-        for (int i = 0; i < nc; i++) {
-            const ShapeConstraint &c = sh[side]->items[i];
-            Poly &p = poly[side][i];
-            if (c.kind == MORPH_POINT) continue;
-            if (c.kind == MORPH_CIRCLE) {
-                if (!(c.circle[2] > 0)) {
-                    fail(E, MORPH_ERR_DEGENERATE_INPUT, i, side, "circle %d (%s) has radius %g", i, side_name(side), c.circle[2]);
-                    return false;
-                }
-                continue;
+        double perimeter = 0;
+        for (size_t k = 0; k + 1 < p.p.size() + (p.closed ? 1 : 0); k++) {
+            const Vec2 a = p.p[k], b = p.p[(k + 1) % p.p.size()];
+            const double len = norm(b - a);
+            perimeter += len;
+            if (same(a, b)) {
+                fail(E, MORPH_ERR_DEGENERATE_INPUT, i, side, "%s %d (%s): points %d and %d coincide (zero-length segment)",
+                     kind_name(c.kind), i, side_name(side), (int)k, (int)((k + 1) % p.p.size()));
+                E.seg1 = (int)k;
+                E.where = a;
+                return false;
             }
-            double perimeter = 0;
-            for (size_t k = 0; k + 1 < p.p.size() + (p.closed ? 1 : 0); k++) {
-                const Vec2 a = p.p[k], b = p.p[(k + 1) % p.p.size()];
-                const double len = norm(b - a);
-                perimeter += len;
-                if (same(a, b)) {
-                    fail(E, MORPH_ERR_DEGENERATE_INPUT, i, side, "%s %d (%s): points %d and %d coincide (zero-length segment)",
-                         kind_name(c.kind), i, side_name(side), (int)k, (int)((k + 1) % p.p.size()));
-                    E.seg1 = (int)k;
-                    E.where = a;
-                    return false;
-                }
-                if (len <= resolution) {
-                    fail(E, MORPH_ERR_DEGENERATE_INPUT, i, side,
-                         "%s %d (%s): points %d and %d are %g px apart, closer than the %g px a map resolves at these coordinates",
-                         kind_name(c.kind), i, side_name(side), (int)k, (int)((k + 1) % p.p.size()), len, resolution);
-                    E.seg1 = (int)k;
-                    E.where = a;
-                    return false;
-                }
-            }
-            if (p.closed) {
-                bool all_collinear = signed_area(p.p) == 0;
-                for (size_t k = 2; k < p.p.size() && all_collinear; k++)
-                    if (orient(p.p[0], p.p[1], p.p[k]) != 0) all_collinear = false;
-                /* thinner than the resolution everywhere: the fan's triangles, taken unsigned
-                 * (an outline that crosses itself is not thin, and is reported below) */
-                double fan = 0;
-                for (size_t k = 1; k + 1 < p.p.size(); k++) fan += std::fabs(cross(p.p[k] - p.p[0], p.p[k + 1] - p.p[0]));
-                const bool thin = std::isfinite(fan) && std::isfinite(perimeter) && 0.5 * fan <= resolution * perimeter;
-                if (all_collinear || thin) {
-                    fail(E, MORPH_ERR_DEGENERATE_INPUT, i, side, "%s %d (%s) encloses no area%s", kind_name(c.kind), i,
-                         side_name(side), all_collinear ? "" : " (it is thinner than the resolution a map has at these coordinates)");
-                    return false;
-                }
+            if (len <= resolution) {
+                fail(E, MORPH_ERR_DEGENERATE_INPUT, i, side,
+                     "%s %d (%s): points %d and %d are %g px apart, closer than the %g px a map resolves at these coordinates",
+                     kind_name(c.kind), i, side_name(side), (int)k, (int)((k + 1) % p.p.size()), len, resolution);
+                E.seg1 = (int)k;
+                E.where = a;
+                return false;
             }
         }
-        /* crossings among all input segments (self-intersections included) */
-        mvec<SegRef> segs;
-        mvec<char> closed_of(nc);
-        mvec<int> count_of(nc);
-        for (int i = 0; i < nc; i++) {
-            Poly &p = poly[side][i];
-            closed_of[i] = p.closed;
-            int m = (int)p.p.size() - (p.closed ? 0 : 1);
-            count_of[i] = m;
-            if (sh[side]->items[i].kind == MORPH_POINT) continue;
-            for (int k = 0; k < m; k++) segs.push_back({i, k, p.p[k], p.p[(k + 1) % p.p.size()], -1, -1});
-        }
-        /* junction vertices are allowed: give stroke ends / hosts matching ids where they coincide */
-        int i1, i2;
-        Vec2 w;
-        mvec<SegRef> segs2 = segs;
-        for (int pass = 0; pass < 1; pass++) {
-            /* ids: a touching point is allowed when it is a stroke end lying on another constraint */
-            for (auto &sg : segs2) { sg.ia = -1; sg.ib = -1; }
-            for (int i = 0; i < nc; i++) {
-                if (sh[side]->items[i].kind != MORPH_STROKE) continue;
-                Poly &p = poly[side][i];
-                Vec2 ends[2] = {p.p.front(), p.p.back()};
-                for (int e = 0; e < 2; e++) {
-                    int id = 1 + 2 * i + e;
-                    for (auto &sg : segs2) {
-                        if (sg.c == i) {
-                            if (e == 0 && sg.k == 0) sg.ia = id;
-                            if (e == 1 && sg.k == count_of[i] - 1) sg.ib = id;
-                            continue;
-                        }
-                        if (same(sg.a, ends[e])) sg.ia = id;
-                        if (same(sg.b, ends[e])) sg.ib = id;
-                    }
-                }
-            }
-        }
-        /* a stroke end in the interior of another segment: split that segment there for the test */
-        mvec<SegRef> segs3;
-        for (auto &sg : segs2) {
-            mvec<std::pair<double, std::pair<Vec2, int>>> cuts;
-            for (int i = 0; i < nc; i++) {
-                if (sh[side]->items[i].kind != MORPH_STROKE || i == sg.c) continue;
-                Poly &p = poly[side][i];
-                Vec2 ends[2] = {p.p.front(), p.p.back()};
-                for (int e = 0; e < 2; e++)
-                    if (orient(sg.a, sg.b, ends[e]) == 0 && between_open(sg.a, sg.b, ends[e])) {
-                        Vec2 dd = sg.b - sg.a;
-                        cuts.push_back({dot(ends[e] - sg.a, dd) / dot(dd, dd), {ends[e], 1 + 2 * i + e}});
-                    }
-            }
-            if (cuts.empty()) { segs3.push_back(sg); continue; }
-            std::sort(cuts.begin(), cuts.end(), [](const std::pair<double, std::pair<Vec2, int>> &x,
-                                                   const std::pair<double, std::pair<Vec2, int>> &y) { return x.first < y.first; });
-            Vec2 a = sg.a;
-            int ia = sg.ia;
-            for (auto &cu : cuts) {
-                segs3.push_back({sg.c, sg.k, a, cu.second.first, ia, cu.second.second});
-                a = cu.second.first;
-                ia = cu.second.second;
-            }
-            segs3.push_back({sg.c, sg.k, a, sg.b, ia, sg.ib});
-        }
-        if (find_crossing(segs3, closed_of, count_of, &i1, &i2, &w)) {
-            const SegRef &x = segs3[i1], &y = segs3[i2];
-            if (x.c == y.c) {
-                fail(E, MORPH_ERR_SELF_INTERSECTION, x.c, side, "%s %d (%s) intersects itself: segments %d and %d meet at (%g, %g)",
-                     kind_name(S.kind[x.c]), x.c, side_name(side), x.k, y.k, w.x, w.y);
-            } else {
-                fail(E, MORPH_ERR_INTERSECTING_CONSTRAINTS, x.c, side,
-                     "%s %d and %s %d (%s) cross or overlap: segments %d and %d meet at (%g, %g)", kind_name(S.kind[x.c]), x.c,
-                     kind_name(S.kind[y.c]), y.c, side_name(side), x.k, y.k, w.x, w.y);
-            }
-            E.c2 = y.c;
-            E.seg1 = x.k;
-            E.seg2 = y.k;
-            E.where = w;
-            return false;
-        }
-        /* points lying on other constraints are junctions; otherwise distinct from everything */
-        /* containment: depth of each constraint's probe point among bounding outlines */
-        for (int i = 0; i < nc; i++) {
-            Poly &p = poly[side][i];
-            Vec2 probe = p.p[0];
-            if (S.kind[i] == MORPH_STROKE) probe = 0.5 * (p.p[0] + p.p[1]);
-            if (S.kind[i] == MORPH_POINT) {
-                /* a point on a stroke or outline is a junction, probed as such */
-                probe = p.p[0];
-            }
-            int depth = 0;
-            bool on_outline = false;
-            for (int j = 0; j < nc; j++) {
-                if (j == i || !kind_bounding(S.kind[j])) continue;
-                int r = point_in_poly(poly[side][j].p, probe);
-                if (r == 2) on_outline = true;
-                if (r == 1) depth++;
-            }
-            morph_kind k = S.kind[i];
-            if (k == MORPH_BOUNDARY) {
-                if (depth & 1) {
-                    fail(E, MORPH_ERR_OUTSIDE_SHAPE, i, side,
-                         "boundary %d (%s) lies inside the shape; a boundary may only be nested inside a hole", i, side_name(side));
-                    E.where = probe;
-                    return false;
-                }
-            } else if (k == MORPH_HOLE) {
-                if (!(depth & 1)) {
-                    fail(E, MORPH_ERR_HOLE_OUTSIDE, i, side, "hole %d (%s) is not inside a boundary", i, side_name(side));
-                    E.where = probe;
-                    return false;
-                }
-            } else if (!(depth & 1) && !(on_outline && k == MORPH_POINT)) {
-                fail(E, MORPH_ERR_OUTSIDE_SHAPE, i, side, "%s %d (%s) at (%g, %g) is outside every boundary or inside a hole",
-                     kind_name(k), i, side_name(side), probe.x, probe.y);
-                E.where = probe;
+        if (p.closed) {
+            bool all_collinear = signed_area(p.p) == 0;
+            for (size_t k = 2; k < p.p.size() && all_collinear; k++)
+                if (orient(p.p[0], p.p[1], p.p[k]) != 0) all_collinear = false;
+            /* thinner than the resolution everywhere: the fan's triangles, taken unsigned
+             * (an outline that crosses itself is not thin, and is reported below) */
+            double fan = 0;
+            for (size_t k = 1; k + 1 < p.p.size(); k++) fan += std::fabs(cross(p.p[k] - p.p[0], p.p[k + 1] - p.p[0]));
+            const bool thin = std::isfinite(fan) && std::isfinite(perimeter) && 0.5 * fan <= resolution * perimeter;
+            if (all_collinear || thin) {
+                fail(E, MORPH_ERR_DEGENERATE_INPUT, i, side, "%s %d (%s) encloses no area%s", kind_name(c.kind), i,
+                     side_name(side), all_collinear ? "" : " (it is thinner than the resolution a map has at these coordinates)");
                 return false;
             }
         }
     }
-    /* L0: the same orientation of closed curves on both sides */
+    /* crossings among all input segments (self-intersections included) */
+    mvec<SegRef> segs;
+    mvec<char> closed_of(nc);
+    mvec<int> count_of(nc);
+    for (int i = 0; i < nc; i++) {
+        Poly &p = poly[side][i];
+        closed_of[i] = p.closed;
+        int m = (int)p.p.size() - (p.closed ? 0 : 1);
+        count_of[i] = m;
+        if (sh[side]->items[i].kind == MORPH_POINT) continue;
+        for (int k = 0; k < m; k++) segs.push_back({i, k, p.p[k], p.p[(k + 1) % p.p.size()], -1, -1});
+    }
+    /* junction vertices are allowed: give stroke ends / hosts matching ids where they coincide */
+    int i1, i2;
+    Vec2 w;
+    mvec<SegRef> segs2 = segs;
+    for (int pass = 0; pass < 1; pass++) {
+        /* ids: a touching point is allowed when it is a stroke end lying on another constraint */
+        for (auto &sg : segs2) { sg.ia = -1; sg.ib = -1; }
+        for (int i = 0; i < nc; i++) {
+            if (sh[side]->items[i].kind != MORPH_STROKE) continue;
+            Poly &p = poly[side][i];
+            Vec2 ends[2] = {p.p.front(), p.p.back()};
+            for (int e = 0; e < 2; e++) {
+                int id = 1 + 2 * i + e;
+                for (auto &sg : segs2) {
+                    if (sg.c == i) {
+                        if (e == 0 && sg.k == 0) sg.ia = id;
+                        if (e == 1 && sg.k == count_of[i] - 1) sg.ib = id;
+                        continue;
+                    }
+                    if (same(sg.a, ends[e])) sg.ia = id;
+                    if (same(sg.b, ends[e])) sg.ib = id;
+                }
+            }
+        }
+    }
+    /* a stroke end in the interior of another segment: split that segment there for the test */
+    mvec<SegRef> segs3;
+    for (auto &sg : segs2) {
+        mvec<std::pair<double, std::pair<Vec2, int>>> cuts;
+        for (int i = 0; i < nc; i++) {
+            if (sh[side]->items[i].kind != MORPH_STROKE || i == sg.c) continue;
+            Poly &p = poly[side][i];
+            Vec2 ends[2] = {p.p.front(), p.p.back()};
+            for (int e = 0; e < 2; e++)
+                if (orient(sg.a, sg.b, ends[e]) == 0 && between_open(sg.a, sg.b, ends[e])) {
+                    Vec2 dd = sg.b - sg.a;
+                    cuts.push_back({dot(ends[e] - sg.a, dd) / dot(dd, dd), {ends[e], 1 + 2 * i + e}});
+                }
+        }
+        if (cuts.empty()) { segs3.push_back(sg); continue; }
+        std::sort(cuts.begin(), cuts.end(), [](const std::pair<double, std::pair<Vec2, int>> &x,
+                                               const std::pair<double, std::pair<Vec2, int>> &y) { return x.first < y.first; });
+        Vec2 a = sg.a;
+        int ia = sg.ia;
+        for (auto &cu : cuts) {
+            segs3.push_back({sg.c, sg.k, a, cu.second.first, ia, cu.second.second});
+            a = cu.second.first;
+            ia = cu.second.second;
+        }
+        segs3.push_back({sg.c, sg.k, a, sg.b, ia, sg.ib});
+    }
+    if (find_crossing(segs3, closed_of, count_of, &i1, &i2, &w)) {
+        const SegRef &x = segs3[i1], &y = segs3[i2];
+        if (x.c == y.c) {
+            fail(E, MORPH_ERR_SELF_INTERSECTION, x.c, side, "%s %d (%s) intersects itself: segments %d and %d meet at (%g, %g)",
+                 kind_name(S.kind[x.c]), x.c, side_name(side), x.k, y.k, w.x, w.y);
+        } else {
+            fail(E, MORPH_ERR_INTERSECTING_CONSTRAINTS, x.c, side,
+                 "%s %d and %s %d (%s) cross or overlap: segments %d and %d meet at (%g, %g)", kind_name(S.kind[x.c]), x.c,
+                 kind_name(S.kind[y.c]), y.c, side_name(side), x.k, y.k, w.x, w.y);
+        }
+        E.c2 = y.c;
+        E.seg1 = x.k;
+        E.seg2 = y.k;
+        E.where = w;
+        return false;
+    }
+    /* points lying on other constraints are junctions; otherwise distinct from everything */
+    /* containment: depth of each constraint's probe point among bounding outlines */
+    for (int i = 0; i < nc; i++) {
+        Poly &p = poly[side][i];
+        Vec2 probe = p.p[0];
+        if (S.kind[i] == MORPH_STROKE) probe = 0.5 * (p.p[0] + p.p[1]);
+        if (S.kind[i] == MORPH_POINT) {
+            /* a point on a stroke or outline is a junction, probed as such */
+            probe = p.p[0];
+        }
+        int depth = 0;
+        bool on_outline = false;
+        for (int j = 0; j < nc; j++) {
+            if (j == i || !kind_bounding(S.kind[j])) continue;
+            int r = point_in_poly(poly[side][j].p, probe);
+            if (r == 2) on_outline = true;
+            if (r == 1) depth++;
+        }
+        morph_kind k = S.kind[i];
+        if (k == MORPH_BOUNDARY) {
+            if (depth & 1) {
+                fail(E, MORPH_ERR_OUTSIDE_SHAPE, i, side,
+                     "boundary %d (%s) lies inside the shape; a boundary may only be nested inside a hole", i, side_name(side));
+                E.where = probe;
+                return false;
+            }
+        } else if (k == MORPH_HOLE) {
+            if (!(depth & 1)) {
+                fail(E, MORPH_ERR_HOLE_OUTSIDE, i, side, "hole %d (%s) is not inside a boundary", i, side_name(side));
+                E.where = probe;
+                return false;
+            }
+        } else if (!(depth & 1) && !(on_outline && k == MORPH_POINT)) {
+            fail(E, MORPH_ERR_OUTSIDE_SHAPE, i, side, "%s %d (%s) at (%g, %g) is outside every boundary or inside a hole",
+                 kind_name(k), i, side_name(side), probe.x, probe.y);
+            E.where = probe;
+            return false;
+        }
+    }
+    return true;
+}
+
+/* L0: the same orientation of closed curves on both sides. */
+bool Sampler::same_orientation() {
     for (int i = 0; i < nc; i++) {
         if (!kind_closed(S.kind[i]) || S.kind[i] == MORPH_CIRCLE) continue;
         double a0 = signed_area(poly[0][i].p), a1 = signed_area(poly[1][i].p);
@@ -2736,7 +2793,11 @@ bool sample_shapes(const morph_shape *src, const morph_shape *dst, double spacin
             return false;
         }
     }
-    /* L0: every feature in the same region (the innermost bounding outline that contains it) */
+    return true;
+}
+
+/* L0: every feature in the same region (the innermost bounding outline that contains it). */
+bool Sampler::same_regions() {
     for (int i = 0; i < nc; i++) {
         int inner[2] = {-2, -2};
         for (int side = 0; side < 2; side++) {
@@ -2760,8 +2821,11 @@ bool sample_shapes(const morph_shape *src, const morph_shape *dst, double spacin
             return false;
         }
     }
-    /* junctions: stroke ends and points lying on another constraint, on both sides alike */
-    mvec<Junction> junc;
+    return true;
+}
+
+/* Junctions: stroke ends and points lying on another constraint, on both sides alike. */
+bool Sampler::find_junctions() {
     for (int i = 0; i < nc; i++) {
         morph_kind k = S.kind[i];
         if (k != MORPH_STROKE && k != MORPH_POINT) continue;
@@ -2804,15 +2868,18 @@ bool sample_shapes(const morph_shape *src, const morph_shape *dst, double spacin
             junc.push_back(J);
         }
     }
-    /* Sampling: each curve is cut at its junctions (and, with `exact`, at its given points) into
-     * pieces; each piece gets the same number of samples on both sides, evenly spaced by arc
-     * length; the count comes from the longer side and the spacing, or from `samples=N`. */
-    double h = spacing;
+    return true;
+}
+
+/* Sampling: each curve is cut at its junctions (and, with `exact`, at its given points) into
+ * pieces; each piece gets the same number of samples on both sides, evenly spaced by arc
+ * length; the count comes from the longer side and the spacing, or from `samples=N`. The order: hosts first (closed curves, then strokes after the strokes they
+ * end on), so points and stroke ends can reuse samples. */
+void Sampler::sampling_order() {
     S.chain_start.assign(nc + 1, 0);
     S.closed.assign(nc, 0);
-    mvec<mvec<int>> chains(nc);
+    chains.resize(nc);
     /* hosts first (closed curves, then strokes), so points and stroke ends can reuse samples */
-    mvec<int> order;
     for (int i = 0; i < nc; i++)
         if (kind_closed(S.kind[i])) order.push_back(i);
     {
@@ -2839,203 +2906,220 @@ bool sample_shapes(const morph_shape *src, const morph_shape *dst, double spacin
     }
     for (int i = 0; i < nc; i++)
         if (S.kind[i] == MORPH_POINT) order.push_back(i);
-    auto emit = [&](Vec2 a, Vec2 b) {
-        S.s.push_back(a);
-        S.d.push_back(b);
-        return (int)S.s.size() - 1;
+}
+
+/* One constraint's samples, by its kind. */
+bool Sampler::sample_constraint(int i) {
+    S.closed[i] = kind_closed(S.kind[i]);
+    if (S.kind[i] == MORPH_POINT) {
+        sample_point(i);
+        return true;
+    }
+    return S.kind[i] == MORPH_CIRCLE ? sample_circle(i) : sample_polyline(i);
+}
+
+/* A point: the sample of the host it sits on, else its own. */
+void Sampler::sample_point(int i) {
+    const ShapeConstraint &cs = src->items[i], &cd = dst->items[i];
+    int id = -1;
+    for (auto &J : junc)
+        if (J.c == i && J.sample >= 0) id = J.sample;
+    if (id < 0) id = emit(cs.pts[0], cd.pts[0]);
+    chains[i].push_back(id);
+}
+
+/* A circle: n samples at equal angles from its start angle on both sides. */
+bool Sampler::sample_circle(int i) {
+    const ShapeConstraint &cs = src->items[i], &cd = dst->items[i];
+    mvec<int> &ch = chains[i];
+    double Ls = 2 * kPi * cs.circle[2], Ld = 2 * kPi * cd.circle[2];
+    double want_n = std::ceil(std::max(Ls, Ld) / h);
+    if (!(want_n < (1 << 26))) {
+        fail(E, MORPH_ERR_LIMIT, i, -1, "circle %d would need %g samples at spacing %g", i, want_n, h);
+        return false;
+    }
+    int n = cs.opt.samples >= 3 ? cs.opt.samples : std::max(8, (int)want_n);
+    for (int m = 0; m < n; m++) {
+        double as = cs.circle[3] * kPi / 180 + 2 * kPi * m / n, ad = cd.circle[3] * kPi / 180 + 2 * kPi * m / n;
+        ch.push_back(emit({cs.circle[0] + cs.circle[2] * std::cos(as), cs.circle[1] + cs.circle[2] * std::sin(as)},
+                          {cd.circle[0] + cd.circle[2] * std::cos(ad), cd.circle[1] + cd.circle[2] * std::sin(ad)}));
+    }
+    return true;
+}
+
+/* A polyline (outline, hole, loop, stroke): cut at its junctions (and at every given point with
+ * exact or corners) into pieces, each sampled evenly by arc length on both sides. */
+bool Sampler::sample_polyline(int i) {
+    const morph_kind k = S.kind[i];
+    const ShapeConstraint &cs = src->items[i];
+    mvec<int> &ch = chains[i];
+    const bool closed = kind_closed(k);
+    /* rings repeat their first point at the end, so arc length runs 0..L on both kinds */
+    mvec<Vec2> q[2];
+    mvec<double> cum[2];
+    for (int side = 0; side < 2; side++) {
+        const Poly &pp = poly[side][i];
+        q[side].assign(pp.p.begin(), pp.p.end());
+        if (closed) q[side].push_back(pp.p[0]);
+        cum[side].assign(q[side].size(), 0.0);
+        for (size_t v = 1; v < q[side].size(); v++) cum[side][v] = cum[side][v - 1] + norm(q[side][v] - q[side][v - 1]);
+    }
+    /* breakpoints: (position on each side, exact point on each side, junction or -1) */
+    struct Brk {
+        double pos[2];
+        Vec2 at[2];
+        int junction;
     };
-    for (int i : order) {
-        morph_kind k = S.kind[i];
-        const ShapeConstraint &cs = src->items[i], &cd = dst->items[i];
-        mvec<int> &ch = chains[i];
-        bool closed = kind_closed(k);
-        S.closed[i] = closed;
-        if (k == MORPH_POINT) {
-            int id = -1;
-            for (auto &J : junc)
-                if (J.c == i && J.sample >= 0) id = J.sample;
-            if (id < 0) id = emit(cs.pts[0], cd.pts[0]);
-            ch.push_back(id);
-            continue;
-        }
-        if (k == MORPH_CIRCLE) {
-            double Ls = 2 * kPi * cs.circle[2], Ld = 2 * kPi * cd.circle[2];
-            double want_n = std::ceil(std::max(Ls, Ld) / h);
-            if (!(want_n < (1 << 26))) {
-                fail(E, MORPH_ERR_LIMIT, i, -1, "circle %d would need %g samples at spacing %g", i, want_n, h);
-                return false;
-            }
-            int n = cs.opt.samples >= 3 ? cs.opt.samples : std::max(8, (int)want_n);
-            for (int m = 0; m < n; m++) {
-                double as = cs.circle[3] * kPi / 180 + 2 * kPi * m / n, ad = cd.circle[3] * kPi / 180 + 2 * kPi * m / n;
-                ch.push_back(emit({cs.circle[0] + cs.circle[2] * std::cos(as), cs.circle[1] + cs.circle[2] * std::sin(as)},
-                                  {cd.circle[0] + cd.circle[2] * std::cos(ad), cd.circle[1] + cd.circle[2] * std::sin(ad)}));
-            }
-            continue;
-        }
-        /* rings repeat their first point at the end, so arc length runs 0..L on both kinds */
-        mvec<Vec2> q[2];
-        mvec<double> cum[2];
+    mvec<Brk> brk;
+    brk.push_back({{0, 0}, {q[0][0], q[1][0]}, -1});
+    if (cs.opt.exact || cs.opt.corners)
+        for (size_t v = 1; v + 1 < q[0].size(); v++)
+            brk.push_back({{cum[0][v], cum[1][v]}, {q[0][v], q[1][v]}, -1});
+    for (size_t jn = 0; jn < junc.size(); jn++) {
+        Junction &J = junc[jn];
+        if (J.host != i) continue;
+        Brk b;
         for (int side = 0; side < 2; side++) {
-            const Poly &pp = poly[side][i];
-            q[side].assign(pp.p.begin(), pp.p.end());
-            if (closed) q[side].push_back(pp.p[0]);
-            cum[side].assign(q[side].size(), 0.0);
-            for (size_t v = 1; v < q[side].size(); v++) cum[side][v] = cum[side][v - 1] + norm(q[side][v] - q[side][v - 1]);
+            int sg = side == 0 ? J.seg : J.seg;
+            (void)sg;
         }
-        /* breakpoints: (position on each side, exact point on each side, junction or -1) */
-        struct Brk {
-            double pos[2];
-            Vec2 at[2];
-            int junction;
-        };
-        mvec<Brk> brk;
-        brk.push_back({{0, 0}, {q[0][0], q[1][0]}, -1});
-        if (cs.opt.exact || cs.opt.corners)
-            for (size_t v = 1; v + 1 < q[0].size(); v++)
-                brk.push_back({{cum[0][v], cum[1][v]}, {q[0][v], q[1][v]}, -1});
-        for (size_t jn = 0; jn < junc.size(); jn++) {
-            Junction &J = junc[jn];
-            if (J.host != i) continue;
-            Brk b;
-            for (int side = 0; side < 2; side++) {
-                int sg = side == 0 ? J.seg : J.seg;
-                (void)sg;
-            }
-            /* the junction's own point (stroke end / point), exactly, on each side */
-            for (int side = 0; side < 2; side++) {
-                const Poly &pj = poly[side][J.c];
-                b.at[side] = J.end == 0 ? pj.p.front() : pj.p.back();
-                double t;
-                int sgi = on_polyline(poly[side][i], b.at[side], &t);
-                double seglen = cum[side][sgi + 1] - cum[side][sgi];
-                b.pos[side] = cum[side][sgi] + t * seglen;
-                if (t >= 1) b.pos[side] = cum[side][sgi + 1];
-                if (t <= 0) b.pos[side] = cum[side][sgi];
-            }
-            b.junction = (int)jn;
-            brk.push_back(b);
+        /* the junction's own point (stroke end / point), exactly, on each side */
+        for (int side = 0; side < 2; side++) {
+            const Poly &pj = poly[side][J.c];
+            b.at[side] = J.end == 0 ? pj.p.front() : pj.p.back();
+            double t;
+            int sgi = on_polyline(poly[side][i], b.at[side], &t);
+            double seglen = cum[side][sgi + 1] - cum[side][sgi];
+            b.pos[side] = cum[side][sgi] + t * seglen;
+            if (t >= 1) b.pos[side] = cum[side][sgi + 1];
+            if (t <= 0) b.pos[side] = cum[side][sgi];
         }
-        double L0 = cum[0].back(), L1 = cum[1].back();
-        if (!closed) brk.push_back({{L0, L1}, {q[0].back(), q[1].back()}, -1});
-        std::stable_sort(brk.begin() + 1, brk.end(), [](const Brk &a, const Brk &b) { return a.pos[0] < b.pos[0]; });
-        /* merge breakpoints at the same place; the order must agree on both sides */
-        mvec<Brk> mb;
-        for (auto &b : brk) {
-            if (closed && &b != &brk[0] && (b.pos[0] >= L0 || same(b.at[0], q[0][0]))) {
-                if (b.junction >= 0) mb[0].junction = b.junction, junc[b.junction].sample = -2; /* joins the start */
-                continue;
-            }
-            if (!mb.empty() && same(mb.back().at[0], b.at[0])) {
-                if (b.junction >= 0) {
-                    if (mb.back().junction >= 0) junc[b.junction].sample = -3 - mb.back().junction; /* shares */
-                    else mb.back().junction = b.junction;
-                }
-                continue;
-            }
-            if (!mb.empty() && !(b.pos[1] > mb.back().pos[1])) {
-                fail(E, MORPH_ERR_TOPOLOGY, i, 1,
-                     "%s %d: the features touching it come in a different order along it in the target", kind_name(k), i);
-                return false;
-            }
-            mb.push_back(b);
+        b.junction = (int)jn;
+        brk.push_back(b);
+    }
+    double L0 = cum[0].back(), L1 = cum[1].back();
+    if (!closed) brk.push_back({{L0, L1}, {q[0].back(), q[1].back()}, -1});
+    std::stable_sort(brk.begin() + 1, brk.end(), [](const Brk &a, const Brk &b) { return a.pos[0] < b.pos[0]; });
+    /* merge breakpoints at the same place; the order must agree on both sides */
+    mvec<Brk> mb;
+    for (auto &b : brk) {
+        if (closed && &b != &brk[0] && (b.pos[0] >= L0 || same(b.at[0], q[0][0]))) {
+            if (b.junction >= 0) mb[0].junction = b.junction, junc[b.junction].sample = -2; /* joins the start */
+            continue;
         }
-        if (closed) mb.push_back({{L0, L1}, {q[0][0], q[1][0]}, -1});
-        int pieces = (int)mb.size() - 1;
-        mvec<int> count(pieces, 1);
-        mvec<double> len(pieces);
-        double total = 0;
+        if (!mb.empty() && same(mb.back().at[0], b.at[0])) {
+            if (b.junction >= 0) {
+                if (mb.back().junction >= 0) junc[b.junction].sample = -3 - mb.back().junction; /* shares */
+                else mb.back().junction = b.junction;
+            }
+            continue;
+        }
+        if (!mb.empty() && !(b.pos[1] > mb.back().pos[1])) {
+            fail(E, MORPH_ERR_TOPOLOGY, i, 1,
+                 "%s %d: the features touching it come in a different order along it in the target", kind_name(k), i);
+            return false;
+        }
+        mb.push_back(b);
+    }
+    if (closed) mb.push_back({{L0, L1}, {q[0][0], q[1][0]}, -1});
+    int pieces = (int)mb.size() - 1;
+    mvec<int> count(pieces, 1);
+    mvec<double> len(pieces);
+    double total = 0;
+    for (int pc = 0; pc < pieces; pc++) {
+        len[pc] = std::max(mb[pc + 1].pos[0] - mb[pc].pos[0], mb[pc + 1].pos[1] - mb[pc].pos[1]);
+        total += len[pc];
+    }
+    if (!cs.opt.exact) {
+        int want = cs.opt.samples > 0 ? (closed ? cs.opt.samples : cs.opt.samples - 1) : 0;
+        if (!std::isfinite(total)) { /* coordinates near the double range: the length overflows */
+            fail(E, MORPH_ERR_LIMIT, i, -1, "%s %d is too long to sample: its length overflows", kind_name(k), i);
+            return false;
+        }
+        int sum = 0;
         for (int pc = 0; pc < pieces; pc++) {
-            len[pc] = std::max(mb[pc + 1].pos[0] - mb[pc].pos[0], mb[pc + 1].pos[1] - mb[pc].pos[1]);
-            total += len[pc];
-        }
-        if (!cs.opt.exact) {
-            int want = cs.opt.samples > 0 ? (closed ? cs.opt.samples : cs.opt.samples - 1) : 0;
-            if (!std::isfinite(total)) { /* coordinates near the double range: the length overflows */
-                fail(E, MORPH_ERR_LIMIT, i, -1, "%s %d is too long to sample: its length overflows", kind_name(k), i);
+            if (want > 0) count[pc] = std::max(1, (int)std::floor(want * len[pc] / (total > 0 ? total : 1)));
+            else {
+                double c = std::ceil(len[pc] / h - 1e-9);
+                if (!(c < (1 << 26))) {
+                    fail(E, MORPH_ERR_LIMIT, i, -1, "%s %d would need %g samples at spacing %g", kind_name(k), i, c, h);
+                    return false;
+                }
+                count[pc] = std::max(1, (int)c);
+            }
+            sum += count[pc];
+            if (sum > (1 << 26)) {
+                fail(E, MORPH_ERR_LIMIT, i, -1, "%s %d needs more than 2^26 samples", kind_name(k), i);
                 return false;
             }
-            int sum = 0;
-            for (int pc = 0; pc < pieces; pc++) {
-                if (want > 0) count[pc] = std::max(1, (int)std::floor(want * len[pc] / (total > 0 ? total : 1)));
-                else {
-                    double c = std::ceil(len[pc] / h - 1e-9);
-                    if (!(c < (1 << 26))) {
-                        fail(E, MORPH_ERR_LIMIT, i, -1, "%s %d would need %g samples at spacing %g", kind_name(k), i, c, h);
-                        return false;
-                    }
-                    count[pc] = std::max(1, (int)c);
-                }
-                sum += count[pc];
-                if (sum > (1 << 26)) {
-                    fail(E, MORPH_ERR_LIMIT, i, -1, "%s %d needs more than 2^26 samples", kind_name(k), i);
-                    return false;
-                }
-                /* stop before making them: the vertex limit would refuse the samples anyway */
-                if ((long long)sum + (long long)S.s.size() > max_samples) {
-                    fail(E, MORPH_ERR_LIMIT, i, -1, "%s %d brings the samples past the limit of %lld vertices", kind_name(k), i,
-                         max_samples);
-                    return false;
-                }
-            }
-            mvec<double> rest(len);
-            while (want > 0 && sum < want) {
-                int big = 0;
-                for (int pc = 1; pc < pieces; pc++)
-                    if (rest[pc] / (count[pc] + 1) > rest[big] / (count[big] + 1)) big = pc;
-                count[big]++, sum++;
-            }
-            if (closed && sum < 3) count[0] += 3 - sum;
-        }
-        auto at = [&](int side, double s) {
-            const mvec<double> &c = cum[side];
-            size_t j = (size_t)(std::upper_bound(c.begin(), c.end(), s) - c.begin());
-            if (j == 0) j = 1;
-            if (j >= c.size()) j = c.size() - 1;
-            double sl = c[j] - c[j - 1];
-            double t = sl > 0 ? (s - c[j - 1]) / sl : 0;
-            return lerp(q[side][j - 1], q[side][j], std::min(1.0, std::max(0.0, t)));
-        };
-        mvec<int> brk_sample(mb.size(), -1);
-        for (int pc = 0; pc <= pieces; pc++) {
-            if (closed && pc == pieces) { brk_sample[pc] = brk_sample[0]; break; }
-            const Brk &b = mb[pc];
-            int id = -1;
-            if (!closed && k == MORPH_STROKE && (pc == 0 || pc == pieces)) {
-                /* a stroke end that lies on a host reuses the host's sample */
-                for (auto &J : junc)
-                    if (J.c == i && J.end == (pc == 0 ? 0 : 1) && J.sample >= 0) id = J.sample;
-            }
-            if (id < 0 && b.junction >= 0 && junc[b.junction].guest_sample >= 0) id = junc[b.junction].guest_sample;
-            if (id < 0) id = emit(b.at[0], b.at[1]);
-            brk_sample[pc] = id;
-            if (!closed && k == MORPH_STROKE && (pc == 0 || pc == pieces))
-                for (auto &J : junc)
-                    if (J.c == i && J.end == (pc == 0 ? 0 : 1) && J.sample < 0) J.guest_sample = id;
-            if (b.junction >= 0) junc[b.junction].sample = id;
-            if (pc == pieces) break;
-            ch.push_back(id);
-            for (int m = 1; m < count[pc]; m++) {
-                double f = (double)m / count[pc];
-                ch.push_back(emit(at(0, mb[pc].pos[0] + f * (mb[pc + 1].pos[0] - mb[pc].pos[0])),
-                                  at(1, mb[pc].pos[1] + f * (mb[pc + 1].pos[1] - mb[pc].pos[1]))));
+            /* stop before making them: the vertex limit would refuse the samples anyway */
+            if ((long long)sum + (long long)S.s.size() > max_samples) {
+                fail(E, MORPH_ERR_LIMIT, i, -1, "%s %d brings the samples past the limit of %lld vertices", kind_name(k), i,
+                     max_samples);
+                return false;
             }
         }
-        if (!closed) ch.push_back(brk_sample[pieces]);
-        /* junctions that merged into another breakpoint take its sample */
-        for (auto &J : junc) {
-            if (J.host != i) continue;
-            if (J.sample == -2) J.sample = brk_sample[0];
-            else if (J.sample <= -3) J.sample = junc[-3 - J.sample].sample;
+        mvec<double> rest(len);
+        while (want > 0 && sum < want) {
+            int big = 0;
+            for (int pc = 1; pc < pieces; pc++)
+                if (rest[pc] / (count[pc] + 1) > rest[big] / (count[big] + 1)) big = pc;
+            count[big]++, sum++;
+        }
+        if (closed && sum < 3) count[0] += 3 - sum;
+    }
+    auto at = [&](int side, double s) {
+        const mvec<double> &c = cum[side];
+        size_t j = (size_t)(std::upper_bound(c.begin(), c.end(), s) - c.begin());
+        if (j == 0) j = 1;
+        if (j >= c.size()) j = c.size() - 1;
+        double sl = c[j] - c[j - 1];
+        double t = sl > 0 ? (s - c[j - 1]) / sl : 0;
+        return lerp(q[side][j - 1], q[side][j], std::min(1.0, std::max(0.0, t)));
+    };
+    mvec<int> brk_sample(mb.size(), -1);
+    for (int pc = 0; pc <= pieces; pc++) {
+        if (closed && pc == pieces) { brk_sample[pc] = brk_sample[0]; break; }
+        const Brk &b = mb[pc];
+        int id = -1;
+        if (!closed && k == MORPH_STROKE && (pc == 0 || pc == pieces)) {
+            /* a stroke end that lies on a host reuses the host's sample */
+            for (auto &J : junc)
+                if (J.c == i && J.end == (pc == 0 ? 0 : 1) && J.sample >= 0) id = J.sample;
+        }
+        if (id < 0 && b.junction >= 0 && junc[b.junction].guest_sample >= 0) id = junc[b.junction].guest_sample;
+        if (id < 0) id = emit(b.at[0], b.at[1]);
+        brk_sample[pc] = id;
+        if (!closed && k == MORPH_STROKE && (pc == 0 || pc == pieces))
+            for (auto &J : junc)
+                if (J.c == i && J.end == (pc == 0 ? 0 : 1) && J.sample < 0) J.guest_sample = id;
+        if (b.junction >= 0) junc[b.junction].sample = id;
+        if (pc == pieces) break;
+        ch.push_back(id);
+        for (int m = 1; m < count[pc]; m++) {
+            double f = (double)m / count[pc];
+            ch.push_back(emit(at(0, mb[pc].pos[0] + f * (mb[pc + 1].pos[0] - mb[pc].pos[0])),
+                              at(1, mb[pc].pos[1] + f * (mb[pc + 1].pos[1] - mb[pc].pos[1]))));
         }
     }
+    if (!closed) ch.push_back(brk_sample[pieces]);
+    /* junctions that merged into another breakpoint take its sample */
+    for (auto &J : junc) {
+        if (J.host != i) continue;
+        if (J.sample == -2) J.sample = brk_sample[0];
+        else if (J.sample <= -3) J.sample = junc[-3 - J.sample].sample;
+    }
+    return true;
+}
+
+/* The chains of every constraint, in constraint order, into S. */
+void Sampler::join_chains() {
     S.chain.clear();
     for (int i = 0; i < nc; i++) {
         S.chain_start[i] = (int)S.chain.size();
         for (int id : chains[i]) S.chain.push_back(id);
     }
     S.chain_start[nc] = (int)S.chain.size();
-    return true;
 }
 
 } /* namespace */
