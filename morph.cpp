@@ -14027,12 +14027,11 @@ MORPH_API int morph_map_inverted_at(const morph_map *map, double t) {
     return n;
 }
 
-MORPH_API morph_status morph_map_positions_at(const morph_map *map, double t, morph_path path, double *xy, int capacity,
-                                              morph_path_info *info) {
-    if (info) std::memset(info, 0, sizeof *info);
-    if (!map || enum_int(path) < MORPH_PATH_LINEAR || enum_int(path) > MORPH_PATH_RIGID) return MORPH_ERR_INVALID_ARGUMENT;
-    size_t nv = map->xy[0].size();
-    if (xy && (capacity < 0 || (size_t)capacity < nv)) return MORPH_ERR_BUFFER_TOO_SMALL;
+/* The intermediate positions on a path at t (clamped to [0, 1]) into xy (doubles) or xyf (floats),
+ * either may be null, and what the path needed into info: the part morph_map_positions_at and
+ * morph_mesh_export_path share, run in the map's allocator. */
+static morph_status positions_on_path(const morph_map *map, double t, morph_path path, double *xy, float *xyf,
+                                      morph_path_info *info) {
     t = t >= 1 ? 1.0 : (t > 0 ? t : 0.0);
     HookState hook = map->hook;
     AllocScope scope(&hook);
@@ -14041,11 +14040,22 @@ MORPH_API morph_status morph_map_positions_at(const morph_map *map, double t, mo
         morph_path_info I;
         morph_status s = path_positions(map, t, path, pos, &I);
         if (s != MORPH_OK) return s;
-        if (xy)
-            for (size_t i = 0; i < nv; i++) { xy[2 * i] = pos[i].x; xy[2 * i + 1] = pos[i].y; }
+        for (size_t i = 0; i < pos.size(); i++) {
+            if (xy) { xy[2 * i] = pos[i].x; xy[2 * i + 1] = pos[i].y; }
+            if (xyf) { xyf[2 * i] = (float)pos[i].x; xyf[2 * i + 1] = (float)pos[i].y; }
+        }
         if (info) *info = I;
         return MORPH_OK;
     });
+}
+
+MORPH_API morph_status morph_map_positions_at(const morph_map *map, double t, morph_path path, double *xy, int capacity,
+                                              morph_path_info *info) {
+    if (info) std::memset(info, 0, sizeof *info);
+    if (!map || enum_int(path) < MORPH_PATH_LINEAR || enum_int(path) > MORPH_PATH_RIGID) return MORPH_ERR_INVALID_ARGUMENT;
+    size_t nv = map->xy[0].size();
+    if (xy && (capacity < 0 || (size_t)capacity < nv)) return MORPH_ERR_BUFFER_TOO_SMALL;
+    return positions_on_path(map, t, path, xy, nullptr, info);
 }
 
 MORPH_API int morph_map_inverted_on_path(const morph_map *map, double t, morph_path path) {
@@ -14394,19 +14404,7 @@ MORPH_API morph_status morph_mesh_export_path(const morph_map *map, double t, mo
     morph_status s = morph_mesh_export(map, t, src_w, src_h, dst_w, dst_h, path == MORPH_PATH_LINEAR ? positions : nullptr,
                                        uv_src, uv_dst, vertex_capacity, indices, triangle_capacity);
     if (s != MORPH_OK || (path == MORPH_PATH_LINEAR && !info)) return s;
-    t = t >= 1 ? 1.0 : (t > 0 ? t : 0.0);
-    HookState hook = map->hook;
-    AllocScope scope(&hook);
-    return guarded(nullptr, [&]() {
-        mvec<Vec2> pos;
-        morph_path_info I;
-        morph_status ps = path_positions(map, t, path, pos, &I);
-        if (ps != MORPH_OK) return ps;
-        if (positions)
-            for (size_t i = 0; i < pos.size(); i++) { positions[2 * i] = (float)pos[i].x; positions[2 * i + 1] = (float)pos[i].y; }
-        if (info) *info = I;
-        return MORPH_OK;
-    });
+    return positions_on_path(map, t, path, nullptr, positions, info);
 }
 
 } /* extern "C" */
